@@ -1,1 +1,6 @@
-//! placeholder
+//! The `grp` command-line tool's library: the jobs that join the simulator and the learner
+//! (demonstrations, training, evaluation, reproduction), MCAP logging and figures.
+//! The `grp_model` Python wheel reuses this library so that Python and the CLI run the same code.
+
+pub mod mcaplog;
+pub mod plot;
