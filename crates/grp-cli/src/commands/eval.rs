@@ -1,0 +1,149 @@
+//! `grp eval`: the learned controller and the target controller from the same initial
+//! conditions, in closed loop.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::Context;
+use grp_cli::jobs::{ControllerSummary, EvalReport, evaluate};
+use grp_cli::model_file::ModelPair;
+use grp_cli::{logs, output};
+use swingleg_sim::{InitialCondition, Scenario, sample_initial_conditions};
+
+use super::progress::Progress;
+use super::{Code, Failure, WithCode, set_threads, usage};
+
+/// Options of `grp eval`.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Example:\n  grp eval --model runs/default/model.json --swings 200 --seed 7 --out runs/eval200")]
+pub struct Args {
+    /// The model file written by `grp train`.
+    #[arg(long, value_name = "FILE")]
+    pub model: PathBuf,
+    /// Number of test swings (default: the scenario's test set size, 20).
+    #[arg(long, value_name = "N")]
+    pub swings: Option<usize>,
+    /// Seed of the test initial conditions (default: the scenario's test seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Output directory for eval.json and eval.mcap (default: the model's directory).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Replace existing eval.json / eval.mcap.
+    #[arg(long)]
+    pub force: bool,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// Reads and validates a model file.
+pub fn load_model(path: &Path) -> Result<ModelPair, Failure> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read model {}", path.display()))
+        .code(Code::BadInput)?;
+    ModelPair::from_json(&text)
+        .with_context(|| format!("invalid model file {}", path.display()))
+        .code(Code::BadInput)
+}
+
+/// Runs the evaluation and writes `eval.json` and `eval.mcap` into `dir`.
+pub fn evaluate_into(
+    dir: &Path,
+    sc: &Scenario,
+    models: &ModelPair,
+    ics: &[InitialCondition],
+    progress: &Progress,
+    force: Option<bool>,
+) -> Result<EvalReport, Failure> {
+    let (json_path, mcap_path) = (dir.join("eval.json"), dir.join("eval.mcap"));
+    if let Some(force) = force {
+        output::check_absent(&json_path, force).code(Code::Output)?;
+        output::check_absent(&mcap_path, force).code(Code::Output)?;
+    }
+    let bar = progress.bar("evaluation", ics.len() as u64);
+    let evaluation = evaluate(sc, &models.hip, &models.knee, ics).code(Code::Failed)?;
+    bar.set_position(ics.len() as u64);
+    bar.finish();
+    let json = serde_json::to_string_pretty(&evaluation.report).expect("serialises") + "\n";
+    logs::write_evaluation(&mcap_path, sc, models, &evaluation).code(Code::Output)?;
+    output::write_atomic(&json_path, json.as_bytes()).code(Code::Output)?;
+    Ok(evaluation.report)
+}
+
+fn fmt_opt(v: Option<f64>) -> String {
+    v.map_or_else(|| "-".to_string(), |v| format!("{v:.2}"))
+}
+
+/// Prints the per-swing table and the summary on stdout.
+pub fn print_table(report: &EvalReport) {
+    println!(
+        "{:>5} {:>9} {:>9} {:>9} | {:>10} {:>9} | {:>10} {:>9}",
+        "swing", "α_tgt°", "Φ̇h0", "Φ̇k0", "target", "err°", "learned", "err°"
+    );
+    for (i, s) in report.swings.iter().enumerate() {
+        println!(
+            "{:>5} {:>9.2} {:>9.3} {:>9.3} | {:>10} {:>9} | {:>10} {:>9}",
+            i,
+            s.alpha_tgt_deg,
+            s.hip_velocity,
+            s.knee_velocity,
+            s.target.outcome.to_string(),
+            fmt_opt(s.target.error_deg),
+            s.learned.outcome.to_string(),
+            fmt_opt(s.learned.error_deg),
+        );
+    }
+    let line = |name: &str, c: &ControllerSummary| {
+        println!(
+            "{name:>8}: mean error {}°, max {}°, touchdowns {}/{} (timeouts {}, diverged {})",
+            fmt_opt(c.mean_deg),
+            fmt_opt(c.max_deg),
+            c.touchdowns,
+            report.swings.len(),
+            c.timeouts,
+            c.diverged
+        );
+    };
+    line("target", &report.target);
+    line("learned", &report.learned);
+}
+
+/// Runs `grp eval`.
+pub fn run(args: Args) -> Result<ExitCode, Failure> {
+    if args.swings == Some(0) {
+        return Err(usage("--swings must be at least 1"));
+    }
+    if args.threads == Some(0) {
+        return Err(usage("--threads must be at least 1"));
+    }
+    let models = load_model(&args.model)?;
+    let sc = models
+        .scenario
+        .validate()
+        .with_context(|| format!("invalid scenario in {}", args.model.display()))
+        .code(Code::BadInput)?;
+    set_threads(args.threads)?;
+    let n = args.swings.unwrap_or(models.scenario.test_swings);
+    let seed = args.seed.unwrap_or(models.scenario.test_seed);
+    let ics = sample_initial_conditions(&sc, n, seed);
+    let dir = match &args.out {
+        Some(d) => d.clone(),
+        None => args
+            .model
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from(".")),
+    };
+    std::fs::create_dir_all(&dir)
+        .with_context(|| format!("cannot create {}", dir.display()))
+        .code(Code::Output)?;
+    let progress = Progress::new(args.quiet);
+    let report = evaluate_into(&dir, &sc, &models, &ics, &progress, Some(args.force))?;
+    print_table(&report);
+    println!("wrote {} and {}", dir.join("eval.json").display(), dir.join("eval.mcap").display());
+    Ok(ExitCode::SUCCESS)
+}

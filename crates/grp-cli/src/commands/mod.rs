@@ -1,0 +1,123 @@
+//! One module per subcommand, each with an `Args` struct and a `run` function.
+
+pub mod eval;
+pub mod inspect;
+pub mod interrupt;
+mod progress;
+pub mod simulate;
+pub mod train;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Exit codes (also documented in the README and in `grp --help`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Code {
+    /// 1: the job itself failed (a learner diverged, a simulation failed).
+    Failed = 1,
+    /// 2: bad command-line usage or flag values (also clap's own code).
+    Usage = 2,
+    /// 3: an input file is invalid (config, model, MCAP).
+    BadInput = 3,
+    /// 4: an output could not be written or already exists.
+    Output = 4,
+    /// 130: interrupted by Ctrl-C; what was kept is reported.
+    Interrupted = 130,
+}
+
+impl From<Code> for ExitCode {
+    fn from(c: Code) -> ExitCode {
+        ExitCode::from(c as u8)
+    }
+}
+
+/// An error with the exit code it maps to.
+#[derive(Debug)]
+pub struct Failure {
+    /// The exit code.
+    pub code: Code,
+    /// What went wrong, with context.
+    pub error: anyhow::Error,
+}
+
+/// Attaches an exit code to any error.
+pub trait WithCode<T> {
+    /// Maps the error to a [`Failure`] with `code`.
+    fn code(self, code: Code) -> Result<T, Failure>;
+}
+
+impl<T, E: Into<anyhow::Error>> WithCode<T> for Result<T, E> {
+    fn code(self, code: Code) -> Result<T, Failure> {
+        self.map_err(|e| Failure {
+            code,
+            error: e.into(),
+        })
+    }
+}
+
+/// A usage error with a message.
+pub fn usage(msg: impl std::fmt::Display) -> Failure {
+    Failure {
+        code: Code::Usage,
+        error: anyhow::anyhow!("{msg}"),
+    }
+}
+
+const AFTER_HELP: &str = "\
+Exit codes:
+  0    success
+  1    the job failed (a learner diverged, a simulation failed)
+  2    bad usage or flag values
+  3    an input file is invalid (config, model, MCAP)
+  4    an output exists (use --force) or could not be written
+  130  interrupted (Ctrl-C); what was kept is reported
+
+Examples:
+  grp train --out runs/default
+  grp eval --model runs/default/model.json --swings 200 --seed 7 --out runs/eval200
+  grp simulate --alpha-tgt-deg 70 --hip-velocity -2 --knee-velocity -4 --out swing.mcap
+  grp inspect runs/default/train.mcap";
+
+/// Train, evaluate, simulate and inspect GRP swing-leg controllers.
+#[derive(Debug, Parser)]
+#[command(name = "grp", version, about, after_help = AFTER_HELP)]
+pub struct Cli {
+    /// The command.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Train a hip and a knee GRP model on the target controller's swings, then evaluate them.
+    Train(train::Args),
+    /// Evaluate a trained model in closed loop against the target controller.
+    Eval(eval::Args),
+    /// Simulate one swing with the target controller or a trained model.
+    Simulate(simulate::Args),
+    /// Summarise and check an MCAP log written by grp.
+    Inspect(inspect::Args),
+}
+
+/// Runs a parsed command line.
+pub fn run(cli: Cli) -> Result<ExitCode, Failure> {
+    match cli.command {
+        Command::Train(a) => train::run(a),
+        Command::Eval(a) => eval::run(a),
+        Command::Simulate(a) => simulate::run(a),
+        Command::Inspect(a) => inspect::run(a),
+    }
+}
+
+/// Configures rayon's global pool (`--threads`; 0 or absent = all cores).
+pub fn set_threads(threads: Option<usize>) -> Result<(), Failure> {
+    if let Some(n) = threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .code(Code::Usage)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,155 @@
+//! `grp simulate`: one swing, logged to MCAP (and optionally CSV).
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use grp_cli::logs::{self, SwingLog};
+use grp_cli::model_file::ModelPair;
+use grp_cli::output;
+use grp_cli::policy::LearnedController;
+use swingleg_sim::{
+    FEATURE_NAMES, InitialCondition, ScenarioConfig, Swing, TargetController, rollout,
+};
+
+use super::{Code, Failure, WithCode, eval::load_model, usage};
+
+/// Options of `grp simulate`.
+#[derive(Debug, clap::Args)]
+#[command(
+    after_help = "Examples:\n  grp simulate --alpha-tgt-deg 70 --hip-velocity -2 --knee-velocity -4 --out swing.mcap\n  grp simulate --alpha-tgt-deg 60 --hip-velocity -1 --knee-velocity -3 --controller runs/default/model.json --out learned.mcap --csv learned.csv"
+)]
+pub struct Args {
+    /// Target leg angle α_tgt, degrees (the training range is 50–85).
+    #[arg(long, value_name = "A", allow_negative_numbers = true)]
+    pub alpha_tgt_deg: f64,
+    /// Initial hip velocity Φ̇_h0, rad/s (training range −4 to 0).
+    #[arg(long, value_name = "V", allow_negative_numbers = true)]
+    pub hip_velocity: f64,
+    /// Initial knee velocity Φ̇_k0, rad/s (training range −7 to −1).
+    #[arg(long, value_name = "W", allow_negative_numbers = true)]
+    pub knee_velocity: f64,
+    /// `target` (the brain's controller) or a model file written by `grp train`.
+    #[arg(long, value_name = "target|MODEL.json", default_value = "target")]
+    pub controller: String,
+    /// Integration step, seconds (default: the scenario's, 0.001).
+    #[arg(long, value_name = "DT", allow_negative_numbers = true)]
+    pub dt_s: Option<f64>,
+    /// The MCAP log to write.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub out: PathBuf,
+    /// Also write the per-step record as CSV.
+    #[arg(long, value_name = "FILE.csv")]
+    pub csv: Option<PathBuf>,
+    /// Replace existing output files.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// The per-step record as CSV (header + one row per step; the state at the start of each step).
+pub fn to_csv(swing: &Swing) -> String {
+    let mut s = String::from(
+        "t_s,hip_angle_rad,knee_angle_rad,hip_velocity_rad_s,knee_velocity_rad_s,hip_torque_nm,knee_torque_nm,phase",
+    );
+    for name in FEATURE_NAMES {
+        s.push(',');
+        s.push_str(name);
+    }
+    s.push('\n');
+    for i in 0..swing.len() {
+        let (x, tau) = (&swing.states[i], &swing.torques[i]);
+        let _ = write!(
+            s,
+            "{},{},{},{},{},{},{},{}",
+            swing.t_s[i],
+            x.hip_angle_rad,
+            x.knee_angle_rad,
+            x.hip_velocity_rad_s,
+            x.knee_velocity_rad_s,
+            tau.hip_nm,
+            tau.knee_nm,
+            swing.phases[i]
+        );
+        for f in &swing.features[i] {
+            let _ = write!(s, ",{f}");
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// Runs `grp simulate`.
+pub fn run(args: Args) -> Result<ExitCode, Failure> {
+    for (name, v) in [
+        ("--alpha-tgt-deg", args.alpha_tgt_deg),
+        ("--hip-velocity", args.hip_velocity),
+        ("--knee-velocity", args.knee_velocity),
+    ] {
+        if !v.is_finite() {
+            return Err(usage(format!("{name} must be a finite number, got {v}")));
+        }
+    }
+    if !(args.alpha_tgt_deg > 0.0 && args.alpha_tgt_deg < 180.0) {
+        return Err(usage(format!(
+            "--alpha-tgt-deg must be in (0, 180) degrees, got {}",
+            args.alpha_tgt_deg
+        )));
+    }
+    let models: Option<ModelPair> = match args.controller.as_str() {
+        "target" => None,
+        path => Some(load_model(std::path::Path::new(path))?),
+    };
+    let mut scenario: ScenarioConfig = models
+        .as_ref()
+        .map(|m| m.scenario.clone())
+        .unwrap_or_default();
+    if let Some(dt) = args.dt_s {
+        scenario.dt_s = dt;
+    }
+    let sc = scenario.validate().code(Code::Usage)?;
+    output::check_absent(&args.out, args.force).code(Code::Output)?;
+    if let Some(csv) = &args.csv {
+        output::check_absent(csv, args.force).code(Code::Output)?;
+    }
+    let ic = InitialCondition {
+        alpha_tgt_rad: args.alpha_tgt_deg.to_radians(),
+        hip_velocity_rad_s: args.hip_velocity,
+        knee_velocity_rad_s: args.knee_velocity,
+    };
+    let (swing, policy, controller) = match &models {
+        None => {
+            let swing = rollout(&sc, &ic, &mut TargetController::new(&sc)).code(Code::Failed)?;
+            (swing, None, "target".to_string())
+        }
+        Some(m) => {
+            let mut ctrl = LearnedController::recording(&m.hip, &m.knee);
+            let swing = rollout(&sc, &ic, &mut ctrl).code(Code::Failed)?;
+            (swing, Some(ctrl.take_record()), format!("learned:{}", m.content_hash()))
+        }
+    };
+    let log = SwingLog {
+        swing: &swing,
+        controller: &controller,
+        policy: policy.as_deref(),
+        models: models.as_ref(),
+    };
+    logs::write_swings(&args.out, &sc, &[log], &[("scenario", toml_of(&scenario))])
+        .code(Code::Output)?;
+    if let Some(csv) = &args.csv {
+        output::write_atomic(csv, to_csv(&swing).as_bytes()).code(Code::Output)?;
+    }
+    match swing.error_deg() {
+        Some(e) => println!(
+            "outcome touchdown after {:.3} s: α_end {:.2}°, error {:.2}°",
+            swing.len() as f64 * sc.dt_s(),
+            swing.alpha_end_rad.unwrap_or_default().to_degrees(),
+            e
+        ),
+        None => println!("outcome {} after {:.3} s", swing.outcome, swing.len() as f64 * sc.dt_s()),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn toml_of(sc: &ScenarioConfig) -> String {
+    toml::to_string_pretty(sc).unwrap_or_default()
+}

@@ -1,0 +1,180 @@
+//! `grp train`: demonstrations → hip and knee learners → model.json (+ evaluation).
+
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+use anyhow::Context;
+use grp_cli::config::RunConfig;
+use grp_cli::jobs::{Demonstrations, Joint, train_pair};
+use grp_cli::{logs, output};
+use serde_json::json;
+
+use super::progress::Progress;
+use super::{Code, Failure, WithCode, eval, interrupt, set_threads, usage};
+
+/// Options of `grp train`.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Example:\n  grp train --out runs/default --seed 3 --knee-layers 5")]
+pub struct Args {
+    /// A TOML run configuration (as written to DIR/config.toml by a previous run); built-in
+    /// defaults when absent. Flags below override it.
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+    /// Output directory (must not exist, unless --force).
+    #[arg(long, value_name = "DIR", default_value = "grp-out")]
+    pub out: PathBuf,
+    /// Replace an existing output directory.
+    #[arg(long)]
+    pub force: bool,
+    /// Master seed of the learners (initial weights, episode order).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Layers of the hip model (paper: 1 or 3).
+    #[arg(long, value_name = "M")]
+    pub hip_layers: Option<usize>,
+    /// Layers of the knee model (paper: 1, 3, 5 or 7).
+    #[arg(long, value_name = "M")]
+    pub knee_layers: Option<usize>,
+    /// Training episodes of both learners.
+    #[arg(long, value_name = "N")]
+    pub episodes: Option<usize>,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Skip the closed-loop evaluation on the test swings.
+    #[arg(long)]
+    pub no_eval: bool,
+}
+
+/// Loads the configuration file (or defaults) and applies the flags.
+pub fn resolve_config(args: &Args) -> Result<RunConfig, Failure> {
+    let mut cfg = match &args.config {
+        None => RunConfig::default(),
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read config {}", path.display()))
+                .code(Code::BadInput)?;
+            RunConfig::from_toml(&text)
+                .with_context(|| format!("invalid config {}", path.display()))
+                .code(Code::BadInput)?
+        }
+    };
+    if let Some(s) = args.seed {
+        cfg.seed = s;
+    }
+    if let Some(m) = args.hip_layers {
+        cfg.hip.layers = m;
+    }
+    if let Some(m) = args.knee_layers {
+        cfg.knee.layers = m;
+    }
+    if let Some(n) = args.episodes {
+        cfg.hip.episodes = n;
+        cfg.knee.episodes = n;
+    }
+    Ok(cfg)
+}
+
+/// Runs `grp train`.
+pub fn run(args: Args) -> Result<ExitCode, Failure> {
+    let cfg = resolve_config(&args)?;
+    let from_file = args.config.is_some();
+    let run = cfg.validate().map_err(|e| {
+        let code = if from_file { Code::BadInput } else { Code::Usage };
+        Failure {
+            code,
+            error: anyhow::Error::new(e).context("invalid configuration"),
+        }
+    })?;
+    if args.threads == Some(0) {
+        return Err(usage("--threads must be at least 1"));
+    }
+    set_threads(args.threads)?;
+    let out = output::StagingDir::new(&args.out, args.force).code(Code::Output)?;
+    interrupt::install();
+    let started = Instant::now();
+    let progress = Progress::new(args.quiet);
+
+    let sc = &run.scenario;
+    let ics = sc.training_set();
+    let bar = progress.bar("demonstrations", ics.len() as u64);
+    let demos = Demonstrations::generate(sc, &ics).code(Code::Failed)?;
+    bar.set_position(ics.len() as u64);
+    bar.finish();
+
+    let hip_bar = progress.bar("hip episodes", run.hip.config().episodes as u64);
+    let knee_bar = progress.bar("knee episodes", run.knee.config().episodes as u64);
+    let observer = |joint: Joint, m: &grp_core::EpisodeMetrics| {
+        let bar = match joint {
+            Joint::Hip => &hip_bar,
+            Joint::Knee => &knee_bar,
+        };
+        bar.set_position(m.episode as u64 + 1);
+        bar.set_message(format!("RMSE {:.2} N·m, γ {:.3e}", m.rmse, m.gamma));
+        if interrupt::REQUESTED.load(Ordering::SeqCst) {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    };
+    let trained = train_pair(&run, &demos, &observer).code(Code::Failed)?;
+    hip_bar.finish();
+    knee_bar.finish();
+
+    let models = &trained.models;
+    output::write_atomic(&out.path("model.json"), models.to_json().as_bytes()).code(Code::Output)?;
+    output::write_atomic(&out.path("config.toml"), run.config.to_toml().as_bytes())
+        .code(Code::Output)?;
+    let hip_fit = grp_core::fit_report(&models.hip, &demos.sequences(Joint::Hip)).code(Code::Failed)?;
+    let knee_fit =
+        grp_core::fit_report(&models.knee, &demos.sequences(Joint::Knee)).code(Code::Failed)?;
+    let train_json = json!({
+        "interrupted": trained.stopped_early,
+        "model_hash": models.content_hash(),
+        "hip": { "episodes": trained.hip_history, "fit": hip_fit },
+        "knee": { "episodes": trained.knee_history, "fit": knee_fit },
+    });
+    output::write_atomic(
+        &out.path("train.json"),
+        (serde_json::to_string_pretty(&train_json).expect("serialises") + "\n").as_bytes(),
+    )
+    .code(Code::Output)?;
+    logs::write_demonstrations(&out.path("train.mcap"), &run, models, &demos).code(Code::Output)?;
+
+    println!(
+        "trained hip ({} layer(s)) and knee ({} layer(s)) on {} swings in {:.1} s",
+        models.hip.layers(),
+        models.knee.layers(),
+        demos.swings.len(),
+        started.elapsed().as_secs_f64()
+    );
+    println!(
+        "torque fit over the training swings: hip RMSE {:.2} N·m, knee RMSE {:.2} N·m",
+        hip_fit.rmse, knee_fit.rmse
+    );
+
+    if trained.stopped_early {
+        let dir = out.commit().code(Code::Output)?;
+        eprintln!(
+            "interrupted: kept the models as trained so far (hip {} episodes, knee {} episodes) in {}; evaluation skipped",
+            trained.hip_history.len(),
+            trained.knee_history.len(),
+            dir.display()
+        );
+        return Ok(Code::Interrupted.into());
+    }
+    if !args.no_eval {
+        let ics = sc.test_set();
+        let report = eval::evaluate_into(out.dir(), &run.scenario, models, &ics, &progress, None)?;
+        eval::print_table(&report);
+    }
+    let dir = out.commit().code(Code::Output)?;
+    println!("wrote {}", dir.display());
+    Ok(ExitCode::SUCCESS)
+}

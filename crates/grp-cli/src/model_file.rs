@@ -1,0 +1,154 @@
+//! `model.json`: a trained hip model and knee model together, with the scenario they were
+//! trained in, a format version and a content hash.
+//!
+//! Layout (format version 1):
+//! ```json
+//! { "format": "grp-swingleg-model", "format_version": 1,
+//!   "scenario": { ...ScenarioConfig... },
+//!   "hip": { ...grp-core model... }, "knee": { ...grp-core model... },
+//!   "content_hash": "sha256 of hip hash, knee hash and scenario" }
+//! ```
+//! Each of `hip` and `knee` is a complete `grp-core` model file with its own hash, so either
+//! can be extracted and loaded on its own.
+
+use grp_core::Grp;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use sha2::{Digest, Sha256};
+use swingleg_sim::ScenarioConfig;
+
+/// The `format` tag of a model pair file.
+pub const FORMAT: &str = "grp-swingleg-model";
+/// The format version this build writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// A hip model and a knee model that drive the swing leg together.
+#[derive(Clone, Debug)]
+pub struct ModelPair {
+    /// The scenario the models were trained in (plant, dt, touchdown rule).
+    pub scenario: ScenarioConfig,
+    /// The hip torque model.
+    pub hip: Grp,
+    /// The knee torque model.
+    pub knee: Grp,
+}
+
+/// Why a model file could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelFileError {
+    /// Not JSON, or truncated.
+    #[error("not a valid model file (JSON error: {0}); was it truncated? Re-run `grp train` to write a new one")]
+    Json(String),
+    /// Valid JSON, but not a model pair file.
+    #[error("not a grp model file: {0}")]
+    Format(String),
+    /// A version this build does not read.
+    #[error("model file format version {found} is not supported (this build reads version {FORMAT_VERSION}); re-train with this version of grp")]
+    Version {
+        /// The version found in the file.
+        found: u64,
+    },
+    /// One of the two models is damaged.
+    #[error("the `{joint}` model in the file is invalid: {source}")]
+    Model {
+        /// `hip` or `knee`.
+        joint: &'static str,
+        /// What is wrong.
+        source: grp_core::GrpError,
+    },
+    /// The file was edited after it was written.
+    #[error("content hash mismatch (file says {stored}, content gives {computed}): the file was modified or corrupted; re-train")]
+    Hash {
+        /// Hash stored in the file.
+        stored: String,
+        /// Hash of the content.
+        computed: String,
+    },
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Raw {
+    format: String,
+    format_version: u64,
+    scenario: ScenarioConfig,
+    hip: Value,
+    knee: Value,
+    content_hash: String,
+}
+
+impl ModelPair {
+    /// The hash identifying this pair: SHA-256 over the two model hashes and the scenario.
+    pub fn content_hash(&self) -> String {
+        let mut h = Sha256::new();
+        h.update(self.hip.content_hash().as_bytes());
+        h.update(b"\n");
+        h.update(self.knee.content_hash().as_bytes());
+        h.update(b"\n");
+        h.update(serde_json::to_string(&self.scenario).expect("scenario serialises").as_bytes());
+        h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+    }
+
+    /// The file content (pretty JSON, deterministic).
+    pub fn to_json(&self) -> String {
+        let parse = |s: String| -> Value {
+            serde_json::from_str(&s).expect("grp-core writes valid JSON")
+        };
+        let raw = Raw {
+            format: FORMAT.to_string(),
+            format_version: u64::from(FORMAT_VERSION),
+            scenario: self.scenario.clone(),
+            hip: parse(self.hip.to_json()),
+            knee: parse(self.knee.to_json()),
+            content_hash: self.content_hash(),
+        };
+        let mut s = serde_json::to_string_pretty(&raw).expect("model pair serialises");
+        s.push('\n');
+        s
+    }
+
+    /// Reads and validates a model pair file's content.
+    pub fn from_json(text: &str) -> Result<ModelPair, ModelFileError> {
+        let value: Value =
+            serde_json::from_str(text).map_err(|e| ModelFileError::Json(e.to_string()))?;
+        match value.get("format").and_then(Value::as_str) {
+            Some(FORMAT) => {}
+            Some(other) => {
+                return Err(ModelFileError::Format(format!(
+                    "`format` is {other:?}, expected {FORMAT:?}"
+                )));
+            }
+            None => {
+                return Err(ModelFileError::Format(
+                    "no `format` field; expected a file written by `grp train`".into(),
+                ));
+            }
+        }
+        if let Some(v) = value.get("format_version").and_then(Value::as_u64)
+            && v != u64::from(FORMAT_VERSION)
+        {
+            return Err(ModelFileError::Version { found: v });
+        }
+        let raw: Raw =
+            serde_json::from_value(value).map_err(|e| ModelFileError::Format(e.to_string()))?;
+        let load = |joint: &'static str, v: &Value| {
+            Grp::from_json(&v.to_string()).map_err(|source| ModelFileError::Model { joint, source })
+        };
+        let pair = ModelPair {
+            scenario: raw.scenario,
+            hip: load("hip", &raw.hip)?,
+            knee: load("knee", &raw.knee)?,
+        };
+        pair.scenario
+            .validate()
+            .map_err(|e| ModelFileError::Format(format!("scenario: {e}")))?;
+        let computed = pair.content_hash();
+        if computed != raw.content_hash {
+            return Err(ModelFileError::Hash {
+                stored: raw.content_hash,
+                computed,
+            });
+        }
+        Ok(pair)
+    }
+}

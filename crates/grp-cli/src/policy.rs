@@ -1,0 +1,75 @@
+//! A trained hip model and knee model as a swing-leg controller (SPEC §5, evaluation): the
+//! references are removed and τ_out = Σ_k G^k π^k of each model drives its joint.
+
+use grp_core::{Grp, LayerValues};
+use swingleg_sim::{ControlError, Controller, Observation, Torque};
+
+/// The per-layer values of both models at one step, for logs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PolicyStep {
+    /// Hip model: G^k, b^k, π^k and the total.
+    pub hip: LayerValues,
+    /// Knee model: G^k, b^k, π^k and the total.
+    pub knee: LayerValues,
+}
+
+/// Drives the leg with a learned hip and knee model in closed loop.
+#[derive(Clone, Debug)]
+pub struct LearnedController<'m> {
+    hip: &'m Grp,
+    knee: &'m Grp,
+    current: PolicyStep,
+    record: Option<Vec<PolicyStep>>,
+}
+
+impl<'m> LearnedController<'m> {
+    /// A controller that keeps no per-step record.
+    pub fn new(hip: &'m Grp, knee: &'m Grp) -> Self {
+        LearnedController {
+            hip,
+            knee,
+            current: PolicyStep {
+                hip: LayerValues::new(hip.layers()),
+                knee: LayerValues::new(knee.layers()),
+            },
+            record: None,
+        }
+    }
+
+    /// A controller that records every step's per-layer values (see [`Self::take_record`]).
+    pub fn recording(hip: &'m Grp, knee: &'m Grp) -> Self {
+        LearnedController {
+            record: Some(Vec::new()),
+            ..Self::new(hip, knee)
+        }
+    }
+
+    /// The recorded steps since the last reset (empty when not recording).
+    pub fn take_record(&mut self) -> Vec<PolicyStep> {
+        self.record.as_mut().map(std::mem::take).unwrap_or_default()
+    }
+}
+
+impl Controller for LearnedController<'_> {
+    fn reset(&mut self, _ic: &swingleg_sim::InitialCondition) {
+        if let Some(r) = self.record.as_mut() {
+            r.clear();
+        }
+    }
+
+    fn control(&mut self, obs: &Observation<'_>) -> Result<Torque, ControlError> {
+        self.hip
+            .forward(&obs.features, &mut self.current.hip)
+            .map_err(|e| ControlError::from(format!("hip model: {e}")))?;
+        self.knee
+            .forward(&obs.features, &mut self.current.knee)
+            .map_err(|e| ControlError::from(format!("knee model: {e}")))?;
+        if let Some(r) = self.record.as_mut() {
+            r.push(self.current.clone());
+        }
+        Ok(Torque {
+            hip_nm: self.current.hip.total,
+            knee_nm: self.current.knee.total,
+        })
+    }
+}
