@@ -1,0 +1,310 @@
+//! The benchmark scenario (SPEC §3): configuration, validation and seeded initial conditions.
+
+use rand::{RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::controller::ControllerGains;
+use crate::error::SimError;
+use crate::plant::{PlantParams, State};
+use crate::rollout::InitialCondition;
+
+/// Default seed of the training set (40 swings).
+pub const DEFAULT_TRAIN_SEED: u64 = 20_240_001;
+/// Default seed of the test set (20 swings); distinct from [`DEFAULT_TRAIN_SEED`].
+pub const DEFAULT_TEST_SEED: u64 = 20_240_002;
+
+/// Everything that defines the benchmark, as plain serde data. Defaults are SPEC §3.
+///
+/// Degrees appear only in the fields whose names end in `_deg`; [`ScenarioConfig::validate`]
+/// turns the config into a [`Scenario`] in radians.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ScenarioConfig {
+    /// Plant parameters (paper values by default).
+    pub plant: PlantParams,
+    /// Target-controller gains (Table I by default).
+    pub gains: ControllerGains,
+    /// Integration step, s; > 0 and ≤ `t_max_s`. Default 0.001.
+    pub dt_s: f64,
+    /// Longest swing, s; a swing without touchdown by then ends as `timeout`. Default 1.0.
+    pub t_max_s: f64,
+    /// l_td, m: once armed, touchdown is when y_foot ≤ −l_td sin α_tgt; in (0, l0]. Default 0.97.
+    pub touchdown_length_m: f64,
+    /// Initial hip angle Φ_h0, degrees. Default 220.
+    pub initial_hip_angle_deg: f64,
+    /// Initial knee angle Φ_k0, degrees. Default 175.
+    pub initial_knee_angle_deg: f64,
+    /// Range of the initial hip velocity Φ̇_h0 (uniform), rad/s. Default [−4, 0].
+    pub hip_velocity_range_rad_s: [f64; 2],
+    /// Range of the initial knee velocity Φ̇_k0 (uniform), rad/s. Default [−7, −1].
+    pub knee_velocity_range_rad_s: [f64; 2],
+    /// Range of the target leg angle α_tgt (uniform in degrees), degrees, inside (0, 180).
+    /// Default [50, 85].
+    pub alpha_tgt_range_deg: [f64; 2],
+    /// Number of training swings. Default 40.
+    pub train_swings: usize,
+    /// Number of test swings. Default 20.
+    pub test_swings: usize,
+    /// Seed of the training set. Default [`DEFAULT_TRAIN_SEED`] = 20240001.
+    pub train_seed: u64,
+    /// Seed of the test set. Default [`DEFAULT_TEST_SEED`] = 20240002.
+    pub test_seed: u64,
+}
+
+impl Default for ScenarioConfig {
+    fn default() -> Self {
+        Self {
+            plant: PlantParams::default(),
+            gains: ControllerGains::default(),
+            dt_s: 1e-3,
+            t_max_s: 1.0,
+            touchdown_length_m: 0.97,
+            initial_hip_angle_deg: 220.0,
+            initial_knee_angle_deg: 175.0,
+            hip_velocity_range_rad_s: [-4.0, 0.0],
+            knee_velocity_range_rad_s: [-7.0, -1.0],
+            alpha_tgt_range_deg: [50.0, 85.0],
+            train_swings: 40,
+            test_swings: 20,
+            train_seed: DEFAULT_TRAIN_SEED,
+            test_seed: DEFAULT_TEST_SEED,
+        }
+    }
+}
+
+fn check_range(name: &'static str, r: [f64; 2], unit: &str) -> Result<(), SimError> {
+    let [low, high] = r;
+    if !low.is_finite() || !high.is_finite() || low > high {
+        return Err(SimError::InvalidRange {
+            name,
+            low,
+            high,
+            reason: format!("give two finite values [low, high] in {unit} with low <= high"),
+        });
+    }
+    Ok(())
+}
+
+impl ScenarioConfig {
+    /// Validates every field and returns the scenario in radians.
+    pub fn validate(&self) -> Result<Scenario, SimError> {
+        self.plant.validate()?;
+        let l0 = self.plant.full_length_m();
+        self.gains.validate(l0)?;
+        crate::plant::positive("dt_s", self.dt_s, "a time step in s (default 0.001)")?;
+        crate::plant::positive("t_max_s", self.t_max_s, "a duration in s (default 1.0)")?;
+        if self.dt_s > self.t_max_s {
+            return Err(SimError::InvalidParameter {
+                name: "dt_s",
+                value: self.dt_s,
+                reason: format!("must not exceed t_max_s = {} s", self.t_max_s),
+            });
+        }
+        let steps = (self.t_max_s / self.dt_s - 1e-9).ceil();
+        if steps > 1e9 {
+            return Err(SimError::InvalidParameter {
+                name: "dt_s",
+                value: self.dt_s,
+                reason: format!(
+                    "t_max_s / dt_s = {steps:e} steps per swing is too many; use a larger dt_s"
+                ),
+            });
+        }
+        let l_td = self.touchdown_length_m;
+        if !l_td.is_finite() || l_td <= 0.0 || l_td > l0 {
+            return Err(SimError::InvalidParameter {
+                name: "touchdown_length_m",
+                value: l_td,
+                reason: format!(
+                    "must be in (0, l0] with l0 = {l0} m (the straight leg); default 0.97"
+                ),
+            });
+        }
+        for (name, v) in [
+            ("initial_hip_angle_deg", self.initial_hip_angle_deg),
+            ("initial_knee_angle_deg", self.initial_knee_angle_deg),
+        ] {
+            if !v.is_finite() {
+                return Err(SimError::InvalidParameter {
+                    name,
+                    value: v,
+                    reason: "must be a finite angle in degrees".into(),
+                });
+            }
+        }
+        check_range(
+            "hip_velocity_range_rad_s",
+            self.hip_velocity_range_rad_s,
+            "rad/s",
+        )?;
+        check_range(
+            "knee_velocity_range_rad_s",
+            self.knee_velocity_range_rad_s,
+            "rad/s",
+        )?;
+        check_range("alpha_tgt_range_deg", self.alpha_tgt_range_deg, "degrees")?;
+        let [alo, ahi] = self.alpha_tgt_range_deg;
+        if alo <= 0.0 || ahi >= 180.0 {
+            return Err(SimError::InvalidRange {
+                name: "alpha_tgt_range_deg",
+                low: alo,
+                high: ahi,
+                reason: "the target leg angle must lie strictly inside (0, 180) degrees \
+                         (foot in front of and below the hip); default [50, 85]"
+                    .into(),
+            });
+        }
+        let initial_hip_angle_rad = self.initial_hip_angle_deg.to_radians();
+        let initial_knee_angle_rad = self.initial_knee_angle_deg.to_radians();
+        Ok(Scenario {
+            config: self.clone(),
+            plant: self.plant,
+            gains: self.gains,
+            dt_s: self.dt_s,
+            t_max_s: self.t_max_s,
+            max_steps: steps as usize,
+            touchdown_length_m: l_td,
+            full_length_m: l0,
+            initial_hip_angle_rad,
+            initial_knee_angle_rad,
+            alpha_tgt_range_rad: [alo.to_radians(), ahi.to_radians()],
+        })
+    }
+}
+
+/// A validated scenario, in radians. Build it with [`ScenarioConfig::validate`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    config: ScenarioConfig,
+    plant: PlantParams,
+    gains: ControllerGains,
+    dt_s: f64,
+    t_max_s: f64,
+    max_steps: usize,
+    touchdown_length_m: f64,
+    full_length_m: f64,
+    initial_hip_angle_rad: f64,
+    initial_knee_angle_rad: f64,
+    alpha_tgt_range_rad: [f64; 2],
+}
+
+impl Default for Scenario {
+    /// The default benchmark (SPEC §3).
+    fn default() -> Self {
+        ScenarioConfig::default()
+            .validate()
+            .expect("the default scenario config is valid")
+    }
+}
+
+impl Scenario {
+    /// The config this scenario was validated from.
+    pub fn config(&self) -> &ScenarioConfig {
+        &self.config
+    }
+    /// Plant parameters.
+    pub fn plant(&self) -> &PlantParams {
+        &self.plant
+    }
+    /// Target-controller gains.
+    pub fn gains(&self) -> &ControllerGains {
+        &self.gains
+    }
+    /// Integration step, s.
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+    /// Longest swing, s.
+    pub fn t_max_s(&self) -> f64 {
+        self.t_max_s
+    }
+    /// Number of steps in a swing that times out: ⌈t_max / dt⌉ (with a 1e-9 tolerance, so
+    /// 1.0 / 0.001 gives 1000).
+    pub fn max_steps(&self) -> usize {
+        self.max_steps
+    }
+    /// l_td, m.
+    pub fn touchdown_length_m(&self) -> f64 {
+        self.touchdown_length_m
+    }
+    /// Straight-leg length l0 = l_t + l_s, m.
+    pub fn full_length_m(&self) -> f64 {
+        self.full_length_m
+    }
+    /// Initial hip angle Φ_h0, rad.
+    pub fn initial_hip_angle_rad(&self) -> f64 {
+        self.initial_hip_angle_rad
+    }
+    /// Initial knee angle Φ_k0, rad.
+    pub fn initial_knee_angle_rad(&self) -> f64 {
+        self.initial_knee_angle_rad
+    }
+    /// Range of α_tgt, rad.
+    pub fn alpha_tgt_range_rad(&self) -> [f64; 2] {
+        self.alpha_tgt_range_rad
+    }
+    /// Range of Φ̇_h0, rad/s.
+    pub fn hip_velocity_range_rad_s(&self) -> [f64; 2] {
+        self.config.hip_velocity_range_rad_s
+    }
+    /// Range of Φ̇_k0, rad/s.
+    pub fn knee_velocity_range_rad_s(&self) -> [f64; 2] {
+        self.config.knee_velocity_range_rad_s
+    }
+    /// The state a swing with this initial condition starts from: the scenario's initial
+    /// angles and the condition's velocities. (Not validated; [`rollout`](crate::rollout)
+    /// checks it.)
+    pub fn initial_state(&self, ic: &InitialCondition) -> State {
+        State {
+            hip_angle_rad: self.initial_hip_angle_rad,
+            knee_angle_rad: self.initial_knee_angle_rad,
+            hip_velocity_rad_s: ic.hip_velocity_rad_s,
+            knee_velocity_rad_s: ic.knee_velocity_rad_s,
+        }
+    }
+    /// The training set: `train_swings` conditions from `train_seed`.
+    pub fn training_set(&self) -> Vec<InitialCondition> {
+        sample_initial_conditions(self, self.config.train_swings, self.config.train_seed)
+    }
+    /// The test set: `test_swings` conditions from `test_seed`.
+    pub fn test_set(&self) -> Vec<InitialCondition> {
+        sample_initial_conditions(self, self.config.test_swings, self.config.test_seed)
+    }
+}
+
+/// A uniform draw in [0, 1) from the top 53 bits of one `u64`: defined here rather than
+/// through `rand`'s distributions so the stream cannot change with a `rand` release.
+#[inline]
+fn unit(rng: &mut ChaCha8Rng) -> f64 {
+    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
+#[inline]
+fn uniform(rng: &mut ChaCha8Rng, [lo, hi]: [f64; 2]) -> f64 {
+    lo + (hi - lo) * unit(rng)
+}
+
+/// `n` initial conditions drawn from `seed`, portable and stable across platforms and
+/// crate versions.
+///
+/// The generator is `ChaCha8Rng::seed_from_u64(seed)` (value-stable by `rand_chacha`'s
+/// guarantee); each uniform draw is lo + (hi − lo) u with u = (next_u64 ≫ 11) · 2⁻⁵³. Per
+/// swing, in order: α_tgt (uniform in degrees, then converted), Φ̇_h0, Φ̇_k0. The first k
+/// conditions do not depend on n.
+pub fn sample_initial_conditions(sc: &Scenario, n: usize, seed: u64) -> Vec<InitialCondition> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let cfg = &sc.config;
+    (0..n)
+        .map(|_| {
+            let alpha_tgt_deg = uniform(&mut rng, cfg.alpha_tgt_range_deg);
+            let hip = uniform(&mut rng, cfg.hip_velocity_range_rad_s);
+            let knee = uniform(&mut rng, cfg.knee_velocity_range_rad_s);
+            InitialCondition {
+                alpha_tgt_rad: alpha_tgt_deg.to_radians(),
+                hip_velocity_rad_s: hip,
+                knee_velocity_rad_s: knee,
+            }
+        })
+        .collect()
+}
