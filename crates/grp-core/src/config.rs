@@ -1,0 +1,245 @@
+//! Hyper-parameters: plain serde data with documented defaults, validated once into [`ValidConfig`].
+
+use serde::{Deserialize, Serialize};
+
+use crate::GrpError;
+
+/// Which gradient formulas the learner uses.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum GradientRule {
+    /// The exact derivatives of the multiplicative unit (default):
+    /// `∂G/∂W_ii = x_i exp(s_i)`, `∂G/∂W_ij = T_i x_j` (j ≠ i), with `T_i = W_ii x_i exp(s_i)`.
+    #[default]
+    Exact,
+    /// The formulas as printed in the paper: `∂G/∂W_ii = G / W_ii`, `∂G/∂W_ij = G x_j`
+    /// (same for the RP with `b`). They put the whole sum `G = Σ_i T_i` where only the i-th term
+    /// `T_i` belongs: `W_ij` (row i) enters `G` only through `T_i`, so the other n−1 terms
+    /// contribute nothing to its derivative. They are exact only when a single term is non-zero
+    /// (e.g. n = 1, or all inputs but one zero), and `G / W_ii` is singular at `W_ii = 0` (the
+    /// learner then reports [`GrpError::NonFinite`]). Kept for comparison only.
+    Paper,
+}
+
+/// How the RP activations `b^k` become the responsibilities `π^k` that weight the generators.
+///
+/// In every rule the RP is trained towards the reference responsibility
+/// `r_RP = softmax_k(−γ |e_G^k|)` with rate `mu_rp` and the same L2 term `λ`.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ResponsibilityRule {
+    /// The paper's rule (default): `π^k = σ(w b^k)` for each layer independently; output
+    /// `Σ_k G^k π^k`. Loss per layer `J_RP^k = ½((r_RP^k − π^k)² + λ Σ R²)`, so
+    /// `−∂J_RP^k/∂R = (r_RP^k − π^k) w π^k (1 − π^k) ∂b^k/∂R − λ R`. The π need not sum to one.
+    #[default]
+    Sigmoid,
+    /// Sigmoids trained exactly as in [`ResponsibilityRule::Sigmoid`] (same loss), but the
+    /// output uses them normalised: `π̂^k = σ(w b^k) / Σ_l σ(w b^l)` (computed in log space, so it
+    /// is defined even when every sigmoid underflows), output `Σ_k G^k π̂^k`. The targets
+    /// `r_RP` sum to one, so the trained sigmoids approximate a partition of unity already; the
+    /// normalisation removes the residual at inference.
+    NormalisedSigmoid,
+    /// A softmax over the layers: `π = softmax_k(w b^k)`, output `Σ_k G^k π^k`. Loss: the
+    /// cross-entropy `J_RP = −Σ_k r_RP^k ln π^k + ½ λ Σ_k Σ (R^k)²` (the natural loss of a softmax,
+    /// as in Jacobs et al.'s mixtures of experts), so
+    /// `−∂J_RP/∂R^k = w (r_RP^k − π^k) ∂b^k/∂R^k − λ R^k`.
+    Softmax,
+}
+
+/// Input normalisation applied before the units (part of the saved model).
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum InputNormalisation {
+    /// Inputs used as given (default; the paper).
+    #[default]
+    None,
+    /// Per-input scale = max |x_i| over the training data (1 if that is 0), fitted once at
+    /// training start; the units see `x_i / scale_i`. Keeps every input in [−1, 1], so the
+    /// exponents `s_i` stay of the order of the weights.
+    MaxAbs,
+}
+
+/// All hyper-parameters of a GRP model and its training. Defaults are the SPEC §5 prototype floor.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct GrpConfig {
+    /// Number of layers m (generator + RP pairs), ≥ 1. Default 1.
+    pub layers: usize,
+    /// Input width n, ≥ 1. Default 8 (the SPEC §4 features).
+    pub inputs: usize,
+    /// Generator learning rate μ (dimensionless, per sample); layer k steps with `r_RP^k μ`.
+    /// Default 1e-5.
+    pub mu: f64,
+    /// RP learning rate μ_RP (dimensionless, per sample). Default 1e-2.
+    pub mu_rp: f64,
+    /// L2 regularisation λ on both generator and RP weights (dimensionless). Default 1e-7.
+    pub lambda: f64,
+    /// Initial sharpness γ_0 of the reference responsibility `softmax(−γ|e_G|)`, in 1 / (scaled
+    /// target unit), i.e. per `target_scale` N·m. Default 1.
+    pub gamma0: f64,
+    /// Growth factor β: `γ ← β γ` after each episode (dimensionless, ≥ 1). Default 1.01.
+    /// β > 1 anneals the reference responsibilities from soft (every layer learns from every
+    /// sample, which lets layers that started apart all make progress) to nearly one-hot (each
+    /// sample is credited to the best layer, which makes the layers specialise).
+    pub beta: f64,
+    /// Optional cap on γ (same unit as `gamma0`); `None` (default) = the paper, uncapped.
+    pub gamma_max: Option<f64>,
+    /// Sigmoid slope w in `π = σ(w b)` (dimensionless, > 0). Default 1.
+    pub rp_slope: f64,
+    /// Standard deviation of the initial weights, `N(0, init_std²)` (dimensionless), each layer
+    /// its own seeded draw. Default 0.1. Must be > 0 when `layers > 1` (layers must start apart).
+    pub init_std: f64,
+    /// Number of training episodes (passes over the data). Default 1000.
+    pub episodes: usize,
+    /// Target scale in physical units (N·m for torques): targets are divided by it before
+    /// learning and outputs multiplied back. Default 100.
+    pub target_scale: f64,
+    /// Input normalisation. Default `none`.
+    pub input_normalisation: InputNormalisation,
+    /// Gradient formulas. Default `exact`.
+    pub gradient: GradientRule,
+    /// Responsibility rule. Default `sigmoid` (the paper's).
+    pub responsibility: ResponsibilityRule,
+    /// Shuffle the order of the sequences each episode (seeded). Default true.
+    pub shuffle: bool,
+}
+
+impl Default for GrpConfig {
+    fn default() -> Self {
+        Self {
+            layers: 1,
+            inputs: 8,
+            mu: 1e-5,
+            mu_rp: 1e-2,
+            lambda: 1e-7,
+            gamma0: 1.0,
+            beta: 1.01,
+            gamma_max: None,
+            rp_slope: 1.0,
+            init_std: 0.1,
+            episodes: 1000,
+            target_scale: 100.0,
+            input_normalisation: InputNormalisation::None,
+            gradient: GradientRule::Exact,
+            responsibility: ResponsibilityRule::Sigmoid,
+            shuffle: true,
+        }
+    }
+}
+
+/// A [`GrpConfig`] that passed [`GrpConfig::validate`]. The only way to build a model or trainer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ValidConfig(GrpConfig);
+
+impl ValidConfig {
+    /// The validated configuration.
+    pub fn config(&self) -> &GrpConfig {
+        &self.0
+    }
+}
+
+impl std::ops::Deref for ValidConfig {
+    type Target = GrpConfig;
+    fn deref(&self) -> &GrpConfig {
+        &self.0
+    }
+}
+
+impl TryFrom<GrpConfig> for ValidConfig {
+    type Error = GrpError;
+    fn try_from(c: GrpConfig) -> Result<Self, GrpError> {
+        c.validate()
+    }
+}
+
+fn bad(field: &'static str, value: impl std::fmt::Display, reason: &str) -> GrpError {
+    GrpError::InvalidConfig {
+        field,
+        value: value.to_string(),
+        reason: reason.to_owned(),
+    }
+}
+
+fn finite_in(field: &'static str, v: f64, ok: bool, reason: &str) -> Result<(), GrpError> {
+    if v.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(bad(field, v, reason))
+    }
+}
+
+impl GrpConfig {
+    /// Checks every field once; the error names the field and its valid range.
+    pub fn validate(&self) -> Result<ValidConfig, GrpError> {
+        if self.layers == 0 {
+            return Err(bad("layers", self.layers, "must be at least 1"));
+        }
+        if self.inputs == 0 {
+            return Err(bad("inputs", self.inputs, "must be at least 1"));
+        }
+        finite_in(
+            "mu",
+            self.mu,
+            self.mu >= 0.0,
+            "must be finite and ≥ 0 (try 1e-5)",
+        )?;
+        finite_in(
+            "mu_rp",
+            self.mu_rp,
+            self.mu_rp >= 0.0,
+            "must be finite and ≥ 0 (try 1e-2)",
+        )?;
+        finite_in(
+            "lambda",
+            self.lambda,
+            self.lambda >= 0.0,
+            "must be finite and ≥ 0 (try 1e-7)",
+        )?;
+        finite_in(
+            "gamma0",
+            self.gamma0,
+            self.gamma0 > 0.0,
+            "must be finite and > 0 (try 1)",
+        )?;
+        finite_in(
+            "beta",
+            self.beta,
+            self.beta >= 1.0,
+            "must be finite and ≥ 1 (try 1.01)",
+        )?;
+        if let Some(g) = self.gamma_max {
+            finite_in(
+                "gamma_max",
+                g,
+                g >= self.gamma0,
+                "must be finite and ≥ gamma0, or absent for no cap",
+            )?;
+        }
+        finite_in(
+            "rp_slope",
+            self.rp_slope,
+            self.rp_slope > 0.0,
+            "must be finite and > 0 (try 1)",
+        )?;
+        finite_in(
+            "init_std",
+            self.init_std,
+            self.init_std >= 0.0,
+            "must be finite and ≥ 0 (try 0.1)",
+        )?;
+        if self.layers > 1 && self.init_std <= 0.0 {
+            return Err(bad(
+                "init_std",
+                self.init_std,
+                "must be > 0 when layers > 1: layers started equal stay equal (try 0.1)",
+            ));
+        }
+        finite_in(
+            "target_scale",
+            self.target_scale,
+            self.target_scale > 0.0,
+            "must be finite and > 0 (the torque scale in N·m; try 100)",
+        )?;
+        Ok(ValidConfig(self.clone()))
+    }
+}

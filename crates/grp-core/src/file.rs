@@ -1,0 +1,269 @@
+//! The model file: pretty JSON with a format tag, version, config, normalisation, weights, γ and a
+//! SHA-256 content hash.
+//!
+//! ```text
+//! { "format": "grp-model", "format_version": 1,
+//!   "config": { ...GrpConfig... },
+//!   "normalisation": { "input_scale": [n], "target_scale": 100.0 },
+//!   "gamma": 1.0, "episodes_trained": 0,
+//!   "layers": [ { "generator": [n*n row-major], "rp": [n*n] }, ... ],
+//!   "content_hash": "<sha256 hex>" }
+//! ```
+//! The hash is the SHA-256 of the compact JSON (serde_json, fields in the order above, floats in
+//! shortest round-trip form) of everything except `content_hash`. Floats round-trip exactly, so a
+//! loaded model re-hashes to the stored value unless the content was changed.
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::GrpError;
+use crate::config::GrpConfig;
+use crate::model::Grp;
+
+/// Value of the `"format"` field.
+pub const FORMAT: &str = "grp-model";
+/// The model file version this build writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+
+#[derive(Serialize)]
+struct Normalisation<'a> {
+    input_scale: &'a [f64],
+    target_scale: f64,
+}
+
+#[derive(Serialize)]
+struct Layer<'a> {
+    generator: &'a [f64],
+    rp: &'a [f64],
+}
+
+#[derive(Serialize)]
+struct Content<'a> {
+    format: &'static str,
+    format_version: u32,
+    config: &'a GrpConfig,
+    normalisation: Normalisation<'a>,
+    gamma: f64,
+    episodes_trained: usize,
+    layers: Vec<Layer<'a>>,
+}
+
+#[derive(Serialize)]
+struct File<'a> {
+    #[serde(flatten)]
+    content: Content<'a>,
+    content_hash: String,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawNormalisation {
+    input_scale: Vec<Option<f64>>,
+    target_scale: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLayer {
+    generator: Vec<Option<f64>>,
+    rp: Vec<Option<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(dead_code)] // format fields are checked on the raw JSON value first
+struct RawFile {
+    format: String,
+    format_version: u64,
+    config: GrpConfig,
+    normalisation: RawNormalisation,
+    gamma: Option<f64>,
+    episodes_trained: usize,
+    layers: Vec<RawLayer>,
+    content_hash: String,
+}
+
+fn content(g: &Grp) -> Content<'_> {
+    Content {
+        format: FORMAT,
+        format_version: FORMAT_VERSION,
+        config: &g.config,
+        normalisation: Normalisation {
+            input_scale: &g.input_scale,
+            target_scale: g.config.target_scale,
+        },
+        gamma: g.gamma,
+        episodes_trained: g.episodes_trained,
+        layers: (0..g.layers())
+            .map(|k| Layer {
+                generator: g.generator_weights(k),
+                rp: g.rp_weights(k),
+            })
+            .collect(),
+    }
+}
+
+fn hash_of(c: &Content<'_>) -> String {
+    // Serialising plain structs of numbers and strings to a String cannot fail.
+    let s = serde_json::to_string(c).unwrap_or_else(|e| unreachable!("{e}"));
+    let digest = Sha256::digest(s.as_bytes());
+    digest.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn file_err(reason: impl Into<String>) -> GrpError {
+    GrpError::ModelFile {
+        reason: reason.into(),
+    }
+}
+
+fn finite_vec(what: &str, v: Vec<Option<f64>>, n: usize) -> Result<Vec<f64>, GrpError> {
+    if v.len() != n {
+        return Err(GrpError::ShapeMismatch {
+            what: what.to_owned(),
+            expected: n,
+            found: v.len(),
+        });
+    }
+    v.into_iter()
+        .enumerate()
+        .map(|(i, x)| match x {
+            Some(x) if x.is_finite() => Ok(x),
+            _ => Err(GrpError::NonFinite {
+                what: format!(
+                    "{what}[{i}] (null or non-finite in the file; JSON writes NaN as null)"
+                ),
+                episode: None,
+                sample: None,
+                layer: None,
+                hint: "the model file is corrupted or was saved from a diverged run; retrain",
+            }),
+        })
+        .collect()
+}
+
+impl Grp {
+    /// SHA-256 (hex) of the model content (everything in the file except the hash itself).
+    pub fn content_hash(&self) -> String {
+        hash_of(&content(self))
+    }
+
+    /// The model file as pretty JSON (see the module docs of the format).
+    pub fn to_json(&self) -> String {
+        let content = content(self);
+        let content_hash = hash_of(&content);
+        serde_json::to_string_pretty(&File {
+            content,
+            content_hash,
+        })
+        .unwrap_or_else(|e| unreachable!("{e}"))
+    }
+
+    /// Reads a model file. Checks, in this order, with a distinct error each: JSON syntax
+    /// ([`GrpError::ModelFile`]), format tag and version ([`GrpError::UnsupportedVersion`]), field
+    /// types, the config ([`GrpError::InvalidConfig`]), shapes ([`GrpError::ShapeMismatch`]),
+    /// finiteness ([`GrpError::NonFinite`]), consistency, and the hash ([`GrpError::HashMismatch`]).
+    pub fn from_json(s: &str) -> Result<Grp, GrpError> {
+        let v: serde_json::Value =
+            serde_json::from_str(s).map_err(|e| file_err(format!("not valid JSON: {e}")))?;
+        Self::from_value(v)
+    }
+
+    fn from_value(v: serde_json::Value) -> Result<Grp, GrpError> {
+        let obj = v
+            .as_object()
+            .ok_or_else(|| file_err("top level must be a JSON object"))?;
+        match obj.get("format").and_then(|f| f.as_str()) {
+            Some(FORMAT) => {}
+            other => {
+                return Err(file_err(format!(
+                    "not a grp model file: \"format\" is {other:?}, expected \"{FORMAT}\""
+                )));
+            }
+        }
+        match obj.get("format_version") {
+            Some(fv) if fv.as_u64() == Some(u64::from(FORMAT_VERSION)) => {}
+            other => {
+                return Err(GrpError::UnsupportedVersion {
+                    found: other.map_or_else(|| "missing".to_owned(), |v| v.to_string()),
+                    supported: FORMAT_VERSION,
+                });
+            }
+        }
+        let raw: RawFile =
+            serde_json::from_value(v).map_err(|e| file_err(format!("bad field: {e}")))?;
+        let cfg = raw.config.validate()?;
+        let (m, n) = (cfg.layers, cfg.inputs);
+        if raw.layers.len() != m {
+            return Err(GrpError::ShapeMismatch {
+                what: "layers (config.layers)".into(),
+                expected: m,
+                found: raw.layers.len(),
+            });
+        }
+        let input_scale = finite_vec(
+            "normalisation.input_scale",
+            raw.normalisation.input_scale,
+            n,
+        )?;
+        let mut gen_w = Vec::with_capacity(m * n * n);
+        let mut rp_w = Vec::with_capacity(m * n * n);
+        for (k, l) in raw.layers.into_iter().enumerate() {
+            gen_w.extend(finite_vec(
+                &format!("layers[{k}].generator"),
+                l.generator,
+                n * n,
+            )?);
+            rp_w.extend(finite_vec(&format!("layers[{k}].rp"), l.rp, n * n)?);
+        }
+        let ts = finite_vec(
+            "normalisation.target_scale",
+            vec![raw.normalisation.target_scale],
+            1,
+        )?[0];
+        if ts != cfg.target_scale {
+            return Err(file_err(format!(
+                "normalisation.target_scale {ts} differs from config.target_scale {}",
+                cfg.target_scale
+            )));
+        }
+        let gamma = finite_vec("gamma", vec![raw.gamma], 1)?[0];
+        if gamma <= 0.0 {
+            return Err(file_err(format!("gamma = {gamma} must be > 0")));
+        }
+        let mut model = Grp::new(&cfg, 0);
+        model
+            .set_input_scale(&input_scale)
+            .map_err(|e| file_err(e.to_string()))?;
+        model.gen_w = gen_w;
+        model.rp_w = rp_w;
+        model.gamma = gamma;
+        model.episodes_trained = raw.episodes_trained;
+        let computed = model.content_hash();
+        if computed != raw.content_hash {
+            return Err(GrpError::HashMismatch {
+                stored: raw.content_hash,
+                computed,
+            });
+        }
+        Ok(model)
+    }
+}
+
+impl Serialize for Grp {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let content = content(self);
+        let content_hash = hash_of(&content);
+        File {
+            content,
+            content_hash,
+        }
+        .serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for Grp {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = serde_json::Value::deserialize(d)?;
+        Grp::from_value(v).map_err(serde::de::Error::custom)
+    }
+}

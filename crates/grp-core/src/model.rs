@@ -1,0 +1,317 @@
+//! The GRP model: per-layer generator and RP weights, normalisation, γ; inference.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+
+use crate::GrpError;
+use crate::config::{GrpConfig, ValidConfig};
+use crate::unit::{self, MAX_EXPONENT};
+
+/// Hint attached to overflow and non-finite errors.
+pub(crate) const HINT: &str =
+    "lower mu / mu_rp or init_std, or set input_normalisation = \"maxabs\"";
+
+/// A GRP model: m layers of (generator, responsibility predictor), each an n×n multiplicative
+/// unit, plus the normalisation it was trained with and the current γ.
+///
+/// All weights act on *normalised* inputs `x_i / input_scale_i` and predict the *scaled* target
+/// `r / target_scale`; [`Grp::forward`] and [`Grp::predict`] take and return physical units.
+/// Serialises as the model file of [`Grp::to_json`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Grp {
+    pub(crate) config: GrpConfig,
+    pub(crate) input_scale: Vec<f64>,
+    pub(crate) inv_input_scale: Vec<f64>,
+    /// m·n² generator weights, layer-major.
+    pub(crate) gen_w: Vec<f64>,
+    /// m·n² RP weights, layer-major.
+    pub(crate) rp_w: Vec<f64>,
+    pub(crate) gamma: f64,
+    pub(crate) episodes_trained: usize,
+}
+
+/// Per-layer values of one forward pass, in physical units. Reuse one across calls: after the
+/// first call [`Grp::forward`] does not allocate.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct LayerValues {
+    /// `G^k` per layer, physical units (target unit, e.g. N·m).
+    pub generator: Vec<f64>,
+    /// RP activation `b^k` per layer (dimensionless).
+    pub rp_activation: Vec<f64>,
+    /// Responsibility per layer as it weights the output under the model's rule: `σ(w b^k)`
+    /// (sigmoid), normalised sigmoids, or the softmax.
+    pub responsibility: Vec<f64>,
+    /// Output `Σ_k G^k π^k`, physical units.
+    pub total: f64,
+    xn: Vec<f64>,
+    exps: Vec<f64>,
+    sig: Vec<f64>,
+}
+
+impl LayerValues {
+    /// Buffers for an m-layer model.
+    pub fn new(m: usize) -> Self {
+        Self {
+            generator: vec![0.0; m],
+            rp_activation: vec![0.0; m],
+            responsibility: vec![0.0; m],
+            total: 0.0,
+            xn: Vec::new(),
+            exps: Vec::new(),
+            sig: vec![0.0; m],
+        }
+    }
+
+    /// Buffers sized for `model`, so that even the first [`Grp::forward`] does not allocate.
+    pub fn for_model(model: &Grp) -> Self {
+        let mut v = Self::new(model.layers());
+        v.xn = vec![0.0; model.inputs()];
+        v.exps = vec![0.0; model.inputs()];
+        v
+    }
+}
+
+pub(crate) fn check_len(what: &str, expected: usize, found: usize) -> Result<(), GrpError> {
+    if expected == found {
+        Ok(())
+    } else {
+        Err(GrpError::ShapeMismatch {
+            what: what.to_owned(),
+            expected,
+            found,
+        })
+    }
+}
+
+pub(crate) fn check_inputs(x: &[f64], n: usize) -> Result<(), GrpError> {
+    check_len("input vector", n, x.len())?;
+    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        return Err(GrpError::NonFinite {
+            what: format!("input x[{i}] = {}", x[i]),
+            episode: None,
+            sample: None,
+            layer: None,
+            hint: "inputs must be finite; detect a diverged simulation before calling the model",
+        });
+    }
+    Ok(())
+}
+
+impl Grp {
+    /// A fresh model: weights `N(0, init_std²)`, input scales 1, γ = γ_0.
+    ///
+    /// Layer k draws its generator then its RP weights from `ChaCha8Rng::seed_from_u64(seed)` on
+    /// stream `k + 1`, so layers start different, and layer k's start does not depend on m.
+    pub fn new(cfg: &ValidConfig, seed: u64) -> Grp {
+        let c = cfg.config().clone();
+        let (m, n) = (c.layers, c.inputs);
+        let nn = n * n;
+        // `validate` guarantees a finite, non-negative std.
+        let normal = Normal::new(0.0, c.init_std).unwrap_or_else(|_| unreachable!());
+        let mut gen_w = vec![0.0; m * nn];
+        let mut rp_w = vec![0.0; m * nn];
+        for k in 0..m {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            rng.set_stream(k as u64 + 1);
+            for w in &mut gen_w[k * nn..(k + 1) * nn] {
+                *w = normal.sample(&mut rng);
+            }
+            for w in &mut rp_w[k * nn..(k + 1) * nn] {
+                *w = normal.sample(&mut rng);
+            }
+        }
+        Grp {
+            gamma: c.gamma0,
+            config: c,
+            input_scale: vec![1.0; n],
+            inv_input_scale: vec![1.0; n],
+            gen_w,
+            rp_w,
+            episodes_trained: 0,
+        }
+    }
+
+    /// Number of layers m.
+    pub fn layers(&self) -> usize {
+        self.config.layers
+    }
+    /// Input width n.
+    pub fn inputs(&self) -> usize {
+        self.config.inputs
+    }
+    /// The configuration the model was built (and trained) with.
+    pub fn config(&self) -> &GrpConfig {
+        &self.config
+    }
+    /// Current γ of the reference responsibility (γ_0 βᵉ after e episodes, capped).
+    pub fn gamma(&self) -> f64 {
+        self.gamma
+    }
+    /// Episodes trained so far.
+    pub fn episodes_trained(&self) -> usize {
+        self.episodes_trained
+    }
+    /// Per-input scales (inputs are divided by them before the units).
+    pub fn input_scale(&self) -> &[f64] {
+        &self.input_scale
+    }
+    /// Target scale (outputs of the units are multiplied by it).
+    pub fn target_scale(&self) -> f64 {
+        self.config.target_scale
+    }
+
+    fn nn(&self) -> usize {
+        self.inputs() * self.inputs()
+    }
+
+    /// Generator weights of layer k (n×n row-major, `W[i*n + j]`, acting on normalised inputs).
+    /// Panics if `k >= layers()`.
+    pub fn generator_weights(&self, k: usize) -> &[f64] {
+        let nn = self.nn();
+        &self.gen_w[k * nn..(k + 1) * nn]
+    }
+    /// RP weights of layer k (n×n row-major). Panics if `k >= layers()`.
+    pub fn rp_weights(&self, k: usize) -> &[f64] {
+        let nn = self.nn();
+        &self.rp_w[k * nn..(k + 1) * nn]
+    }
+
+    fn set_weights(&mut self, rp: bool, k: usize, w: &[f64]) -> Result<(), GrpError> {
+        if k >= self.layers() {
+            return Err(GrpError::ShapeMismatch {
+                what: format!("layer index {k} (model has {} layers)", self.layers()),
+                expected: self.layers(),
+                found: k,
+            });
+        }
+        let nn = self.nn();
+        check_len("weight matrix", nn, w.len())?;
+        if w.iter().any(|v| !v.is_finite()) {
+            return Err(GrpError::NonFinite {
+                what: "weight given to set_*_weights".into(),
+                episode: None,
+                sample: None,
+                layer: Some(k),
+                hint: "weights must be finite",
+            });
+        }
+        let dst = if rp { &mut self.rp_w } else { &mut self.gen_w };
+        dst[k * nn..(k + 1) * nn].copy_from_slice(w);
+        Ok(())
+    }
+
+    /// Replaces the generator weights of layer k (n×n row-major, finite).
+    pub fn set_generator_weights(&mut self, k: usize, w: &[f64]) -> Result<(), GrpError> {
+        self.set_weights(false, k, w)
+    }
+    /// Replaces the RP weights of layer k (n×n row-major, finite).
+    pub fn set_rp_weights(&mut self, k: usize, w: &[f64]) -> Result<(), GrpError> {
+        self.set_weights(true, k, w)
+    }
+
+    /// Sets the per-input scales (positive, finite, length n).
+    pub fn set_input_scale(&mut self, scale: &[f64]) -> Result<(), GrpError> {
+        check_len("input_scale", self.inputs(), scale.len())?;
+        if let Some(i) = scale.iter().position(|s| !(s.is_finite() && *s > 0.0)) {
+            return Err(GrpError::InvalidData {
+                sequence: None,
+                reason: format!("input_scale[{i}] = {} must be finite and > 0", scale[i]),
+            });
+        }
+        self.input_scale.copy_from_slice(scale);
+        for (inv, s) in self.inv_input_scale.iter_mut().zip(scale) {
+            *inv = 1.0 / s;
+        }
+        Ok(())
+    }
+
+    /// Forward pass on normalised input `xn`, scaled units. Fills `g`, `b`, `sig`, `pi`;
+    /// returns the scaled output. `exps` is scratch of length n (overwritten per unit).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn forward_scaled(
+        &self,
+        xn: &[f64],
+        exps: &mut [f64],
+        g: &mut [f64],
+        b: &mut [f64],
+        sig: &mut [f64],
+        pi: &mut [f64],
+    ) -> Result<f64, GrpError> {
+        let nn = self.nn();
+        for k in 0..self.layers() {
+            let w = &self.gen_w[k * nn..(k + 1) * nn];
+            g[k] = unit::eval(w, xn, exps).map_err(|s| overflow(k, "generator", s))?;
+            let r = &self.rp_w[k * nn..(k + 1) * nn];
+            b[k] = unit::eval(r, xn, exps).map_err(|s| overflow(k, "rp", s))?;
+        }
+        unit::responsibilities(self.config.responsibility, self.config.rp_slope, b, sig, pi);
+        let y: f64 = g.iter().zip(pi.iter()).map(|(g, p)| g * p).sum();
+        Ok(y)
+    }
+
+    /// Forward pass: per-layer `G^k` (physical units), `b^k`, `π^k` and the output
+    /// `Σ G^k π^k` (physical units) for physical input `x` (length n). No allocation once `out`
+    /// has been used with this model (or was built by [`LayerValues::for_model`]).
+    ///
+    /// Errors: [`GrpError::ShapeMismatch`] (x or `out` sized wrong), [`GrpError::NonFinite`]
+    /// (input or output), [`GrpError::Overflow`] (an exponent above [`MAX_EXPONENT`]).
+    pub fn forward(&self, x: &[f64], out: &mut LayerValues) -> Result<(), GrpError> {
+        let (m, n) = (self.layers(), self.inputs());
+        check_inputs(x, n)?;
+        check_len("LayerValues (layers)", m, out.generator.len())?;
+        check_len("LayerValues (layers)", m, out.rp_activation.len())?;
+        check_len("LayerValues (layers)", m, out.responsibility.len())?;
+        out.xn.resize(n, 0.0);
+        out.exps.resize(n, 0.0);
+        out.sig.resize(m, 0.0);
+        for ((xn, &xi), &inv) in out.xn.iter_mut().zip(x).zip(&self.inv_input_scale) {
+            *xn = xi * inv;
+        }
+        let y = self.forward_scaled(
+            &out.xn,
+            &mut out.exps,
+            &mut out.generator,
+            &mut out.rp_activation,
+            &mut out.sig,
+            &mut out.responsibility,
+        )?;
+        let ts = self.config.target_scale;
+        for g in &mut out.generator {
+            *g *= ts;
+        }
+        out.total = y * ts;
+        if !out.total.is_finite() {
+            return Err(GrpError::NonFinite {
+                what: "model output".into(),
+                episode: None,
+                sample: None,
+                layer: None,
+                hint: HINT,
+            });
+        }
+        Ok(())
+    }
+
+    /// The output `Σ G^k π^k` (physical units) for physical input `x`. Allocates its scratch;
+    /// use [`Grp::forward`] in loops.
+    pub fn predict(&self, x: &[f64]) -> Result<f64, GrpError> {
+        let mut v = LayerValues::for_model(self);
+        self.forward(x, &mut v)?;
+        Ok(v.total)
+    }
+}
+
+fn overflow(layer: usize, unit: &'static str, s: f64) -> GrpError {
+    GrpError::Overflow {
+        episode: None,
+        sample: None,
+        sequence: None,
+        step: None,
+        layer,
+        unit,
+        exponent: s,
+        bound: MAX_EXPONENT,
+        hint: HINT,
+    }
+}

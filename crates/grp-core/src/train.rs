@@ -1,0 +1,606 @@
+//! Online training: [`Trainer`] (step by step), [`train`] (whole runs with an observer) and
+//! [`fit_report`].
+
+use std::ops::ControlFlow;
+
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+
+use crate::GrpError;
+use crate::config::{InputNormalisation, ValidConfig};
+use crate::model::{Grp, HINT, LayerValues, check_inputs};
+use crate::unit::{self, reference_responsibility};
+
+/// One demonstration sequence (e.g. one swing): T samples of n inputs and a target each.
+#[derive(Clone, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Sequence {
+    /// Inputs, row-major, length T·n (sample t is `inputs[t*n..(t+1)*n]`), physical units.
+    pub inputs: Vec<f64>,
+    /// Targets, length T, physical units (e.g. N·m).
+    pub targets: Vec<f64>,
+}
+
+impl Sequence {
+    /// Number of samples T.
+    pub fn len(&self) -> usize {
+        self.targets.len()
+    }
+    /// True when the sequence has no samples.
+    pub fn is_empty(&self) -> bool {
+        self.targets.is_empty()
+    }
+}
+
+/// Metrics of one training episode, computed from the online predictions (each sample's
+/// prediction is made just before its update).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EpisodeMetrics {
+    /// 0-based index of the episode.
+    pub episode: usize,
+    /// Samples in the episode.
+    pub samples: usize,
+    /// RMSE of the output `Σ G^k π^k` (predicted responsibilities) vs the target, physical units.
+    pub rmse: f64,
+    /// RMSE of `Σ G^k r_RP^k` (reference responsibilities) vs the target, physical units.
+    pub rmse_reference: f64,
+    /// Mean responsibility π^k per layer (as it weights the output).
+    pub mean_responsibility: Vec<f64>,
+    /// Mean reference responsibility r_RP^k per layer.
+    pub mean_reference_responsibility: Vec<f64>,
+    /// γ used during this episode (γ is multiplied by β after it).
+    pub gamma: f64,
+}
+
+/// What one online update saw (before it changed the weights), physical units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UpdateInfo {
+    /// Output `Σ G^k π^k` before the update.
+    pub prediction: f64,
+    /// `Σ G^k r_RP^k` before the update.
+    pub reference_prediction: f64,
+}
+
+/// Result of [`train`].
+#[derive(Clone, Debug)]
+pub struct TrainOutcome {
+    /// The trained model.
+    pub model: Grp,
+    /// Metrics of every episode run.
+    pub history: Vec<EpisodeMetrics>,
+    /// True when the observer stopped training before `episodes`.
+    pub stopped_early: bool,
+}
+
+/// Where in training an update happens (for error messages).
+#[derive(Clone, Copy, Debug, Default)]
+struct Loc {
+    episode: usize,
+    sample: usize,
+    sequence: Option<usize>,
+    step: Option<usize>,
+}
+
+/// Preallocated per-sample buffers.
+#[derive(Clone, Debug)]
+struct Scratch {
+    gexp: Vec<f64>,
+    rexp: Vec<f64>,
+    g: Vec<f64>,
+    b: Vec<f64>,
+    sig: Vec<f64>,
+    pi: Vec<f64>,
+    err: Vec<f64>,
+    rref: Vec<f64>,
+    c: Vec<f64>,
+    d: Vec<f64>,
+    next_gen: Vec<f64>,
+    next_rp: Vec<f64>,
+}
+
+/// The online learner. Owns a normalised copy of the data and every buffer an update needs.
+#[derive(Clone, Debug)]
+pub struct Trainer {
+    model: Grp,
+    /// All sequences' inputs, normalised, concatenated.
+    data_x: Vec<f64>,
+    /// All targets, divided by `target_scale`.
+    data_t: Vec<f64>,
+    /// Sample offsets of the sequences (len = sequences + 1).
+    offsets: Vec<usize>,
+    order: Vec<usize>,
+    rng: ChaCha8Rng,
+    xbuf: Vec<f64>,
+    s: Scratch,
+    sample_in_episode: usize,
+    acc_sq: f64,
+    acc_ref_sq: f64,
+    acc_pi: Vec<f64>,
+    acc_rref: Vec<f64>,
+}
+
+/// Validates shapes and finiteness of the data.
+fn validate_data(data: &[Sequence], n: usize) -> Result<(), GrpError> {
+    if data.is_empty() {
+        return Err(GrpError::InvalidData {
+            sequence: None,
+            reason: "no sequences given".into(),
+        });
+    }
+    for (s, seq) in data.iter().enumerate() {
+        let bad = |reason: String| GrpError::InvalidData {
+            sequence: Some(s),
+            reason,
+        };
+        if seq.targets.is_empty() {
+            return Err(bad("sequence has no samples".into()));
+        }
+        if seq.inputs.len() != seq.targets.len() * n {
+            return Err(bad(format!(
+                "inputs has length {}, expected targets.len() × n = {} × {n}",
+                seq.inputs.len(),
+                seq.targets.len()
+            )));
+        }
+        if let Some(i) = seq.inputs.iter().position(|v| !v.is_finite()) {
+            return Err(bad(format!(
+                "inputs[{i}] (sample {}, input {}) is not finite",
+                i / n,
+                i % n
+            )));
+        }
+        if let Some(t) = seq.targets.iter().position(|v| !v.is_finite()) {
+            return Err(bad(format!("targets[{t}] is not finite")));
+        }
+    }
+    Ok(())
+}
+
+/// Per-input max |x_i| over the data (1 where it is 0).
+pub fn fit_max_abs(data: &[Sequence], n: usize) -> Vec<f64> {
+    let mut scale = vec![0.0f64; n];
+    for seq in data {
+        for row in seq.inputs.chunks_exact(n) {
+            for (s, x) in scale.iter_mut().zip(row) {
+                *s = s.max(x.abs());
+            }
+        }
+    }
+    for s in &mut scale {
+        if *s == 0.0 {
+            *s = 1.0;
+        }
+    }
+    scale
+}
+
+impl Trainer {
+    /// A trainer for a fresh model `Grp::new(cfg, seed)`, with the input normalisation fitted to
+    /// `data` (if configured). The shuffle order comes from the same seed (stream 0).
+    pub fn new(cfg: &ValidConfig, data: &[Sequence], seed: u64) -> Result<Trainer, GrpError> {
+        validate_data(data, cfg.inputs)?;
+        let mut model = Grp::new(cfg, seed);
+        if cfg.input_normalisation == InputNormalisation::MaxAbs {
+            model.set_input_scale(&fit_max_abs(data, cfg.inputs))?;
+        }
+        Self::with_model(model, data, seed)
+    }
+
+    /// A trainer that continues from `model` (its weights, normalisation, γ and episode count
+    /// are kept as they are; nothing is refitted).
+    pub fn with_model(model: Grp, data: &[Sequence], seed: u64) -> Result<Trainer, GrpError> {
+        let (m, n) = (model.layers(), model.inputs());
+        validate_data(data, n)?;
+        let mut offsets = Vec::with_capacity(data.len() + 1);
+        offsets.push(0);
+        let total: usize = data.iter().map(Sequence::len).sum();
+        let mut data_x = Vec::with_capacity(total * n);
+        let mut data_t = Vec::with_capacity(total);
+        let inv_ts = 1.0 / model.target_scale();
+        for seq in data {
+            for row in seq.inputs.chunks_exact(n) {
+                data_x.extend(row.iter().zip(&model.inv_input_scale).map(|(x, s)| x * s));
+            }
+            data_t.extend(seq.targets.iter().map(|t| t * inv_ts));
+            offsets.push(data_t.len());
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(0);
+        let nn = n * n;
+        let s = Scratch {
+            gexp: vec![0.0; m * n],
+            rexp: vec![0.0; m * n],
+            g: vec![0.0; m],
+            b: vec![0.0; m],
+            sig: vec![0.0; m],
+            pi: vec![0.0; m],
+            err: vec![0.0; m],
+            rref: vec![0.0; m],
+            c: vec![0.0; n],
+            d: vec![0.0; n],
+            next_gen: vec![0.0; m * nn],
+            next_rp: vec![0.0; m * nn],
+        };
+        Ok(Trainer {
+            data_x,
+            data_t,
+            order: (0..data.len()).collect(),
+            offsets,
+            rng,
+            xbuf: vec![0.0; n],
+            s,
+            sample_in_episode: 0,
+            acc_sq: 0.0,
+            acc_ref_sq: 0.0,
+            acc_pi: vec![0.0; m],
+            acc_rref: vec![0.0; m],
+            model,
+        })
+    }
+
+    /// The model as trained so far.
+    pub fn model(&self) -> &Grp {
+        &self.model
+    }
+    /// The trained model.
+    pub fn into_model(self) -> Grp {
+        self.model
+    }
+    /// Reference responsibilities r_RP of the last update.
+    pub fn last_reference_responsibility(&self) -> &[f64] {
+        &self.s.rref
+    }
+    /// Responsibilities π (as weighting the output) of the last update, before it.
+    pub fn last_responsibility(&self) -> &[f64] {
+        &self.s.pi
+    }
+
+    /// One online update on a physical sample (x of length n, target in physical units): the
+    /// forward pass, reference responsibilities, then one gradient step of every generator
+    /// (rate `r_RP^k μ`) and every RP (rate `μ_RP`). Does not allocate. On error the weights are
+    /// unchanged. Counts towards the current episode's metrics (see [`Trainer::finish_episode`]).
+    pub fn update(&mut self, x: &[f64], target: f64) -> Result<UpdateInfo, GrpError> {
+        let n = self.model.inputs();
+        check_inputs(x, n)?;
+        if !target.is_finite() {
+            return Err(GrpError::InvalidData {
+                sequence: None,
+                reason: format!("target {target} is not finite"),
+            });
+        }
+        for ((b, &xi), &inv) in self.xbuf.iter_mut().zip(x).zip(&self.model.inv_input_scale) {
+            *b = xi * inv;
+        }
+        let loc = Loc {
+            episode: self.model.episodes_trained,
+            sample: self.sample_in_episode,
+            ..Loc::default()
+        };
+        let t = target / self.model.target_scale();
+        let info = step(&mut self.model, &mut self.s, &self.xbuf, t, loc)?;
+        self.account(t, info);
+        Ok(self.physical(info))
+    }
+
+    fn physical(&self, (y, yr): (f64, f64)) -> UpdateInfo {
+        let ts = self.model.target_scale();
+        UpdateInfo {
+            prediction: y * ts,
+            reference_prediction: yr * ts,
+        }
+    }
+
+    fn account(&mut self, t: f64, (y, yr): (f64, f64)) {
+        self.sample_in_episode += 1;
+        self.acc_sq += (y - t) * (y - t);
+        self.acc_ref_sq += (yr - t) * (yr - t);
+        for (a, p) in self.acc_pi.iter_mut().zip(&self.s.pi) {
+            *a += p;
+        }
+        for (a, r) in self.acc_rref.iter_mut().zip(&self.s.rref) {
+            *a += r;
+        }
+    }
+
+    fn reset_episode(&mut self) {
+        self.sample_in_episode = 0;
+        self.acc_sq = 0.0;
+        self.acc_ref_sq = 0.0;
+        self.acc_pi.fill(0.0);
+        self.acc_rref.fill(0.0);
+    }
+
+    /// Closes the current episode: returns its metrics (over the updates since the last
+    /// episode ended), multiplies γ by β (capped by `gamma_max`) and counts the episode.
+    pub fn finish_episode(&mut self) -> Result<EpisodeMetrics, GrpError> {
+        let cnt = self.sample_in_episode;
+        let inv = if cnt > 0 { 1.0 / cnt as f64 } else { 0.0 };
+        let ts = self.model.target_scale();
+        let metrics = EpisodeMetrics {
+            episode: self.model.episodes_trained,
+            samples: cnt,
+            rmse: (self.acc_sq * inv).sqrt() * ts,
+            rmse_reference: (self.acc_ref_sq * inv).sqrt() * ts,
+            mean_responsibility: self.acc_pi.iter().map(|a| a * inv).collect(),
+            mean_reference_responsibility: self.acc_rref.iter().map(|a| a * inv).collect(),
+            gamma: self.model.gamma,
+        };
+        let c = &self.model.config;
+        let mut g = self.model.gamma * c.beta;
+        if let Some(cap) = c.gamma_max {
+            g = g.min(cap);
+        }
+        if !g.is_finite() {
+            return Err(GrpError::NonFinite {
+                what: format!("gamma after episode {} (β γ overflowed)", metrics.episode),
+                episode: Some(metrics.episode),
+                sample: None,
+                layer: None,
+                hint: "lower beta or set gamma_max",
+            });
+        }
+        self.model.gamma = g;
+        self.model.episodes_trained += 1;
+        self.reset_episode();
+        Ok(metrics)
+    }
+
+    /// One episode: every sequence once, in a seeded shuffled order (or data order if
+    /// `shuffle = false`), its samples in time order, one update per sample; then
+    /// [`Trainer::finish_episode`].
+    pub fn run_episode(&mut self) -> Result<EpisodeMetrics, GrpError> {
+        self.reset_episode();
+        if self.model.config.shuffle {
+            self.order.shuffle(&mut self.rng);
+        }
+        let n = self.model.inputs();
+        for oi in 0..self.order.len() {
+            let seq = self.order[oi];
+            for idx in self.offsets[seq]..self.offsets[seq + 1] {
+                let loc = Loc {
+                    episode: self.model.episodes_trained,
+                    sample: self.sample_in_episode,
+                    sequence: Some(seq),
+                    step: Some(idx - self.offsets[seq]),
+                };
+                let t = self.data_t[idx];
+                let x = &self.data_x[idx * n..(idx + 1) * n];
+                let info = step(&mut self.model, &mut self.s, x, t, loc)?;
+                self.account(t, info);
+            }
+        }
+        self.finish_episode()
+    }
+}
+
+fn locate(e: GrpError, loc: Loc) -> GrpError {
+    match e {
+        GrpError::Overflow {
+            layer,
+            unit,
+            exponent,
+            bound,
+            hint,
+            ..
+        } => GrpError::Overflow {
+            episode: Some(loc.episode),
+            sample: Some(loc.sample),
+            sequence: loc.sequence,
+            step: loc.step,
+            layer,
+            unit,
+            exponent,
+            bound,
+            hint,
+        },
+        other => other,
+    }
+}
+
+/// The update kernel in normalised/scaled units. Returns (output, reference output), scaled.
+fn step(
+    model: &mut Grp,
+    s: &mut Scratch,
+    x: &[f64],
+    t: f64,
+    loc: Loc,
+) -> Result<(f64, f64), GrpError> {
+    let (m, n) = (model.layers(), model.inputs());
+    let nn = n * n;
+    let cfg = &model.config;
+    // Forward pass, keeping exp(s_i) of every unit for the gradients.
+    for k in 0..m {
+        let gw = &model.gen_w[k * nn..(k + 1) * nn];
+        s.g[k] = unit::eval(gw, x, &mut s.gexp[k * n..(k + 1) * n])
+            .map_err(|e| locate(overflow(k, "generator", e), loc))?;
+        let rw = &model.rp_w[k * nn..(k + 1) * nn];
+        s.b[k] = unit::eval(rw, x, &mut s.rexp[k * n..(k + 1) * n])
+            .map_err(|e| locate(overflow(k, "rp", e), loc))?;
+    }
+    unit::responsibilities(
+        cfg.responsibility,
+        cfg.rp_slope,
+        &s.b,
+        &mut s.sig,
+        &mut s.pi,
+    );
+    for (e, g) in s.err.iter_mut().zip(&s.g) {
+        *e = t - g;
+    }
+    reference_responsibility(&s.err, model.gamma, &mut s.rref);
+    let y: f64 = s.g.iter().zip(&s.pi).map(|(g, p)| g * p).sum();
+    let yr: f64 = s.g.iter().zip(&s.rref).map(|(g, r)| g * r).sum();
+    // Gradient steps into the spare buffers; committed only if everything is finite.
+    for k in 0..m {
+        let (lo, hi) = (k * nn, (k + 1) * nn);
+        let xe = &s.gexp[k * n..(k + 1) * n];
+        let gw = &model.gen_w[lo..hi];
+        unit::factors(cfg.gradient, gw, x, xe, s.g[k], &mut s.c, &mut s.d);
+        let rate = cfg.mu * s.rref[k];
+        unit::descend(
+            gw,
+            x,
+            &s.c,
+            &s.d,
+            s.err[k],
+            rate,
+            cfg.lambda,
+            &mut s.next_gen[lo..hi],
+        );
+
+        let re = &s.rexp[k * n..(k + 1) * n];
+        let rw = &model.rp_w[lo..hi];
+        unit::factors(cfg.gradient, rw, x, re, s.b[k], &mut s.c, &mut s.d);
+        let delta = unit::rp_outer(
+            cfg.responsibility,
+            cfg.rp_slope,
+            s.rref[k],
+            s.sig[k],
+            s.pi[k],
+        );
+        unit::descend(
+            rw,
+            x,
+            &s.c,
+            &s.d,
+            delta,
+            cfg.mu_rp,
+            cfg.lambda,
+            &mut s.next_rp[lo..hi],
+        );
+    }
+    let ok = y.is_finite()
+        && yr.is_finite()
+        && unit::all_finite(&s.next_gen)
+        && unit::all_finite(&s.next_rp);
+    if !ok {
+        return Err(non_finite(s, y, yr, nn, loc));
+    }
+    std::mem::swap(&mut model.gen_w, &mut s.next_gen);
+    std::mem::swap(&mut model.rp_w, &mut s.next_rp);
+    Ok((y, yr))
+}
+
+fn overflow(layer: usize, unit: &'static str, exponent: f64) -> GrpError {
+    GrpError::Overflow {
+        episode: None,
+        sample: None,
+        sequence: None,
+        step: None,
+        layer,
+        unit,
+        exponent,
+        bound: unit::MAX_EXPONENT,
+        hint: HINT,
+    }
+}
+
+/// Builds the error for a non-finite update (slow path: finds the culprit).
+fn non_finite(s: &Scratch, y: f64, yr: f64, nn: usize, loc: Loc) -> GrpError {
+    let bad_layer = |v: &[f64]| v.iter().position(|w| !w.is_finite()).map(|i| i / nn);
+    let (what, layer) = if let Some(k) = bad_layer(&s.next_gen) {
+        ("generator weight after the update".to_owned(), Some(k))
+    } else if let Some(k) = bad_layer(&s.next_rp) {
+        ("rp weight after the update".to_owned(), Some(k))
+    } else {
+        (
+            format!("output (prediction {y}, reference prediction {yr})"),
+            None,
+        )
+    };
+    GrpError::NonFinite {
+        what: format!("{what} (sequence {:?}, step {:?})", loc.sequence, loc.step),
+        episode: Some(loc.episode),
+        sample: Some(loc.sample),
+        layer,
+        hint: "lower mu / mu_rp, use input_normalisation = \"maxabs\"; with gradient = \"paper\", \
+               a diagonal weight at 0 makes G / W_ii infinite",
+    }
+}
+
+/// Trains a fresh model for `cfg.episodes` episodes. After each episode `observer` receives its
+/// metrics and may stop training (`ControlFlow::Break(())`). Deterministic for a seed.
+pub fn train(
+    cfg: &ValidConfig,
+    data: &[Sequence],
+    seed: u64,
+    observer: &mut dyn FnMut(&EpisodeMetrics) -> ControlFlow<()>,
+) -> Result<TrainOutcome, GrpError> {
+    let mut trainer = Trainer::new(cfg, data, seed)?;
+    let mut history = Vec::with_capacity(cfg.episodes);
+    let mut stopped_early = false;
+    for _ in 0..cfg.episodes {
+        let m = trainer.run_episode()?;
+        let flow = observer(&m);
+        history.push(m);
+        if flow.is_break() {
+            stopped_early = history.len() < cfg.episodes;
+            break;
+        }
+    }
+    Ok(TrainOutcome {
+        model: trainer.into_model(),
+        history,
+        stopped_early,
+    })
+}
+
+/// How well a model fits data (no learning).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FitReport {
+    /// Samples evaluated.
+    pub samples: usize,
+    /// RMSE of `Σ G^k π^k` (predicted responsibilities) vs target, physical units.
+    pub rmse: f64,
+    /// RMSE of `Σ G^k r_RP^k` (reference responsibilities with the model's γ), physical units.
+    pub rmse_reference: f64,
+    /// RMSE of each generator alone vs the target, physical units.
+    pub rmse_generator: Vec<f64>,
+    /// Mean π^k per layer.
+    pub mean_responsibility: Vec<f64>,
+    /// Mean r_RP^k per layer.
+    pub mean_reference_responsibility: Vec<f64>,
+}
+
+/// Evaluates `model` on `data`: RMSE with predicted and with reference responsibilities, per
+/// generator, and mean responsibilities.
+pub fn fit_report(model: &Grp, data: &[Sequence]) -> Result<FitReport, GrpError> {
+    let (m, n) = (model.layers(), model.inputs());
+    validate_data(data, n)?;
+    let mut v = LayerValues::for_model(model);
+    let mut err = vec![0.0; m];
+    let mut rref = vec![0.0; m];
+    let (mut sq, mut sq_ref) = (0.0, 0.0);
+    let mut sq_gen = vec![0.0; m];
+    let mut acc_pi = vec![0.0; m];
+    let mut acc_rref = vec![0.0; m];
+    let mut cnt = 0usize;
+    let ts = model.target_scale();
+    for seq in data {
+        for (x, &t) in seq.inputs.chunks_exact(n).zip(&seq.targets) {
+            model.forward(x, &mut v)?;
+            for k in 0..m {
+                err[k] = (t - v.generator[k]) / ts;
+                sq_gen[k] += (t - v.generator[k]).powi(2);
+                acc_pi[k] += v.responsibility[k];
+            }
+            reference_responsibility(&err, model.gamma(), &mut rref);
+            let yr: f64 = v.generator.iter().zip(&rref).map(|(g, r)| g * r).sum();
+            for (a, r) in acc_rref.iter_mut().zip(&rref) {
+                *a += r;
+            }
+            sq += (v.total - t).powi(2);
+            sq_ref += (yr - t).powi(2);
+            cnt += 1;
+        }
+    }
+    let inv = 1.0 / cnt as f64;
+    Ok(FitReport {
+        samples: cnt,
+        rmse: (sq * inv).sqrt(),
+        rmse_reference: (sq_ref * inv).sqrt(),
+        rmse_generator: sq_gen.iter().map(|s| (s * inv).sqrt()).collect(),
+        mean_responsibility: acc_pi.iter().map(|a| a * inv).collect(),
+        mean_reference_responsibility: acc_rref.iter().map(|a| a * inv).collect(),
+    })
+}

@@ -1,0 +1,274 @@
+//! The multiplicative unit and its gradients (shared by inference, training and the gradient check).
+//!
+//! Weights are an n×n row-major matrix, `w[i*n + j] = W_ij`. The unit is
+//! `U(x) = Σ_i T_i`, `T_i = W_ii x_i exp(s_i)`, `s_i = Σ_{j≠i} W_ij x_j` — one `exp` per row.
+
+use crate::config::{GradientRule, ResponsibilityRule};
+
+/// Largest exponent `s_i` the learner accepts.
+///
+/// `exp(80) ≈ 5.5·10³⁴`: far beyond any plausible torque model (with normalised inputs and
+/// weights of order one, `s_i` is of order n), yet far enough from the `f64` limit (`exp(709)`)
+/// that values, errors and gradients computed from it are still finite, so the check catches a
+/// diverging run one step before anything becomes `inf`.
+pub const MAX_EXPONENT: f64 = 80.0;
+
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(a, b)| a * b).sum()
+}
+
+/// Evaluates the unit. Writes `exp(s_i)` into `exps` (length n) and returns `U(x)`, or
+/// `Err((i, s_i))` for the first exponent that is above [`MAX_EXPONENT`] or NaN.
+#[inline]
+pub(crate) fn eval(w: &[f64], x: &[f64], exps: &mut [f64]) -> Result<f64, f64> {
+    let n = x.len();
+    debug_assert_eq!(w.len(), n * n);
+    debug_assert_eq!(exps.len(), n);
+    // First all exponents (independent dot products overlap in the pipeline) ...
+    for (i, (row, s)) in w.chunks_exact(n).zip(exps.iter_mut()).enumerate() {
+        // Σ_{j≠i} exactly (no `dot − W_ii x_i`, which would leak W_ii into s_i by rounding).
+        *s = dot(&row[..i], &x[..i]) + dot(&row[i + 1..], &x[i + 1..]);
+    }
+    // ... then one exp per row.
+    let mut u = 0.0;
+    for (i, s) in exps.iter_mut().enumerate() {
+        if !(*s <= MAX_EXPONENT) {
+            return Err(*s);
+        }
+        *s = s.exp();
+        u += w[i * n + i] * x[i] * *s;
+    }
+    Ok(u)
+}
+
+/// Gradient factors of the unit. For both rules the gradient has the form
+/// `∂U/∂W_ij = c_i x_j` (j ≠ i) and `∂U/∂W_ii = d_i`:
+/// exact `c_i = T_i`, `d_i = x_i exp(s_i)`; paper `c_i = U`, `d_i = U / W_ii`.
+#[inline]
+pub(crate) fn factors(
+    rule: GradientRule,
+    w: &[f64],
+    x: &[f64],
+    exps: &[f64],
+    u: f64,
+    c: &mut [f64],
+    d: &mut [f64],
+) {
+    let n = x.len();
+    match rule {
+        GradientRule::Exact => {
+            for i in 0..n {
+                let di = x[i] * exps[i];
+                d[i] = di;
+                c[i] = w[i * n + i] * di;
+            }
+        }
+        GradientRule::Paper => {
+            for i in 0..n {
+                c[i] = u;
+                d[i] = u / w[i * n + i];
+            }
+        }
+    }
+}
+
+/// One gradient step: `out = w + rate (g ∂U/∂W − λ w)`, with `∂U/∂W` given by [`factors`].
+/// `g` is the outer factor of the loss (the error, `−∂J/∂U`).
+#[inline]
+#[allow(clippy::too_many_arguments)] // a hot kernel: explicit slices, no struct packing
+pub(crate) fn descend(
+    w: &[f64],
+    x: &[f64],
+    c: &[f64],
+    d: &[f64],
+    g: f64,
+    rate: f64,
+    lambda: f64,
+    out: &mut [f64],
+) {
+    let n = x.len();
+    let decay = 1.0 - rate * lambda;
+    let rg = rate * g;
+    for (i, (orow, wrow)) in out.chunks_exact_mut(n).zip(w.chunks_exact(n)).enumerate() {
+        let f = rg * c[i];
+        for ((o, &wij), &xj) in orow.iter_mut().zip(wrow).zip(x) {
+            *o = decay * wij + f * xj;
+        }
+        orow[i] = decay * wrow[i] + rg * d[i];
+    }
+}
+
+/// The full gradient `∂U/∂W` (n×n) from the factors.
+pub(crate) fn unit_gradient(x: &[f64], c: &[f64], d: &[f64], out: &mut [f64]) {
+    let n = x.len();
+    for (i, orow) in out.chunks_exact_mut(n).enumerate() {
+        for (o, &xj) in orow.iter_mut().zip(x) {
+            *o = c[i] * xj;
+        }
+        orow[i] = d[i];
+    }
+}
+
+/// True when every value is finite (vectorisable: `v − v` is 0 for finite v, NaN otherwise).
+#[inline]
+pub(crate) fn all_finite(v: &[f64]) -> bool {
+    let mut acc = [0.0f64; 8];
+    let mut chunks = v.chunks_exact(8);
+    for ch in &mut chunks {
+        for (a, &x) in acc.iter_mut().zip(ch) {
+            *a += x - x;
+        }
+    }
+    for (a, &x) in acc.iter_mut().zip(chunks.remainder()) {
+        *a += x - x;
+    }
+    acc.iter().sum::<f64>() == 0.0
+}
+
+/// Numerically stable logistic function.
+#[inline]
+pub(crate) fn sigmoid(z: f64) -> f64 {
+    if z >= 0.0 {
+        1.0 / (1.0 + (-z).exp())
+    } else {
+        let e = z.exp();
+        e / (1.0 + e)
+    }
+}
+
+/// `ln σ(z)`, stable for any z.
+#[inline]
+fn ln_sigmoid(z: f64) -> f64 {
+    if z >= 0.0 {
+        -(-z).exp().ln_1p()
+    } else {
+        z - z.exp().ln_1p()
+    }
+}
+
+/// In-place numerically stable softmax of `v`.
+#[inline]
+pub(crate) fn softmax_in_place(v: &mut [f64]) {
+    let max = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let mut sum = 0.0;
+    for a in v.iter_mut() {
+        *a = (*a - max).exp();
+        sum += *a;
+    }
+    let inv = 1.0 / sum;
+    for a in v.iter_mut() {
+        *a *= inv;
+    }
+}
+
+/// From RP activations `b` compute the sigmoids `sig = σ(w b)` (the quantity trained under the
+/// sigmoid rules) and the responsibilities `pi` that weight the generators in the output.
+#[inline]
+pub(crate) fn responsibilities(
+    rule: ResponsibilityRule,
+    slope: f64,
+    b: &[f64],
+    sig: &mut [f64],
+    pi: &mut [f64],
+) {
+    for (s, &bk) in sig.iter_mut().zip(b) {
+        *s = sigmoid(slope * bk);
+    }
+    match rule {
+        ResponsibilityRule::Sigmoid => pi.copy_from_slice(sig),
+        ResponsibilityRule::NormalisedSigmoid => {
+            for (p, &bk) in pi.iter_mut().zip(b) {
+                *p = ln_sigmoid(slope * bk);
+            }
+            softmax_in_place(pi);
+        }
+        ResponsibilityRule::Softmax => {
+            for (p, &bk) in pi.iter_mut().zip(b) {
+                *p = slope * bk;
+            }
+            softmax_in_place(pi);
+        }
+    }
+}
+
+/// The outer factor `−∂J_RP/∂b^k` of the RP loss of each rule (see [`ResponsibilityRule`]).
+#[inline]
+pub(crate) fn rp_outer(rule: ResponsibilityRule, slope: f64, r_ref: f64, sig: f64, pi: f64) -> f64 {
+    match rule {
+        ResponsibilityRule::Sigmoid | ResponsibilityRule::NormalisedSigmoid => {
+            (r_ref - sig) * slope * sig * (1.0 - sig)
+        }
+        ResponsibilityRule::Softmax => slope * (r_ref - pi),
+    }
+}
+
+/// Reference responsibilities `out_k = softmax_k(−γ |e_k|)`, computed stably (shifted by the
+/// smallest error, so the best layer gets `exp(0) = 1` before normalisation). With one layer the
+/// result is exactly 1. `errors_abs` may hold signed errors: their absolute value is used.
+pub fn reference_responsibility(errors_abs: &[f64], gamma: f64, out: &mut [f64]) {
+    let n = errors_abs.len().min(out.len());
+    let min = errors_abs[..n]
+        .iter()
+        .map(|e| e.abs())
+        .fold(f64::INFINITY, f64::min);
+    let mut sum = 0.0;
+    for (o, e) in out[..n].iter_mut().zip(&errors_abs[..n]) {
+        *o = (-gamma * (e.abs() - min)).exp();
+        sum += *o;
+    }
+    let inv = 1.0 / sum;
+    for o in &mut out[..n] {
+        *o *= inv;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn descend_is_w_plus_rate_times_gradient() {
+        let n = 3;
+        let w: Vec<f64> = (0..9).map(|k| 0.1 * k as f64 - 0.3).collect();
+        let x = [0.5, 1.5, 0.25];
+        let mut e = [0.0; 3];
+        let u = eval(&w, &x, &mut e).unwrap();
+        let (mut c, mut d) = ([0.0; 3], [0.0; 3]);
+        factors(GradientRule::Exact, &w, &x, &e, u, &mut c, &mut d);
+        let mut g = vec![0.0; n * n];
+        unit_gradient(&x, &c, &d, &mut g);
+        let mut out = vec![0.0; n * n];
+        descend(&w, &x, &c, &d, 0.7, 1e-2, 1e-3, &mut out);
+        for k in 0..n * n {
+            let want = w[k] + 1e-2 * (0.7 * g[k] - 1e-3 * w[k]);
+            assert!((out[k] - want).abs() <= 1e-15, "{k}");
+        }
+    }
+
+    #[test]
+    fn all_finite_detects_nan_and_inf() {
+        let mut v = vec![1.0; 19];
+        assert!(all_finite(&v));
+        v[18] = f64::NAN;
+        assert!(!all_finite(&v));
+        v[18] = 0.0;
+        v[3] = f64::NEG_INFINITY;
+        assert!(!all_finite(&v));
+    }
+
+    #[test]
+    fn normalised_sigmoid_survives_underflow() {
+        let b = [-1e4, -2e4];
+        let (mut s, mut p) = ([0.0; 2], [0.0; 2]);
+        responsibilities(
+            ResponsibilityRule::NormalisedSigmoid,
+            1.0,
+            &b,
+            &mut s,
+            &mut p,
+        );
+        assert!(p.iter().all(|v| v.is_finite()));
+        assert!((p[0] + p[1] - 1.0).abs() < 1e-12);
+    }
+}
