@@ -210,6 +210,19 @@ impl Grp {
         self.set_weights(true, k, w)
     }
 
+    /// Sets γ (finite, > 0), e.g. to continue training or to evaluate reference
+    /// responsibilities at a chosen sharpness.
+    pub fn set_gamma(&mut self, gamma: f64) -> Result<(), GrpError> {
+        if !(gamma.is_finite() && gamma > 0.0) {
+            return Err(GrpError::InvalidData {
+                sequence: None,
+                reason: format!("gamma = {gamma} must be finite and > 0"),
+            });
+        }
+        self.gamma = gamma;
+        Ok(())
+    }
+
     /// Sets the per-input scales (positive, finite, length n).
     pub fn set_input_scale(&mut self, scale: &[f64]) -> Result<(), GrpError> {
         check_len("input_scale", self.inputs(), scale.len())?;
