@@ -1,0 +1,191 @@
+//! Pins the model file: save → load gives a model equal bit for bit, with identical outputs and
+//! per-layer values, and the same hash; each kind of corruption — truncated JSON, wrong shapes,
+//! a NaN weight (which JSON can only write as `null`), an unknown format version, an edited
+//! weight under the old hash, an unknown field, an invalid config — is refused with its own
+//! distinct, explanatory error rather than a wrong model.
+
+mod common;
+
+use grp_core::{
+    Grp, GrpConfig, GrpError, InputNormalisation, LayerValues, ResponsibilityRule, Trainer,
+};
+use serde_json::Value;
+
+fn trained() -> Grp {
+    let cfg = common::cfg(GrpConfig {
+        layers: 3,
+        mu: 1e-3,
+        input_normalisation: InputNormalisation::MaxAbs,
+        responsibility: ResponsibilityRule::NormalisedSigmoid,
+        ..GrpConfig::default()
+    });
+    let data = common::random_sequences(3, 30, 8, 4);
+    let mut tr = Trainer::new(&cfg, &data, 2).unwrap();
+    for _ in 0..3 {
+        tr.run_episode().unwrap();
+    }
+    tr.into_model()
+}
+
+/// The file with one edit applied to its JSON value.
+fn edited(m: &Grp, f: impl FnOnce(&mut Value)) -> String {
+    let mut v: Value = serde_json::from_str(&m.to_json()).unwrap();
+    f(&mut v);
+    serde_json::to_string_pretty(&v).unwrap()
+}
+
+#[test]
+fn save_load_round_trip_is_exact() {
+    let m = trained();
+    let s = m.to_json();
+    let v: Value = serde_json::from_str(&s).unwrap();
+    assert_eq!(v["format"], "grp-model");
+    assert_eq!(v["format_version"], 1);
+    assert_eq!(v["content_hash"].as_str().unwrap(), m.content_hash());
+    assert_eq!(v["content_hash"].as_str().unwrap().len(), 64);
+    let back = Grp::from_json(&s).unwrap();
+    assert_eq!(common::weight_bits(&back), common::weight_bits(&m));
+    assert_eq!(back.input_scale(), m.input_scale());
+    assert_eq!(back.gamma().to_bits(), m.gamma().to_bits());
+    assert_eq!(back, m);
+    assert_eq!(back.to_json(), s);
+    let data = common::random_sequences(1, 50, 8, 99);
+    let (mut a, mut b) = (LayerValues::new(3), LayerValues::new(3));
+    for x in data[0].inputs.chunks(8) {
+        m.forward(x, &mut a).unwrap();
+        back.forward(x, &mut b).unwrap();
+        assert_eq!(a.total.to_bits(), b.total.to_bits());
+        assert_eq!(a, b);
+    }
+    // serde embedding goes through the same checks.
+    let via_serde: Grp = serde_json::from_str(&serde_json::to_string(&m).unwrap()).unwrap();
+    assert_eq!(via_serde, m);
+}
+
+#[test]
+fn truncated_file_is_a_json_error() {
+    let s = trained().to_json();
+    let e = Grp::from_json(&s[..s.len() / 2]).unwrap_err();
+    assert!(
+        matches!(&e, GrpError::ModelFile { reason } if reason.contains("not valid JSON")),
+        "{e}"
+    );
+}
+
+#[test]
+fn wrong_shapes_are_shape_errors() {
+    let m = trained();
+    let s = edited(&m, |v| {
+        v["layers"][1]["rp"].as_array_mut().unwrap().pop();
+    });
+    let e = Grp::from_json(&s).unwrap_err();
+    assert!(
+        matches!(&e, GrpError::ShapeMismatch { what, expected: 64, found: 63 } if what.contains("layers[1].rp")),
+        "{e}"
+    );
+    let s = edited(&m, |v| {
+        v["layers"].as_array_mut().unwrap().pop();
+    });
+    let e = Grp::from_json(&s).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            GrpError::ShapeMismatch {
+                expected: 3,
+                found: 2,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    let s = edited(&m, |v| {
+        v["normalisation"]["input_scale"]
+            .as_array_mut()
+            .unwrap()
+            .push(1.0.into());
+    });
+    assert!(matches!(
+        Grp::from_json(&s).unwrap_err(),
+        GrpError::ShapeMismatch {
+            expected: 8,
+            found: 9,
+            ..
+        }
+    ));
+}
+
+#[test]
+fn nan_weight_is_a_non_finite_error() {
+    let m = trained();
+    // A NaN weight is what serde_json writes as `null`.
+    let s = edited(&m, |v| v["layers"][2]["generator"][10] = Value::Null);
+    let e = Grp::from_json(&s).unwrap_err();
+    assert!(
+        matches!(&e, GrpError::NonFinite { what, .. } if what.contains("layers[2].generator[10]")),
+        "{e}"
+    );
+}
+
+#[test]
+fn unknown_version_is_refused() {
+    let m = trained();
+    for bad in [Value::from(2), Value::from("1"), Value::Null] {
+        let s = edited(&m, |v| v["format_version"] = bad.clone());
+        let e = Grp::from_json(&s).unwrap_err();
+        assert!(
+            matches!(e, GrpError::UnsupportedVersion { supported: 1, .. }),
+            "{e}"
+        );
+    }
+    let s = edited(&m, |v| {
+        v.as_object_mut().unwrap().remove("format_version");
+    });
+    assert!(matches!(
+        Grp::from_json(&s).unwrap_err(),
+        GrpError::UnsupportedVersion { .. }
+    ));
+    let s = edited(&m, |v| v["format"] = "something-else".into());
+    assert!(matches!(
+        Grp::from_json(&s).unwrap_err(),
+        GrpError::ModelFile { .. }
+    ));
+}
+
+#[test]
+fn edited_content_is_a_hash_mismatch() {
+    let m = trained();
+    let s = edited(&m, |v| {
+        let w = v["layers"][0]["generator"][0].as_f64().unwrap();
+        v["layers"][0]["generator"][0] = (w + 1e-12).into();
+    });
+    let e = Grp::from_json(&s).unwrap_err();
+    assert!(
+        matches!(&e, GrpError::HashMismatch { stored, computed } if stored != computed),
+        "{e}"
+    );
+    let s = edited(&m, |v| v["content_hash"] = "0".repeat(64).into());
+    assert!(matches!(
+        Grp::from_json(&s).unwrap_err(),
+        GrpError::HashMismatch { .. }
+    ));
+}
+
+#[test]
+fn unknown_fields_and_bad_configs_are_refused() {
+    let m = trained();
+    let s = edited(&m, |v| v["surprise"] = 1.into());
+    assert!(matches!(
+        Grp::from_json(&s).unwrap_err(),
+        GrpError::ModelFile { .. }
+    ));
+    let s = edited(&m, |v| v["config"]["beta"] = 0.5.into());
+    assert!(matches!(
+        Grp::from_json(&s).unwrap_err(),
+        GrpError::InvalidConfig { field: "beta", .. }
+    ));
+    let s = edited(&m, |v| v["normalisation"]["target_scale"] = 3.0.into());
+    assert!(matches!(
+        Grp::from_json(&s).unwrap_err(),
+        GrpError::ModelFile { .. }
+    ));
+}
