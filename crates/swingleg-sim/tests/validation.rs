@@ -1,0 +1,204 @@
+//! Bad input is an error, never a panic: each invalid parameter (dt ≤ 0 or NaN, negative or
+//! zero masses and lengths, α_tgt outside (0°, 180°), non-finite initial states, empty
+//! ranges) is rejected by validation or by the rollout with the variant and parameter name
+//! that point at it. Configs are plain serde data with defaults and no unknown fields.
+
+use swingleg_sim::{
+    ControllerGains, InitialCondition, PlantParams, Scenario, ScenarioConfig, SimError,
+    TargetController, rollout,
+};
+
+fn invalid_name(cfg: ScenarioConfig) -> &'static str {
+    match cfg.validate() {
+        Err(SimError::InvalidParameter { name, reason, .. }) => {
+            assert!(!reason.is_empty());
+            name
+        }
+        Err(SimError::InvalidRange { name, .. }) => name,
+        other => panic!("expected an invalid-parameter error, got {other:?}"),
+    }
+}
+
+#[test]
+fn default_config_is_valid() {
+    let sc = ScenarioConfig::default().validate().unwrap();
+    assert_eq!(sc.max_steps(), 1000);
+    assert_eq!(sc.config(), &ScenarioConfig::default());
+}
+
+#[test]
+fn non_positive_or_nan_dt_is_invalid_parameter_dt_s() {
+    for dt in [0.0, -1e-3, f64::NAN, f64::INFINITY, 2.0] {
+        let cfg = ScenarioConfig {
+            dt_s: dt,
+            ..ScenarioConfig::default()
+        };
+        assert_eq!(invalid_name(cfg), "dt_s", "dt = {dt}");
+    }
+}
+
+#[test]
+fn negative_or_zero_masses_and_lengths_are_invalid() {
+    let base = PlantParams::default();
+    let cases: [(PlantParams, &str); 5] = [
+        (
+            PlantParams {
+                thigh_mass_kg: -7.3,
+                ..base
+            },
+            "plant.thigh_mass_kg",
+        ),
+        (
+            PlantParams {
+                shank_mass_kg: 0.0,
+                ..base
+            },
+            "plant.shank_mass_kg",
+        ),
+        (
+            PlantParams {
+                thigh_length_m: -0.5,
+                ..base
+            },
+            "plant.thigh_length_m",
+        ),
+        (
+            PlantParams {
+                shank_length_m: f64::NAN,
+                ..base
+            },
+            "plant.shank_length_m",
+        ),
+        (
+            PlantParams {
+                gravity_m_s2: -9.81,
+                ..base
+            },
+            "plant.gravity_m_s2",
+        ),
+    ];
+    for (plant, name) in cases {
+        let cfg = ScenarioConfig {
+            plant,
+            ..ScenarioConfig::default()
+        };
+        assert_eq!(invalid_name(cfg), name);
+    }
+}
+
+#[test]
+fn bad_gains_and_lengths_are_invalid() {
+    let cfg = ScenarioConfig {
+        gains: ControllerGains {
+            kp: -1.0,
+            ..ControllerGains::default()
+        },
+        ..ScenarioConfig::default()
+    };
+    assert_eq!(invalid_name(cfg), "gains.kp");
+    let cfg = ScenarioConfig {
+        gains: ControllerGains {
+            alpha_rate_max_rad_s: 0.0,
+            ..ControllerGains::default()
+        },
+        ..ScenarioConfig::default()
+    };
+    assert_eq!(invalid_name(cfg), "gains.alpha_rate_max_rad_s");
+    let cfg = ScenarioConfig {
+        touchdown_length_m: 1.2,
+        ..ScenarioConfig::default()
+    };
+    assert_eq!(invalid_name(cfg), "touchdown_length_m");
+    let cfg = ScenarioConfig {
+        knee_velocity_range_rad_s: [-1.0, -7.0],
+        ..ScenarioConfig::default()
+    };
+    assert_eq!(invalid_name(cfg), "knee_velocity_range_rad_s");
+}
+
+#[test]
+fn alpha_tgt_range_outside_0_180_deg_is_invalid_range() {
+    for r in [[0.0, 85.0], [-10.0, 85.0], [50.0, 180.0], [50.0, f64::NAN], [85.0, 50.0]] {
+        let cfg = ScenarioConfig {
+            alpha_tgt_range_deg: r,
+            ..ScenarioConfig::default()
+        };
+        match cfg.validate() {
+            Err(SimError::InvalidRange { name, .. }) => assert_eq!(name, "alpha_tgt_range_deg"),
+            other => panic!("range {r:?}: expected InvalidRange, got {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn swing_target_outside_0_pi_is_target_out_of_range() {
+    let sc = Scenario::default();
+    for a in [0.0, -0.1, std::f64::consts::PI, 4.0, f64::NAN] {
+        let ic = InitialCondition {
+            alpha_tgt_rad: a,
+            hip_velocity_rad_s: -2.0,
+            knee_velocity_rad_s: -4.0,
+        };
+        match rollout(&sc, &ic, &mut TargetController::new(&sc)) {
+            Err(SimError::TargetOutOfRange { .. }) => {}
+            other => panic!("α_tgt = {a}: expected TargetOutOfRange, got {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn non_finite_initial_state_is_an_error() {
+    let sc = Scenario::default();
+    for (h, k) in [(f64::NAN, -4.0), (-2.0, f64::INFINITY)] {
+        let ic = InitialCondition {
+            alpha_tgt_rad: 1.2,
+            hip_velocity_rad_s: h,
+            knee_velocity_rad_s: k,
+        };
+        match rollout(&sc, &ic, &mut TargetController::new(&sc)) {
+            Err(SimError::NonFiniteInitialState { state }) => assert!(!state.is_finite()),
+            other => panic!("expected NonFiniteInitialState, got {other:?}"),
+        }
+    }
+    let cfg = ScenarioConfig {
+        initial_hip_angle_deg: f64::NAN,
+        ..ScenarioConfig::default()
+    };
+    assert_eq!(invalid_name(cfg), "initial_hip_angle_deg");
+}
+
+#[test]
+fn error_messages_say_what_to_do() {
+    let err = ScenarioConfig {
+        dt_s: -1.0,
+        ..ScenarioConfig::default()
+    }
+    .validate()
+    .unwrap_err();
+    let msg = err.to_string();
+    assert!(msg.contains("dt_s") && msg.contains("strictly positive"), "{msg}");
+}
+
+#[test]
+fn config_serde_has_defaults_and_denies_unknown_fields() {
+    let cfg: ScenarioConfig = serde_json::from_str(r#"{"dt_s": 0.0005}"#).unwrap();
+    assert_eq!(
+        cfg,
+        ScenarioConfig {
+            dt_s: 0.0005,
+            ..ScenarioConfig::default()
+        }
+    );
+    let cfg: ScenarioConfig =
+        serde_json::from_str(r#"{"plant": {"shank_mass_kg": 5.0}, "gains": {"kp": 100.0}}"#)
+            .unwrap();
+    assert_eq!(cfg.plant.thigh_mass_kg, 7.3);
+    assert_eq!(cfg.plant.shank_mass_kg, 5.0);
+    assert_eq!(cfg.gains.kd, 8.5);
+    assert!(serde_json::from_str::<ScenarioConfig>(r#"{"dt": 0.001}"#).is_err());
+    assert!(serde_json::from_str::<ScenarioConfig>(r#"{"gains": {"kq": 1.0}}"#).is_err());
+    let round: ScenarioConfig =
+        serde_json::from_str(&serde_json::to_string(&ScenarioConfig::default()).unwrap())
+            .unwrap();
+    assert_eq!(round, ScenarioConfig::default());
+}
