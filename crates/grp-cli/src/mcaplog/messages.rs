@@ -1,0 +1,434 @@
+//! Message bodies: the project's channels and the few Foxglove well-known types it uses.
+//!
+//! Every struct mirrors its JSON schema field for field (the schemas are in
+//! `crates/grp-cli/schemas/`); optional fields are omitted, never `null`.
+
+use serde::{Deserialize, Serialize};
+
+/// `/swingleg/state`: the state at the start of one integration step and the torques applied
+/// during it (schema `swingleg.State`). Sim frame: x forward, y up; angles in rad.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateMsg {
+    /// Index of the swing in this file.
+    pub swing: u32,
+    /// Time since the swing began (s).
+    pub t_s: f64,
+    /// Hip (thigh) angle (rad).
+    pub hip_angle_rad: f64,
+    /// Knee angle (rad).
+    pub knee_angle_rad: f64,
+    /// Hip angular velocity (rad/s).
+    pub hip_velocity_rad_s: f64,
+    /// Knee angular velocity (rad/s).
+    pub knee_velocity_rad_s: f64,
+    /// Leg angle, the direction of the hip→foot line (rad).
+    pub leg_angle_rad: f64,
+    /// Hip→foot distance (m).
+    pub leg_length_m: f64,
+    /// Foot x, forward (m).
+    pub foot_x_m: f64,
+    /// Foot y, up (m).
+    pub foot_y_m: f64,
+    /// Controller phase variable; 0 when the controller has none.
+    pub phase: f64,
+    /// Applied hip torque (N·m).
+    pub hip_torque_nm: f64,
+    /// Applied knee torque (N·m).
+    pub knee_torque_nm: f64,
+}
+
+/// `/swingleg/target`: the target controller's torques and each of their terms, in N·m
+/// (schema `swingleg.Target`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetMsg {
+    /// Index of the swing in this file.
+    pub swing: u32,
+    /// Time since the swing began (s).
+    pub t_s: f64,
+    /// Controller phase variable.
+    pub phase: f64,
+    /// Total hip torque (N·m).
+    pub hip_torque_nm: f64,
+    /// Total knee torque (N·m).
+    pub knee_torque_nm: f64,
+    /// Knee flexion term (N·m).
+    pub knee_flex_nm: f64,
+    /// Knee hold term (N·m).
+    pub knee_hold_nm: f64,
+    /// Knee stop term (N·m).
+    pub knee_stop_nm: f64,
+    /// Knee extension term (N·m).
+    pub knee_ext_nm: f64,
+    /// Hip PD term (N·m).
+    pub hip_pd_nm: f64,
+    /// Hip compensation term (N·m).
+    pub hip_comp_nm: f64,
+}
+
+/// One GRP layer k of a joint's output.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LayerMsg {
+    /// Generator output G^k (N·m).
+    pub generator_nm: f64,
+    /// Responsibility π^k.
+    pub responsibility: f64,
+    /// Reference responsibility r_RP^k; `None` (omitted) when no reference exists.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference_responsibility: Option<f64>,
+}
+
+/// `/grp/hip` and `/grp/knee`: one joint's GRP output at one step (schema `grp.Joint`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GrpMsg {
+    /// Index of the swing in this file.
+    pub swing: u32,
+    /// Time since the swing began (s).
+    pub t_s: f64,
+    /// Layers k = 1..M, in order.
+    pub layers: Vec<LayerMsg>,
+    /// The joint's total torque (N·m).
+    pub total_nm: f64,
+    /// The target controller's torque for this joint (N·m); `None` (omitted) without a reference.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_nm: Option<f64>,
+}
+
+/// Which joint a [`GrpMsg`] belongs to; selects `/grp/hip` or `/grp/knee`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Joint {
+    /// The hip, on `/grp/hip`.
+    Hip,
+    /// The knee, on `/grp/knee`.
+    Knee,
+}
+
+impl Joint {
+    /// The joint's topic.
+    pub fn topic(self) -> &'static str {
+        match self {
+            Joint::Hip => super::TOPIC_GRP_HIP,
+            Joint::Knee => super::TOPIC_GRP_KNEE,
+        }
+    }
+}
+
+/// How a swing ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Outcome {
+    /// The foot reached the ground.
+    Touchdown,
+    /// `t_max` passed without touchdown.
+    Timeout,
+    /// The state stopped being finite or left its bounds.
+    Diverged,
+}
+
+impl Outcome {
+    /// The name written in the log: `touchdown`, `timeout` or `diverged`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Outcome::Touchdown => "touchdown",
+            Outcome::Timeout => "timeout",
+            Outcome::Diverged => "diverged",
+        }
+    }
+}
+
+impl std::fmt::Display for Outcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// `/swingleg/swing`: one message per swing, written at its end (schema `swingleg.Swing`).
+/// `alpha_end_deg` and `error_deg` are present exactly when `outcome` is touchdown.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SwingMsg {
+    /// Index of the swing in this file.
+    pub swing: u32,
+    /// Target leg angle at touchdown (deg).
+    pub alpha_tgt_deg: f64,
+    /// Initial hip angular velocity (rad/s).
+    pub hip_velocity_rad_s: f64,
+    /// Initial knee angular velocity (rad/s).
+    pub knee_velocity_rad_s: f64,
+    /// Controller that ran: `"target"` or the learned model's name.
+    pub controller: String,
+    /// How the swing ended.
+    pub outcome: Outcome,
+    /// Leg angle at touchdown (deg); only with [`Outcome::Touchdown`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha_end_deg: Option<f64>,
+    /// `alpha_end_deg − alpha_tgt_deg` (deg); only with [`Outcome::Touchdown`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error_deg: Option<f64>,
+    /// Swing duration (s); the message is logged at this time of the swing.
+    pub duration_s: f64,
+}
+
+/// A point in the sim's sagittal plane (m): x forward, y up.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Point2 {
+    /// Forward (m).
+    pub x: f64,
+    /// Up (m).
+    pub y: f64,
+}
+
+impl Point2 {
+    /// A point from its coordinates (m).
+    pub fn new(x: f64, y: f64) -> Self {
+        Point2 { x, y }
+    }
+}
+
+/// The leg's geometry at one instant, in the sim frame (x forward, y up, m), for `/tf` and
+/// `/swingleg/scene`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LegPose {
+    /// Hip joint.
+    pub hip: Point2,
+    /// Knee joint.
+    pub knee: Point2,
+    /// Foot (end of the shank).
+    pub foot: Point2,
+    /// Thigh's point mass (drawn as a sphere).
+    pub thigh_mass: Point2,
+    /// Shank's point mass (drawn as a sphere).
+    pub shank_mass: Point2,
+    /// Height of the ground line (m).
+    pub ground_y: f64,
+}
+
+// ---- Foxglove well-known types (JSON, mirroring the official schemas) ----
+
+/// Foxglove `time`: seconds and nanoseconds since the epoch (here: since the log's origin).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct FoxgloveTime {
+    /// Whole seconds.
+    pub sec: u64,
+    /// Nanoseconds, 0..=999 999 999.
+    pub nsec: u32,
+}
+
+impl FoxgloveTime {
+    /// Splits a nanosecond log time.
+    pub fn from_ns(ns: u64) -> Self {
+        FoxgloveTime {
+            sec: ns / 1_000_000_000,
+            nsec: (ns % 1_000_000_000) as u32,
+        }
+    }
+
+    /// The time in nanoseconds, or `None` on overflow.
+    pub fn to_ns(self) -> Option<u64> {
+        self.sec
+            .checked_mul(1_000_000_000)?
+            .checked_add(u64::from(self.nsec))
+    }
+}
+
+/// Foxglove `duration`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct FoxgloveDuration {
+    /// Whole seconds.
+    pub sec: i64,
+    /// Nanoseconds, 0..=999 999 999.
+    pub nsec: u32,
+}
+
+/// `foxglove.Vector3`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Vector3 {
+    /// x component.
+    pub x: f64,
+    /// y component.
+    pub y: f64,
+    /// z component.
+    pub z: f64,
+}
+
+/// `foxglove.Quaternion`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Quaternion {
+    /// x value.
+    pub x: f64,
+    /// y value.
+    pub y: f64,
+    /// z value.
+    pub z: f64,
+    /// w value.
+    pub w: f64,
+}
+
+impl Quaternion {
+    /// The identity rotation.
+    pub const IDENTITY: Quaternion = Quaternion {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+        w: 1.0,
+    };
+
+    /// A rotation by `angle_rad` about Foxglove's +y axis, the normal of the x–z plane in
+    /// which the leg is drawn.
+    pub fn about_y(angle_rad: f64) -> Self {
+        let half = 0.5 * angle_rad;
+        Quaternion {
+            x: 0.0,
+            y: half.sin(),
+            z: 0.0,
+            w: half.cos(),
+        }
+    }
+}
+
+/// `foxglove.Pose`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Pose {
+    /// Position.
+    pub position: Vector3,
+    /// Orientation.
+    pub orientation: Quaternion,
+}
+
+impl Pose {
+    /// The identity pose.
+    pub const IDENTITY: Pose = Pose {
+        position: Vector3 {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+        },
+        orientation: Quaternion::IDENTITY,
+    };
+}
+
+/// `foxglove.Color`, components in 0..=1.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Color {
+    /// Red.
+    pub r: f64,
+    /// Green.
+    pub g: f64,
+    /// Blue.
+    pub b: f64,
+    /// Alpha (opacity).
+    pub a: f64,
+}
+
+/// `foxglove.FrameTransform` (on `/tf`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameTransform {
+    /// Equal to the message's log time.
+    pub timestamp: FoxgloveTime,
+    /// Parent frame.
+    pub parent_frame_id: String,
+    /// Child frame.
+    pub child_frame_id: String,
+    /// The child origin in the parent frame (m).
+    pub translation: Vector3,
+    /// The child orientation in the parent frame.
+    pub rotation: Quaternion,
+}
+
+/// `foxglove.KeyValuePair`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct KeyValuePair {
+    /// Key.
+    pub key: String,
+    /// Value.
+    pub value: String,
+}
+
+/// `foxglove.SpherePrimitive`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SpherePrimitive {
+    /// Centre and orientation.
+    pub pose: Pose,
+    /// Diameters along each axis (m).
+    pub size: Vector3,
+    /// Colour.
+    pub color: Color,
+}
+
+/// `foxglove.LineType` values.
+pub mod line_type {
+    /// Connected segments 0-1, 1-2, …
+    pub const LINE_STRIP: u8 = 0;
+    /// Closed polygon.
+    pub const LINE_LOOP: u8 = 1;
+    /// Separate segments 0-1, 2-3, …
+    pub const LINE_LIST: u8 = 2;
+}
+
+/// `foxglove.LinePrimitive`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LinePrimitive {
+    /// One of [`line_type`].
+    #[serde(rename = "type")]
+    pub line_type: u8,
+    /// Origin of the points.
+    pub pose: Pose,
+    /// Line thickness (m, or pixels when `scale_invariant`).
+    pub thickness: f64,
+    /// Whether `thickness` is in screen pixels.
+    pub scale_invariant: bool,
+    /// Vertices.
+    pub points: Vec<Vector3>,
+    /// Colour of the whole line (when `colors` is empty).
+    pub color: Color,
+    /// Per-vertex colours (empty: use `color`).
+    pub colors: Vec<Color>,
+    /// Indices into `points` (empty: no indexing).
+    pub indices: Vec<u32>,
+}
+
+/// `foxglove.SceneEntity`. Primitive kinds this project does not draw are kept as always-empty
+/// arrays (the official schema requires them).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SceneEntity {
+    /// Equal to the message's log time.
+    pub timestamp: FoxgloveTime,
+    /// Frame of reference.
+    pub frame_id: String,
+    /// Identifier; an entity replaces the previous one with the same id.
+    pub id: String,
+    /// Zero: visible until replaced.
+    pub lifetime: FoxgloveDuration,
+    /// Whether the entity follows `frame_id` as it moves.
+    pub frame_locked: bool,
+    /// User metadata.
+    pub metadata: Vec<KeyValuePair>,
+    /// Arrows (unused, empty).
+    pub arrows: Vec<serde_json::Value>,
+    /// Cubes (unused, empty).
+    pub cubes: Vec<serde_json::Value>,
+    /// Spheres.
+    pub spheres: Vec<SpherePrimitive>,
+    /// Cylinders (unused, empty).
+    pub cylinders: Vec<serde_json::Value>,
+    /// Lines.
+    pub lines: Vec<LinePrimitive>,
+    /// Triangles (unused, empty).
+    pub triangles: Vec<serde_json::Value>,
+    /// Texts (unused, empty).
+    pub texts: Vec<serde_json::Value>,
+    /// Models (unused, empty).
+    pub models: Vec<serde_json::Value>,
+}
+
+/// `foxglove.SceneUpdate` (on `/swingleg/scene`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SceneUpdate {
+    /// Deletions (unused, empty).
+    pub deletions: Vec<serde_json::Value>,
+    /// Entities to add or replace.
+    pub entities: Vec<SceneEntity>,
+}

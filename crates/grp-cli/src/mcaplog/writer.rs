@@ -1,0 +1,633 @@
+//! [`LogWriter`]: atomic, chunked, zstd-compressed MCAP files of swings.
+
+use std::collections::{BTreeMap, HashMap};
+use std::fs::{self, File, OpenOptions};
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use mcap::records::MessageHeader;
+use mcap::{Compression, WriteOptions};
+use serde::Serialize;
+use serde_json::Value;
+
+use super::messages::*;
+use super::*;
+
+/// Maps (swing index, time in the swing) to MCAP log times so that swings never overlap.
+///
+/// `log_time_ns(k, t_s) = BASE_NS + k·span_ns + round(t_s·10⁹)`, with
+/// `span_ns = round((t_max_s + GAP_S)·10⁹)`; `t_s` must lie in `[0, t_max_s]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SwingClock {
+    t_max_s: f64,
+    span_ns: u64,
+}
+
+impl SwingClock {
+    /// Log time of swing 0 at `t_s = 0` (ns): one second, since a zero start time is ambiguous
+    /// in MCAP chunk indexes.
+    pub const BASE_NS: u64 = 1_000_000_000;
+    /// Gap between the end of one swing's span and the start of the next (s).
+    pub const GAP_S: f64 = 0.1;
+    /// Longest swing duration accepted (s); keeps the nanosecond arithmetic far from overflow.
+    pub const MAX_T_MAX_S: f64 = 1.0e6;
+
+    /// A clock for swings that last at most `t_max_s` seconds (`0 < t_max_s ≤ 10⁶`).
+    pub fn new(t_max_s: f64) -> Result<SwingClock, LogError> {
+        if !(t_max_s.is_finite() && t_max_s > 0.0 && t_max_s <= Self::MAX_T_MAX_S) {
+            return Err(LogError::Time {
+                channel: "(all)",
+                problem: format!(
+                    "t_max_s = {t_max_s} is not a valid swing duration: give a finite number of \
+                     seconds in (0, {}]",
+                    Self::MAX_T_MAX_S
+                ),
+            });
+        }
+        Ok(SwingClock {
+            t_max_s,
+            span_ns: ((t_max_s + Self::GAP_S) * 1e9).round() as u64,
+        })
+    }
+
+    /// The longest swing this clock accepts (s).
+    pub fn t_max_s(&self) -> f64 {
+        self.t_max_s
+    }
+
+    /// Distance between the starts of consecutive swings (ns).
+    pub fn span_ns(&self) -> u64 {
+        self.span_ns
+    }
+
+    /// Log time at which swing `swing` begins (ns), or `None` on overflow.
+    pub fn swing_start_ns(&self, swing: u32) -> Option<u64> {
+        u64::from(swing)
+            .checked_mul(self.span_ns)?
+            .checked_add(Self::BASE_NS)
+    }
+
+    /// Log time of time `t_s` in swing `swing` (ns); `None` if `t_s` is not in `[0, t_max_s]`
+    /// (1 ns of slack) or the time overflows.
+    pub fn log_time_ns(&self, swing: u32, t_s: f64) -> Option<u64> {
+        if !(t_s.is_finite() && t_s >= 0.0 && t_s <= self.t_max_s + 1e-9) {
+            return None;
+        }
+        self.swing_start_ns(swing)?
+            .checked_add((t_s * 1e9).round() as u64)
+    }
+}
+
+impl Default for SwingClock {
+    /// The simulator's default `t_max = 1 s`.
+    fn default() -> Self {
+        SwingClock {
+            t_max_s: 1.0,
+            span_ns: 1_100_000_000,
+        }
+    }
+}
+
+/// Thickness of the leg's line strip (m).
+const LEG_THICKNESS_M: f64 = 0.02;
+/// Thickness of the ground line (m).
+const GROUND_THICKNESS_M: f64 = 0.01;
+/// Diameter of the spheres drawn for the masses (m).
+const MASS_DIAMETER_M: f64 = 0.06;
+/// The ground line extends this far either side of the hip (m).
+const GROUND_HALF_WIDTH_M: f64 = 1.5;
+const LEG_COLOR: Color = Color {
+    r: 0.15,
+    g: 0.45,
+    b: 0.85,
+    a: 1.0,
+};
+const MASS_COLOR: Color = Color {
+    r: 0.9,
+    g: 0.35,
+    b: 0.1,
+    a: 1.0,
+};
+const GROUND_COLOR: Color = Color {
+    r: 0.5,
+    g: 0.5,
+    b: 0.5,
+    a: 1.0,
+};
+
+type McapFileWriter = mcap::Writer<BufWriter<File>>;
+
+/// Writes one MCAP log. See the [module docs](super) for the content and conventions.
+///
+/// The file is written to `<path>.tmp-<pid>` beside `path` and renamed onto `path` by
+/// [`finish`](Self::finish); a writer dropped without `finish` (an error, Ctrl-C unwinding)
+/// removes its temporary file and leaves `path` untouched.
+pub struct LogWriter {
+    inner: Option<McapFileWriter>,
+    path: PathBuf,
+    tmp: PathBuf,
+    clock: SwingClock,
+    channels: HashMap<&'static str, u16>,
+    sequences: HashMap<u16, u32>,
+    last_log_time_ns: u64,
+    committed: bool,
+}
+
+impl std::fmt::Debug for LogWriter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LogWriter")
+            .field("path", &self.path)
+            .field("tmp", &self.tmp)
+            .field("clock", &self.clock)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The temporary file a writer for `path` uses: `<file name>.tmp-<pid>` in the same directory.
+fn tmp_path(path: &Path) -> Result<PathBuf, LogError> {
+    let name = path.file_name().ok_or_else(|| LogError::Io {
+        action: "create",
+        path: path.to_owned(),
+        source: std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "the path names no file; give a path such as out/run.mcap",
+        ),
+    })?;
+    let mut tmp_name = name.to_os_string();
+    tmp_name.push(format!(".tmp-{}", std::process::id()));
+    Ok(path.with_file_name(tmp_name))
+}
+
+/// The JSON path of the first `null` in `v` (where serde_json put a NaN or infinity).
+fn find_null(v: &Value, path: &mut String) -> bool {
+    match v {
+        Value::Null => true,
+        Value::Array(items) => {
+            for (i, item) in items.iter().enumerate() {
+                let len = path.len();
+                path.push_str(&format!("[{i}]"));
+                if find_null(item, path) {
+                    return true;
+                }
+                path.truncate(len);
+            }
+            false
+        }
+        Value::Object(map) => {
+            for (k, item) in map {
+                let len = path.len();
+                if !path.is_empty() {
+                    path.push('.');
+                }
+                path.push_str(k);
+                if find_null(item, path) {
+                    return true;
+                }
+                path.truncate(len);
+            }
+            false
+        }
+        _ => false,
+    }
+}
+
+/// JSON bytes of `msg`, refusing non-finite numbers (which serde_json would write as `null`).
+fn to_json<T: Serialize>(channel: &'static str, msg: &T) -> Result<Vec<u8>, LogError> {
+    let value = serde_json::to_value(msg).map_err(|e| LogError::NonFinite {
+        channel,
+        field: format!("(serialization failed: {e})"),
+    })?;
+    let mut field = String::new();
+    if find_null(&value, &mut field) {
+        return Err(LogError::NonFinite { channel, field });
+    }
+    serde_json::to_vec(&value).map_err(|e| LogError::NonFinite {
+        channel,
+        field: format!("(serialization failed: {e})"),
+    })
+}
+
+/// Sim `(x forward, y up)` ↦ Foxglove `(x, 0, z up)`.
+fn to_foxglove(p: Point2) -> Vector3 {
+    Vector3 {
+        x: p.x,
+        y: 0.0,
+        z: p.y,
+    }
+}
+
+/// Angle about Foxglove's y axis that turns a frame's −z axis onto the direction of `d`.
+/// `R_y(θ)·(0, 0, −1) = (−sin θ, 0, −cos θ)`, so `θ = atan2(−d.x, −d.z)`.
+fn pitch_of(d: Point2) -> f64 {
+    (-d.x).atan2(-d.y)
+}
+
+/// Wraps an angle into (−π, π].
+fn wrap_angle(a: f64) -> f64 {
+    let two_pi = std::f64::consts::TAU;
+    let mut w = a.rem_euclid(two_pi);
+    if w > std::f64::consts::PI {
+        w -= two_pi;
+    }
+    w
+}
+
+impl LogWriter {
+    /// Starts a log at `path` with the default [`SwingClock`] (`t_max = 1 s`).
+    pub fn create(path: &Path) -> Result<LogWriter, LogError> {
+        Self::create_with_clock(path, SwingClock::default())
+    }
+
+    /// Starts a log at `path` whose swings last at most `clock.t_max_s()`.
+    ///
+    /// Creates `<path>.tmp-<pid>` (refusing to replace an existing one) in `path`'s directory,
+    /// which must exist. Chunked, zstd-compressed, single-threaded compression (files are
+    /// written in parallel).
+    pub fn create_with_clock(path: &Path, clock: SwingClock) -> Result<LogWriter, LogError> {
+        let tmp = tmp_path(path)?;
+        let file = OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+            .map_err(|source| {
+                let source = if source.kind() == std::io::ErrorKind::AlreadyExists {
+                    std::io::Error::new(
+                        source.kind(),
+                        "the temporary file already exists: another writer in this process is \
+                         writing the same path, or an interrupted run left it; remove it",
+                    )
+                } else {
+                    source
+                };
+                LogError::Io {
+                    action: "create",
+                    path: tmp.clone(),
+                    source,
+                }
+            })?;
+        let mut writer = LogWriter {
+            inner: None,
+            path: path.to_owned(),
+            tmp,
+            clock,
+            channels: HashMap::new(),
+            sequences: HashMap::new(),
+            last_log_time_ns: 0,
+            committed: false,
+        };
+        let options = WriteOptions::new()
+            .compression(Some(Compression::Zstd))
+            .compression_threads(0)
+            .library(format!(
+                "grp-cli {} ({})",
+                env!("CARGO_PKG_VERSION"),
+                mcap::LIBRARY_IDENTIFIER
+            ));
+        // On error `writer` drops here and removes the temporary file.
+        let inner = options
+            .create(BufWriter::new(file))
+            .map_err(|e| writer.mcap_err(e))?;
+        writer.inner = Some(inner);
+        Ok(writer)
+    }
+
+    /// The final path of the log.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The clock that places swings in time.
+    pub fn clock(&self) -> SwingClock {
+        self.clock
+    }
+
+    fn mcap_err(&self, source: mcap::McapError) -> LogError {
+        LogError::Mcap {
+            path: self.path.clone(),
+            source,
+        }
+    }
+
+    fn inner(&mut self) -> Result<&mut McapFileWriter, LogError> {
+        match self.inner.as_mut() {
+            Some(w) => Ok(w),
+            None => Err(LogError::Mcap {
+                path: self.path.clone(),
+                source: mcap::McapError::AttemptedWriteAfterFailure,
+            }),
+        }
+    }
+
+    /// Adds a metadata record, e.g. `"config"` (the resolved config) or `"model"` (its hash).
+    pub fn metadata(
+        &mut self,
+        name: &str,
+        entries: BTreeMap<String, String>,
+    ) -> Result<(), LogError> {
+        let record = mcap::records::Metadata {
+            name: name.to_owned(),
+            metadata: entries,
+        };
+        let res = self.inner()?.write_metadata(&record);
+        res.map_err(|e| self.mcap_err(e))
+    }
+
+    /// The log time of (`swing`, `t_s`) on `channel`, refusing times outside the swing's span
+    /// and times before the previous message.
+    fn stamp(&mut self, channel: &'static str, swing: u32, t_s: f64) -> Result<u64, LogError> {
+        if !t_s.is_finite() {
+            return Err(LogError::NonFinite {
+                channel,
+                field: "t_s".into(),
+            });
+        }
+        let t = self
+            .clock
+            .log_time_ns(swing, t_s)
+            .ok_or_else(|| LogError::Time {
+                channel,
+                problem: format!(
+                    "swing {swing}: t_s = {t_s} s is outside [0, t_max_s = {} s]; create the \
+                     writer with a SwingClock whose t_max_s covers the longest swing",
+                    self.clock.t_max_s()
+                ),
+            })?;
+        if t < self.last_log_time_ns {
+            return Err(LogError::Time {
+                channel,
+                problem: format!(
+                    "swing {swing}, t_s = {t_s} s (log time {t} ns) comes before the previous \
+                     message (log time {} ns): write swings in increasing index and each swing's \
+                     messages in time order",
+                    self.last_log_time_ns
+                ),
+            });
+        }
+        Ok(t)
+    }
+
+    fn channel_id(&mut self, topic: &'static str) -> Result<u16, LogError> {
+        if let Some(&id) = self.channels.get(topic) {
+            return Ok(id);
+        }
+        let schema = CHANNELS
+            .iter()
+            .find(|(t, _)| *t == topic)
+            .map(|(_, s)| *s)
+            .unwrap_or(SCHEMA_STATE);
+        let inner = self.inner()?;
+        let res = inner
+            .add_schema(schema.name, "jsonschema", schema.json.as_bytes())
+            .and_then(|sid| inner.add_channel(sid, topic, "json", &BTreeMap::new()));
+        let id = res.map_err(|e| self.mcap_err(e))?;
+        self.channels.insert(topic, id);
+        Ok(id)
+    }
+
+    fn write_raw(&mut self, topic: &'static str, log_time: u64, data: &[u8]) -> Result<(), LogError> {
+        let channel_id = self.channel_id(topic)?;
+        let seq = self.sequences.entry(channel_id).or_insert(0);
+        *seq = seq.wrapping_add(1);
+        let header = MessageHeader {
+            channel_id,
+            sequence: *seq,
+            log_time,
+            publish_time: log_time,
+        };
+        let res = self.inner()?.write_to_known_channel(&header, data);
+        res.map_err(|e| self.mcap_err(e))?;
+        self.last_log_time_ns = log_time;
+        Ok(())
+    }
+
+    fn write_msg<T: Serialize>(
+        &mut self,
+        topic: &'static str,
+        swing: u32,
+        t_s: f64,
+        msg: &T,
+    ) -> Result<(), LogError> {
+        let data = to_json(topic, msg)?;
+        let t = self.stamp(topic, swing, t_s)?;
+        self.write_raw(topic, t, &data)
+    }
+
+    /// Logs one step's state on `/swingleg/state`.
+    pub fn state(&mut self, msg: &StateMsg) -> Result<(), LogError> {
+        self.write_msg(TOPIC_STATE, msg.swing, msg.t_s, msg)
+    }
+
+    /// Logs one step of the target controller on `/swingleg/target`.
+    pub fn target(&mut self, msg: &TargetMsg) -> Result<(), LogError> {
+        self.write_msg(TOPIC_TARGET, msg.swing, msg.t_s, msg)
+    }
+
+    /// Logs one step of a joint's GRP output on `/grp/hip` or `/grp/knee`.
+    pub fn grp(&mut self, joint: Joint, msg: &GrpMsg) -> Result<(), LogError> {
+        self.write_msg(joint.topic(), msg.swing, msg.t_s, msg)
+    }
+
+    /// Logs a swing's summary on `/swingleg/swing`, at `t_s = duration_s` of that swing.
+    /// `alpha_end_deg` and `error_deg` must be given exactly when the outcome is touchdown.
+    pub fn swing(&mut self, msg: &SwingMsg) -> Result<(), LogError> {
+        let touchdown = msg.outcome == Outcome::Touchdown;
+        for (field, v) in [
+            ("alpha_end_deg", msg.alpha_end_deg),
+            ("error_deg", msg.error_deg),
+        ] {
+            if v.is_some() != touchdown {
+                return Err(LogError::Time {
+                    channel: TOPIC_SWING,
+                    problem: format!(
+                        "swing {}: `{field}` must be given exactly when the outcome is \
+                         touchdown (outcome: {})",
+                        msg.swing, msg.outcome
+                    ),
+                });
+            }
+        }
+        self.write_msg(TOPIC_SWING, msg.swing, msg.duration_s, msg)
+    }
+
+    /// Logs the leg's pose: two `foxglove.FrameTransform`s on `/tf` (world→thigh at the hip,
+    /// thigh→shank at the knee) and a `foxglove.SceneUpdate` on `/swingleg/scene` (entity
+    /// [`SCENE_ENTITY_ID`] in frame `world`: the leg as a line strip hip→knee→foot, spheres at
+    /// the two masses, the ground line at `ground_y`).
+    pub fn leg(&mut self, swing: u32, t_s: f64, pose: &LegPose) -> Result<(), LogError> {
+        let points = [
+            ("hip", pose.hip),
+            ("knee", pose.knee),
+            ("foot", pose.foot),
+            ("thigh_mass", pose.thigh_mass),
+            ("shank_mass", pose.shank_mass),
+        ];
+        for (name, p) in points {
+            for (axis, v) in [("x", p.x), ("y", p.y)] {
+                if !v.is_finite() {
+                    return Err(LogError::NonFinite {
+                        channel: TOPIC_TF,
+                        field: format!("pose.{name}.{axis}"),
+                    });
+                }
+            }
+        }
+        if !pose.ground_y.is_finite() {
+            return Err(LogError::NonFinite {
+                channel: TOPIC_SCENE,
+                field: "pose.ground_y".into(),
+            });
+        }
+        let t = self.stamp(TOPIC_TF, swing, t_s)?;
+        let timestamp = FoxgloveTime::from_ns(t);
+
+        let thigh = Point2::new(pose.knee.x - pose.hip.x, pose.knee.y - pose.hip.y);
+        let shank = Point2::new(pose.foot.x - pose.knee.x, pose.foot.y - pose.knee.y);
+        let thigh_pitch = pitch_of(thigh);
+        let shank_pitch = pitch_of(shank);
+        let world_thigh = FrameTransform {
+            timestamp,
+            parent_frame_id: FRAME_WORLD.into(),
+            child_frame_id: FRAME_THIGH.into(),
+            translation: to_foxglove(pose.hip),
+            rotation: Quaternion::about_y(thigh_pitch),
+        };
+        let thigh_shank = FrameTransform {
+            timestamp,
+            parent_frame_id: FRAME_THIGH.into(),
+            child_frame_id: FRAME_SHANK.into(),
+            translation: Vector3 {
+                x: 0.0,
+                y: 0.0,
+                z: -thigh.x.hypot(thigh.y),
+            },
+            rotation: Quaternion::about_y(wrap_angle(shank_pitch - thigh_pitch)),
+        };
+
+        let sphere = |p: Point2| SpherePrimitive {
+            pose: Pose {
+                position: to_foxglove(p),
+                orientation: Quaternion::IDENTITY,
+            },
+            size: Vector3 {
+                x: MASS_DIAMETER_M,
+                y: MASS_DIAMETER_M,
+                z: MASS_DIAMETER_M,
+            },
+            color: MASS_COLOR,
+        };
+        let line = |line_type, thickness, points: Vec<Vector3>, color| LinePrimitive {
+            line_type,
+            pose: Pose::IDENTITY,
+            thickness,
+            scale_invariant: false,
+            points,
+            color,
+            colors: Vec::new(),
+            indices: Vec::new(),
+        };
+        let ground = |x: f64| {
+            to_foxglove(Point2::new(pose.hip.x + x * GROUND_HALF_WIDTH_M, pose.ground_y))
+        };
+        let scene = SceneUpdate {
+            deletions: Vec::new(),
+            entities: vec![SceneEntity {
+                timestamp,
+                frame_id: FRAME_WORLD.into(),
+                id: SCENE_ENTITY_ID.into(),
+                lifetime: FoxgloveDuration::default(),
+                frame_locked: false,
+                metadata: vec![KeyValuePair {
+                    key: "swing".into(),
+                    value: swing.to_string(),
+                }],
+                arrows: Vec::new(),
+                cubes: Vec::new(),
+                spheres: vec![sphere(pose.thigh_mass), sphere(pose.shank_mass)],
+                cylinders: Vec::new(),
+                lines: vec![
+                    line(
+                        line_type::LINE_STRIP,
+                        LEG_THICKNESS_M,
+                        vec![
+                            to_foxglove(pose.hip),
+                            to_foxglove(pose.knee),
+                            to_foxglove(pose.foot),
+                        ],
+                        LEG_COLOR,
+                    ),
+                    line(
+                        line_type::LINE_LIST,
+                        GROUND_THICKNESS_M,
+                        vec![ground(-1.0), ground(1.0)],
+                        GROUND_COLOR,
+                    ),
+                ],
+                triangles: Vec::new(),
+                texts: Vec::new(),
+                models: Vec::new(),
+            }],
+        };
+        let a = to_json(TOPIC_TF, &world_thigh)?;
+        let b = to_json(TOPIC_TF, &thigh_shank)?;
+        let c = to_json(TOPIC_SCENE, &scene)?;
+        self.write_raw(TOPIC_TF, t, &a)?;
+        self.write_raw(TOPIC_TF, t, &b)?;
+        self.write_raw(TOPIC_SCENE, t, &c)
+    }
+
+    /// Completes the file: writes the summary, fsyncs, and renames the temporary file onto
+    /// the final path (replacing any file there). On error the temporary file is removed and
+    /// the final path is untouched.
+    pub fn finish(mut self) -> Result<(), LogError> {
+        let mut inner = self.inner.take().ok_or_else(|| LogError::Mcap {
+            path: self.path.clone(),
+            source: mcap::McapError::AttemptedWriteAfterFailure,
+        })?;
+        inner.finish().map_err(|e| self.mcap_err(e))?;
+        let file = inner
+            .into_inner()
+            .into_inner()
+            .map_err(|e| LogError::Io {
+                action: "write",
+                path: self.tmp.clone(),
+                source: e.into_error(),
+            })?;
+        file.sync_all().map_err(|source| LogError::Io {
+            action: "sync",
+            path: self.tmp.clone(),
+            source,
+        })?;
+        drop(file);
+        fs::rename(&self.tmp, &self.path).map_err(|source| LogError::Io {
+            action: "rename the temporary file onto",
+            path: self.path.clone(),
+            source,
+        })?;
+        self.committed = true;
+        // Make the rename itself durable. Opening a directory fails on some platforms; the
+        // file is complete either way, so that is not an error.
+        if let Some(dir) = self.path.parent() {
+            let dir = if dir.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                dir
+            };
+            if let Ok(d) = File::open(dir) {
+                let _ = d.sync_all();
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Drop for LogWriter {
+    fn drop(&mut self) {
+        if let Some(inner) = self.inner.take() {
+            // `into_inner` skips mcap's finish-on-drop: no point completing a file we delete.
+            drop(inner.into_inner());
+        }
+        if !self.committed {
+            let _ = fs::remove_file(&self.tmp);
+        }
+    }
+}
