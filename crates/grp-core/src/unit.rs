@@ -13,31 +13,95 @@ use crate::config::{GradientRule, ResponsibilityRule};
 /// diverging run one step before anything becomes `inf`.
 pub const MAX_EXPONENT: f64 = 80.0;
 
-#[inline]
+/// `exp(x)` for `x ≤ MAX_EXPONENT`, in plain arithmetic so that the loop over a unit's rows
+/// vectorises (libm's `exp` is an opaque call, ~10 ns each here, and would dominate an update).
+///
+/// Cody–Waite reduction `x = k ln2 + r`, |r| ≤ ln2/2, then the Taylor polynomial of degree 13
+/// (truncation < 4·10⁻¹⁸ relative) and `2^k` built from the exponent bits; max error a few ulp
+/// (tested against `f64::exp`). Inputs below −708 are clamped there (result ≈ 3·10⁻³⁰⁸ instead of
+/// something smaller: negligible beside any other term). Being plain IEEE arithmetic, it gives the
+/// same bits on every platform, unlike libm versions.
+#[inline(always)]
+pub(crate) fn exp_bounded(x: f64) -> f64 {
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1; // low 32 bits zero: k·LN2_HI exact
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5·2⁵²: adding it rounds to an integer
+    let x = x.max(-708.0);
+    let t = x * std::f64::consts::LOG2_E + MAGIC;
+    let k = t - MAGIC;
+    let r = (x - k * LN2_HI) - k * LN2_LO;
+    const C: [f64; 14] = [
+        1.0,
+        1.0,
+        1.0 / 2.0,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5040.0,
+        1.0 / 40320.0,
+        1.0 / 362_880.0,
+        1.0 / 3_628_800.0,
+        1.0 / 39_916_800.0,
+        1.0 / 479_001_600.0,
+        1.0 / 6_227_020_800.0,
+    ];
+    let mut p = C[13];
+    for c in C[..13].iter().rev() {
+        p = p * r + c;
+    }
+    // t's low mantissa bits hold k (two's complement); k + 1023 ∈ [1, 1139] here.
+    let scale = f64::from_bits(t.to_bits().wrapping_add(1023) << 52);
+    p * scale
+}
+
+/// Dot product with four independent accumulators (vectorisable, order fixed for determinism).
+#[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(a, b)| a * b).sum()
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    for (l, (x, y)) in ra.iter().zip(rb).enumerate() {
+        acc[l] += x * y;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
 /// Evaluates the unit. Writes `exp(s_i)` into `exps` (length n) and returns `U(x)`, or
-/// `Err((i, s_i))` for the first exponent that is above [`MAX_EXPONENT`] or NaN.
+/// `Err(s_i)` for the first exponent that is above [`MAX_EXPONENT`] or NaN.
+///
+/// `s_i` is computed as the full row dot product minus `W_ii x_i` (one vectorised dot per row);
+/// the diagonal thereby enters `s_i` only at rounding level (ε |W_ii x_i|).
 #[inline]
 pub(crate) fn eval(w: &[f64], x: &[f64], exps: &mut [f64]) -> Result<f64, f64> {
     let n = x.len();
     debug_assert_eq!(w.len(), n * n);
-    debug_assert_eq!(exps.len(), n);
-    // First all exponents (independent dot products overlap in the pipeline) ...
+    let exps = &mut exps[..n];
+    let mut bad = false;
     for (i, (row, s)) in w.chunks_exact(n).zip(exps.iter_mut()).enumerate() {
-        // Σ_{j≠i} exactly (no `dot − W_ii x_i`, which would leak W_ii into s_i by rounding).
-        *s = dot(&row[..i], &x[..i]) + dot(&row[i + 1..], &x[i + 1..]);
+        let si = dot(row, x) - row[i] * x[i];
+        bad |= !(si <= MAX_EXPONENT);
+        *s = si;
     }
-    // ... then one exp per row.
+    if bad {
+        let s = exps
+            .iter()
+            .copied()
+            .find(|s| !(*s <= MAX_EXPONENT))
+            .unwrap_or(f64::NAN);
+        return Err(s);
+    }
+    for s in exps.iter_mut() {
+        *s = exp_bounded(*s);
+    }
     let mut u = 0.0;
-    for (i, s) in exps.iter_mut().enumerate() {
-        if !(*s <= MAX_EXPONENT) {
-            return Err(*s);
-        }
-        *s = s.exp();
-        u += w[i * n + i] * x[i] * *s;
+    for (i, (row, e)) in w.chunks_exact(n).zip(exps.iter()).enumerate() {
+        u += row[i] * x[i] * e;
     }
     Ok(u)
 }
@@ -244,6 +308,33 @@ mod tests {
             let want = w[k] + 1e-2 * (0.7 * g[k] - 1e-3 * w[k]);
             assert!((out[k] - want).abs() <= 1e-15, "{k}");
         }
+    }
+
+    #[test]
+    fn exp_bounded_matches_libm() {
+        let mut worst = 0.0f64;
+        let mut x = -708.0;
+        while x <= MAX_EXPONENT {
+            let (a, b) = (exp_bounded(x), x.exp());
+            worst = worst.max(((a - b) / b).abs());
+            x += 0.0137;
+        }
+        for x in [
+            0.0,
+            -0.0,
+            1e-300,
+            -1e-300,
+            1.0,
+            -1.0,
+            MAX_EXPONENT,
+            0.5 * std::f64::consts::LN_2,
+        ] {
+            let (a, b) = (exp_bounded(x), x.exp());
+            worst = worst.max(((a - b) / b).abs());
+        }
+        assert!(worst < 4.0 * f64::EPSILON, "worst relative error {worst:e}");
+        assert_eq!(exp_bounded(0.0), 1.0);
+        assert!(exp_bounded(-1e6) < 1e-307 && exp_bounded(-1e6) >= 0.0);
     }
 
     #[test]

@@ -1,4 +1,4 @@
-//! Shared helpers of the integration tests (not a test itself).
+//! Shared helpers of the integration tests (not a test itself): synthetic data and comparisons.
 #![allow(dead_code)]
 
 use grp_core::{Grp, GrpConfig, Sequence, ValidConfig};
