@@ -4,7 +4,7 @@
 
 use std::hint::black_box;
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use swingleg_sim::{
     Controller, Observation, Scenario, State, TargetController, Torque, features, kinematics,
     rk4_step, rollout,
@@ -54,12 +54,20 @@ fn bench(c: &mut Criterion) {
         })
     });
 
-    c.bench_function("rollout (one default swing)", |b| {
+    // A whole swing through `rollout` (recording included); criterion's throughput line gives
+    // the time per step.
+    let steps = rollout(&sc, &ic, &mut TargetController::new(&sc))
+        .expect("swing")
+        .len();
+    let mut group = c.benchmark_group("rollout");
+    group.throughput(Throughput::Elements(steps as u64));
+    group.bench_function("one default swing", |b| {
         b.iter(|| {
             let mut ctrl = TargetController::new(&sc);
             rollout(&sc, black_box(&ic), &mut ctrl).expect("swing")
         })
     });
+    group.finish();
 }
 
 criterion_group!(benches, bench);

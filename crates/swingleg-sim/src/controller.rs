@@ -282,14 +282,12 @@ pub fn target_terms(
     } else {
         0.0
     };
-    let knee_stop_nm = if phase >= Phase::Stop
-        && alpha < alpha_thr
-        && alpha_rate < gains.alpha_rate_max_rad_s
-    {
-        -gains.k_stp * (alpha_thr - alpha) * (1.0 - alpha_rate / gains.alpha_rate_max_rad_s)
-    } else {
-        0.0
-    };
+    let knee_stop_nm =
+        if phase >= Phase::Stop && alpha < alpha_thr && alpha_rate < gains.alpha_rate_max_rad_s {
+            -gains.k_stp * (alpha_thr - alpha) * (1.0 - alpha_rate / gains.alpha_rate_max_rad_s)
+        } else {
+            0.0
+        };
     let knee_ext_nm = if phase == Phase::Extend {
         gains.k_ext * (full_length_m - kin.leg_length_m)
     } else {

@@ -30,8 +30,9 @@ pub const FEATURE_NAMES_ASCII: [&str; N_FEATURES] = [
 ];
 
 /// Units of the features, in order.
-pub const FEATURE_UNITS: [&str; N_FEATURES] =
-    ["rad", "rad", "rad", "rad/s", "rad/s", "rad", "rad/s", "rad/s"];
+pub const FEATURE_UNITS: [&str; N_FEATURES] = [
+    "rad", "rad", "rad", "rad/s", "rad/s", "rad", "rad/s", "rad/s",
+];
 
 #[inline(always)]
 fn pos(x: f64) -> f64 {

@@ -141,8 +141,8 @@ pub use plant::{
     rk4_step,
 };
 pub use rollout::{
-    Controller, DIVERGENCE_VELOCITY_RAD_S, InitialCondition, Observation, Outcome, Summary,
-    Swing, TouchdownDetector, rollout, rollout_batch,
+    Controller, DIVERGENCE_VELOCITY_RAD_S, InitialCondition, Observation, Outcome, Summary, Swing,
+    TouchdownDetector, rollout, rollout_batch,
 };
 pub use scenario::{
     DEFAULT_TEST_SEED, DEFAULT_TRAIN_SEED, Scenario, ScenarioConfig, sample_initial_conditions,

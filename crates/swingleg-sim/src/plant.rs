@@ -137,13 +137,32 @@ impl Torque {
 /// masses (it equals m1 m2 l1² l2²/16 + m2² l1² l2² sin²Φ_k / 4).
 #[inline]
 pub fn accelerations(p: &PlantParams, s: &State, tau: Torque) -> [f64; 2] {
+    let hip = s.hip_angle_rad.sin_cos();
+    let knee = s.knee_angle_rad.sin_cos();
+    accel_trig(
+        p,
+        hip,
+        knee,
+        s.hip_velocity_rad_s,
+        s.knee_velocity_rad_s,
+        tau,
+    )
+}
+
+/// [`accelerations`] with (sin, cos) of Φ_h and Φ_k given.
+#[inline(always)]
+fn accel_trig(
+    p: &PlantParams,
+    (sh, ch): (f64, f64),
+    (sk, ck): (f64, f64),
+    dh: f64,
+    dk: f64,
+    tau: Torque,
+) -> [f64; 2] {
     let (m1, m2) = (p.thigh_mass_kg, p.shank_mass_kg);
     let (l1, l2, g) = (p.thigh_length_m, p.shank_length_m, p.gravity_m_s2);
-    let (sh, ch) = s.hip_angle_rad.sin_cos();
-    let (sk, ck) = s.knee_angle_rad.sin_cos();
     // sin(Φ_h − Φ_k) without a third trigonometric call.
     let s_hk = sh * ck - ch * sk;
-    let (dh, dk) = (s.hip_velocity_rad_s, s.knee_velocity_rad_s);
 
     let l1l2 = l1 * l2;
     let l2sq4 = 0.25 * l2 * l2;
@@ -165,14 +184,29 @@ pub fn accelerations(p: &PlantParams, s: &State, tau: Torque) -> [f64; 2] {
     ]
 }
 
+/// Largest angle increment (rad) for which [`shifted_sin_cos`] uses its series.
+const SERIES_MAX_RAD: f64 = 0.1;
+
+/// (sin, cos) of `x + d` from (sin x, cos x) = `sc` by the addition theorem, with sin d and
+/// cos d − 1 from their Taylor series when |d| ≤ 0.1 (truncation below 3e-18 relative, i.e.
+/// under one ulp); otherwise (or for non-finite d) a direct `sin_cos(x_plus_d)`.
 #[inline(always)]
-fn derivative(p: &PlantParams, s: &State, tau: Torque) -> State {
-    let [ah, ak] = accelerations(p, s, tau);
-    State {
-        hip_angle_rad: s.hip_velocity_rad_s,
-        knee_angle_rad: s.knee_velocity_rad_s,
-        hip_velocity_rad_s: ah,
-        knee_velocity_rad_s: ak,
+fn shifted_sin_cos((s, c): (f64, f64), d: f64, x_plus_d: f64) -> (f64, f64) {
+    if d.abs() <= SERIES_MAX_RAD {
+        let d2 = d * d;
+        // sin d = d (1 − d²/6 + d⁴/120 − d⁶/5040 + d⁸/362880)
+        let sd = d
+            * (1.0
+                + d2 * (-1.0 / 6.0
+                    + d2 * (1.0 / 120.0 + d2 * (-1.0 / 5040.0 + d2 * (1.0 / 362_880.0)))));
+        // cos d − 1 = −d²/2 + d⁴/24 − d⁶/720 + d⁸/40320 − d¹⁰/3628800
+        let cdm1 = d2
+            * (-0.5
+                + d2 * (1.0 / 24.0
+                    + d2 * (-1.0 / 720.0 + d2 * (1.0 / 40_320.0 + d2 * (-1.0 / 3_628_800.0)))));
+        (s + (s * cdm1 + c * sd), c + (c * cdm1 - s * sd))
+    } else {
+        x_plus_d.sin_cos()
     }
 }
 
@@ -186,14 +220,91 @@ fn axpy(s: &State, a: f64, d: &State) -> State {
     }
 }
 
+/// Derivative of the RK4 stage state `s + a·k`, reusing the trigonometry of `s`.
+#[inline(always)]
+fn stage(
+    p: &PlantParams,
+    s: &State,
+    trig: ((f64, f64), (f64, f64)),
+    a: f64,
+    k: &State,
+    tau: Torque,
+) -> State {
+    let x = axpy(s, a, k);
+    let hip = shifted_sin_cos(trig.0, a * k.hip_angle_rad, x.hip_angle_rad);
+    let knee = shifted_sin_cos(trig.1, a * k.knee_angle_rad, x.knee_angle_rad);
+    let [ah, ak] = accel_trig(
+        p,
+        hip,
+        knee,
+        x.hip_velocity_rad_s,
+        x.knee_velocity_rad_s,
+        tau,
+    );
+    State {
+        hip_angle_rad: x.hip_velocity_rad_s,
+        knee_angle_rad: x.knee_velocity_rad_s,
+        hip_velocity_rad_s: ah,
+        knee_velocity_rad_s: ak,
+    }
+}
+
 /// One classic fourth-order Runge–Kutta step of length `dt_s` seconds, with `tau` held
 /// constant over the step. Pure: the same inputs give the same bits.
+///
+/// For speed, sin and cos are evaluated once per step (at the step's start); the three later
+/// stages get theirs by the addition theorem with a short series in the angle increment
+/// (a few 10⁻³ rad at 1 ms), accurate to about one ulp. Large increments fall back to direct
+/// evaluation.
 #[inline]
 pub fn rk4_step(p: &PlantParams, s: State, tau: Torque, dt_s: f64) -> State {
-    let k1 = derivative(p, &s, tau);
-    let k2 = derivative(p, &axpy(&s, 0.5 * dt_s, &k1), tau);
-    let k3 = derivative(p, &axpy(&s, 0.5 * dt_s, &k2), tau);
-    let k4 = derivative(p, &axpy(&s, dt_s, &k3), tau);
+    rk4_step_trig(p, s, Trig::of(&s), tau, dt_s)
+}
+
+/// (sin, cos) of Φ_h and of Φ_k of one state, shared by kinematics and the RK4 step.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Trig {
+    pub(crate) hip: (f64, f64),
+    pub(crate) knee: (f64, f64),
+}
+
+impl Trig {
+    #[inline(always)]
+    pub(crate) fn of(s: &State) -> Self {
+        Self {
+            hip: s.hip_angle_rad.sin_cos(),
+            knee: s.knee_angle_rad.sin_cos(),
+        }
+    }
+}
+
+/// [`rk4_step`] with the trigonometry of `s` given (`trig` must be `Trig::of(&s)`).
+#[inline(always)]
+pub(crate) fn rk4_step_trig(
+    p: &PlantParams,
+    s: State,
+    trig: Trig,
+    tau: Torque,
+    dt_s: f64,
+) -> State {
+    let trig = (trig.hip, trig.knee);
+    let [ah, ak] = accel_trig(
+        p,
+        trig.0,
+        trig.1,
+        s.hip_velocity_rad_s,
+        s.knee_velocity_rad_s,
+        tau,
+    );
+    let k1 = State {
+        hip_angle_rad: s.hip_velocity_rad_s,
+        knee_angle_rad: s.knee_velocity_rad_s,
+        hip_velocity_rad_s: ah,
+        knee_velocity_rad_s: ak,
+    };
+    let k2 = stage(p, &s, trig, 0.5 * dt_s, &k1, tau);
+    let k3 = stage(p, &s, trig, 0.5 * dt_s, &k2, tau);
+    let k4 = stage(p, &s, trig, dt_s, &k3, tau);
     let w = dt_s / 6.0;
     State {
         hip_angle_rad: s.hip_angle_rad
@@ -245,9 +356,15 @@ pub struct Kinematics {
 /// equal-segment formulas when l_t = l_s and 0 < Φ_k < 2π.
 #[inline]
 pub fn kinematics(p: &PlantParams, s: &State) -> Kinematics {
+    kinematics_trig(p, s, Trig::of(s))
+}
+
+/// [`kinematics`] with the trigonometry of `s` given.
+#[inline(always)]
+pub(crate) fn kinematics_trig(p: &PlantParams, s: &State, trig: Trig) -> Kinematics {
     let (l1, l2) = (p.thigh_length_m, p.shank_length_m);
-    let (sh, ch) = s.hip_angle_rad.sin_cos();
-    let (sk, ck) = s.knee_angle_rad.sin_cos();
+    let (sh, ch) = trig.hip;
+    let (sk, ck) = trig.knee;
     let s_hk = sh * ck - ch * sk;
     let c_hk = ch * ck + sh * sk;
     let knee_x = l1 * sh;

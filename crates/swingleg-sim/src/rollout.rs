@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{ControlError, SimError};
 use crate::features::{N_FEATURES, features};
-use crate::plant::{Kinematics, State, Torque, kinematics, rk4_step};
+use crate::plant::{Kinematics, State, Torque, Trig, kinematics_trig, rk4_step_trig};
 use crate::scenario::Scenario;
 
 /// Joint speed (rad/s) above which a state counts as diverged even though it is finite.
@@ -244,7 +244,9 @@ pub fn rollout(
     let mut feats = Vec::with_capacity(n_max);
 
     ctrl.reset(ic);
-    let mut kin = kinematics(&p, &s);
+    // sin/cos of the current state, shared by its kinematics and its RK4 step.
+    let mut trig = Trig::of(&s);
+    let mut kin = kinematics_trig(&p, &s, trig);
     let mut outcome = Outcome::Timeout;
     let mut alpha_end = None;
     let mut final_state = s;
@@ -261,13 +263,11 @@ pub fn rollout(
             features: x,
             scenario: sc,
         };
-        let tau = ctrl
-            .control(&obs)
-            .map_err(|source| SimError::Controller {
-                step,
-                t_s: t,
-                source,
-            })?;
+        let tau = ctrl.control(&obs).map_err(|source| SimError::Controller {
+            step,
+            t_s: t,
+            source,
+        })?;
         if !tau.is_finite() {
             return Err(SimError::NonFiniteTorque {
                 step,
@@ -282,7 +282,7 @@ pub fn rollout(
         phases.push(ctrl.phase());
         feats.push(x);
 
-        let next = rk4_step(&p, s, tau, dt);
+        let next = rk4_step_trig(&p, s, trig, tau, dt);
         steps_done = step + 1;
         if absurd(&next) {
             outcome = Outcome::Diverged;
@@ -292,7 +292,8 @@ pub fn rollout(
         }
         s = next;
         final_state = s;
-        kin = kinematics(&p, &s);
+        trig = Trig::of(&s);
+        kin = kinematics_trig(&p, &s, trig);
         if detector.update(&kin, alpha_tgt) {
             outcome = Outcome::Touchdown;
             alpha_end = Some(kin.leg_angle_rad);

@@ -52,22 +52,61 @@ fn flex_term_only_in_phase_1_and_only_for_forward_swing() {
 fn hold_term_has_three_branches() {
     let g = ControllerGains::default();
     // Flexing knee: damping −k2 Φ̇_k.
-    let t = target_terms(&g, Phase::Hold, TGT, &state_with_knee_rate(-2.0), &kin_of(1.5, -1.0, 0.9), 1.0);
+    let t = target_terms(
+        &g,
+        Phase::Hold,
+        TGT,
+        &state_with_knee_rate(-2.0),
+        &kin_of(1.5, -1.0, 0.9),
+        1.0,
+    );
     assert_relative_eq!(t.knee_hold_nm, 8.0);
     // Extending faster than the leg swings forward, α > α_tgt: braking −k2 Φ̇_k (α−α_tgt)(Φ̇_k+α̇).
     let (a, ar, dk) = (1.5, -1.0, 2.0);
-    let t = target_terms(&g, Phase::Hold, TGT, &state_with_knee_rate(dk), &kin_of(a, ar, 0.9), 1.0);
+    let t = target_terms(
+        &g,
+        Phase::Hold,
+        TGT,
+        &state_with_knee_rate(dk),
+        &kin_of(a, ar, 0.9),
+        1.0,
+    );
     assert_relative_eq!(t.knee_hold_nm, -4.0 * dk * (a - TGT) * (dk + ar));
     assert!(t.knee_hold_nm < 0.0);
     // Same but α < α_tgt: the product is positive and clamped to 0.
-    let t = target_terms(&g, Phase::Hold, TGT, &state_with_knee_rate(dk), &kin_of(1.0, ar, 0.9), 1.0);
+    let t = target_terms(
+        &g,
+        Phase::Hold,
+        TGT,
+        &state_with_knee_rate(dk),
+        &kin_of(1.0, ar, 0.9),
+        1.0,
+    );
     assert_eq!(t.knee_hold_nm, 0.0);
     // Extending slower than −α̇: 0.
-    let t = target_terms(&g, Phase::Hold, TGT, &state_with_knee_rate(0.5), &kin_of(a, -1.0, 0.9), 1.0);
+    let t = target_terms(
+        &g,
+        Phase::Hold,
+        TGT,
+        &state_with_knee_rate(0.5),
+        &kin_of(a, -1.0, 0.9),
+        1.0,
+    );
     assert_eq!(t.knee_hold_nm, 0.0);
     // Hold stays on in Phases 3 and 4, off in Phase 1.
-    for (ph, on) in [(Phase::Flex, false), (Phase::Stop, true), (Phase::Extend, true)] {
-        let t = target_terms(&g, ph, TGT, &state_with_knee_rate(-2.0), &kin_of(1.5, -1.0, 0.9), 1.0);
+    for (ph, on) in [
+        (Phase::Flex, false),
+        (Phase::Stop, true),
+        (Phase::Extend, true),
+    ] {
+        let t = target_terms(
+            &g,
+            ph,
+            TGT,
+            &state_with_knee_rate(-2.0),
+            &kin_of(1.5, -1.0, 0.9),
+            1.0,
+        );
         assert_eq!(t.knee_hold_nm != 0.0, on, "{ph:?}");
     }
 }
@@ -87,7 +126,10 @@ fn stop_term_window_and_hip_compensation() {
     assert_eq!(t.knee_ext_nm, 0.0);
     // Outside the window: α ≥ α_thr, or α̇ ≥ α̇_max; and never in Phases 1–2.
     for k in [kin_of(thr + 0.01, ar, 0.9), kin_of(a, 10.0, 0.9)] {
-        assert_eq!(target_terms(&g, Phase::Stop, TGT, &s, &k, 1.0).knee_stop_nm, 0.0);
+        assert_eq!(
+            target_terms(&g, Phase::Stop, TGT, &s, &k, 1.0).knee_stop_nm,
+            0.0
+        );
     }
     let t = target_terms(&g, Phase::Hold, TGT, &s, &kin_of(a, ar, 0.9), 1.0);
     assert_eq!((t.knee_stop_nm, t.hip_comp_nm), (0.0, 0.0));
@@ -105,7 +147,10 @@ fn extension_only_in_phase_4_and_terms_sum() {
         t.knee_nm,
         t.knee_flex_nm + t.knee_hold_nm + t.knee_stop_nm + t.knee_ext_nm
     );
-    assert_eq!(target_terms(&g, Phase::Stop, TGT, &s, &k, 1.0).knee_ext_nm, 0.0);
+    assert_eq!(
+        target_terms(&g, Phase::Stop, TGT, &s, &k, 1.0).knee_ext_nm,
+        0.0
+    );
 }
 
 #[test]
@@ -114,20 +159,41 @@ fn phase_machine_is_latched_and_ordered() {
     let mut m = PhaseMachine::new();
     let thr = TGT + 8f64.to_radians();
     // Leg still long: stays in 1 even if α < α_thr.
-    assert_eq!(m.update(&g, TGT, &kin_of(thr - 0.1, -1.0, 0.99), 1.0), Phase::Flex);
-    assert_eq!(m.update(&g, TGT, &kin_of(2.0, -1.0, 0.94), 1.0), Phase::Hold);
+    assert_eq!(
+        m.update(&g, TGT, &kin_of(thr - 0.1, -1.0, 0.99), 1.0),
+        Phase::Flex
+    );
+    assert_eq!(
+        m.update(&g, TGT, &kin_of(2.0, -1.0, 0.94), 1.0),
+        Phase::Hold
+    );
     // Leg long again: latched in 2.
     assert_eq!(m.update(&g, TGT, &kin_of(2.0, -1.0, 1.0), 1.0), Phase::Hold);
-    assert_eq!(m.update(&g, TGT, &kin_of(thr - 0.01, -1.0, 1.0), 1.0), Phase::Stop);
+    assert_eq!(
+        m.update(&g, TGT, &kin_of(thr - 0.01, -1.0, 1.0), 1.0),
+        Phase::Stop
+    );
     // Back above α_thr: still 3 until α̇ ≥ 0.
-    assert_eq!(m.update(&g, TGT, &kin_of(thr + 0.1, -0.1, 1.0), 1.0), Phase::Stop);
-    assert_eq!(m.update(&g, TGT, &kin_of(thr + 0.1, 0.0, 1.0), 1.0), Phase::Extend);
-    assert_eq!(m.update(&g, TGT, &kin_of(2.0, -5.0, 1.0), 1.0), Phase::Extend);
+    assert_eq!(
+        m.update(&g, TGT, &kin_of(thr + 0.1, -0.1, 1.0), 1.0),
+        Phase::Stop
+    );
+    assert_eq!(
+        m.update(&g, TGT, &kin_of(thr + 0.1, 0.0, 1.0), 1.0),
+        Phase::Extend
+    );
+    assert_eq!(
+        m.update(&g, TGT, &kin_of(2.0, -5.0, 1.0), 1.0),
+        Phase::Extend
+    );
     assert_eq!(Phase::Extend.as_u8(), 4);
     m.reset();
     assert_eq!(m.phase(), Phase::Flex);
     // Several conditions at once cascade within one update.
-    assert_eq!(m.update(&g, TGT, &kin_of(thr - 0.1, 0.5, 0.5), 1.0), Phase::Extend);
+    assert_eq!(
+        m.update(&g, TGT, &kin_of(thr - 0.1, 0.5, 0.5), 1.0),
+        Phase::Extend
+    );
 }
 
 #[test]

@@ -50,7 +50,10 @@ fn zero_torque_energy_drift_shrinks_16x_when_dt_halves() {
     let (d2, _) = max_energy_error_j(5e-4, 10.0, Torque::default());
     let ratio = d1 / d2;
     // Measured 15.2 (and 15.0 for 2 ms → 1 ms); a third-order slip would give ~8.
-    assert!((10.0..24.0).contains(&ratio), "ratio {ratio} ({d1:e} / {d2:e})");
+    assert!(
+        (10.0..24.0).contains(&ratio),
+        "ratio {ratio} ({d1:e} / {d2:e})"
+    );
 }
 
 #[test]
@@ -100,6 +103,9 @@ fn target_controller_work_equals_energy_change_over_a_swing() {
         s = next;
     }
     let de = mechanical_energy_j(&p, &s) - e0;
-    assert!(abs_work > 10.0, "the controller did little work: {abs_work} J");
+    assert!(
+        abs_work > 10.0,
+        "the controller did little work: {abs_work} J"
+    );
     assert!((de - work).abs() < 1e-6, "ΔE = {de} J, W = {work} J");
 }

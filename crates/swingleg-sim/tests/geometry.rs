@@ -34,7 +34,11 @@ fn straight_hanging_leg_points_down_with_length_1_m() {
     };
     let kin = kinematics(&p, &s);
     assert_relative_eq!(kin.leg_length_m, 1.0, epsilon = 1e-12);
-    assert_relative_eq!(kin.leg_angle_rad, std::f64::consts::FRAC_PI_2, epsilon = 1e-12);
+    assert_relative_eq!(
+        kin.leg_angle_rad,
+        std::f64::consts::FRAC_PI_2,
+        epsilon = 1e-12
+    );
     assert_relative_eq!(kin.knee_x_m, 0.0, epsilon = 1e-12);
     assert_relative_eq!(kin.knee_y_m, -0.5, epsilon = 1e-12);
     assert_relative_eq!(kin.foot_x_m, 0.0, epsilon = 1e-12);
@@ -68,7 +72,11 @@ fn check_consistency(p: &PlantParams) {
         // Knee at distance l_t from the hip, foot at l_s from the knee.
         let dx = kin.foot_x_m - kin.knee_x_m;
         let dy = kin.foot_y_m - kin.knee_y_m;
-        assert_relative_eq!(kin.knee_x_m.hypot(kin.knee_y_m), p.thigh_length_m, epsilon = 1e-12);
+        assert_relative_eq!(
+            kin.knee_x_m.hypot(kin.knee_y_m),
+            p.thigh_length_m,
+            epsilon = 1e-12
+        );
         assert_relative_eq!(dx.hypot(dy), p.shank_length_m, epsilon = 1e-12);
         // α̇ is dα/dt along the velocity.
         let eps = 1e-6;

@@ -118,7 +118,13 @@ fn bad_gains_and_lengths_are_invalid() {
 
 #[test]
 fn alpha_tgt_range_outside_0_180_deg_is_invalid_range() {
-    for r in [[0.0, 85.0], [-10.0, 85.0], [50.0, 180.0], [50.0, f64::NAN], [85.0, 50.0]] {
+    for r in [
+        [0.0, 85.0],
+        [-10.0, 85.0],
+        [50.0, 180.0],
+        [50.0, f64::NAN],
+        [85.0, 50.0],
+    ] {
         let cfg = ScenarioConfig {
             alpha_tgt_range_deg: r,
             ..ScenarioConfig::default()
@@ -176,7 +182,10 @@ fn error_messages_say_what_to_do() {
     .validate()
     .unwrap_err();
     let msg = err.to_string();
-    assert!(msg.contains("dt_s") && msg.contains("strictly positive"), "{msg}");
+    assert!(
+        msg.contains("dt_s") && msg.contains("strictly positive"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -198,7 +207,6 @@ fn config_serde_has_defaults_and_denies_unknown_fields() {
     assert!(serde_json::from_str::<ScenarioConfig>(r#"{"dt": 0.001}"#).is_err());
     assert!(serde_json::from_str::<ScenarioConfig>(r#"{"gains": {"kq": 1.0}}"#).is_err());
     let round: ScenarioConfig =
-        serde_json::from_str(&serde_json::to_string(&ScenarioConfig::default()).unwrap())
-            .unwrap();
+        serde_json::from_str(&serde_json::to_string(&ScenarioConfig::default()).unwrap()).unwrap();
     assert_eq!(round, ScenarioConfig::default());
 }
