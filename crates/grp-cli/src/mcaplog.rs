@@ -60,6 +60,7 @@ mod crc;
 mod inspect;
 pub mod jsonschema;
 mod messages;
+mod sample;
 mod writer;
 
 #[cfg(test)]
@@ -67,6 +68,7 @@ mod tests;
 
 pub use inspect::{InspectReport, SwingSpan, TopicStats, inspect, inspect_bytes};
 pub use messages::*;
+pub use sample::{SAMPLE_DT_S, sample_pose, write_sample};
 pub use writer::{LogWriter, SwingClock};
 
 /// Topic of [`StateMsg`].

@@ -1,1 +1,543 @@
-//! Tests.
+//! Writing, reading back and damaging MCAP logs.
+//!
+//! A sample log with two swings over every channel is written, read back both by [`inspect`]
+//! and independently with the mcap crate's `MessageStream` (chunk CRCs on), and every message
+//! is checked against its channel's schema. Then the file is truncated, flipped, emptied and
+//! replaced by random bytes: each must give a `Damaged` error, never a panic. The writer's
+//! atomicity (nothing left behind when dropped unfinished), its refusal of non-finite numbers
+//! and of out-of-order times are pinned too, and the `/tf` geometry is checked by composing
+//! the transforms back into the foot's position.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde_json::Value;
+
+use super::*;
+
+const STEPS: u32 = 50;
+
+fn sample(dir: &Path, swings: u32) -> PathBuf {
+    let path = dir.join("sample.mcap");
+    write_sample(&path, swings, STEPS).unwrap();
+    path
+}
+
+fn state(swing: u32, t_s: f64) -> StateMsg {
+    StateMsg {
+        swing,
+        t_s,
+        hip_angle_rad: 0.1,
+        knee_angle_rad: 0.2,
+        hip_velocity_rad_s: 0.3,
+        knee_velocity_rad_s: 0.4,
+        leg_angle_rad: 0.5,
+        leg_length_m: 0.9,
+        foot_x_m: 0.1,
+        foot_y_m: 0.1,
+        phase: 0.0,
+        hip_torque_nm: 1.0,
+        knee_torque_nm: -1.0,
+    }
+}
+
+fn dir_is_empty(dir: &Path) -> bool {
+    std::fs::read_dir(dir).unwrap().next().is_none()
+}
+
+#[test]
+fn two_swings_read_back_with_counts_times_and_swings() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = sample(dir.path(), 2);
+    let r = inspect(&path).unwrap();
+    let n = u64::from(STEPS) * 2;
+    let expected = [
+        (TOPIC_STATE, n),
+        (TOPIC_TARGET, n),
+        (TOPIC_GRP_HIP, n),
+        (TOPIC_GRP_KNEE, n),
+        (TOPIC_TF, 2 * n),
+        (TOPIC_SCENE, n),
+        (TOPIC_SWING, 2),
+    ];
+    for (topic, count) in expected {
+        let t = r.topic(topic).unwrap_or_else(|| panic!("{topic} missing"));
+        assert_eq!(t.message_count, count, "{topic}");
+    }
+    assert_eq!(r.topics.len(), expected.len());
+    assert_eq!(r.message_count, expected.iter().map(|e| e.1).sum::<u64>());
+    assert_eq!(r.topic(TOPIC_SCENE).unwrap().schema_name, "foxglove.SceneUpdate");
+
+    // Swing k starts at 1 s + k·1.1 s; the swing message is at its duration.
+    let clock = SwingClock::default();
+    let state = r.topic(TOPIC_STATE).unwrap();
+    assert_eq!(state.first_log_time_ns, Some(1_000_000_000));
+    let last_step = (f64::from(STEPS - 1) * SAMPLE_DT_S * 1e9).round() as u64;
+    assert_eq!(state.last_log_time_ns, Some(2_100_000_000 + last_step));
+    let end = 2_100_000_000 + (f64::from(STEPS) * SAMPLE_DT_S * 1e9).round() as u64;
+    assert_eq!(r.time_range_ns, Some((1_000_000_000, end)));
+    assert_eq!(r.swing_spans.len(), 2);
+    assert_eq!(r.swing_spans[1].start_ns, clock.swing_start_ns(1).unwrap());
+    assert!(r.swing_spans[0].end_ns < r.swing_spans[1].start_ns);
+
+    assert_eq!(r.swings.len(), 2);
+    assert_eq!(r.swings[0].outcome, Outcome::Touchdown);
+    assert_eq!(r.swings[0].error_deg, Some(0.5));
+    assert_eq!(r.swings[1].outcome, Outcome::Timeout);
+    assert_eq!(r.swings[1].error_deg, None);
+    assert_eq!(r.metadata("model").unwrap()["sha256"].len(), 64);
+    assert!(r.metadata("config").unwrap()["toml"].contains("seed = 7"));
+
+    let text = r.to_string();
+    for needle in ["/swingleg/state", "foxglove.FrameTransform", "touchdown", "timeout", "swings: 2"] {
+        assert!(text.contains(needle), "report lacks {needle}:\n{text}");
+    }
+}
+
+/// Reads the file with the mcap crate alone and checks every message against its schema.
+#[test]
+fn every_message_matches_its_schema_read_independently() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = sample(dir.path(), 2);
+    let bytes = std::fs::read(&path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert!(!summary.chunk_indexes.is_empty());
+    let stream = mcap::MessageStream::new_with_options(
+        &bytes,
+        mcap::read::Options::ValidateChunkCrcs.into(),
+    )
+    .unwrap();
+    let mut counts: BTreeMap<String, u64> = BTreeMap::new();
+    let mut last = 0;
+    for m in stream {
+        let m = m.unwrap();
+        let schema = m.channel.schema.as_ref().unwrap();
+        assert_eq!(schema.encoding, "jsonschema");
+        assert_eq!(m.channel.message_encoding, "json");
+        let def = CHANNELS.iter().find(|(t, _)| *t == m.channel.topic).unwrap().1;
+        assert_eq!(schema.name, def.name);
+        assert_eq!(&*schema.data, def.json.as_bytes());
+        let schema: Value = serde_json::from_slice(&schema.data).unwrap();
+        let value: Value = serde_json::from_slice(&m.data).unwrap();
+        jsonschema::validate(&schema, &value)
+            .unwrap_or_else(|e| panic!("{} {}: {e}", m.channel.topic, value));
+        assert!(m.log_time >= last && m.log_time == m.publish_time);
+        last = m.log_time;
+        if let Some(ts) = value.get("timestamp") {
+            let ns = ts["sec"].as_u64().unwrap() * 1_000_000_000 + ts["nsec"].as_u64().unwrap();
+            assert_eq!(ns, m.log_time);
+        }
+        *counts.entry(m.channel.topic.clone()).or_default() += 1;
+    }
+    assert_eq!(counts[TOPIC_TF], 4 * u64::from(STEPS));
+}
+
+#[test]
+fn project_schemas_require_every_field() {
+    for (topic, def) in CHANNELS {
+        let schema: Value = serde_json::from_str(def.json).unwrap();
+        assert_eq!(schema["title"], def.name, "{topic}");
+        if def.name.starts_with("foxglove.") {
+            continue;
+        }
+        let props: Vec<&String> = schema["properties"].as_object().unwrap().keys().collect();
+        let required: Vec<&str> = schema["required"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap())
+            .collect();
+        let optional = ["target_nm", "alpha_end_deg", "error_deg"];
+        for p in props {
+            assert!(
+                required.contains(&p.as_str()) || optional.contains(&p.as_str()),
+                "{topic}: {p} not required"
+            );
+        }
+        assert_eq!(schema["additionalProperties"], false);
+    }
+    // A swing summary must carry the touchdown fields exactly on touchdown.
+    let schema: Value = serde_json::from_str(SCHEMA_SWING.json).unwrap();
+    let mut msg = serde_json::json!({"swing": 0, "alpha_tgt_deg": 20.0, "hip_velocity_rad_s": 1.0,
+        "knee_velocity_rad_s": 0.0, "controller": "target", "outcome": "timeout", "duration_s": 1.0});
+    assert!(jsonschema::validate(&schema, &msg).is_ok());
+    msg["error_deg"] = 0.1.into();
+    msg["alpha_end_deg"] = 20.1.into();
+    assert!(jsonschema::validate(&schema, &msg).is_err());
+    msg["outcome"] = "touchdown".into();
+    assert!(jsonschema::validate(&schema, &msg).is_ok());
+}
+
+/// Composing world→thigh→shank and going 1 shank length down the shank's −z gives the foot.
+#[test]
+fn transforms_put_the_foot_where_the_pose_says() {
+    fn rotate(q: &Quaternion, v: [f64; 3]) -> [f64; 3] {
+        // v' = v + 2w(u×v) + 2u×(u×v), u = (x, y, z)
+        let u = [q.x, q.y, q.z];
+        let cross = |a: [f64; 3], b: [f64; 3]| {
+            [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+        };
+        let t = cross(u, v);
+        let t2 = cross(u, t);
+        [0, 1, 2].map(|i| v[i] + 2.0 * q.w * t[i] + 2.0 * t2[i])
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = sample(dir.path(), 1);
+    let bytes = std::fs::read(&path).unwrap();
+    let mut tfs = Vec::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic == TOPIC_TF {
+            tfs.push(serde_json::from_slice::<FrameTransform>(&m.data).unwrap());
+        }
+    }
+    assert_eq!(tfs.len(), 2 * STEPS as usize);
+    for (i, pair) in tfs.chunks(2).enumerate() {
+        let pose = sample_pose(i as f64 * SAMPLE_DT_S);
+        let (wt, ts) = (&pair[0], &pair[1]);
+        assert_eq!((wt.parent_frame_id.as_str(), wt.child_frame_id.as_str()), ("world", "thigh"));
+        assert_eq!((ts.parent_frame_id.as_str(), ts.child_frame_id.as_str()), ("thigh", "shank"));
+        let shank_len = (pose.foot.x - pose.knee.x).hypot(pose.foot.y - pose.knee.y);
+        let in_thigh = rotate(&ts.rotation, [0.0, 0.0, -shank_len]);
+        let in_thigh = [0, 1, 2].map(|k| {
+            in_thigh[k] + [ts.translation.x, ts.translation.y, ts.translation.z][k]
+        });
+        let w = rotate(&wt.rotation, in_thigh);
+        let foot = [w[0] + wt.translation.x, w[1] + wt.translation.y, w[2] + wt.translation.z];
+        let knee = rotate(&wt.rotation, [ts.translation.x, ts.translation.y, ts.translation.z]);
+        for (got, want) in [
+            (foot, [pose.foot.x, 0.0, pose.foot.y]),
+            (
+                [knee[0] + wt.translation.x, knee[1], knee[2] + wt.translation.z],
+                [pose.knee.x, 0.0, pose.knee.y],
+            ),
+        ] {
+            for k in 0..3 {
+                assert!((got[k] - want[k]).abs() < 1e-12, "step {i}: {got:?} vs {want:?}");
+            }
+        }
+    }
+}
+
+fn damaged(bytes: &[u8]) -> LogError {
+    inspect_bytes(Path::new("x.mcap"), bytes).expect_err("damage not detected")
+}
+
+#[test]
+fn truncated_empty_and_foreign_files_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let bytes = std::fs::read(sample(dir.path(), 2)).unwrap();
+    for cut in [bytes.len() / 2, bytes.len() - 1, 9, 3] {
+        let e = damaged(&bytes[..cut]);
+        assert_eq!(e.damage(), Some(Damage::Truncated), "{e}");
+        assert!(e.to_string().contains("truncated"), "{e}");
+        assert!(e.to_string().contains("re-run the command"), "{e}");
+    }
+    let e = damaged(&[]);
+    assert_eq!(e.damage(), Some(Damage::Empty));
+    assert!(e.to_string().contains("empty file"), "{e}");
+    let e = damaged(b"[scenario]\nswings = 3\n");
+    assert_eq!(e.damage(), Some(Damage::NotMcap));
+    assert!(e.to_string().contains("not an MCAP file"), "{e}");
+    let e = inspect(&dir.path().join("missing.mcap")).unwrap_err();
+    assert!(matches!(e, LogError::Io { action: "read", .. }), "{e}");
+}
+
+#[test]
+fn a_flipped_byte_in_a_chunk_names_the_chunk() {
+    let dir = tempfile::tempdir().unwrap();
+    let bytes = std::fs::read(sample(dir.path(), 2)).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let ci = &summary.chunk_indexes[0];
+    let data_start = ci.compressed_data_offset().unwrap() as usize;
+    for frac in [0.1, 0.5, 0.9] {
+        let mut b = bytes.clone();
+        let at = data_start + (ci.compressed_size as f64 * frac) as usize;
+        b[at] ^= 0x5a;
+        let e = damaged(&b);
+        let msg = e.to_string();
+        assert!(
+            matches!(e.damage(), Some(Damage::Crc | Damage::Corrupt)),
+            "{msg}"
+        );
+        assert!(msg.contains(&format!("chunk at offset {}", ci.chunk_start_offset))
+            || msg.contains(&format!("chunk CRC mismatch at offset {}", ci.chunk_start_offset)), "{msg}");
+    }
+    // A byte outside the chunks (the header's library string) breaks the data section CRC.
+    let mut b = bytes.clone();
+    b[30] ^= 1;
+    let e = damaged(&b);
+    assert_eq!(e.damage(), Some(Damage::Crc), "{e}");
+    // And one in the summary breaks its CRC.
+    let mut b = bytes.clone();
+    let at = bytes.len() - 40;
+    b[at] ^= 1;
+    let e = damaged(&b);
+    assert!(matches!(e.damage(), Some(Damage::Crc | Damage::Index | Damage::Corrupt)), "{e}");
+}
+
+/// Tiny deterministic PRNG (xorshift64*), so the fuzz-like test needs no dependency.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+}
+
+/// Thousands of random and corrupted byte strings: `inspect_bytes` returns every time, and
+/// every single-byte change of a valid file is detected.
+#[test]
+fn arbitrary_bytes_never_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("small.mcap");
+    write_sample(&path, 2, 5).unwrap();
+    let valid = std::fs::read(&path).unwrap();
+    assert!(inspect_bytes(&path, &valid).is_ok());
+    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    let mut detected = 0;
+    for i in 0..3000 {
+        let bytes: Vec<u8> = match i % 6 {
+            0 => (0..rng.below(300)).map(|_| rng.next() as u8).collect(),
+            1 => {
+                // Magic at both ends around random records.
+                let mut b = mcap::MAGIC.to_vec();
+                b.extend((0..rng.below(400)).map(|_| rng.next() as u8));
+                b.extend_from_slice(mcap::MAGIC);
+                b
+            }
+            2 | 3 => {
+                let mut b = valid.clone();
+                let at = rng.below(b.len());
+                b[at] ^= 1 + rng.below(255) as u8;
+                let flipped = b != valid;
+                let res = inspect_bytes(&path, &b);
+                assert!(!flipped || res.is_err(), "flip at {at} not detected");
+                detected += usize::from(res.is_err());
+                continue;
+            }
+            4 => valid[..rng.below(valid.len())].to_vec(),
+            _ => {
+                // Several bytes overwritten, or a slice duplicated.
+                let mut b = valid.clone();
+                for _ in 0..1 + rng.below(8) {
+                    let at = rng.below(b.len());
+                    b[at] = rng.next() as u8;
+                }
+                if rng.below(2) == 0 {
+                    let a = rng.below(b.len());
+                    let len = rng.below(64).min(b.len() - a);
+                    let piece = b[a..a + len].to_vec();
+                    let at = rng.below(b.len());
+                    b.splice(at..at, piece);
+                }
+                b
+            }
+        };
+        let _ = inspect_bytes(&path, &bytes);
+    }
+    assert!(detected >= 900);
+}
+
+#[test]
+fn a_writer_dropped_unfinished_leaves_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    {
+        let mut log = LogWriter::create(&path).unwrap();
+        for i in 0..100 {
+            log.state(&state(0, f64::from(i) * 0.001)).unwrap();
+        }
+        assert!(!path.exists(), "final path exists before finish");
+        assert!(!dir_is_empty(dir.path()), "no temporary file");
+    }
+    assert!(!path.exists());
+    assert!(dir_is_empty(dir.path()), "temporary file left behind");
+
+    // A finished writer replaces an existing file, and leaves no temporary file.
+    std::fs::write(&path, b"old").unwrap();
+    let mut log = LogWriter::create(&path).unwrap();
+    log.state(&state(0, 0.0)).unwrap();
+    log.finish().unwrap();
+    assert_eq!(inspect(&path).unwrap().message_count, 1);
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+}
+
+#[test]
+fn non_finite_values_are_refused_with_channel_and_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("nan.mcap");
+    let mut log = LogWriter::create(&path).unwrap();
+    let mut s = state(0, 0.0);
+    s.knee_torque_nm = f64::NAN;
+    match log.state(&s) {
+        Err(LogError::NonFinite { channel, field }) => {
+            assert_eq!((channel, field.as_str()), (TOPIC_STATE, "knee_torque_nm"));
+        }
+        other => panic!("{other:?}"),
+    }
+    let grp = GrpMsg {
+        swing: 0,
+        t_s: 0.0,
+        layers: vec![
+            LayerMsg {
+                generator_nm: 1.0,
+                responsibility: 0.5,
+                reference_responsibility: None,
+            },
+            LayerMsg {
+                generator_nm: 1.0,
+                responsibility: f64::INFINITY,
+                reference_responsibility: None,
+            },
+        ],
+        total_nm: 1.0,
+        target_nm: None,
+    };
+    let e = log.grp(Joint::Knee, &grp).unwrap_err();
+    assert!(e.to_string().contains("/grp/knee: field `layers[1].responsibility`"), "{e}");
+    let mut pose = sample_pose(0.0);
+    pose.knee.y = f64::NEG_INFINITY;
+    let e = log.leg(0, 0.0, &pose).unwrap_err();
+    assert!(e.to_string().contains("pose.knee.y"), "{e}");
+    let e = log.state(&state(0, f64::NAN)).unwrap_err();
+    assert!(matches!(e, LogError::NonFinite { .. }), "{e}");
+    // The refused messages left the writer usable.
+    log.state(&state(0, 0.0)).unwrap();
+    log.finish().unwrap();
+    assert_eq!(inspect(&path).unwrap().message_count, 1);
+}
+
+#[test]
+fn times_out_of_order_or_span_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut log = LogWriter::create_with_clock(&dir.path().join("t.mcap"), SwingClock::new(0.5).unwrap()).unwrap();
+    log.state(&state(1, 0.0)).unwrap();
+    let e = log.state(&state(0, 0.2)).unwrap_err();
+    assert!(e.to_string().contains("comes before the previous message"), "{e}");
+    let e = log.state(&state(1, 0.6)).unwrap_err();
+    assert!(e.to_string().contains("outside [0, t_max_s = 0.5 s]"), "{e}");
+    let e = log.state(&state(1, -0.1)).unwrap_err();
+    assert!(matches!(e, LogError::Time { .. }), "{e}");
+    assert!(SwingClock::new(0.0).is_err() && SwingClock::new(f64::NAN).is_err());
+    let e = log
+        .swing(&SwingMsg {
+            swing: 1,
+            alpha_tgt_deg: 20.0,
+            hip_velocity_rad_s: 0.0,
+            knee_velocity_rad_s: 0.0,
+            controller: "target".into(),
+            outcome: Outcome::Timeout,
+            alpha_end_deg: Some(1.0),
+            error_deg: Some(1.0),
+            duration_s: 0.5,
+        })
+        .unwrap_err();
+    assert!(e.to_string().contains("exactly when the outcome is touchdown"), "{e}");
+    let c = SwingClock::new(1.0).unwrap();
+    assert_eq!(c.log_time_ns(2, 0.25), Some(1_000_000_000 + 2 * 1_100_000_000 + 250_000_000));
+    assert_eq!(c.log_time_ns(u32::MAX, 1.0).map(|t| t > 0), Some(true));
+}
+
+/// Files written with the raw mcap writer that break the project's conventions.
+#[test]
+fn content_that_breaks_the_conventions_is_named() {
+    fn raw(
+        encoding: &str,
+        schema: SchemaDef,
+        topic: &str,
+        messages: &[(u64, Value)],
+        opts: mcap::WriteOptions,
+    ) -> Vec<u8> {
+        let mut w = opts.create(std::io::Cursor::new(Vec::new())).unwrap();
+        let sid = w.add_schema(schema.name, "jsonschema", schema.json.as_bytes()).unwrap();
+        let cid = w.add_channel(sid, topic, encoding, &BTreeMap::new()).unwrap();
+        for (i, (t, v)) in messages.iter().enumerate() {
+            let header = mcap::records::MessageHeader {
+                channel_id: cid,
+                sequence: i as u32,
+                log_time: *t,
+                publish_time: *t,
+            };
+            w.write_to_known_channel(&header, &serde_json::to_vec(v).unwrap()).unwrap();
+        }
+        w.finish().unwrap();
+        w.into_inner().into_inner()
+    }
+    let good = serde_json::to_value(state(0, 0.0)).unwrap();
+    let opts = || mcap::WriteOptions::new().compression_threads(0);
+    let ok = raw("json", SCHEMA_STATE, TOPIC_STATE, &[(1_000, good.clone())], opts());
+    assert!(inspect_bytes(Path::new("ok.mcap"), &ok).is_ok());
+
+    let mut missing = good.clone();
+    missing.as_object_mut().unwrap().remove("phase");
+    let b = raw("json", SCHEMA_STATE, TOPIC_STATE, &[(1_000, missing)], opts());
+    let e = damaged(&b);
+    assert_eq!(e.damage(), Some(Damage::Content));
+    assert!(e.to_string().contains("/swingleg/state") && e.to_string().contains("`phase`"), "{e}");
+
+    let b = raw("cdr", SCHEMA_STATE, TOPIC_STATE, &[(1_000, good.clone())], opts());
+    assert!(damaged(&b).to_string().contains("message encoding \"cdr\""));
+
+    let b = raw(
+        "json",
+        SCHEMA_STATE,
+        TOPIC_STATE,
+        &[(2_000, good.clone()), (1_000, good.clone())],
+        opts(),
+    );
+    assert!(damaged(&b).to_string().contains("log time goes back"));
+
+    let mut later = good.clone();
+    later["swing"] = 1.into();
+    let b = raw(
+        "json",
+        SCHEMA_STATE,
+        TOPIC_STATE,
+        &[(1_000, good.clone()), (2_000, later), (3_000, good.clone())],
+        opts(),
+    );
+    assert!(damaged(&b).to_string().contains("overlap"));
+
+    let tf = serde_json::json!({"timestamp": {"sec": 1, "nsec": 5}, "parent_frame_id": "world",
+        "child_frame_id": "thigh", "translation": {"x": 0, "y": 0, "z": 0},
+        "rotation": {"x": 0, "y": 0, "z": 0, "w": 1}});
+    let b = raw("json", SCHEMA_FRAME_TRANSFORM, TOPIC_TF, &[(1_000_000_005, tf.clone())], opts());
+    assert!(inspect_bytes(Path::new("tf.mcap"), &b).is_ok());
+    let b = raw("json", SCHEMA_FRAME_TRANSFORM, TOPIC_TF, &[(1_000_000_006, tf)], opts());
+    assert!(damaged(&b).to_string().contains("is not its log time"));
+
+    let b = raw(
+        "json",
+        SCHEMA_STATE,
+        TOPIC_STATE,
+        &[(1_000, good.clone())],
+        opts().emit_statistics(false),
+    );
+    let e = damaged(&b);
+    assert_eq!(e.damage(), Some(Damage::Index), "{e}");
+
+    let b = raw(
+        "json",
+        SCHEMA_STATE,
+        TOPIC_STATE,
+        &[(1_000, good)],
+        opts().emit_message_indexes(false),
+    );
+    assert_eq!(damaged(&b).damage(), Some(Damage::Index));
+}
+
+/// Writes a sample file to `$GRP_MCAP_SAMPLE` when that is set (for the Python checker);
+/// does nothing otherwise.
+#[test]
+fn write_sample_for_python_when_asked() {
+    if let Some(path) = std::env::var_os("GRP_MCAP_SAMPLE") {
+        write_sample(Path::new(&path), 3, 80).unwrap();
+        inspect(Path::new(&path)).unwrap();
+    }
+}
