@@ -101,6 +101,15 @@
 //! - **Sampling**: ChaCha8 seeded by `seed_from_u64`, uniforms made from 53 raw bits (no
 //!   dependence on `rand`'s distribution code), order α_tgt, Φ̇_h0, Φ̇_k0 per swing; α_tgt is
 //!   uniform in degrees. Default seeds 20240001 (train) and 20240002 (test).
+//! - **Speed without changing the method**: [`rk4_step`] evaluates sin/cos once per step
+//!   and carries them to the later RK4 stages by the addition theorem with a Taylor series in
+//!   the angle increment (|δ| ≤ 0.1 rad, error below one ulp; larger increments use direct
+//!   evaluation); a rollout shares them with the kinematics of the same state. The result
+//!   matches a naive RK4 to ~1e-12 (tested). The 2×2 solve is hand-written (no nalgebra).
+//! - **Records**: [`Swing`] also carries `t_end_s`, the time of `final_state`. [`Summary`]'s
+//!   `mean_deg`/`max_deg` are `Option`s: `None` when there is no touchdown, never NaN.
+//! - **Controller errors** are a boxed-error newtype, [`ControlError`], so any policy (a
+//!   learned model, a Python callable) can fail without this crate knowing its error type.
 //! - **Validation**: masses and lengths > 0, g ≥ 0, gains ≥ 0, α̇_max > 0,
 //!   0 ≤ l_clr < l0, 0 < dt ≤ t_max, 0 < l_td ≤ l0, ranges finite with low ≤ high,
 //!   α_tgt range inside (0°, 180°); a swing's α_tgt must be in (0, π) and its initial state
