@@ -58,7 +58,6 @@ impl From<&str> for ControlError {
 
 /// Everything that can go wrong in this crate. Each message says how to fix the problem.
 #[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
 pub enum SimError {
     /// A configuration value is out of its allowed domain (non-finite, non-positive, ...).
     #[error("invalid parameter `{name}` = {value}: {reason}")]
