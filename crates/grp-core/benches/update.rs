@@ -10,7 +10,7 @@ fn samples(n: usize, count: usize) -> Vec<Vec<f64>> {
     (0..count)
         .map(|t| {
             (0..n)
-                .map(|i| (0.3 * ((t * 7 + i * 3) % 11) as f64 / 11.0))
+                .map(|i| 0.3 * ((t * 7 + i * 3) % 11) as f64 / 11.0)
                 .collect()
         })
         .collect()

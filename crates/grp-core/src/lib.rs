@@ -34,7 +34,7 @@
 //!
 //! ## Example
 //! ```
-//! use grp_core::{train, GrpConfig, Sequence};
+//! use grp_core::{train, GrpConfig, ResponsibilityRule, Sequence};
 //! use std::ops::ControlFlow;
 //!
 //! // Learn r = 2 x0 − x1 from one short sequence (2 inputs).
@@ -44,12 +44,22 @@
 //! }).collect();
 //! let targets = inputs.chunks(2).map(|x| 2.0 * x[0] - x[1]).collect();
 //! let data = [Sequence { inputs, targets }];
-//! let cfg = GrpConfig { inputs: 2, target_scale: 1.0, mu: 0.05, episodes: 100, ..GrpConfig::default() }
-//!     .validate()?;
-//! let out = train(&cfg, &data, 7, &mut |_| ControlFlow::Continue(()))?;
-//! assert!(out.history.last().unwrap().rmse < 0.05);
-//! let y = out.model.predict(&[0.5, 0.0])?;
-//! assert!((y - 1.0).abs() < 0.05);
+//! let cfg = GrpConfig {
+//!     inputs: 2,
+//!     target_scale: 1.0,
+//!     mu: 0.05,
+//!     episodes: 200,
+//!     // normalised π: with one layer exactly 1 (the paper's sigmoid would still be learning it)
+//!     responsibility: ResponsibilityRule::NormalisedSigmoid,
+//!     ..GrpConfig::default()
+//! }
+//! .validate()?;
+//! let out = train(&cfg, &data, 7, &mut |m| {
+//!     // progress leaves through the observer; stop early once good enough
+//!     if m.rmse < 0.01 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
+//! })?;
+//! let y = out.model.predict(&[0.5, 0.0])?; // Σ G π
+//! assert!((y - 1.0).abs() < 0.05, "{y}");
 //! # Ok::<(), grp_core::GrpError>(())
 //! ```
 

@@ -18,14 +18,16 @@ pub const MAX_EXPONENT: f64 = 80.0;
 ///
 /// Cody–Waite reduction `x = k ln2 + r`, |r| ≤ ln2/2, then the Taylor polynomial of degree 13
 /// (truncation < 4·10⁻¹⁸ relative) and `2^k` built from the exponent bits; max error a few ulp
-/// (tested against `f64::exp`). Inputs below −708 are clamped there (result ≈ 3·10⁻³⁰⁸ instead of
-/// something smaller: negligible beside any other term). Being plain IEEE arithmetic, it gives the
+/// (tested against `f64::exp`). Below −708 the result is flushed to 0 (libm would return values
+/// under 3·10⁻³⁰⁸, down to subnormals). Being plain IEEE arithmetic, it gives the
 /// same bits on every platform, unlike libm versions.
 #[inline(always)]
 pub(crate) fn exp_bounded(x: f64) -> f64 {
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1; // low 32 bits zero: k·LN2_HI exact
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    // fdlibm's split of ln 2: the high part has 32 zero low bits, so k·LN2_HI is exact.
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
     const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5·2⁵²: adding it rounds to an integer
+    let x0 = x;
     let x = x.max(-708.0);
     let t = x * std::f64::consts::LOG2_E + MAGIC;
     let k = t - MAGIC;
@@ -52,7 +54,7 @@ pub(crate) fn exp_bounded(x: f64) -> f64 {
     }
     // t's low mantissa bits hold k (two's complement); k + 1023 ∈ [1, 1139] here.
     let scale = f64::from_bits(t.to_bits().wrapping_add(1023) << 52);
-    p * scale
+    if x0 < -708.0 { 0.0 } else { p * scale }
 }
 
 /// Dot product with four independent accumulators (vectorisable, order fixed for determinism).
@@ -79,20 +81,64 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// the diagonal thereby enters `s_i` only at rounding level (ε |W_ii x_i|).
 #[inline]
 pub(crate) fn eval(w: &[f64], x: &[f64], exps: &mut [f64]) -> Result<f64, f64> {
-    let n = x.len();
-    debug_assert_eq!(w.len(), n * n);
-    let exps = &mut exps[..n];
+    // The SPEC's width gets a fully unrolled kernel; any other width the generic loop.
+    if x.len() == 8 {
+        eval_fixed::<8>(w, x, exps)
+    } else {
+        eval_dyn(w, x, exps)
+    }
+}
+
+/// [`eval`] for a compile-time width N (the compiler unrolls and vectorises everything).
+#[inline(always)]
+fn eval_fixed<const N: usize>(w: &[f64], x: &[f64], exps: &mut [f64]) -> Result<f64, f64> {
+    let x: &[f64; N] = x.try_into().unwrap_or_else(|_| unreachable!());
+    let exps: &mut [f64; N] = (&mut exps[..N])
+        .try_into()
+        .unwrap_or_else(|_| unreachable!());
     let mut bad = false;
-    for (i, (row, s)) in w.chunks_exact(n).zip(exps.iter_mut()).enumerate() {
+    for (i, s) in exps.iter_mut().enumerate() {
+        let row: &[f64; N] = w[i * N..(i + 1) * N]
+            .try_into()
+            .unwrap_or_else(|_| unreachable!());
         let si = dot(row, x) - row[i] * x[i];
-        bad |= !(si <= MAX_EXPONENT);
+        bad |= si.is_nan() | (si > MAX_EXPONENT);
         *s = si;
     }
     if bad {
         let s = exps
             .iter()
             .copied()
-            .find(|s| !(*s <= MAX_EXPONENT))
+            .find(|s| s.is_nan() || *s > MAX_EXPONENT)
+            .unwrap_or(f64::NAN);
+        return Err(s);
+    }
+    for s in exps.iter_mut() {
+        *s = exp_bounded(*s);
+    }
+    let mut u = 0.0;
+    for i in 0..N {
+        u += w[i * N + i] * x[i] * exps[i];
+    }
+    Ok(u)
+}
+
+#[inline]
+fn eval_dyn(w: &[f64], x: &[f64], exps: &mut [f64]) -> Result<f64, f64> {
+    let n = x.len();
+    debug_assert_eq!(w.len(), n * n);
+    let exps = &mut exps[..n];
+    let mut bad = false;
+    for (i, (row, s)) in w.chunks_exact(n).zip(exps.iter_mut()).enumerate() {
+        let si = dot(row, x) - row[i] * x[i];
+        bad |= si.is_nan() | (si > MAX_EXPONENT);
+        *s = si;
+    }
+    if bad {
+        let s = exps
+            .iter()
+            .copied()
+            .find(|s| s.is_nan() || *s > MAX_EXPONENT)
             .unwrap_or(f64::NAN);
         return Err(s);
     }
@@ -151,6 +197,9 @@ pub(crate) fn descend(
     lambda: f64,
     out: &mut [f64],
 ) {
+    if x.len() == 8 {
+        return descend_fixed::<8>(w, x, c, d, g, rate, lambda, out);
+    }
     let n = x.len();
     let decay = 1.0 - rate * lambda;
     let rg = rate * g;
@@ -158,6 +207,36 @@ pub(crate) fn descend(
         let f = rg * c[i];
         for ((o, &wij), &xj) in orow.iter_mut().zip(wrow).zip(x) {
             *o = decay * wij + f * xj;
+        }
+        orow[i] = decay * wrow[i] + rg * d[i];
+    }
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn descend_fixed<const N: usize>(
+    w: &[f64],
+    x: &[f64],
+    c: &[f64],
+    d: &[f64],
+    g: f64,
+    rate: f64,
+    lambda: f64,
+    out: &mut [f64],
+) {
+    let x: &[f64; N] = x.try_into().unwrap_or_else(|_| unreachable!());
+    let decay = 1.0 - rate * lambda;
+    let rg = rate * g;
+    for i in 0..N {
+        let wrow: &[f64; N] = w[i * N..(i + 1) * N]
+            .try_into()
+            .unwrap_or_else(|_| unreachable!());
+        let orow: &mut [f64; N] = (&mut out[i * N..(i + 1) * N])
+            .try_into()
+            .unwrap_or_else(|_| unreachable!());
+        let f = rg * c[i];
+        for j in 0..N {
+            orow[j] = decay * wrow[j] + f * x[j];
         }
         orow[i] = decay * wrow[i] + rg * d[i];
     }
@@ -174,18 +253,18 @@ pub(crate) fn unit_gradient(x: &[f64], c: &[f64], d: &[f64], out: &mut [f64]) {
     }
 }
 
-/// True when every value is finite (vectorisable: `v − v` is 0 for finite v, NaN otherwise).
+/// True when every value is finite (vectorisable: `v · 0` is 0 for finite v, NaN otherwise).
 #[inline]
 pub(crate) fn all_finite(v: &[f64]) -> bool {
     let mut acc = [0.0f64; 8];
     let mut chunks = v.chunks_exact(8);
     for ch in &mut chunks {
         for (a, &x) in acc.iter_mut().zip(ch) {
-            *a += x - x;
+            *a += x * 0.0;
         }
     }
     for (a, &x) in acc.iter_mut().zip(chunks.remainder()) {
-        *a += x - x;
+        *a += x * 0.0;
     }
     acc.iter().sum::<f64>() == 0.0
 }
@@ -193,10 +272,11 @@ pub(crate) fn all_finite(v: &[f64]) -> bool {
 /// Numerically stable logistic function.
 #[inline]
 pub(crate) fn sigmoid(z: f64) -> f64 {
+    // Arguments of exp are ≤ 0 here, inside exp_bounded's domain.
     if z >= 0.0 {
-        1.0 / (1.0 + (-z).exp())
+        1.0 / (1.0 + exp_bounded(-z))
     } else {
-        let e = z.exp();
+        let e = exp_bounded(z);
         e / (1.0 + e)
     }
 }
@@ -217,7 +297,7 @@ pub(crate) fn softmax_in_place(v: &mut [f64]) {
     let max = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let mut sum = 0.0;
     for a in v.iter_mut() {
-        *a = (*a - max).exp();
+        *a = exp_bounded(*a - max); // argument ≤ 0
         sum += *a;
     }
     let inv = 1.0 / sum;
@@ -278,7 +358,7 @@ pub fn reference_responsibility(errors_abs: &[f64], gamma: f64, out: &mut [f64])
         .fold(f64::INFINITY, f64::min);
     let mut sum = 0.0;
     for (o, e) in out[..n].iter_mut().zip(&errors_abs[..n]) {
-        *o = (-gamma * (e.abs() - min)).exp();
+        *o = exp_bounded(-gamma * (e.abs() - min)); // argument ≤ 0; exactly 1 at the best layer
         sum += *o;
     }
     let inv = 1.0 / sum;
@@ -334,7 +414,8 @@ mod tests {
         }
         assert!(worst < 4.0 * f64::EPSILON, "worst relative error {worst:e}");
         assert_eq!(exp_bounded(0.0), 1.0);
-        assert!(exp_bounded(-1e6) < 1e-307 && exp_bounded(-1e6) >= 0.0);
+        assert_eq!(exp_bounded(-1e6), 0.0);
+        assert_eq!(exp_bounded(f64::NEG_INFINITY), 0.0);
     }
 
     #[test]

@@ -116,14 +116,14 @@ fn trainer_update_is_the_checked_gradient_step() {
             tr.update(x, t).unwrap();
             let rref = tr.last_reference_responsibility().to_vec();
             let after = tr.model();
-            for k in 0..3 {
+            for (k, &rk) in rref.iter().enumerate() {
                 for (idx, (w1, w0)) in after
                     .generator_weights(k)
                     .iter()
                     .zip(before.generator_weights(k))
                     .enumerate()
                 {
-                    let want = w0 - c.mu * rref[k] * grads.generator[k * 64 + idx];
+                    let want = w0 - c.mu * rk * grads.generator[k * 64 + idx];
                     assert!(
                         (w1 - want).abs() <= 1e-14 * (1.0 + want.abs()),
                         "{rule:?} {grad:?} gen {k} {idx}"
