@@ -98,7 +98,10 @@ impl InspectReport {
 
     /// Entries of the first metadata record named `name`.
     pub fn metadata(&self, name: &str) -> Option<&BTreeMap<String, String>> {
-        self.metadata.iter().find(|(n, _)| n == name).map(|(_, m)| m)
+        self.metadata
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, m)| m)
     }
 }
 
@@ -138,7 +141,10 @@ impl fmt::Display for InspectReport {
             )?,
             None => writeln!(f, "time:     (no messages)")?,
         }
-        writeln!(f, "checks:   magic, CRCs, summary and indexes, schemas, every message: ok")?;
+        writeln!(
+            f,
+            "checks:   magic, CRCs, summary and indexes, schemas, every message: ok"
+        )?;
         writeln!(f)?;
         let w = self
             .topics
@@ -386,7 +392,9 @@ impl<'a> Checker<'a> {
         if b.is_empty() {
             return Err(self.err(
                 Damage::Empty,
-                format!("empty file (0 bytes), not an MCAP log: the writer was interrupted; {REDO}"),
+                format!(
+                    "empty file (0 bytes), not an MCAP log: the writer was interrupted; {REDO}"
+                ),
             ));
         }
         if !b.starts_with(MAGIC) {
@@ -704,9 +712,17 @@ impl<'a> Checker<'a> {
         Ok(())
     }
 
-    fn add_schema(&mut self, pos: usize, header: records::SchemaHeader, data: &[u8]) -> Result<(), LogError> {
+    fn add_schema(
+        &mut self,
+        pos: usize,
+        header: records::SchemaHeader,
+        data: &[u8],
+    ) -> Result<(), LogError> {
         if header.id == 0 {
-            return Err(self.err(Damage::Corrupt, format!("Schema record at offset {pos} has id 0")));
+            return Err(self.err(
+                Damage::Corrupt,
+                format!("Schema record at offset {pos} has id 0"),
+            ));
         }
         let s = SchemaRec {
             name: header.name,
@@ -717,7 +733,10 @@ impl<'a> Checker<'a> {
             if *old != s {
                 return Err(self.err(
                     Damage::Corrupt,
-                    format!("Schema record at offset {pos} redefines schema {} differently", header.id),
+                    format!(
+                        "Schema record at offset {pos} redefines schema {} differently",
+                        header.id
+                    ),
                 ));
             }
             return Ok(());
@@ -738,7 +757,10 @@ impl<'a> Checker<'a> {
             )
         })?;
         jsonschema::check_schema(&value).map_err(|e| {
-            self.err(Damage::Content, format!("schema `{}` (offset {pos}): {e}", s.name))
+            self.err(
+                Damage::Content,
+                format!("schema `{}` (offset {pos}): {e}", s.name),
+            )
         })?;
         self.parsed_schemas.insert(header.id, value);
         self.schemas.insert(header.id, s);
@@ -755,7 +777,10 @@ impl<'a> Checker<'a> {
             if *old != c {
                 return Err(self.err(
                     Damage::Corrupt,
-                    format!("Channel record at offset {pos} redefines channel {} differently", ch.id),
+                    format!(
+                        "Channel record at offset {pos} redefines channel {} differently",
+                        ch.id
+                    ),
                 ));
             }
             return Ok(());
@@ -824,7 +849,11 @@ impl<'a> Checker<'a> {
         if header.publish_time != t {
             return Err(self.err(
                 Damage::Content,
-                format!("{}: publish time {} ns differs from log time", here(), header.publish_time),
+                format!(
+                    "{}: publish time {} ns differs from log time",
+                    here(),
+                    header.publish_time
+                ),
             ));
         }
         if let Some((pos, ch)) = chunk
@@ -840,13 +869,18 @@ impl<'a> Checker<'a> {
                 ),
             ));
         }
-        let value: Value = serde_json::from_slice(data).map_err(|e| {
-            self.err(Damage::Content, format!("{}: not valid JSON: {e}", here()))
-        })?;
-        let (schema_name, schema) = match (self.schemas.get(&schema_id), self.parsed_schemas.get(&schema_id)) {
+        let value: Value = serde_json::from_slice(data)
+            .map_err(|e| self.err(Damage::Content, format!("{}: not valid JSON: {e}", here())))?;
+        let (schema_name, schema) = match (
+            self.schemas.get(&schema_id),
+            self.parsed_schemas.get(&schema_id),
+        ) {
             (Some(s), Some(v)) => (s.name.clone(), v),
             _ => {
-                return Err(self.err(Damage::Content, format!("{}: its channel has no schema", here())));
+                return Err(self.err(
+                    Damage::Content,
+                    format!("{}: its channel has no schema", here()),
+                ));
             }
         };
         jsonschema::validate(schema, &value).map_err(|e| {
@@ -876,7 +910,10 @@ impl<'a> Checker<'a> {
         }
         if let Some(swing) = value.get("swing").and_then(Value::as_u64) {
             let swing = u32::try_from(swing).map_err(|_| {
-                self.err(Damage::Content, format!("{}: swing index {swing} is too large", here()))
+                self.err(
+                    Damage::Content,
+                    format!("{}: swing index {swing} is too large", here()),
+                )
             })?;
             let span = self.spans.entry(swing).or_insert(SwingSpan {
                 swing,
@@ -890,7 +927,10 @@ impl<'a> Checker<'a> {
         }
         if topic == TOPIC_SWING {
             let msg: SwingMsg = serde_json::from_value(value).map_err(|e| {
-                self.err(Damage::Content, format!("{}: not a swing summary: {e}", here()))
+                self.err(
+                    Damage::Content,
+                    format!("{}: not a swing summary: {e}", here()),
+                )
             })?;
             self.swings.push(msg);
         }
@@ -972,7 +1012,8 @@ impl<'a> Checker<'a> {
                 if !in_data {
                     return misplaced(self, "summary section");
                 }
-                self.metadata.push((rec.pos, rec.total_len(), m.name, m.metadata));
+                self.metadata
+                    .push((rec.pos, rec.total_len(), m.name, m.metadata));
             }
             Record::ChunkIndex(_)
             | Record::AttachmentIndex(_)
@@ -1061,8 +1102,13 @@ impl<'a> Checker<'a> {
         if !prev_is_chunk_or_index {
             return path_err(self, "it does not follow a chunk".into());
         }
-        let mut listed: Vec<(u64, u64)> = mi.records.iter().map(|e| (e.log_time, e.offset)).collect();
-        let mut actual = chunk.messages.get(&mi.channel_id).cloned().unwrap_or_default();
+        let mut listed: Vec<(u64, u64)> =
+            mi.records.iter().map(|e| (e.log_time, e.offset)).collect();
+        let mut actual = chunk
+            .messages
+            .get(&mi.channel_id)
+            .cloned()
+            .unwrap_or_default();
         listed.sort_unstable();
         actual.sort_unstable();
         if listed != actual {
@@ -1114,7 +1160,12 @@ impl<'a> Checker<'a> {
         Ok(())
     }
 
-    fn summary_schema(&mut self, pos: usize, header: records::SchemaHeader, data: &[u8]) -> Result<(), LogError> {
+    fn summary_schema(
+        &mut self,
+        pos: usize,
+        header: records::SchemaHeader,
+        data: &[u8],
+    ) -> Result<(), LogError> {
         let matches = self.schemas.get(&header.id).is_some_and(|s| {
             s.name == header.name && s.encoding == header.encoding && s.data == data
         });
@@ -1132,7 +1183,9 @@ impl<'a> Checker<'a> {
 
     fn summary_channel(&mut self, pos: usize, ch: records::Channel) -> Result<(), LogError> {
         let matches = self.channels.get(&ch.id).is_some_and(|c| {
-            c.topic == ch.topic && c.schema_id == ch.schema_id && c.message_encoding == ch.message_encoding
+            c.topic == ch.topic
+                && c.schema_id == ch.schema_id
+                && c.message_encoding == ch.message_encoding
         });
         if !matches {
             return Err(self.err(
@@ -1149,7 +1202,7 @@ impl<'a> Checker<'a> {
     fn check_summary(&self, recs: &[Rec<'a>]) -> Result<(), LogError> {
         let idx = |what: String| self.err(Damage::Index, format!("{what}; {REDO}"));
         let (footer_pos, footer) = match &self.footer {
-            Some((p, f)) => (*p, f.clone()),
+            Some((p, f)) => (*p, *f),
             None => return Err(idx("no footer".into())),
         };
         // Where the summary section starts, per the footer and per the records.
@@ -1167,7 +1220,10 @@ impl<'a> Checker<'a> {
                 )));
             }
         }
-        let first_offset = summary.iter().find(|r| r.opcode == op::SUMMARY_OFFSET).map(|r| r.pos);
+        let first_offset = summary
+            .iter()
+            .find(|r| r.opcode == op::SUMMARY_OFFSET)
+            .map(|r| r.pos);
         match (first_offset, footer.summary_offset_start) {
             (None, 0) => {}
             (Some(s), f) if s as u64 == f => {}
@@ -1186,11 +1242,10 @@ impl<'a> Checker<'a> {
         let mut offsets = Vec::new();
         for r in &summary {
             match self.parse(r)? {
-                Record::Statistics(s) => {
-                    if stats.replace(s).is_some() {
-                        return Err(idx(format!("second Statistics record at offset {}", r.pos)));
-                    }
+                Record::Statistics(_) if stats.is_some() => {
+                    return Err(idx(format!("second Statistics record at offset {}", r.pos)));
                 }
+                Record::Statistics(s) => stats = Some(s),
                 Record::ChunkIndex(ci) => chunk_indexes.push((r.pos, ci)),
                 Record::MetadataIndex(mi) => metadata_indexes.push((r.pos, mi)),
                 Record::AttachmentIndex(_) => attachment_indexes += 1,
@@ -1204,11 +1259,31 @@ impl<'a> Checker<'a> {
         };
         let counts = [
             ("messages", stats.message_count, self.message_count),
-            ("schemas", u64::from(stats.schema_count), self.schemas.len() as u64),
-            ("channels", u64::from(stats.channel_count), self.channels.len() as u64),
-            ("chunks", u64::from(stats.chunk_count), self.chunks.len() as u64),
-            ("metadata records", u64::from(stats.metadata_count), self.metadata.len() as u64),
-            ("attachments", u64::from(stats.attachment_count), self.attachments),
+            (
+                "schemas",
+                u64::from(stats.schema_count),
+                self.schemas.len() as u64,
+            ),
+            (
+                "channels",
+                u64::from(stats.channel_count),
+                self.channels.len() as u64,
+            ),
+            (
+                "chunks",
+                u64::from(stats.chunk_count),
+                self.chunks.len() as u64,
+            ),
+            (
+                "metadata records",
+                u64::from(stats.metadata_count),
+                self.metadata.len() as u64,
+            ),
+            (
+                "attachments",
+                u64::from(stats.attachment_count),
+                self.attachments,
+            ),
         ];
         for (what, stated, read) in counts {
             if stated != read {
@@ -1220,7 +1295,10 @@ impl<'a> Checker<'a> {
         for (ch, &stated) in &stats.channel_message_counts {
             let read = self.topic_acc.get(ch).map_or(0, |a| a.count);
             if stated != read {
-                let topic = self.channels.get(ch).map_or("(unknown channel)", |c| c.topic.as_str());
+                let topic = self
+                    .channels
+                    .get(ch)
+                    .map_or("(unknown channel)", |c| c.topic.as_str());
                 return Err(idx(format!(
                     "the summary statistics count {stated} messages on {topic}, the file holds {read}"
                 )));
@@ -1234,8 +1312,18 @@ impl<'a> Checker<'a> {
             }
         }
         if self.message_count > 0 {
-            let first = self.topic_acc.values().filter_map(|a| a.first).min().unwrap_or(0);
-            let last = self.topic_acc.values().filter_map(|a| a.last).max().unwrap_or(0);
+            let first = self
+                .topic_acc
+                .values()
+                .filter_map(|a| a.first)
+                .min()
+                .unwrap_or(0);
+            let last = self
+                .topic_acc
+                .values()
+                .filter_map(|a| a.last)
+                .max()
+                .unwrap_or(0);
             if (stats.message_start_time, stats.message_end_time) != (first, last) {
                 return Err(idx(format!(
                     "the summary statistics give the time range {} .. {} ns, the messages span \
@@ -1253,7 +1341,8 @@ impl<'a> Checker<'a> {
                 self.chunks.len()
             )));
         }
-        let by_pos: HashMap<u64, &ChunkInfo> = self.chunks.iter().map(|c| (c.pos as u64, c)).collect();
+        let by_pos: HashMap<u64, &ChunkInfo> =
+            self.chunks.iter().map(|c| (c.pos as u64, c)).collect();
         for (ipos, ci) in &chunk_indexes {
             let Some(c) = by_pos.get(&ci.chunk_start_offset) else {
                 return Err(idx(format!(
@@ -1277,8 +1366,11 @@ impl<'a> Checker<'a> {
                 )));
             }
             let listed: BTreeMap<u16, u64> = ci.message_index_offsets.clone();
-            let actual: BTreeMap<u16, u64> =
-                c.index_records.iter().map(|(k, v)| (*k, *v as u64)).collect();
+            let actual: BTreeMap<u16, u64> = c
+                .index_records
+                .iter()
+                .map(|(k, v)| (*k, *v as u64))
+                .collect();
             if listed != actual {
                 return Err(idx(format!(
                     "chunk index at offset {ipos} points to message indexes that are not the ones \
@@ -1297,10 +1389,9 @@ impl<'a> Checker<'a> {
             )));
         }
         for (ipos, mi) in &metadata_indexes {
-            let ok = self
-                .metadata
-                .iter()
-                .any(|(p, len, name, _)| *p as u64 == mi.offset && *len == mi.length && *name == mi.name);
+            let ok = self.metadata.iter().any(|(p, len, name, _)| {
+                *p as u64 == mi.offset && *len == mi.length && *name == mi.name
+            });
             if !ok {
                 return Err(idx(format!(
                     "metadata index at offset {ipos} (`{}`) does not point to that metadata record",

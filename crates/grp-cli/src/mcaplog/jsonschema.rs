@@ -73,7 +73,9 @@ fn has_type(v: &Value, name: &str) -> Option<bool> {
         "number" => v.is_number(),
         // JSON Schema: an integer is any number with a zero fractional part (1.0 counts).
         "integer" => match v {
-            Value::Number(n) => n.is_i64() || n.is_u64() || n.as_f64().is_some_and(|f| f.fract() == 0.0),
+            Value::Number(n) => {
+                n.is_i64() || n.is_u64() || n.as_f64().is_some_and(|f| f.fract() == 0.0)
+            }
             _ => false,
         },
         _ => return None,
@@ -92,8 +94,7 @@ fn json_eq(a: &Value, b: &Value) -> bool {
         }
         (Value::Object(x), Value::Object(y)) => {
             x.len() == y.len()
-                && x
-                    .iter()
+                && x.iter()
                     .all(|(k, p)| y.get(k).is_some_and(|q| json_eq(p, q)))
         }
         _ => a == b,
@@ -130,7 +131,12 @@ fn check(schema: &Value, value: &Value, path: &mut String, depth: usize) -> Resu
         let names: Vec<&str> = match t {
             Value::String(s) => vec![s.as_str()],
             Value::Array(list) => list.iter().filter_map(Value::as_str).collect(),
-            _ => return Err(fail(path, "schema `type` is neither a string nor a list".into())),
+            _ => {
+                return Err(fail(
+                    path,
+                    "schema `type` is neither a string nor a list".into(),
+                ));
+            }
         };
         let mut ok = false;
         for name in &names {
@@ -242,7 +248,11 @@ fn check(schema: &Value, value: &Value, path: &mut String, depth: usize) -> Resu
             let detail = match (matched, first_problem) {
                 (0, Some(e)) => format!(
                     "matches none of the `oneOf` alternatives (first: {}: {})",
-                    if e.path.is_empty() { "(top level)" } else { &e.path },
+                    if e.path.is_empty() {
+                        "(top level)"
+                    } else {
+                        &e.path
+                    },
                     e.problem
                 ),
                 (n, _) => format!("matches {n} of the `oneOf` alternatives, not exactly one"),

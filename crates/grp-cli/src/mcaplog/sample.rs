@@ -62,7 +62,9 @@ pub fn write_sample(path: &Path, swings: u32, steps: u32) -> Result<(), LogError
                 hip_angle_rad: -0.4 + 0.9 * t_s,
                 knee_angle_rad: 0.8 * (std::f64::consts::PI * t_s).sin(),
                 hip_velocity_rad_s: 0.9,
-                knee_velocity_rad_s: 0.8 * std::f64::consts::PI * (std::f64::consts::PI * t_s).cos(),
+                knee_velocity_rad_s: 0.8
+                    * std::f64::consts::PI
+                    * (std::f64::consts::PI * t_s).cos(),
                 leg_angle_rad: (d.x - pose.hip.x).atan2(pose.hip.y - d.y),
                 leg_length_m: (d.x - pose.hip.x).hypot(d.y - pose.hip.y),
                 foot_x_m: d.x,

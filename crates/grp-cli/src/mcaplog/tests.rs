@@ -66,7 +66,10 @@ fn two_swings_read_back_with_counts_times_and_swings() {
     }
     assert_eq!(r.topics.len(), expected.len());
     assert_eq!(r.message_count, expected.iter().map(|e| e.1).sum::<u64>());
-    assert_eq!(r.topic(TOPIC_SCENE).unwrap().schema_name, "foxglove.SceneUpdate");
+    assert_eq!(
+        r.topic(TOPIC_SCENE).unwrap().schema_name,
+        "foxglove.SceneUpdate"
+    );
 
     // Swing k starts at 1 s + k·1.1 s; the swing message is at its duration.
     let clock = SwingClock::default();
@@ -89,8 +92,32 @@ fn two_swings_read_back_with_counts_times_and_swings() {
     assert!(r.metadata("config").unwrap()["toml"].contains("seed = 7"));
 
     let text = r.to_string();
-    for needle in ["/swingleg/state", "foxglove.FrameTransform", "touchdown", "timeout", "swings: 2"] {
+    for needle in [
+        "/swingleg/state",
+        "foxglove.FrameTransform",
+        "touchdown",
+        "timeout",
+        "swings: 2",
+    ] {
         assert!(text.contains(needle), "report lacks {needle}:\n{text}");
+    }
+}
+
+/// A longer log spans several chunks; each chunk's message indexes and its chunk index are
+/// checked against the messages.
+#[test]
+fn a_log_of_many_chunks_reads_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("long.mcap");
+    write_sample(&path, 20, 100).unwrap();
+    let r = inspect(&path).unwrap();
+    assert!(r.chunk_count >= 3, "{} chunks", r.chunk_count);
+    assert_eq!(r.topic(TOPIC_TF).unwrap().message_count, 2 * 20 * 100);
+    assert_eq!(r.swing_spans.len(), 20);
+    let clock = SwingClock::default();
+    for s in &r.swing_spans {
+        assert_eq!(s.start_ns, clock.swing_start_ns(s.swing).unwrap());
+        assert_eq!(s.end_ns, clock.log_time_ns(s.swing, 1.0).unwrap());
     }
 }
 
@@ -114,7 +141,11 @@ fn every_message_matches_its_schema_read_independently() {
         let schema = m.channel.schema.as_ref().unwrap();
         assert_eq!(schema.encoding, "jsonschema");
         assert_eq!(m.channel.message_encoding, "json");
-        let def = CHANNELS.iter().find(|(t, _)| *t == m.channel.topic).unwrap().1;
+        let def = CHANNELS
+            .iter()
+            .find(|(t, _)| *t == m.channel.topic)
+            .unwrap()
+            .1;
         assert_eq!(schema.name, def.name);
         assert_eq!(&*schema.data, def.json.as_bytes());
         let schema: Value = serde_json::from_slice(&schema.data).unwrap();
@@ -175,7 +206,11 @@ fn transforms_put_the_foot_where_the_pose_says() {
         // v' = v + 2w(u×v) + 2u×(u×v), u = (x, y, z)
         let u = [q.x, q.y, q.z];
         let cross = |a: [f64; 3], b: [f64; 3]| {
-            [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+            [
+                a[1] * b[2] - a[2] * b[1],
+                a[2] * b[0] - a[0] * b[2],
+                a[0] * b[1] - a[1] * b[0],
+            ]
         };
         let t = cross(u, v);
         let t2 = cross(u, t);
@@ -195,25 +230,44 @@ fn transforms_put_the_foot_where_the_pose_says() {
     for (i, pair) in tfs.chunks(2).enumerate() {
         let pose = sample_pose(i as f64 * SAMPLE_DT_S);
         let (wt, ts) = (&pair[0], &pair[1]);
-        assert_eq!((wt.parent_frame_id.as_str(), wt.child_frame_id.as_str()), ("world", "thigh"));
-        assert_eq!((ts.parent_frame_id.as_str(), ts.child_frame_id.as_str()), ("thigh", "shank"));
+        assert_eq!(
+            (wt.parent_frame_id.as_str(), wt.child_frame_id.as_str()),
+            ("world", "thigh")
+        );
+        assert_eq!(
+            (ts.parent_frame_id.as_str(), ts.child_frame_id.as_str()),
+            ("thigh", "shank")
+        );
         let shank_len = (pose.foot.x - pose.knee.x).hypot(pose.foot.y - pose.knee.y);
         let in_thigh = rotate(&ts.rotation, [0.0, 0.0, -shank_len]);
-        let in_thigh = [0, 1, 2].map(|k| {
-            in_thigh[k] + [ts.translation.x, ts.translation.y, ts.translation.z][k]
-        });
+        let in_thigh = [0, 1, 2]
+            .map(|k| in_thigh[k] + [ts.translation.x, ts.translation.y, ts.translation.z][k]);
         let w = rotate(&wt.rotation, in_thigh);
-        let foot = [w[0] + wt.translation.x, w[1] + wt.translation.y, w[2] + wt.translation.z];
-        let knee = rotate(&wt.rotation, [ts.translation.x, ts.translation.y, ts.translation.z]);
+        let foot = [
+            w[0] + wt.translation.x,
+            w[1] + wt.translation.y,
+            w[2] + wt.translation.z,
+        ];
+        let knee = rotate(
+            &wt.rotation,
+            [ts.translation.x, ts.translation.y, ts.translation.z],
+        );
         for (got, want) in [
             (foot, [pose.foot.x, 0.0, pose.foot.y]),
             (
-                [knee[0] + wt.translation.x, knee[1], knee[2] + wt.translation.z],
+                [
+                    knee[0] + wt.translation.x,
+                    knee[1],
+                    knee[2] + wt.translation.z,
+                ],
                 [pose.knee.x, 0.0, pose.knee.y],
             ),
         ] {
             for k in 0..3 {
-                assert!((got[k] - want[k]).abs() < 1e-12, "step {i}: {got:?} vs {want:?}");
+                assert!(
+                    (got[k] - want[k]).abs() < 1e-12,
+                    "step {i}: {got:?} vs {want:?}"
+                );
             }
         }
     }
@@ -260,8 +314,14 @@ fn a_flipped_byte_in_a_chunk_names_the_chunk() {
             matches!(e.damage(), Some(Damage::Crc | Damage::Corrupt)),
             "{msg}"
         );
-        assert!(msg.contains(&format!("chunk at offset {}", ci.chunk_start_offset))
-            || msg.contains(&format!("chunk CRC mismatch at offset {}", ci.chunk_start_offset)), "{msg}");
+        assert!(
+            msg.contains(&format!("chunk at offset {}", ci.chunk_start_offset))
+                || msg.contains(&format!(
+                    "chunk CRC mismatch at offset {}",
+                    ci.chunk_start_offset
+                )),
+            "{msg}"
+        );
     }
     // A byte outside the chunks (the header's library string) breaks the data section CRC.
     let mut b = bytes.clone();
@@ -273,7 +333,13 @@ fn a_flipped_byte_in_a_chunk_names_the_chunk() {
     let at = bytes.len() - 40;
     b[at] ^= 1;
     let e = damaged(&b);
-    assert!(matches!(e.damage(), Some(Damage::Crc | Damage::Index | Damage::Corrupt)), "{e}");
+    assert!(
+        matches!(
+            e.damage(),
+            Some(Damage::Crc | Damage::Index | Damage::Corrupt)
+        ),
+        "{e}"
+    );
 }
 
 /// Tiny deterministic PRNG (xorshift64*), so the fuzz-like test needs no dependency.
@@ -400,7 +466,11 @@ fn non_finite_values_are_refused_with_channel_and_field() {
         target_nm: None,
     };
     let e = log.grp(Joint::Knee, &grp).unwrap_err();
-    assert!(e.to_string().contains("/grp/knee: field `layers[1].responsibility`"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("/grp/knee: field `layers[1].responsibility`"),
+        "{e}"
+    );
     let mut pose = sample_pose(0.0);
     pose.knee.y = f64::NEG_INFINITY;
     let e = log.leg(0, 0.0, &pose).unwrap_err();
@@ -416,12 +486,20 @@ fn non_finite_values_are_refused_with_channel_and_field() {
 #[test]
 fn times_out_of_order_or_span_are_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let mut log = LogWriter::create_with_clock(&dir.path().join("t.mcap"), SwingClock::new(0.5).unwrap()).unwrap();
+    let mut log =
+        LogWriter::create_with_clock(&dir.path().join("t.mcap"), SwingClock::new(0.5).unwrap())
+            .unwrap();
     log.state(&state(1, 0.0)).unwrap();
     let e = log.state(&state(0, 0.2)).unwrap_err();
-    assert!(e.to_string().contains("comes before the previous message"), "{e}");
+    assert!(
+        e.to_string().contains("comes before the previous message"),
+        "{e}"
+    );
     let e = log.state(&state(1, 0.6)).unwrap_err();
-    assert!(e.to_string().contains("outside [0, t_max_s = 0.5 s]"), "{e}");
+    assert!(
+        e.to_string().contains("outside [0, t_max_s = 0.5 s]"),
+        "{e}"
+    );
     let e = log.state(&state(1, -0.1)).unwrap_err();
     assert!(matches!(e, LogError::Time { .. }), "{e}");
     assert!(SwingClock::new(0.0).is_err() && SwingClock::new(f64::NAN).is_err());
@@ -438,9 +516,16 @@ fn times_out_of_order_or_span_are_refused() {
             duration_s: 0.5,
         })
         .unwrap_err();
-    assert!(e.to_string().contains("exactly when the outcome is touchdown"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("exactly when the outcome is touchdown"),
+        "{e}"
+    );
     let c = SwingClock::new(1.0).unwrap();
-    assert_eq!(c.log_time_ns(2, 0.25), Some(1_000_000_000 + 2 * 1_100_000_000 + 250_000_000));
+    assert_eq!(
+        c.log_time_ns(2, 0.25),
+        Some(1_000_000_000 + 2 * 1_100_000_000 + 250_000_000)
+    );
     assert_eq!(c.log_time_ns(u32::MAX, 1.0).map(|t| t > 0), Some(true));
 }
 
@@ -455,8 +540,12 @@ fn content_that_breaks_the_conventions_is_named() {
         opts: mcap::WriteOptions,
     ) -> Vec<u8> {
         let mut w = opts.create(std::io::Cursor::new(Vec::new())).unwrap();
-        let sid = w.add_schema(schema.name, "jsonschema", schema.json.as_bytes()).unwrap();
-        let cid = w.add_channel(sid, topic, encoding, &BTreeMap::new()).unwrap();
+        let sid = w
+            .add_schema(schema.name, "jsonschema", schema.json.as_bytes())
+            .unwrap();
+        let cid = w
+            .add_channel(sid, topic, encoding, &BTreeMap::new())
+            .unwrap();
         for (i, (t, v)) in messages.iter().enumerate() {
             let header = mcap::records::MessageHeader {
                 channel_id: cid,
@@ -464,24 +553,46 @@ fn content_that_breaks_the_conventions_is_named() {
                 log_time: *t,
                 publish_time: *t,
             };
-            w.write_to_known_channel(&header, &serde_json::to_vec(v).unwrap()).unwrap();
+            w.write_to_known_channel(&header, &serde_json::to_vec(v).unwrap())
+                .unwrap();
         }
         w.finish().unwrap();
         w.into_inner().into_inner()
     }
     let good = serde_json::to_value(state(0, 0.0)).unwrap();
     let opts = || mcap::WriteOptions::new().compression_threads(0);
-    let ok = raw("json", SCHEMA_STATE, TOPIC_STATE, &[(1_000, good.clone())], opts());
+    let ok = raw(
+        "json",
+        SCHEMA_STATE,
+        TOPIC_STATE,
+        &[(1_000, good.clone())],
+        opts(),
+    );
     assert!(inspect_bytes(Path::new("ok.mcap"), &ok).is_ok());
 
     let mut missing = good.clone();
     missing.as_object_mut().unwrap().remove("phase");
-    let b = raw("json", SCHEMA_STATE, TOPIC_STATE, &[(1_000, missing)], opts());
+    let b = raw(
+        "json",
+        SCHEMA_STATE,
+        TOPIC_STATE,
+        &[(1_000, missing)],
+        opts(),
+    );
     let e = damaged(&b);
     assert_eq!(e.damage(), Some(Damage::Content));
-    assert!(e.to_string().contains("/swingleg/state") && e.to_string().contains("`phase`"), "{e}");
+    assert!(
+        e.to_string().contains("/swingleg/state") && e.to_string().contains("`phase`"),
+        "{e}"
+    );
 
-    let b = raw("cdr", SCHEMA_STATE, TOPIC_STATE, &[(1_000, good.clone())], opts());
+    let b = raw(
+        "cdr",
+        SCHEMA_STATE,
+        TOPIC_STATE,
+        &[(1_000, good.clone())],
+        opts(),
+    );
     assert!(damaged(&b).to_string().contains("message encoding \"cdr\""));
 
     let b = raw(
@@ -507,9 +618,21 @@ fn content_that_breaks_the_conventions_is_named() {
     let tf = serde_json::json!({"timestamp": {"sec": 1, "nsec": 5}, "parent_frame_id": "world",
         "child_frame_id": "thigh", "translation": {"x": 0, "y": 0, "z": 0},
         "rotation": {"x": 0, "y": 0, "z": 0, "w": 1}});
-    let b = raw("json", SCHEMA_FRAME_TRANSFORM, TOPIC_TF, &[(1_000_000_005, tf.clone())], opts());
+    let b = raw(
+        "json",
+        SCHEMA_FRAME_TRANSFORM,
+        TOPIC_TF,
+        &[(1_000_000_005, tf.clone())],
+        opts(),
+    );
     assert!(inspect_bytes(Path::new("tf.mcap"), &b).is_ok());
-    let b = raw("json", SCHEMA_FRAME_TRANSFORM, TOPIC_TF, &[(1_000_000_006, tf)], opts());
+    let b = raw(
+        "json",
+        SCHEMA_FRAME_TRANSFORM,
+        TOPIC_TF,
+        &[(1_000_000_006, tf)],
+        opts(),
+    );
     assert!(damaged(&b).to_string().contains("is not its log time"));
 
     let b = raw(

@@ -384,7 +384,12 @@ impl LogWriter {
         Ok(id)
     }
 
-    fn write_raw(&mut self, topic: &'static str, log_time: u64, data: &[u8]) -> Result<(), LogError> {
+    fn write_raw(
+        &mut self,
+        topic: &'static str,
+        log_time: u64,
+        data: &[u8],
+    ) -> Result<(), LogError> {
         let channel_id = self.channel_id(topic)?;
         let seq = self.sequences.entry(channel_id).or_insert(0);
         *seq = seq.wrapping_add(1);
@@ -526,7 +531,10 @@ impl LogWriter {
             indices: Vec::new(),
         };
         let ground = |x: f64| {
-            to_foxglove(Point2::new(pose.hip.x + x * GROUND_HALF_WIDTH_M, pose.ground_y))
+            to_foxglove(Point2::new(
+                pose.hip.x + x * GROUND_HALF_WIDTH_M,
+                pose.ground_y,
+            ))
         };
         let scene = SceneUpdate {
             deletions: Vec::new(),
@@ -584,14 +592,11 @@ impl LogWriter {
             source: mcap::McapError::AttemptedWriteAfterFailure,
         })?;
         inner.finish().map_err(|e| self.mcap_err(e))?;
-        let file = inner
-            .into_inner()
-            .into_inner()
-            .map_err(|e| LogError::Io {
-                action: "write",
-                path: self.tmp.clone(),
-                source: e.into_error(),
-            })?;
+        let file = inner.into_inner().into_inner().map_err(|e| LogError::Io {
+            action: "write",
+            path: self.tmp.clone(),
+            source: e.into_error(),
+        })?;
         file.sync_all().map_err(|source| LogError::Io {
             action: "sync",
             path: self.tmp.clone(),
