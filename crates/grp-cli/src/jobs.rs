@@ -307,7 +307,7 @@ pub fn evaluate(
         .par_iter()
         .enumerate()
         .map(|(i, ic)| {
-            let sim_err = |who: &str| {
+            let sim_err = |who: &'static str| {
                 move |source| JobError::Sim {
                     stage: format!("evaluation swing {i} ({who} controller)"),
                     source,

@@ -133,8 +133,8 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         policy: policy.as_deref(),
         models: models.as_ref(),
     };
-    logs::write_swings(&args.out, &sc, &[log], &[("scenario", toml_of(&scenario))])
-        .code(Code::Output)?;
+    let metadata = logs::run_metadata(&toml_of(&scenario), models.as_ref());
+    logs::write_swings(&args.out, &sc, &[log], &metadata).code(Code::Output)?;
     if let Some(csv) = &args.csv {
         output::write_atomic(csv, to_csv(&swing).as_bytes()).code(Code::Output)?;
     }

@@ -1,0 +1,255 @@
+//! Swings as MCAP logs: states, the target controller's terms (as the controller or as the
+//! reference), each GRP layer's G^k, π^k and r_RP^k, the swing outcomes, and the leg's pose
+//! for Foxglove's 3D panel. The file layout is documented in [`crate::mcaplog`].
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use grp_core::{Grp, LayerValues, reference_responsibility};
+use swingleg_sim::{Scenario, Swing, TargetTerms, kinematics};
+
+use crate::config::ValidRun;
+use crate::jobs::{Demonstrations, Evaluation, reference_terms};
+use crate::mcaplog::{
+    GrpMsg, Joint, LayerMsg, LegPose, LogError, LogWriter, Outcome, Point2, StateMsg, SwingClock,
+    SwingMsg, TargetMsg,
+};
+use crate::model_file::ModelPair;
+use crate::policy::PolicyStep;
+
+/// One swing to log.
+#[derive(Clone, Copy, Debug)]
+pub struct SwingLog<'a> {
+    /// The simulated swing.
+    pub swing: &'a Swing,
+    /// Which controller drove it: `target` or `learned:<model hash>`.
+    pub controller: &'a str,
+    /// The learned models' per-layer values at each step (none for the target controller
+    /// unless the models are evaluated along its swing).
+    pub policy: Option<&'a [PolicyStep]>,
+    /// The models, for γ (the reference responsibilities) when `policy` is given.
+    pub models: Option<&'a ModelPair>,
+}
+
+/// The models' per-layer values along a recorded swing (open loop: the swing's own features).
+pub fn policy_along(models: &ModelPair, swing: &Swing) -> Result<Vec<PolicyStep>, grp_core::GrpError> {
+    let mut step = PolicyStep {
+        hip: LayerValues::for_model(&models.hip),
+        knee: LayerValues::for_model(&models.knee),
+    };
+    swing
+        .features
+        .iter()
+        .map(|x| {
+            models.hip.forward(x, &mut step.hip)?;
+            models.knee.forward(x, &mut step.knee)?;
+            Ok(step.clone())
+        })
+        .collect()
+}
+
+fn outcome(o: swingleg_sim::Outcome) -> Outcome {
+    match o {
+        swingleg_sim::Outcome::Touchdown => Outcome::Touchdown,
+        swingleg_sim::Outcome::Timeout => Outcome::Timeout,
+        swingleg_sim::Outcome::Diverged => Outcome::Diverged,
+    }
+}
+
+fn grp_msg(swing: u32, t_s: f64, model: &Grp, v: &LayerValues, target_nm: f64, r: &mut [f64]) -> GrpMsg {
+    let errors: Vec<f64> = v.generator.iter().map(|g| (target_nm - g).abs()).collect();
+    reference_responsibility(&errors, model.gamma(), r);
+    GrpMsg {
+        swing,
+        t_s,
+        layers: (0..model.layers())
+            .map(|k| LayerMsg {
+                generator_nm: v.generator[k],
+                responsibility: v.responsibility[k],
+                reference_responsibility: Some(r[k]),
+            })
+            .collect(),
+        total_nm: v.total,
+        target_nm: Some(target_nm),
+    }
+}
+
+fn target_msg(swing: u32, t_s: f64, t: &TargetTerms) -> TargetMsg {
+    TargetMsg {
+        swing,
+        t_s,
+        phase: f64::from(t.phase.as_u8()),
+        hip_torque_nm: t.hip_nm,
+        knee_torque_nm: t.knee_nm,
+        knee_flex_nm: t.knee_flex_nm,
+        knee_hold_nm: t.knee_hold_nm,
+        knee_stop_nm: t.knee_stop_nm,
+        knee_ext_nm: t.knee_ext_nm,
+        hip_pd_nm: t.hip_pd_nm,
+        hip_comp_nm: t.hip_comp_nm,
+    }
+}
+
+/// Writes swings to an MCAP file (atomically), one contiguous time span per swing, with
+/// metadata records `(name, entries)`.
+pub fn write_swings(
+    path: &Path,
+    sc: &Scenario,
+    swings: &[SwingLog<'_>],
+    metadata: &[(&str, BTreeMap<String, String>)],
+) -> Result<(), LogError> {
+    let mut log = LogWriter::create_with_clock(path, SwingClock::new(sc.t_max_s())?)?;
+    for (name, entries) in metadata {
+        log.metadata(name, entries.clone())?;
+    }
+    let plant = sc.plant();
+    let ground_y = |alpha_tgt: f64| -sc.touchdown_length_m() * alpha_tgt.sin();
+    for (k, entry) in swings.iter().enumerate() {
+        let k = k as u32;
+        let swing = entry.swing;
+        let reference = reference_terms(sc, swing);
+        let mut r_hip = vec![0.0; entry.models.map_or(0, |m| m.hip.layers())];
+        let mut r_knee = vec![0.0; entry.models.map_or(0, |m| m.knee.layers())];
+        for i in 0..swing.len() {
+            let (t_s, x, tau) = (swing.t_s[i], &swing.states[i], &swing.torques[i]);
+            let kin = kinematics(plant, x);
+            log.state(&StateMsg {
+                swing: k,
+                t_s,
+                hip_angle_rad: x.hip_angle_rad,
+                knee_angle_rad: x.knee_angle_rad,
+                hip_velocity_rad_s: x.hip_velocity_rad_s,
+                knee_velocity_rad_s: x.knee_velocity_rad_s,
+                leg_angle_rad: kin.leg_angle_rad,
+                leg_length_m: kin.leg_length_m,
+                foot_x_m: kin.foot_x_m,
+                foot_y_m: kin.foot_y_m,
+                phase: f64::from(swing.phases[i]),
+                hip_torque_nm: tau.hip_nm,
+                knee_torque_nm: tau.knee_nm,
+            })?;
+            let terms = &reference[i];
+            log.target(&target_msg(k, t_s, terms))?;
+            if let (Some(policy), Some(models)) = (entry.policy, entry.models) {
+                let p = &policy[i];
+                log.grp(Joint::Hip, &grp_msg(k, t_s, &models.hip, &p.hip, terms.hip_nm, &mut r_hip))?;
+                log.grp(
+                    Joint::Knee,
+                    &grp_msg(k, t_s, &models.knee, &p.knee, terms.knee_nm, &mut r_knee),
+                )?;
+            }
+            let mid = |a: (f64, f64), b: (f64, f64)| Point2::new((a.0 + b.0) / 2.0, (a.1 + b.1) / 2.0);
+            let (hip, knee, foot) = ((0.0, 0.0), (kin.knee_x_m, kin.knee_y_m), (kin.foot_x_m, kin.foot_y_m));
+            log.leg(
+                k,
+                t_s,
+                &LegPose {
+                    hip: Point2::new(hip.0, hip.1),
+                    knee: Point2::new(knee.0, knee.1),
+                    foot: Point2::new(foot.0, foot.1),
+                    thigh_mass: mid(hip, knee),
+                    shank_mass: mid(knee, foot),
+                    ground_y: ground_y(swing.initial.alpha_tgt_rad),
+                },
+            )?;
+        }
+        let touchdown = swing.outcome == swingleg_sim::Outcome::Touchdown;
+        log.swing(&SwingMsg {
+            swing: k,
+            alpha_tgt_deg: swing.initial.alpha_tgt_rad.to_degrees(),
+            hip_velocity_rad_s: swing.initial.hip_velocity_rad_s,
+            knee_velocity_rad_s: swing.initial.knee_velocity_rad_s,
+            controller: entry.controller.to_string(),
+            outcome: outcome(swing.outcome),
+            alpha_end_deg: swing.alpha_end_rad.filter(|_| touchdown).map(f64::to_degrees),
+            error_deg: swing.error_deg().filter(|_| touchdown),
+            duration_s: swing.t_end_s,
+        })?;
+    }
+    log.finish()
+}
+
+/// The metadata records of a run's logs: the resolved config and the model hashes.
+pub fn run_metadata(config_toml: &str, models: Option<&ModelPair>) -> Vec<(&'static str, BTreeMap<String, String>)> {
+    let mut out = vec![(
+        "config",
+        BTreeMap::from([("toml".to_string(), config_toml.to_string())]),
+    )];
+    if let Some(m) = models {
+        out.push((
+            "model",
+            BTreeMap::from([
+                ("content_hash".to_string(), m.content_hash()),
+                ("hip_hash".to_string(), m.hip.content_hash()),
+                ("knee_hash".to_string(), m.knee.content_hash()),
+                ("hip_layers".to_string(), m.hip.layers().to_string()),
+                ("knee_layers".to_string(), m.knee.layers().to_string()),
+            ]),
+        ));
+    }
+    out
+}
+
+/// `train.mcap`: the demonstration swings with each layer's values as learned at the end of
+/// training (evaluated along the demonstrations) and their reference responsibilities.
+pub fn write_demonstrations(
+    path: &Path,
+    run: &ValidRun,
+    models: &ModelPair,
+    demos: &Demonstrations,
+) -> Result<(), LogError> {
+    let policies: Vec<Vec<PolicyStep>> = demos
+        .swings
+        .iter()
+        .map(|s| policy_along(models, s))
+        .collect::<Result<_, _>>()
+        .map_err(|e| LogError::Time {
+            channel: "/grp",
+            problem: format!("evaluating the trained models along the demonstrations: {e}"),
+        })?;
+    let entries: Vec<SwingLog<'_>> = demos
+        .swings
+        .iter()
+        .zip(&policies)
+        .map(|(swing, p)| SwingLog {
+            swing,
+            controller: "target",
+            policy: Some(p),
+            models: Some(models),
+        })
+        .collect();
+    write_swings(
+        path,
+        &run.scenario,
+        &entries,
+        &run_metadata(&run.config.to_toml(), Some(models)),
+    )
+}
+
+/// `eval.mcap`: for each test initial condition, the target controller's swing (even index)
+/// then the learned controller's (odd index), with the layers' values in closed loop.
+pub fn write_evaluation(
+    path: &Path,
+    sc: &Scenario,
+    models: &ModelPair,
+    evaluation: &Evaluation,
+) -> Result<(), LogError> {
+    let learned = format!("learned:{}", models.content_hash());
+    let mut entries = Vec::with_capacity(evaluation.swings.len() * 2);
+    for s in &evaluation.swings {
+        entries.push(SwingLog {
+            swing: &s.target,
+            controller: "target",
+            policy: None,
+            models: None,
+        });
+        entries.push(SwingLog {
+            swing: &s.learned,
+            controller: &learned,
+            policy: Some(&s.policy),
+            models: Some(models),
+        });
+    }
+    let config = toml::to_string_pretty(&models.scenario).unwrap_or_default();
+    write_swings(path, sc, &entries, &run_metadata(&config, Some(models)))
+}
