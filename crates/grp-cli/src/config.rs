@@ -63,14 +63,14 @@ pub enum ConfigError {
     Parse(String),
     /// The `[scenario]` section is invalid.
     #[error("[scenario]: {0}")]
-    Scenario(#[from] SimError),
+    Scenario(#[from] Box<SimError>),
     /// A learner section is invalid.
     #[error("[{section}]: {source}")]
     Learner {
         /// `hip` or `knee`.
         section: &'static str,
         /// What is wrong.
-        source: GrpError,
+        source: Box<GrpError>,
     },
 }
 
@@ -87,15 +87,18 @@ impl RunConfig {
 
     /// Validates every section once.
     pub fn validate(&self) -> Result<ValidRun, ConfigError> {
-        let scenario = self.scenario.validate()?;
+        let scenario = self.scenario.validate().map_err(Box::new)?;
         let hip = self.hip.validate().map_err(|source| ConfigError::Learner {
             section: "hip",
-            source,
+            source: Box::new(source),
         })?;
-        let knee = self.knee.validate().map_err(|source| ConfigError::Learner {
-            section: "knee",
-            source,
-        })?;
+        let knee = self
+            .knee
+            .validate()
+            .map_err(|source| ConfigError::Learner {
+                section: "knee",
+                source: Box::new(source),
+            })?;
         Ok(ValidRun {
             config: self.clone(),
             scenario,

@@ -48,7 +48,7 @@ pub enum JobError {
         /// What was being simulated.
         stage: String,
         /// The simulator's error.
-        source: SimError,
+        source: Box<SimError>,
     },
     /// A learner failed.
     #[error("training the {joint} model: {source}")]
@@ -56,7 +56,7 @@ pub enum JobError {
         /// `hip` or `knee`.
         joint: &'static str,
         /// The learner's error.
-        source: GrpError,
+        source: Box<GrpError>,
     },
     /// The run was interrupted before anything was finished.
     #[error("interrupted")]
@@ -79,7 +79,7 @@ impl Demonstrations {
             .map(|(i, r)| {
                 r.map_err(|source| JobError::Sim {
                     stage: format!("demonstration swing {i}"),
-                    source,
+                    source: Box::new(source),
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
@@ -135,7 +135,7 @@ pub fn train_joint(
     grp_core::train(cfg, &data, seed, &mut |m| observer(joint, m)).map_err(|source| {
         JobError::Learn {
             joint: joint.name(),
-            source,
+            source: Box::new(source),
         }
     })
 }
@@ -148,8 +148,24 @@ pub fn train_pair(
 ) -> Result<TrainedPair, JobError> {
     let seed = run.config.seed;
     let (hip, knee) = rayon::join(
-        || train_joint(&run.hip, demos, Joint::Hip, learner_seed(seed, Joint::Hip), observer),
-        || train_joint(&run.knee, demos, Joint::Knee, learner_seed(seed, Joint::Knee), observer),
+        || {
+            train_joint(
+                &run.hip,
+                demos,
+                Joint::Hip,
+                learner_seed(seed, Joint::Hip),
+                observer,
+            )
+        },
+        || {
+            train_joint(
+                &run.knee,
+                demos,
+                Joint::Knee,
+                learner_seed(seed, Joint::Knee),
+                observer,
+            )
+        },
     );
     let (hip, knee) = (hip?, knee?);
     Ok(TrainedPair {
@@ -310,10 +326,11 @@ pub fn evaluate(
             let sim_err = |who: &'static str| {
                 move |source| JobError::Sim {
                     stage: format!("evaluation swing {i} ({who} controller)"),
-                    source,
+                    source: Box::new(source),
                 }
             };
-            let target = rollout(sc, ic, &mut TargetController::new(sc)).map_err(sim_err("target"))?;
+            let target =
+                rollout(sc, ic, &mut TargetController::new(sc)).map_err(sim_err("target"))?;
             let mut ctrl = LearnedController::recording(hip, knee);
             let learned = rollout(sc, ic, &mut ctrl).map_err(sim_err("learned"))?;
             Ok(EvalSwing {

@@ -32,7 +32,10 @@ pub struct SwingLog<'a> {
 }
 
 /// The models' per-layer values along a recorded swing (open loop: the swing's own features).
-pub fn policy_along(models: &ModelPair, swing: &Swing) -> Result<Vec<PolicyStep>, grp_core::GrpError> {
+pub fn policy_along(
+    models: &ModelPair,
+    swing: &Swing,
+) -> Result<Vec<PolicyStep>, grp_core::GrpError> {
     let mut step = PolicyStep {
         hip: LayerValues::for_model(&models.hip),
         knee: LayerValues::for_model(&models.knee),
@@ -56,7 +59,14 @@ fn outcome(o: swingleg_sim::Outcome) -> Outcome {
     }
 }
 
-fn grp_msg(swing: u32, t_s: f64, model: &Grp, v: &LayerValues, target_nm: f64, r: &mut [f64]) -> GrpMsg {
+fn grp_msg(
+    swing: u32,
+    t_s: f64,
+    model: &Grp,
+    v: &LayerValues,
+    target_nm: f64,
+    r: &mut [f64],
+) -> GrpMsg {
     let errors: Vec<f64> = v.generator.iter().map(|g| (target_nm - g).abs()).collect();
     reference_responsibility(&errors, model.gamma(), r);
     GrpMsg {
@@ -132,14 +142,22 @@ pub fn write_swings(
             log.target(&target_msg(k, t_s, terms))?;
             if let (Some(policy), Some(models)) = (entry.policy, entry.models) {
                 let p = &policy[i];
-                log.grp(Joint::Hip, &grp_msg(k, t_s, &models.hip, &p.hip, terms.hip_nm, &mut r_hip))?;
+                log.grp(
+                    Joint::Hip,
+                    &grp_msg(k, t_s, &models.hip, &p.hip, terms.hip_nm, &mut r_hip),
+                )?;
                 log.grp(
                     Joint::Knee,
                     &grp_msg(k, t_s, &models.knee, &p.knee, terms.knee_nm, &mut r_knee),
                 )?;
             }
-            let mid = |a: (f64, f64), b: (f64, f64)| Point2::new((a.0 + b.0) / 2.0, (a.1 + b.1) / 2.0);
-            let (hip, knee, foot) = ((0.0, 0.0), (kin.knee_x_m, kin.knee_y_m), (kin.foot_x_m, kin.foot_y_m));
+            let mid =
+                |a: (f64, f64), b: (f64, f64)| Point2::new((a.0 + b.0) / 2.0, (a.1 + b.1) / 2.0);
+            let (hip, knee, foot) = (
+                (0.0, 0.0),
+                (kin.knee_x_m, kin.knee_y_m),
+                (kin.foot_x_m, kin.foot_y_m),
+            );
             log.leg(
                 k,
                 t_s,
@@ -161,7 +179,10 @@ pub fn write_swings(
             knee_velocity_rad_s: swing.initial.knee_velocity_rad_s,
             controller: entry.controller.to_string(),
             outcome: outcome(swing.outcome),
-            alpha_end_deg: swing.alpha_end_rad.filter(|_| touchdown).map(f64::to_degrees),
+            alpha_end_deg: swing
+                .alpha_end_rad
+                .filter(|_| touchdown)
+                .map(f64::to_degrees),
             error_deg: swing.error_deg().filter(|_| touchdown),
             duration_s: swing.t_end_s,
         })?;
@@ -170,7 +191,10 @@ pub fn write_swings(
 }
 
 /// The metadata records of a run's logs: the resolved config and the model hashes.
-pub fn run_metadata(config_toml: &str, models: Option<&ModelPair>) -> Vec<(&'static str, BTreeMap<String, String>)> {
+pub fn run_metadata(
+    config_toml: &str,
+    models: Option<&ModelPair>,
+) -> Vec<(&'static str, BTreeMap<String, String>)> {
     let mut out = vec![(
         "config",
         BTreeMap::from([("toml".to_string(), config_toml.to_string())]),

@@ -209,6 +209,15 @@ pub enum LogError {
         /// What is wrong.
         problem: String,
     },
+    /// A message is inconsistent in itself (e.g. a swing summary with `error_deg` but no
+    /// touchdown).
+    #[error("{channel}: {problem}")]
+    Invalid {
+        /// The topic.
+        channel: &'static str,
+        /// What is wrong.
+        problem: String,
+    },
     /// A file given to [`inspect`] is damaged or breaks the conventions.
     #[error("{}: {problem}", path.display())]
     Damaged {

@@ -37,13 +37,17 @@ pub struct ModelPair {
 #[derive(Debug, thiserror::Error)]
 pub enum ModelFileError {
     /// Not JSON, or truncated.
-    #[error("not a valid model file (JSON error: {0}); was it truncated? Re-run `grp train` to write a new one")]
+    #[error(
+        "not a valid model file (JSON error: {0}); was it truncated? Re-run `grp train` to write a new one"
+    )]
     Json(String),
     /// Valid JSON, but not a model pair file.
     #[error("not a grp model file: {0}")]
     Format(String),
     /// A version this build does not read.
-    #[error("model file format version {found} is not supported (this build reads version {FORMAT_VERSION}); re-train with this version of grp")]
+    #[error(
+        "model file format version {found} is not supported (this build reads version {FORMAT_VERSION}); re-train with this version of grp"
+    )]
     Version {
         /// The version found in the file.
         found: u64,
@@ -54,10 +58,12 @@ pub enum ModelFileError {
         /// `hip` or `knee`.
         joint: &'static str,
         /// What is wrong.
-        source: grp_core::GrpError,
+        source: Box<grp_core::GrpError>,
     },
     /// The file was edited after it was written.
-    #[error("content hash mismatch (file says {stored}, content gives {computed}): the file was modified or corrupted; re-train")]
+    #[error(
+        "content hash mismatch (file says {stored}, content gives {computed}): the file was modified or corrupted; re-train"
+    )]
     Hash {
         /// Hash stored in the file.
         stored: String,
@@ -85,15 +91,18 @@ impl ModelPair {
         h.update(b"\n");
         h.update(self.knee.content_hash().as_bytes());
         h.update(b"\n");
-        h.update(serde_json::to_string(&self.scenario).expect("scenario serialises").as_bytes());
+        h.update(
+            serde_json::to_string(&self.scenario)
+                .expect("scenario serialises")
+                .as_bytes(),
+        );
         h.finalize().iter().map(|b| format!("{b:02x}")).collect()
     }
 
     /// The file content (pretty JSON, deterministic).
     pub fn to_json(&self) -> String {
-        let parse = |s: String| -> Value {
-            serde_json::from_str(&s).expect("grp-core writes valid JSON")
-        };
+        let parse =
+            |s: String| -> Value { serde_json::from_str(&s).expect("grp-core writes valid JSON") };
         let raw = Raw {
             format: FORMAT.to_string(),
             format_version: u64::from(FORMAT_VERSION),
@@ -132,7 +141,10 @@ impl ModelPair {
         let raw: Raw =
             serde_json::from_value(value).map_err(|e| ModelFileError::Format(e.to_string()))?;
         let load = |joint: &'static str, v: &Value| {
-            Grp::from_json(&v.to_string()).map_err(|source| ModelFileError::Model { joint, source })
+            Grp::from_json(&v.to_string()).map_err(|source| ModelFileError::Model {
+                joint,
+                source: Box::new(source),
+            })
         };
         let pair = ModelPair {
             scenario: raw.scenario,

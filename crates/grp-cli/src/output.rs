@@ -112,7 +112,10 @@ impl StagingDir {
         if self.target.exists() {
             let old = self.target.with_file_name(format!(
                 ".{}.old-{}",
-                self.target.file_name().unwrap_or_default().to_string_lossy(),
+                self.target
+                    .file_name()
+                    .unwrap_or_default()
+                    .to_string_lossy(),
                 std::process::id()
             ));
             fs::rename(&self.target, &old).map_err(io_err(&self.target))?;

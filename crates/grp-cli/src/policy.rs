@@ -1,8 +1,18 @@
 //! A trained hip model and knee model as a swing-leg controller (SPEC §5, evaluation): the
 //! references are removed and τ_out = Σ_k G^k π^k of each model drives its joint.
 
-use grp_core::{Grp, LayerValues};
+use grp_core::{Grp, GrpError, LayerValues};
 use swingleg_sim::{ControlError, Controller, Observation, Torque};
+
+/// A model that overflows (or turns non-finite) has been driven outside the region where it
+/// is defined: the swing ends as diverged. Anything else is a real error.
+fn control_error(joint: &str, e: GrpError) -> ControlError {
+    let msg = format!("{joint} model: {e}");
+    match e {
+        GrpError::Overflow { .. } | GrpError::NonFinite { .. } => ControlError::diverged(msg),
+        _ => ControlError::msg(msg),
+    }
+}
 
 /// The per-layer values of both models at one step, for logs.
 #[derive(Clone, Debug, PartialEq)]
@@ -29,8 +39,8 @@ impl<'m> LearnedController<'m> {
             hip,
             knee,
             current: PolicyStep {
-                hip: LayerValues::new(hip.layers()),
-                knee: LayerValues::new(knee.layers()),
+                hip: LayerValues::for_model(hip),
+                knee: LayerValues::for_model(knee),
             },
             record: None,
         }
@@ -60,10 +70,10 @@ impl Controller for LearnedController<'_> {
     fn control(&mut self, obs: &Observation<'_>) -> Result<Torque, ControlError> {
         self.hip
             .forward(&obs.features, &mut self.current.hip)
-            .map_err(|e| ControlError::from(format!("hip model: {e}")))?;
+            .map_err(|e| control_error("hip", e))?;
         self.knee
             .forward(&obs.features, &mut self.current.knee)
-            .map_err(|e| ControlError::from(format!("knee model: {e}")))?;
+            .map_err(|e| control_error("knee", e))?;
         if let Some(r) = self.record.as_mut() {
             r.push(self.current.clone());
         }

@@ -1,8 +1,35 @@
 //! The one error type of the crate.
 
-/// Formats an optional index for messages (`?` when unknown).
-fn opt(v: &Option<usize>) -> String {
-    v.map_or_else(|| "?".to_owned(), |v| v.to_string())
+/// Where in training something happened, for messages: "at episode 3, sample 17 (sequence 2,
+/// step 40)", only the parts that are known, or "outside training" when none is.
+fn at(
+    episode: &Option<usize>,
+    sample: &Option<usize>,
+    sequence: &Option<usize>,
+    step: &Option<usize>,
+) -> String {
+    let mut parts = Vec::new();
+    if let Some(e) = episode {
+        parts.push(format!("episode {e}"));
+    }
+    if let Some(s) = sample {
+        parts.push(format!("sample {s}"));
+    }
+    let mut out = if parts.is_empty() {
+        String::new()
+    } else {
+        format!("at {}", parts.join(", "))
+    };
+    match (sequence, step) {
+        (Some(q), Some(t)) => out.push_str(&format!(" (sequence {q}, step {t})")),
+        (Some(q), None) => out.push_str(&format!(" (sequence {q})")),
+        _ => {}
+    }
+    if out.is_empty() {
+        "outside training".to_owned()
+    } else {
+        out.trim_start().to_owned()
+    }
 }
 
 /// Everything that can go wrong in `grp-core`. Every message says what to do about it.
@@ -29,9 +56,9 @@ pub enum GrpError {
     },
     /// An exponent `s_i = Σ_{j≠i} W_ij x_j` exceeded [`crate::MAX_EXPONENT`]. Weights unchanged.
     #[error(
-        "exponent overflow at episode {}, sample {} (sequence {}, step {}), layer {layer} {unit}: \
-         exponent {exponent:.4e} exceeds {bound}; weights left unchanged. Hint: {hint}",
-        opt(.episode), opt(.sample), opt(.sequence), opt(.step)
+        "exponent overflow {}, layer {layer} {unit}: exponent {exponent:.4e} exceeds {bound}; \
+         weights left unchanged. Hint: {hint}",
+        at(.episode, .sample, .sequence, .step)
     )]
     Overflow {
         /// 0-based episode index (None outside training).
@@ -55,8 +82,9 @@ pub enum GrpError {
     },
     /// A value that must be finite is not (input, output, weight, γ).
     #[error(
-        "non-finite {what} at episode {}, sample {}, layer {}; weights left unchanged. Hint: {hint}",
-        opt(.episode), opt(.sample), opt(.layer)
+        "non-finite {what} {}{}; weights left unchanged. Hint: {hint}",
+        at(.episode, .sample, &None, &None),
+        .layer.map(|l| format!(", layer {l}")).unwrap_or_default()
     )]
     NonFinite {
         /// What became non-finite.

@@ -7,18 +7,34 @@ use crate::plant::State;
 /// It wraps any `std::error::Error` (or a plain message), so a learned model, a Python callable
 /// or a test closure can report failure without this crate knowing its error type. The rollout
 /// carries it into [`SimError::Controller`] together with the step at which it happened.
+///
+/// A controller that can only act inside some region of the state space (a learned model whose
+/// exponent would overflow far from its training data) reports leaving it with
+/// [`ControlError::diverged`]: the rollout then ends the swing with outcome
+/// [`Outcome::Diverged`](crate::Outcome) instead of failing.
 #[derive(Debug)]
-pub struct ControlError(Box<dyn std::error::Error + Send + Sync + 'static>);
+pub struct ControlError(Box<dyn std::error::Error + Send + Sync + 'static>, bool);
 
 impl ControlError {
     /// Wraps any error (or anything convertible into a boxed error, such as a `String`).
     pub fn new<E: Into<Box<dyn std::error::Error + Send + Sync + 'static>>>(error: E) -> Self {
-        Self(error.into())
+        Self(error.into(), false)
     }
 
     /// An error that is just a message.
     pub fn msg(message: impl Into<String>) -> Self {
-        Self(message.into().into())
+        Self(message.into().into(), false)
+    }
+
+    /// The controller cannot act in this state (the swing has left its domain): the rollout
+    /// ends the swing as diverged rather than failing.
+    pub fn diverged<E: Into<Box<dyn std::error::Error + Send + Sync + 'static>>>(error: E) -> Self {
+        Self(error.into(), true)
+    }
+
+    /// True for [`ControlError::diverged`].
+    pub fn is_divergence(&self) -> bool {
+        self.1
     }
 
     /// The wrapped error, e.g. to downcast it.

@@ -263,11 +263,20 @@ pub fn rollout(
             features: x,
             scenario: sc,
         };
-        let tau = ctrl.control(&obs).map_err(|source| SimError::Controller {
-            step,
-            t_s: t,
-            source,
-        })?;
+        let tau = match ctrl.control(&obs) {
+            Ok(tau) => tau,
+            Err(e) if e.is_divergence() => {
+                outcome = Outcome::Diverged;
+                break;
+            }
+            Err(source) => {
+                return Err(SimError::Controller {
+                    step,
+                    t_s: t,
+                    source,
+                });
+            }
+        };
         if !tau.is_finite() {
             return Err(SimError::NonFiniteTorque {
                 step,

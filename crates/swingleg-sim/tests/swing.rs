@@ -179,6 +179,27 @@ fn controller_errors_and_non_finite_torques_name_the_step() {
 }
 
 #[test]
+fn a_controller_leaving_its_domain_ends_the_swing_as_diverged_with_the_record_so_far() {
+    let sc = Scenario::default();
+    let mut bounded = |obs: &Observation<'_>| -> Result<Torque, ControlError> {
+        if obs.step == 12 {
+            Err(ControlError::diverged("exponent overflow"))
+        } else {
+            Ok(Torque::default())
+        }
+    };
+    let swing = rollout(&sc, &nominal(), &mut bounded).unwrap();
+    assert_eq!(swing.outcome, Outcome::Diverged);
+    assert_eq!(swing.len(), 12);
+    assert_eq!(swing.t_end_s, 12.0 * sc.dt_s());
+    assert_eq!(
+        swing.final_state,
+        rk4_step(sc.plant(), swing.states[11], swing.torques[11], sc.dt_s())
+    );
+    assert!(swing.alpha_end_rad.is_none());
+}
+
+#[test]
 fn outcome_serialises_lowercase() {
     for (o, s) in [
         (Outcome::Touchdown, "touchdown"),

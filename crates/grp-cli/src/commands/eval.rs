@@ -15,7 +15,9 @@ use super::{Code, Failure, WithCode, set_threads, usage};
 
 /// Options of `grp eval`.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Example:\n  grp eval --model runs/default/model.json --swings 200 --seed 7 --out runs/eval200")]
+#[command(
+    after_help = "Example:\n  grp eval --model runs/default/model.json --swings 200 --seed 7 --out runs/eval200"
+)]
 pub struct Args {
     /// The model file written by `grp train`.
     #[arg(long, value_name = "FILE")]
@@ -144,6 +146,10 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     let progress = Progress::new(args.quiet);
     let report = evaluate_into(&dir, &sc, &models, &ics, &progress, Some(args.force))?;
     print_table(&report);
-    println!("wrote {} and {}", dir.join("eval.json").display(), dir.join("eval.mcap").display());
+    println!(
+        "wrote {} and {}",
+        dir.join("eval.json").display(),
+        dir.join("eval.mcap").display()
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -17,7 +17,9 @@ pub fn install() {
                 eprintln!("\ninterrupted again: exiting now");
                 std::process::exit(130);
             }
-            eprintln!("\ninterrupt: stopping after the current episode (press Ctrl-C again to quit now)");
+            eprintln!(
+                "\ninterrupt: stopping after the current episode (press Ctrl-C again to quit now)"
+            );
         });
     });
 }

@@ -124,7 +124,11 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         Some(m) => {
             let mut ctrl = LearnedController::recording(&m.hip, &m.knee);
             let swing = rollout(&sc, &ic, &mut ctrl).code(Code::Failed)?;
-            (swing, Some(ctrl.take_record()), format!("learned:{}", m.content_hash()))
+            (
+                swing,
+                Some(ctrl.take_record()),
+                format!("learned:{}", m.content_hash()),
+            )
         }
     };
     let log = SwingLog {
@@ -145,7 +149,11 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             swing.alpha_end_rad.unwrap_or_default().to_degrees(),
             e
         ),
-        None => println!("outcome {} after {:.3} s", swing.outcome, swing.len() as f64 * sc.dt_s()),
+        None => println!(
+            "outcome {} after {:.3} s",
+            swing.outcome,
+            swing.len() as f64 * sc.dt_s()
+        ),
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -86,7 +86,11 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     let cfg = resolve_config(&args)?;
     let from_file = args.config.is_some();
     let run = cfg.validate().map_err(|e| {
-        let code = if from_file { Code::BadInput } else { Code::Usage };
+        let code = if from_file {
+            Code::BadInput
+        } else {
+            Code::Usage
+        };
         Failure {
             code,
             error: anyhow::Error::new(e).context("invalid configuration"),
@@ -128,10 +132,12 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     knee_bar.finish();
 
     let models = &trained.models;
-    output::write_atomic(&out.path("model.json"), models.to_json().as_bytes()).code(Code::Output)?;
+    output::write_atomic(&out.path("model.json"), models.to_json().as_bytes())
+        .code(Code::Output)?;
     output::write_atomic(&out.path("config.toml"), run.config.to_toml().as_bytes())
         .code(Code::Output)?;
-    let hip_fit = grp_core::fit_report(&models.hip, &demos.sequences(Joint::Hip)).code(Code::Failed)?;
+    let hip_fit =
+        grp_core::fit_report(&models.hip, &demos.sequences(Joint::Hip)).code(Code::Failed)?;
     let knee_fit =
         grp_core::fit_report(&models.knee, &demos.sequences(Joint::Knee)).code(Code::Failed)?;
     let train_json = json!({

@@ -1388,11 +1388,13 @@ impl<'a> Checker<'a> {
                 self.metadata.len()
             )));
         }
+        let metadata_at: HashMap<u64, (u64, &str)> = self
+            .metadata
+            .iter()
+            .map(|(p, len, name, _)| (*p as u64, (*len, name.as_str())))
+            .collect();
         for (ipos, mi) in &metadata_indexes {
-            let ok = self.metadata.iter().any(|(p, len, name, _)| {
-                *p as u64 == mi.offset && *len == mi.length && *name == mi.name
-            });
-            if !ok {
+            if metadata_at.get(&mi.offset) != Some(&(mi.length, mi.name.as_str())) {
                 return Err(idx(format!(
                     "metadata index at offset {ipos} (`{}`) does not point to that metadata record",
                     mi.name
@@ -1407,19 +1409,28 @@ impl<'a> Checker<'a> {
         }
 
         // Summary offsets: each names a run of records of one opcode in the summary.
+        if offsets.len() > 256 {
+            return Err(idx(format!(
+                "the summary has {} Summary Offset records; a valid one has one per record kind",
+                offsets.len()
+            )));
+        }
         for (opos, so) in &offsets {
+            // `summary` is in file order: find the group's first record, then walk it.
             let start = so.group_start;
             let end = start.checked_add(so.group_length);
-            let group: Vec<&&Rec<'a>> = summary
-                .iter()
-                .filter(|r| (r.pos as u64) >= start && end.is_some_and(|e| (r.pos as u64) < e))
-                .collect();
-            let starts_at_record = group.first().is_some_and(|r| r.pos as u64 == start);
-            let ends_at_record = group
-                .last()
-                .is_some_and(|r| Some(r.pos as u64 + r.total_len()) == end);
-            let one_opcode = group.iter().all(|r| r.opcode == so.group_opcode);
-            if !(starts_at_record && ends_at_record && one_opcode) {
+            let first = summary.partition_point(|r| (r.pos as u64) < start);
+            let mut ok = summary.get(first).is_some_and(|r| r.pos as u64 == start);
+            let mut at = start;
+            for r in summary.iter().skip(first) {
+                if Some(at) == end {
+                    break;
+                }
+                ok &= r.opcode == so.group_opcode;
+                at = r.pos as u64 + r.total_len();
+            }
+            ok &= Some(at) == end;
+            if !ok {
                 return Err(idx(format!(
                     "summary offset at offset {opos} ({} records at {start}, {} bytes) does not \
                      match the summary section",

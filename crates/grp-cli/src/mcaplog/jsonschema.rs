@@ -12,12 +12,15 @@ use serde_json::Value;
 /// Deepest nesting of schemas followed; deeper ones are reported as an error instead of
 /// recursing (the schemas here nest about ten levels).
 const MAX_DEPTH: usize = 64;
+/// Most schema-node visits per validated value: bounds the work a hostile schema (nested
+/// `oneOf`s) can cause; the schemas here need a few hundred per message.
+const MAX_STEPS: u64 = 1_000_000;
 
 /// Checks `value` against `schema`; on failure returns the JSON pointer of the offending value
 /// and what is wrong with it.
 pub fn validate(schema: &Value, value: &Value) -> Result<(), String> {
     let mut path = String::new();
-    check(schema, value, &mut path, 0).map_err(|e| {
+    check(schema, value, &mut path, 0, &mut MAX_STEPS.clone()).map_err(|e| {
         if e.path.is_empty() {
             format!("(top level): {}", e.problem)
         } else {
@@ -111,7 +114,17 @@ fn short(v: &Value) -> String {
     }
 }
 
-fn check(schema: &Value, value: &Value, path: &mut String, depth: usize) -> Result<(), Failure> {
+fn check(
+    schema: &Value,
+    value: &Value,
+    path: &mut String,
+    depth: usize,
+    budget: &mut u64,
+) -> Result<(), Failure> {
+    if *budget == 0 {
+        return Err(fail(path, "schema too complex to check".into()));
+    }
+    *budget -= 1;
     if depth > MAX_DEPTH {
         return Err(fail(path, "schema nests too deeply".into()));
     }
@@ -216,7 +229,7 @@ fn check(schema: &Value, value: &Value, path: &mut String, depth: usize) -> Resu
                 let len = path.len();
                 path.push('/');
                 path.push_str(key);
-                check(sub, v, path, depth + 1)?;
+                check(sub, v, path, depth + 1, budget)?;
                 path.truncate(len);
             }
         }
@@ -227,7 +240,7 @@ fn check(schema: &Value, value: &Value, path: &mut String, depth: usize) -> Resu
             let len = path.len();
             path.push('/');
             path.push_str(&i.to_string());
-            check(item_schema, v, path, depth + 1)?;
+            check(item_schema, v, path, depth + 1, budget)?;
             path.truncate(len);
         }
     }
@@ -237,7 +250,7 @@ fn check(schema: &Value, value: &Value, path: &mut String, depth: usize) -> Resu
         let mut first_problem = None;
         for b in branches {
             let mut p = path.clone();
-            match check(b, value, &mut p, depth + 1) {
+            match check(b, value, &mut p, depth + 1, budget) {
                 Ok(()) => matched += 1,
                 Err(e) => {
                     first_problem.get_or_insert(e);
@@ -294,5 +307,15 @@ mod tests {
         assert!(e(json!({"a": null})).contains("found null"));
         assert!(validate(&json!(false), &json!(1)).is_err());
         assert!(check_schema(&json!([1])).is_err());
+    }
+
+    /// Work is bounded by (schema size) × (value size): a big `oneOf` applied to each of
+    /// many array items is cut short by the step budget.
+    #[test]
+    fn a_hostile_schema_is_cut_short() {
+        let branches: Vec<Value> = (0..200).map(|i| json!({"const": i})).collect();
+        let s = json!({"type": "array", "items": {"oneOf": branches}});
+        let e = validate(&s, &Value::Array(vec![json!(7); 20_000])).unwrap_err();
+        assert!(e.contains("too complex"), "{e}");
     }
 }

@@ -408,6 +408,43 @@ fn arbitrary_bytes_never_panic() {
         let _ = inspect_bytes(&path, &bytes);
     }
     assert!(detected >= 900);
+
+    // The same messages rewritten without CRCs, so that damage reaches the record, index and
+    // summary checks instead of stopping at a CRC.
+    let mut w = mcap::WriteOptions::new()
+        .compression_threads(0)
+        .chunk_size(Some(2048))
+        .calculate_chunk_crcs(false)
+        .calculate_data_section_crc(false)
+        .calculate_summary_section_crc(false)
+        .create(std::io::Cursor::new(Vec::new()))
+        .unwrap();
+    for m in mcap::MessageStream::new(&valid).unwrap() {
+        w.write(&m.unwrap()).unwrap();
+    }
+    w.write_metadata(&mcap::records::Metadata {
+        name: "config".into(),
+        metadata: BTreeMap::from([("k".into(), "v".into())]),
+    })
+    .unwrap();
+    w.finish().unwrap();
+    let no_crc = w.into_inner().into_inner();
+    let r = inspect_bytes(&path, &no_crc).unwrap();
+    assert!(r.chunk_count > 1);
+    let mut kinds = std::collections::HashSet::new();
+    for _ in 0..3000 {
+        let mut b = no_crc.clone();
+        for _ in 0..1 + rng.below(3) {
+            let at = rng.below(b.len());
+            b[at] ^= 1 + rng.below(255) as u8;
+        }
+        if let Err(e) = inspect_bytes(&path, &b) {
+            kinds.insert(format!("{:?}", e.damage()));
+        }
+    }
+    for kind in ["Some(Index)", "Some(Corrupt)", "Some(Content)"] {
+        assert!(kinds.contains(kind), "no {kind} among {kinds:?}");
+    }
 }
 
 #[test]

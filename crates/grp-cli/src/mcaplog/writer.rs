@@ -441,7 +441,7 @@ impl LogWriter {
             ("error_deg", msg.error_deg),
         ] {
             if v.is_some() != touchdown {
-                return Err(LogError::Time {
+                return Err(LogError::Invalid {
                     channel: TOPIC_SWING,
                     problem: format!(
                         "swing {}: `{field}` must be given exactly when the outcome is \
