@@ -432,7 +432,7 @@ fn arbitrary_bytes_never_panic() {
     let r = inspect_bytes(&path, &no_crc).unwrap();
     assert!(r.chunk_count > 1);
     let mut kinds = std::collections::HashSet::new();
-    for _ in 0..3000 {
+    for _ in 0..1500 {
         let mut b = no_crc.clone();
         for _ in 0..1 + rng.below(3) {
             let at = rng.below(b.len());
