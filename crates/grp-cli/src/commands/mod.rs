@@ -1,9 +1,11 @@
 //! One module per subcommand, each with an `Args` struct and a `run` function.
 
+pub mod bench;
 pub mod eval;
 pub mod inspect;
 pub mod interrupt;
 mod progress;
+pub mod reproduce;
 pub mod simulate;
 pub mod train;
 
@@ -99,6 +101,10 @@ pub enum Command {
     Simulate(simulate::Args),
     /// Summarise and check an MCAP log written by grp.
     Inspect(inspect::Args),
+    /// Run every experiment of the paper and write a report with figures.
+    Reproduce(reproduce::Args),
+    /// Measure the speed of the kernels on this machine.
+    Bench(bench::Args),
 }
 
 /// Runs a parsed command line.
@@ -108,6 +114,8 @@ pub fn run(cli: Cli) -> Result<ExitCode, Failure> {
         Command::Eval(a) => eval::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Inspect(a) => inspect::run(a),
+        Command::Reproduce(a) => reproduce::run(a),
+        Command::Bench(a) => bench::run(a),
     }
 }
 
