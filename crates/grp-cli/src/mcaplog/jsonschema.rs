@@ -162,12 +162,16 @@ fn check(
         if !ok {
             return Err(fail(
                 path,
-                format!(
-                    "expected {}, found {} {}",
-                    names.join(" or "),
-                    type_name(value),
-                    short(value)
-                ),
+                if value.is_null() {
+                    format!("expected {}, found null", names.join(" or "))
+                } else {
+                    format!(
+                        "expected {}, found {} {}",
+                        names.join(" or "),
+                        type_name(value),
+                        short(value)
+                    )
+                },
             ));
         }
     }
