@@ -1,1 +1,43 @@
-//! placeholder
+//! The native part of the `grp_model` Python wheel: bindings over `swingleg-sim`, `grp-core`
+//! and `grp-cli`'s jobs, so that Python and the `grp` CLI run the same code.
+//!
+//! The public API is the Python package `grp_model` (py/python/grp_model), which wraps this
+//! module (`grp_model._grp_model`) with docstrings, config classes and the `Swing` record.
+//! Every argument is checked here before it reaches a crate; errors become the exception
+//! classes of `grp_model._errors`; long Rust-only work runs with the GIL released.
+
+mod config;
+mod errors;
+mod jobs;
+mod mcap;
+mod model;
+mod sim;
+
+use pyo3::prelude::*;
+
+/// Native bindings of grp_model (use the `grp_model` package, not this module).
+#[pymodule]
+fn _grp_model(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<model::Grp>()?;
+    m.add_class::<model::Model>()?;
+    m.add_function(wrap_pyfunction!(config::config_resolve, m)?)?;
+    m.add_function(wrap_pyfunction!(config::run_config_from_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(config::run_config_to_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(model::gradient_check, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::sample_initial_conditions_py, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::demonstrations, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::mechanical_energy, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::kinematics_py, m)?)?;
+    m.add_function(wrap_pyfunction!(jobs::train_run, m)?)?;
+    m.add_function(wrap_pyfunction!(jobs::evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(mcap::read_mcap_raw, m)?)?;
+    m.add("FEATURE_NAMES", swingleg_sim::FEATURE_NAMES_ASCII.to_vec())?;
+    m.add("FEATURE_LABELS", swingleg_sim::FEATURE_NAMES.to_vec())?;
+    m.add("FEATURE_UNITS", swingleg_sim::FEATURE_UNITS.to_vec())?;
+    m.add("N_FEATURES", swingleg_sim::N_FEATURES)?;
+    m.add("DEFAULT_TRAIN_SEED", swingleg_sim::DEFAULT_TRAIN_SEED)?;
+    m.add("DEFAULT_TEST_SEED", swingleg_sim::DEFAULT_TEST_SEED)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,102 @@
+"""grp_model: the GRP learner of Li & Dai and its swing-leg simulator, from Python.
+
+The wheel exposes the project's Rust crates (``swingleg-sim``, ``grp-core`` and the jobs of
+``grp-cli``) with numpy arrays, so that Python and the ``grp`` command line run the same code:
+
+- :func:`simulate` one swing with the target controller, a trained :class:`Model` or any
+  Python callable; :func:`demonstrations`, :func:`sample_initial_conditions`,
+  :func:`mechanical_energy`, :func:`kinematics`;
+- :class:`Grp` (one GRP model: train, predict per sample and per layer, save/load the model
+  file) and :class:`Model` (the hip + knee pair of model.json);
+- :func:`train` and :func:`evaluate`, doing what ``grp train`` and ``grp eval`` do;
+- :func:`read_mcap` for the CLI's logs; :func:`gradient_check`;
+- the config types :class:`ScenarioConfig`, :class:`PlantParams`, :class:`ControllerGains`,
+  :class:`GrpConfig`, :class:`RunConfig`;
+- one base exception, :class:`GrpError`, with subclasses.
+
+Units are SI with angles in radians, except where a name ends in ``_deg``.
+"""
+
+from __future__ import annotations
+
+from ._errors import (
+    ConfigError,
+    GrpError,
+    InputError,
+    McapError,
+    ModelFileError,
+    NonFiniteError,
+    ShapeError,
+    SimulationError,
+    TrainingError,
+)
+from ._grp_model import (
+    DEFAULT_TEST_SEED,
+    DEFAULT_TRAIN_SEED,
+    FEATURE_LABELS,
+    FEATURE_NAMES,
+    FEATURE_UNITS,
+    N_FEATURES,
+    Grp,
+    Model,
+    __version__,
+)
+from ._config import (
+    DEFAULT,
+    ControllerGains,
+    GrpConfig,
+    PlantParams,
+    RunConfig,
+    ScenarioConfig,
+)
+from ._api import (
+    Swing,
+    TrainResult,
+    demonstrations,
+    evaluate,
+    gradient_check,
+    kinematics,
+    mechanical_energy,
+    sample_initial_conditions,
+    simulate,
+    train,
+)
+from ._mcap import read_mcap
+
+__all__ = [
+    "ConfigError",
+    "ControllerGains",
+    "DEFAULT",
+    "DEFAULT_TEST_SEED",
+    "DEFAULT_TRAIN_SEED",
+    "FEATURE_LABELS",
+    "FEATURE_NAMES",
+    "FEATURE_UNITS",
+    "Grp",
+    "GrpConfig",
+    "GrpError",
+    "InputError",
+    "McapError",
+    "Model",
+    "ModelFileError",
+    "N_FEATURES",
+    "NonFiniteError",
+    "PlantParams",
+    "RunConfig",
+    "ScenarioConfig",
+    "ShapeError",
+    "SimulationError",
+    "Swing",
+    "TrainResult",
+    "TrainingError",
+    "__version__",
+    "demonstrations",
+    "evaluate",
+    "gradient_check",
+    "kinematics",
+    "mechanical_energy",
+    "read_mcap",
+    "sample_initial_conditions",
+    "simulate",
+    "train",
+]

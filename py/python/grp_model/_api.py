@@ -1,0 +1,300 @@
+"""The functions of grp_model: thin, documented wrappers over the native module."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Union
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _grp_model as _native
+from ._config import PlantParams, RunConfig, ScenarioConfig
+from ._grp_model import Grp, Model
+
+__all__ = [
+    "Swing",
+    "TrainResult",
+    "simulate",
+    "demonstrations",
+    "sample_initial_conditions",
+    "train",
+    "evaluate",
+    "gradient_check",
+    "mechanical_energy",
+    "kinematics",
+]
+
+#: A Python controller: ``f(state, features) -> (tau_h, tau_k)``; ``state`` is
+#: [Φ_h, Φ_k, Φ̇_h, Φ̇_k] (rad, rad/s, shape (4,)), ``features`` the 8 SPEC §4 features
+#: (shape (8,)); it returns the hip and knee torques in N·m, held over the step.
+ControllerFn = Callable[[NDArray[np.float64], NDArray[np.float64]], Any]
+Controller = Union[None, str, "os.PathLike[str]", Model, ControllerFn]
+
+
+@dataclass(frozen=True, eq=False)
+class Swing:
+    """The record of one swing (swingleg-sim ``Swing``), N steps of ``dt_s`` seconds.
+
+    Row i is step i: ``state[i]`` is the state at the start of the step (at ``t[i] = i·dt``),
+    ``torque[i]`` the torque held during it, ``phase[i]`` the controller's phase (1–4 for the
+    target controller, 0 otherwise) and ``features[i]`` the features of ``state[i]``.
+    """
+
+    #: Start time of each step, s; shape (N,).
+    t: NDArray[np.float64]
+    #: [Φ_h, Φ_k, Φ̇_h, Φ̇_k] at the start of each step (rad, rad/s); shape (N, 4).
+    state: NDArray[np.float64]
+    #: [τ_h, τ_k] held during each step, N·m; shape (N, 2).
+    torque: NDArray[np.float64]
+    #: Controller phase of each step; shape (N,), uint8.
+    phase: NDArray[np.uint8]
+    #: The 8 features of each step's state (``FEATURE_NAMES``; rad, rad/s); shape (N, 8).
+    features: NDArray[np.float64]
+    #: ``"touchdown"``, ``"timeout"`` or ``"diverged"``.
+    outcome: str
+    #: Leg angle α at touchdown, degrees (None without touchdown).
+    alpha_end_deg: float | None
+    #: Landing error |α_end − α_tgt|, degrees (None without touchdown).
+    error_deg: float | None
+    #: Target leg angle α_tgt, degrees.
+    alpha_tgt_deg: float
+    #: Initial hip velocity Φ̇_h0, rad/s.
+    hip_velocity: float
+    #: Initial knee velocity Φ̇_k0, rad/s.
+    knee_velocity: float
+    #: State after the last step (the touchdown state), shape (4,).
+    final_state: NDArray[np.float64]
+    #: Time of ``final_state``, s.
+    t_end_s: float
+    #: Integration step, s.
+    dt_s: float
+    #: ``"target"``, ``"python"`` or ``"learned:<model hash>"``.
+    controller: str
+    #: For a learned controller: ``{"hip": {...}, "knee": {...}}``, each with ``generator``
+    #: (G^k, N·m), ``rp_activation`` (b^k), ``responsibility`` (π^k), all (N, m), and
+    #: ``total`` (N,); None for other controllers.
+    policy: dict[str, dict[str, NDArray[np.float64]]] | None = field(default=None)
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    def __repr__(self) -> str:
+        err = "" if self.error_deg is None else f", error_deg={self.error_deg:.3f}"
+        return (
+            f"Swing(controller={self.controller!r}, steps={len(self)}, "
+            f"outcome={self.outcome!r}{err})"
+        )
+
+
+def _model_arg(model: Model | str | os.PathLike[str]) -> Model:
+    if isinstance(model, (str, os.PathLike)):
+        return Model.load(model)
+    return model
+
+
+def simulate(
+    *,
+    alpha_tgt_deg: float,
+    hip_velocity: float,
+    knee_velocity: float,
+    controller: Controller = None,
+    dt_s: float | None = None,
+    scenario: ScenarioConfig | dict[str, Any] | None = None,
+) -> Swing:
+    """Simulates one swing, as ``grp simulate`` does (same numbers).
+
+    The leg starts at the scenario's initial angles (Φ_h0 = 220°, Φ_k0 = 175°) with velocities
+    ``hip_velocity`` Φ̇_h0 and ``knee_velocity`` Φ̇_k0 (rad/s), aiming at the target leg angle
+    ``alpha_tgt_deg`` (degrees, in (0, 180)).
+
+    ``controller``: None or ``"target"`` (the brain's controller), a trained :class:`Model` (or
+    the path of a model.json), or a Python callable ``f(state, features) -> (tau_h, tau_k)``
+    (state shape (4,), features shape (8,), torques in N·m). A callable's own exceptions
+    propagate unchanged; a return value of the wrong shape raises
+    :class:`~grp_model.ShapeError`, a non-finite one :class:`~grp_model.NonFiniteError`.
+
+    ``dt_s``: integration step in s (None: the scenario's, 0.001 by default). ``scenario``: the
+    :class:`ScenarioConfig` (None: the model's scenario for a Model, else the benchmark's).
+    The GIL is released except while a Python controller runs.
+    """
+    if isinstance(controller, (str, os.PathLike)):
+        controller = None if os.fspath(controller) == "target" else Model.load(controller)
+    d = _native.simulate(
+        alpha_tgt_deg=alpha_tgt_deg,
+        hip_velocity=hip_velocity,
+        knee_velocity=knee_velocity,
+        controller=controller,
+        dt_s=dt_s,
+        scenario=scenario,
+    )
+    return Swing(**d)
+
+
+def demonstrations(
+    scenario: ScenarioConfig | dict[str, Any] | None = None,
+    *,
+    n: int | None = None,
+    seed: int | None = None,
+) -> list[Swing]:
+    """The target controller's swings that ``grp train`` learns from.
+
+    By default the scenario's training set (40 swings from seed 20240001); ``n`` and ``seed``
+    choose other initial conditions. Runs in parallel with the GIL released.
+    """
+    return [Swing(**d) for d in _native.demonstrations(scenario, n=n, seed=seed)]
+
+
+def sample_initial_conditions(
+    n: int,
+    *,
+    seed: int,
+    scenario: ScenarioConfig | dict[str, Any] | None = None,
+) -> list[dict[str, float]]:
+    """``n`` initial conditions drawn from ``seed`` by the scenario's sampler.
+
+    Each is a dict with ``alpha_tgt_deg`` (degrees), ``hip_velocity`` and ``knee_velocity``
+    (rad/s), so that ``simulate(**ic)`` runs it. The first k do not depend on n.
+    """
+    return _native.sample_initial_conditions(n, seed=seed, scenario=scenario)
+
+
+@dataclass(frozen=True, eq=False)
+class TrainResult:
+    """What :func:`train` returns."""
+
+    #: The trained hip + knee pair (what ``grp train`` writes to model.json).
+    model: Model
+    #: The content of ``grp train``'s train.json: ``interrupted``, ``model_hash`` and, for
+    #: ``hip`` and ``knee``, ``episodes`` (per-episode metrics) and ``fit`` (the fit report).
+    report: dict[str, Any]
+    #: The resolved run configuration (what ``grp train`` writes to config.toml).
+    config: RunConfig
+
+    @property
+    def history(self) -> dict[str, list[dict[str, Any]]]:
+        """Per-episode metrics of each joint: ``{"hip": [...], "knee": [...]}``."""
+        return {j: self.report[j]["episodes"] for j in ("hip", "knee")}
+
+    @property
+    def stopped_early(self) -> bool:
+        """True when the progress callback stopped training before the configured episodes."""
+        return bool(self.report["interrupted"])
+
+
+def _run_config(config: RunConfig | dict[str, Any] | str | os.PathLike[str] | None) -> RunConfig:
+    if config is None:
+        return RunConfig()
+    if isinstance(config, RunConfig):
+        return config
+    if isinstance(config, dict):
+        return RunConfig.from_dict(config)
+    if isinstance(config, (str, os.PathLike)):
+        return RunConfig.load(config)
+    raise TypeError(
+        f"`config` must be a RunConfig, a dict, the path of a TOML file or None, "
+        f"got {type(config).__name__}"
+    )
+
+
+def train(
+    config: RunConfig | dict[str, Any] | str | os.PathLike[str] | None = None,
+    *,
+    seed: int | None = None,
+    hip_layers: int | None = None,
+    knee_layers: int | None = None,
+    episodes: int | None = None,
+    progress: Callable[[str, dict[str, Any]], Any] | None = None,
+) -> TrainResult:
+    """Trains a hip and a knee model as ``grp train`` does (same code, same results).
+
+    ``config``: a :class:`RunConfig`, a dict of its fields, the path of a TOML run config, or
+    None for the defaults; ``seed``, ``hip_layers``, ``knee_layers`` and ``episodes`` override
+    it like the CLI flags. The target controller's swings of the training set are the
+    demonstrations; both learners run in parallel with the GIL released.
+
+    ``progress(joint, metrics)`` is called after every episode of each joint (``joint`` is
+    ``"hip"`` or ``"knee"``, ``metrics`` the episode's metrics dict); returning ``False`` stops
+    training early (``TrainResult.stopped_early``). Ctrl-C raises ``KeyboardInterrupt``. A
+    diverging learner raises :class:`~grp_model.TrainingError` naming episode and layer.
+    """
+    cfg = _run_config(config)
+    if seed is not None:
+        cfg = cfg.replace(seed=seed)
+    if hip_layers is not None:
+        cfg = cfg.replace(hip=cfg.hip.replace(layers=hip_layers))
+    if knee_layers is not None:
+        cfg = cfg.replace(knee=cfg.knee.replace(layers=knee_layers))
+    if episodes is not None:
+        cfg = cfg.replace(
+            hip=cfg.hip.replace(episodes=episodes), knee=cfg.knee.replace(episodes=episodes)
+        )
+    out = _native.train_run(cfg.to_json(), progress)
+    return TrainResult(
+        model=out["model"], report=out["report"], config=RunConfig.from_json(out["config"])
+    )
+
+
+def evaluate(
+    model: Model | str | os.PathLike[str],
+    *,
+    swings: int | None = None,
+    seed: int | None = None,
+) -> dict[str, Any]:
+    """The closed-loop evaluation of ``grp eval``: returns the content of its eval.json.
+
+    The learned controller and the target controller run from the same ``swings`` initial
+    conditions drawn from ``seed`` (defaults: the model scenario's test set, 20 swings from
+    seed 20240002). The result has ``target`` and ``learned`` summaries (``mean_deg``,
+    ``max_deg`` over touchdowns; counts of ``touchdowns``, ``timeouts``, ``diverged``) and the
+    per-swing ``swings``. Runs in parallel with the GIL released.
+    """
+    result: dict[str, Any] = _native.evaluate(_model_arg(model), swings=swings, seed=seed)
+    return result
+
+
+def gradient_check(
+    model: Grp,
+    x: ArrayLike,
+    target: float,
+    *,
+    rule: str = "exact",
+    h: float = 1e-3,
+) -> dict[str, Any]:
+    """Checks the learner's analytic gradients against finite differences (grp-core gradcheck).
+
+    For one sample (``x`` of shape (n,), physical units; ``target`` in the target's unit), the
+    gradients of J_G^k and J_RP with respect to every weight, by the formulas of ``rule``
+    (``"exact"`` or ``"paper"``), are compared with 4th-order central differences of step
+    ``h``. Returns ``max_rel_error`` (and per unit, ``max_abs_error``, ``checked``) and the
+    ``analytic`` and ``numeric`` gradients (``generator``, ``rp``: shape (m, n, n)). The exact
+    rule passes with ``max_rel_error`` around 1e-8.
+    """
+    result: dict[str, Any] = _native.gradient_check(model, x, target, rule=rule, h=h)
+    return result
+
+
+def mechanical_energy(
+    state: ArrayLike, *, plant: PlantParams | dict[str, Any] | None = None
+) -> Any:
+    """Mechanical energy T + V in J of states [Φ_h, Φ_k, Φ̇_h, Φ̇_k] (rad, rad/s).
+
+    ``state`` of shape (4,) gives a float, (N, 4) an array of shape (N,). Potential energy is
+    zero at the hip's height.
+    """
+    return _native.mechanical_energy(state, plant=plant)
+
+
+def kinematics(
+    state: ArrayLike, *, plant: PlantParams | dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """Leg geometry of states [Φ_h, Φ_k, Φ̇_h, Φ̇_k] (shape (4,) or (N, 4)).
+
+    Returns ``leg_angle_rad`` (α), ``leg_angle_rate_rad_s`` (α̇), ``leg_length_m`` (l),
+    ``knee_x_m``, ``knee_y_m``, ``foot_x_m``, ``foot_y_m`` (hip at the origin, x forward,
+    y up), each a float or an (N,) array.
+    """
+    result: dict[str, Any] = _native.kinematics(state, plant=plant)
+    return result

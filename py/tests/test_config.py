@@ -1,0 +1,126 @@
+"""Config types: defaults from the crates, validation, immutability, pickling, TOML."""
+
+from __future__ import annotations
+
+import json
+import pickle
+
+import pytest
+
+import grp_model
+from grp_model import _grp_model as native
+from grp_model import (
+    ControllerGains,
+    GrpConfig,
+    PlantParams,
+    RunConfig,
+    ScenarioConfig,
+)
+
+CLASSES = [PlantParams, ControllerGains, ScenarioConfig, GrpConfig, RunConfig]
+
+
+@pytest.mark.parametrize("cls", CLASSES)
+def test_defaults_and_fields_mirror_the_rust_struct(cls: type) -> None:
+    rust = json.loads(native.config_resolve(cls._kind, "{}"))
+    assert cls().to_dict() == rust
+    props = {k for k, v in vars(cls).items() if isinstance(v, property)}
+    assert props == {"lambda_" if k == "lambda" else k for k in rust}
+
+
+def test_defaults() -> None:
+    sc = ScenarioConfig()
+    assert sc.dt_s == 0.001 and sc.test_swings == 20 and sc.train_seed == grp_model.DEFAULT_TRAIN_SEED
+    assert sc.alpha_tgt_range_deg == (50.0, 85.0)
+    assert sc.plant == PlantParams() and sc.gains.kp == 110.0
+    run = RunConfig()
+    assert run.seed == 1 and run.hip.layers == 1 and run.knee.layers == 3
+    g = GrpConfig()
+    assert g.lambda_ == 1e-7 and g.gamma_max is None and g.gradient == "exact"
+
+
+def test_construction_and_replace() -> None:
+    sc = ScenarioConfig(dt_s=0.002, plant={"thigh_mass_kg": 8.0})
+    assert sc.dt_s == 0.002 and sc.plant.thigh_mass_kg == 8.0 and sc.plant.shank_mass_kg == 4.3
+    sc2 = sc.replace(test_swings=5)
+    assert sc2.test_swings == 5 and sc2.dt_s == 0.002 and sc.test_swings == 20
+    g = GrpConfig(lambda_=1e-6, gamma_max=5.0, responsibility="softmax")
+    assert g.lambda_ == 1e-6 and g.to_dict()["lambda"] == 1e-6
+    assert GrpConfig.from_dict(g.to_dict()) == g
+    assert GrpConfig(**{"lambda": 1e-6, "gamma_max": 5.0, "responsibility": "softmax"}) == g
+
+
+def test_immutable_hashable_comparable() -> None:
+    sc = ScenarioConfig()
+    with pytest.raises(AttributeError, match="replace"):
+        sc.dt_s = 0.5  # type: ignore[misc]
+    assert sc == ScenarioConfig() and hash(sc) == hash(ScenarioConfig())
+    assert sc != ScenarioConfig(dt_s=0.002)
+    assert sc != PlantParams()
+
+
+@pytest.mark.parametrize("cls", CLASSES)
+def test_repr_round_trips_and_pickles(cls: type) -> None:
+    obj = cls()
+    ns = {c.__name__: c for c in CLASSES}
+    assert eval(repr(obj), ns) == obj
+    assert pickle.loads(pickle.dumps(obj)) == obj
+    assert cls.from_json(obj.to_json()) == obj
+
+
+def test_unknown_keys_name_the_key_and_the_valid_ones() -> None:
+    with pytest.raises(grp_model.ConfigError, match="unknown field `dt`.*dt_s"):
+        ScenarioConfig.from_dict({"dt": 0.01})
+    with pytest.raises(grp_model.ConfigError, match="unknown field `mass`"):
+        ScenarioConfig(plant={"mass": 1.0})
+    with pytest.raises(TypeError):
+        PlantParams(mass=1.0)  # type: ignore[call-arg]
+
+
+@pytest.mark.parametrize(
+    "make, field",
+    [
+        (lambda: ScenarioConfig(dt_s="fast"), "dt_s"),
+        (lambda: ScenarioConfig(dt_s=float("nan")), "dt_s"),
+        (lambda: ScenarioConfig(dt_s=-1.0), "dt_s"),
+        (lambda: ScenarioConfig(train_swings=-1), "train_swings"),
+        (lambda: ScenarioConfig(train_seed=2**64), "train_seed"),
+        (lambda: ScenarioConfig(alpha_tgt_range_deg=(90.0, 200.0)), "alpha_tgt_range_deg"),
+        (lambda: ScenarioConfig(hip_velocity_range_rad_s=(1.0,)), "hip_velocity_range_rad_s"),
+        (lambda: ScenarioConfig(plant={"thigh_mass_kg": 0.0}), "thigh_mass_kg"),
+        (lambda: ScenarioConfig(plant=3), "plant"),
+        (lambda: PlantParams(gravity_m_s2=True), "gravity_m_s2"),
+        (lambda: ControllerGains(kp=-1.0), "kp"),
+        (lambda: ScenarioConfig(gains={"clearance_m": 2.0}), "clearance_m"),
+        (lambda: GrpConfig(layers=0), "layers"),
+        (lambda: GrpConfig(gradient="approx"), "gradient"),
+        (lambda: GrpConfig(mu=float("inf")), "mu"),
+        (lambda: GrpConfig(layers=2, init_std=0.0), "init_std"),
+        (lambda: RunConfig(seed=-1), "seed"),
+        (lambda: RunConfig(knee={"episodes": "many"}), "episodes"),
+        (lambda: ScenarioConfig(dt_s=object()), "dt_s"),
+    ],
+)
+def test_bad_values_name_the_field(make: object, field: str) -> None:
+    with pytest.raises(grp_model.ConfigError) as e:
+        make()  # type: ignore[operator]
+    assert field in str(e.value)
+    assert isinstance(e.value, ValueError)
+
+
+def test_toml_round_trip() -> None:
+    cfg = RunConfig(seed=9, knee={"layers": 5, "gamma_max": 50.0})
+    text = cfg.to_toml()
+    assert "[knee]" in text and "layers = 5" in text
+    assert RunConfig.from_toml(text) == cfg
+    with pytest.raises(grp_model.ConfigError, match="bogus"):
+        RunConfig.from_toml("bogus = 1\n")
+    with pytest.raises(grp_model.ConfigError):
+        RunConfig.from_toml("[knee]\nlayers = 0\n")
+
+
+def test_from_json_errors() -> None:
+    with pytest.raises(grp_model.ConfigError):
+        ScenarioConfig.from_json("{not json")
+    with pytest.raises(grp_model.ConfigError):
+        ScenarioConfig.from_json("[1, 2]")

@@ -1,0 +1,140 @@
+"""`train` and `evaluate` run the CLI's jobs: the same files as `grp train` / `grp eval`."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+import grp_model
+from conftest import EPISODES, run_grp
+
+
+@pytest.mark.cli
+def test_train_equals_grp_train(
+    grp_bin: Path, tmp_path: Path, trained: grp_model.TrainResult
+) -> None:
+    out = tmp_path / "run"
+    run_grp(grp_bin, "train", "--out", out, "--episodes", EPISODES, "--seed", 5, "--quiet")
+    assert (out / "model.json").read_text() == trained.model.to_json()
+    assert json.loads((out / "train.json").read_text()) == trained.report
+    assert grp_model.RunConfig.load(out / "config.toml") == trained.config
+    # `grp train` evaluates on the test set: eval.json is evaluate(model)
+    assert json.loads((out / "eval.json").read_text()) == grp_model.evaluate(trained.model)
+    assert grp_model.Model.load(out / "model.json") == trained.model
+
+
+@pytest.mark.cli
+def test_evaluate_equals_grp_eval(grp_bin: Path, tmp_path: Path, model: grp_model.Model) -> None:
+    model.save(tmp_path / "model.json")
+    run_grp(
+        grp_bin, "eval", "--model", tmp_path / "model.json", "--swings", 3, "--seed", 7,
+        "--out", tmp_path / "e", "--quiet",
+    )
+    expected = json.loads((tmp_path / "e" / "eval.json").read_text())
+    assert grp_model.evaluate(model, swings=3, seed=7) == expected
+    assert grp_model.evaluate(tmp_path / "model.json", swings=3, seed=7) == expected
+
+
+def test_train_result(trained: grp_model.TrainResult) -> None:
+    assert trained.config.seed == 5
+    assert trained.config.hip.episodes == EPISODES and trained.config.knee.layers == 3
+    assert [len(v) for v in trained.history.values()] == [EPISODES, EPISODES]
+    assert not trained.stopped_early
+    assert trained.report["model_hash"] == trained.model.content_hash
+    m = trained.history["knee"][0]
+    assert set(m) >= {"episode", "rmse", "gamma", "mean_responsibility"}
+    assert len(m["mean_responsibility"]) == 3
+
+
+def test_evaluation_report(model: grp_model.Model) -> None:
+    r = grp_model.evaluate(model, swings=4, seed=1)
+    assert len(r["swings"]) == 4
+    assert r["target"]["touchdowns"] == 4
+    learned = r["learned"]
+    assert learned["touchdowns"] + learned["timeouts"] + learned["diverged"] == 4
+    # a swing of the report is the swing simulate() gives for its initial condition
+    s0 = r["swings"][0]
+    sw = grp_model.simulate(
+        alpha_tgt_deg=s0["alpha_tgt_deg"],
+        hip_velocity=s0["hip_velocity"],
+        knee_velocity=s0["knee_velocity"],
+    )
+    assert sw.outcome == s0["target"]["outcome"]
+    assert sw.error_deg == pytest.approx(s0["target"]["error_deg"], abs=1e-6)
+
+
+def test_training_is_deterministic(trained: grp_model.TrainResult) -> None:
+    again = grp_model.train(episodes=EPISODES, seed=5)
+    assert again.model.to_json() == trained.model.to_json()
+    assert again.report == trained.report
+    other = grp_model.train(episodes=1, seed=6, knee_layers=2)
+    assert other.model.knee.layers == 2 and other.model != trained.model
+
+
+def test_train_from_config_objects_and_files(tmp_path: Path) -> None:
+    cfg = grp_model.RunConfig(
+        seed=2, hip={"episodes": 1}, knee=grp_model.GrpConfig(layers=2, episodes=1)
+    )
+    a = grp_model.train(cfg)
+    path = tmp_path / "config.toml"
+    path.write_text(cfg.to_toml())
+    b = grp_model.train(path)
+    c = grp_model.train(cfg.to_dict())
+    assert a.model == b.model == c.model
+    assert a.config == cfg
+
+
+def test_progress_callback_and_early_stop() -> None:
+    seen: list[tuple[str, int]] = []
+
+    def progress(joint: str, m: dict[str, object]) -> None:
+        seen.append((joint, int(m["episode"])))  # type: ignore[call-overload]
+
+    r = grp_model.train(episodes=2, progress=progress)
+    assert sorted(seen) == [("hip", 0), ("hip", 1), ("knee", 0), ("knee", 1)]
+    assert not r.stopped_early
+    r = grp_model.train(episodes=3, progress=lambda j, m: False)
+    assert r.stopped_early and r.report["interrupted"]
+    assert min(len(v) for v in r.history.values()) < 3
+
+    def boom(j: str, m: object) -> None:
+        raise RuntimeError("callback failed")
+
+    with pytest.raises(RuntimeError, match="callback failed"):
+        grp_model.train(episodes=2, progress=boom)
+
+
+def test_divergence_is_a_training_error() -> None:
+    with pytest.raises(grp_model.TrainingError, match="knee"):
+        grp_model.train(grp_model.RunConfig(knee={"init_std": 30.0, "layers": 3, "episodes": 1}))
+
+
+@pytest.mark.parametrize(
+    "kwargs, exc",
+    [
+        (dict(episodes=-1), grp_model.ConfigError),
+        (dict(episodes=1.5), grp_model.ConfigError),
+        (dict(hip_layers=0), grp_model.ConfigError),
+        (dict(knee_layers="3"), grp_model.ConfigError),
+        (dict(seed=-1), grp_model.ConfigError),
+        (dict(config=42), TypeError),
+        (dict(config={"sede": 1}), grp_model.ConfigError),
+        (dict(config={"scenario": {"dt_s": float("nan")}}), grp_model.ConfigError),
+    ],
+)
+def test_train_bad_inputs(kwargs: dict[str, object], exc: type[Exception]) -> None:
+    with pytest.raises(exc):
+        grp_model.train(**kwargs)  # type: ignore[arg-type]
+
+
+def test_missing_config_file(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError):
+        grp_model.train(tmp_path / "none.toml")
+
+
+@pytest.mark.parametrize("kwargs", [dict(swings=0), dict(swings=-2), dict(seed=-1), dict(swings=2.5)])
+def test_evaluate_bad_inputs(model: grp_model.Model, kwargs: dict[str, object]) -> None:
+    with pytest.raises(grp_model.ConfigError):
+        grp_model.evaluate(model, **kwargs)  # type: ignore[arg-type]

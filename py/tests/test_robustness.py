@@ -1,0 +1,82 @@
+"""No input ends in a crash: every public function raises an ordinary exception on garbage.
+
+pyo3 turns a Rust panic into ``PanicException``, a ``BaseException``: catching only
+``Exception`` below makes any panic fail the test.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+
+import grp_model
+
+GARBAGE: list[Any] = [
+    None, True, -1, 0, 2**70, -(2**70), 1.5, float("nan"), float("inf"), "x", b"\x00", [],
+    [[]], {}, {"a": 1}, object(), np.zeros((2, 3, 4)), np.array([np.nan] * 8), np.ones(8) * 1e300,
+]
+
+EXPECTED = (grp_model.GrpError, ValueError, TypeError, OSError, IndexError, OverflowError, KeyError)
+
+
+def call(f: Callable[..., Any], *args: Any, **kwargs: Any) -> None:
+    try:
+        f(*args, **kwargs)
+    except EXPECTED:
+        pass
+
+
+@pytest.mark.parametrize("value", GARBAGE, ids=lambda v: type(v).__name__)
+def test_no_crash_on_garbage(value: Any, model: grp_model.Model) -> None:
+    g = model.knee
+    ic = dict(alpha_tgt_deg=70.0, hip_velocity=-2.0, knee_velocity=-4.0)
+    for key in ic:
+        call(grp_model.simulate, **{**ic, key: value})
+    call(grp_model.simulate, **ic, dt_s=value)
+    call(grp_model.simulate, **ic, scenario=value)
+    call(grp_model.simulate, **ic, controller=lambda s, x: value)
+    call(grp_model.sample_initial_conditions, value, seed=1)
+    call(grp_model.sample_initial_conditions, 2, seed=value)
+    call(grp_model.demonstrations, n=value, seed=1)
+    call(g.predict, value)
+    call(g.predict_layers, value)
+    call(g.generator_weights, value)
+    call(model.predict, value)
+    call(grp_model.Grp, value)
+    call(grp_model.Grp, seed=value)
+    call(grp_model.Grp.from_json, value)
+    call(grp_model.Model.from_json, value)
+    call(grp_model.gradient_check, g, value, 1.0)
+    call(grp_model.gradient_check, g, np.ones(8), value)
+    call(grp_model.gradient_check, g, np.ones(8), 1.0, h=value)
+    call(grp_model.evaluate, model, swings=value)
+    call(grp_model.mechanical_energy, value)
+    call(grp_model.kinematics, value)
+    call(grp_model.read_mcap, value)
+    call(grp_model.Grp.train, value, value)
+    call(grp_model.Grp.train, [np.ones((3, 8))], [value])
+    for cls in (grp_model.ScenarioConfig, grp_model.PlantParams, grp_model.GrpConfig, grp_model.RunConfig):
+        call(cls.from_dict, value)
+        call(cls.from_json, value)
+
+
+def test_no_crash_on_config_garbage() -> None:
+    fields = ["dt_s", "t_max_s", "train_swings", "alpha_tgt_range_deg", "plant", "gains", "test_seed"]
+    for field, value in itertools.product(fields, GARBAGE):
+        call(grp_model.ScenarioConfig.from_dict, {field: value})
+    for field, value in itertools.product(["layers", "mu", "gamma_max", "gradient", "episodes"], GARBAGE):
+        call(grp_model.GrpConfig.from_dict, {field: value})
+
+
+def test_exception_hierarchy() -> None:
+    for cls in (grp_model.ConfigError, grp_model.ShapeError, grp_model.NonFiniteError):
+        assert issubclass(cls, grp_model.InputError) and issubclass(cls, ValueError)
+    for cls in (
+        grp_model.InputError, grp_model.ModelFileError, grp_model.SimulationError,
+        grp_model.TrainingError, grp_model.McapError,
+    ):
+        assert issubclass(cls, grp_model.GrpError)
