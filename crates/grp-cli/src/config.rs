@@ -7,6 +7,11 @@ use grp_core::{GrpConfig, GrpError, ValidConfig};
 use serde::{Deserialize, Serialize};
 use swingleg_sim::{Scenario, ScenarioConfig, SimError};
 
+/// The hip learner's default generator rate: the hip torque is dominated by a PD law that a
+/// single generator represents almost exactly, and it fits best at a rate ~3× the knee's
+/// (`docs/reproduction.md`).
+pub const DEFAULT_HIP_MU: f64 = 1e-3;
+
 /// Default master seed of a run (learner initial weights and episode shuffling).
 pub const DEFAULT_SEED: u64 = 1;
 
@@ -19,7 +24,7 @@ pub struct RunConfig {
     pub seed: u64,
     /// The swing-leg world: plant, target controller, scenario, training and test sets.
     pub scenario: ScenarioConfig,
-    /// The hip learner (default: 1 layer).
+    /// The hip learner (default: 1 layer, μ = [`DEFAULT_HIP_MU`], otherwise `GrpConfig`'s defaults).
     pub hip: GrpConfig,
     /// The knee learner (default: 3 layers).
     pub knee: GrpConfig,
@@ -32,6 +37,7 @@ impl Default for RunConfig {
             scenario: ScenarioConfig::default(),
             hip: GrpConfig {
                 layers: 1,
+                mu: DEFAULT_HIP_MU,
                 ..GrpConfig::default()
             },
             knee: GrpConfig {

@@ -28,10 +28,9 @@ pub enum GradientRule {
 #[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum ResponsibilityRule {
-    /// The paper's rule (default): `π^k = σ(w b^k)` for each layer independently; output
+    /// The paper's rule: `π^k = σ(w b^k)` for each layer independently; output
     /// `Σ_k G^k π^k`. Loss per layer `J_RP^k = ½((r_RP^k − π^k)² + λ Σ R²)`, so
     /// `−∂J_RP^k/∂R = (r_RP^k − π^k) w π^k (1 − π^k) ∂b^k/∂R − λ R`. The π need not sum to one.
-    #[default]
     Sigmoid,
     /// Sigmoids trained exactly as in [`ResponsibilityRule::Sigmoid`] (same loss), but the
     /// output uses them normalised: `π̂^k = σ(w b^k) / Σ_l σ(w b^l)` (computed in log space, so it
@@ -39,10 +38,11 @@ pub enum ResponsibilityRule {
     /// `r_RP` sum to one, so the trained sigmoids approximate a partition of unity already; the
     /// normalisation removes the residual at inference.
     NormalisedSigmoid,
-    /// A softmax over the layers: `π = softmax_k(w b^k)`, output `Σ_k G^k π^k`. Loss: the
+    /// A softmax over the layers (default): `π = softmax_k(w b^k)`, output `Σ_k G^k π^k`. Loss: the
     /// cross-entropy `J_RP = −Σ_k r_RP^k ln π^k + ½ λ Σ_k Σ (R^k)²` (the natural loss of a softmax,
     /// as in Jacobs et al.'s mixtures of experts), so
     /// `−∂J_RP/∂R^k = w (r_RP^k − π^k) ∂b^k/∂R^k − λ R^k`.
+    #[default]
     Softmax,
 }
 
@@ -50,16 +50,21 @@ pub enum ResponsibilityRule {
 #[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum InputNormalisation {
-    /// Inputs used as given (default; the paper).
-    #[default]
+    /// Inputs used as given (the paper).
     None,
     /// Per-input scale = max |x_i| over the training data (1 if that is 0), fitted once at
     /// training start; the units see `x_i / scale_i`. Keeps every input in [−1, 1], so the
-    /// exponents `s_i` stay of the order of the weights.
+    /// exponents `s_i` stay of the order of the weights (default).
+    #[default]
     MaxAbs,
 }
 
-/// All hyper-parameters of a GRP model and its training. Defaults are the SPEC §5 prototype floor.
+/// All hyper-parameters of a GRP model and its training.
+///
+/// Defaults are the best recipe of the project's study (`docs/reproduction.md`): input
+/// normalisation `maxabs`, a `softmax` over the RP outputs, μ = 3e-4, μ_RP = 1e-3, the rest as
+/// in the SPEC's prototype. [`GrpConfig::paper`] is the paper's recipe (sigmoid RPs, raw inputs,
+/// the SPEC §5 prototype's rates), kept selectable for comparison.
 #[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct GrpConfig {
@@ -68,9 +73,9 @@ pub struct GrpConfig {
     /// Input width n, ≥ 1. Default 8 (the SPEC §4 features).
     pub inputs: usize,
     /// Generator learning rate μ (dimensionless, per sample); layer k steps with `r_RP^k μ`.
-    /// Default 1e-5.
+    /// Default 3e-4 (the paper's recipe: 1e-5).
     pub mu: f64,
-    /// RP learning rate μ_RP (dimensionless, per sample). Default 1e-2.
+    /// RP learning rate μ_RP (dimensionless, per sample). Default 1e-3 (the paper's recipe: 1e-2).
     pub mu_rp: f64,
     /// L2 regularisation λ on both generator and RP weights (dimensionless). Default 1e-7.
     pub lambda: f64,
@@ -94,11 +99,11 @@ pub struct GrpConfig {
     /// Target scale in physical units (N·m for torques): targets are divided by it before
     /// learning and outputs multiplied back. Default 100.
     pub target_scale: f64,
-    /// Input normalisation. Default `none`.
+    /// Input normalisation. Default `maxabs` (the paper's recipe: `none`).
     pub input_normalisation: InputNormalisation,
     /// Gradient formulas. Default `exact`.
     pub gradient: GradientRule,
-    /// Responsibility rule. Default `sigmoid` (the paper's).
+    /// Responsibility rule. Default `softmax` (the paper's: `sigmoid`).
     pub responsibility: ResponsibilityRule,
     /// Shuffle the order of the sequences each episode (seeded). Default true.
     pub shuffle: bool,
@@ -109,8 +114,8 @@ impl Default for GrpConfig {
         Self {
             layers: 1,
             inputs: 8,
-            mu: 1e-5,
-            mu_rp: 1e-2,
+            mu: 3e-4,
+            mu_rp: 1e-3,
             lambda: 1e-7,
             gamma0: 1.0,
             beta: 1.01,
@@ -119,10 +124,26 @@ impl Default for GrpConfig {
             init_std: 0.1,
             episodes: 1000,
             target_scale: 100.0,
-            input_normalisation: InputNormalisation::None,
+            input_normalisation: InputNormalisation::MaxAbs,
             gradient: GradientRule::Exact,
-            responsibility: ResponsibilityRule::Sigmoid,
+            responsibility: ResponsibilityRule::Softmax,
             shuffle: true,
+        }
+    }
+}
+
+impl GrpConfig {
+    /// The paper's recipe, as far as the paper gives one: independent sigmoid RPs, raw inputs,
+    /// and the rates of the SPEC §5 prototype (μ = 1e-5, μ_RP = 1e-2, λ = 1e-7, γ_0 = 1,
+    /// β = 1.01, weights N(0, 0.1²), target scale 100 N·m, 1000 episodes), exact gradients.
+    /// Set `gradient = GradientRule::Paper` on top of it for the printed formulas.
+    pub fn paper() -> Self {
+        Self {
+            mu: 1e-5,
+            mu_rp: 1e-2,
+            input_normalisation: InputNormalisation::None,
+            responsibility: ResponsibilityRule::Sigmoid,
+            ..Self::default()
         }
     }
 }

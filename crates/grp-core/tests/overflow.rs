@@ -6,7 +6,7 @@
 
 mod common;
 
-use grp_core::{Grp, GrpConfig, GrpError, MAX_EXPONENT, Sequence, Trainer};
+use grp_core::{Grp, GrpConfig, GrpError, InputNormalisation, MAX_EXPONENT, Sequence, Trainer};
 
 #[test]
 fn overflow_names_the_exact_place_and_keeps_weights() {
@@ -71,6 +71,7 @@ fn diverging_training_stops_with_overflow_and_finite_weights() {
         mu: 0.05,
         mu_rp: 1.0,
         shuffle: false,
+        input_normalisation: InputNormalisation::None,
         ..GrpConfig::default()
     });
     let data: Vec<Sequence> = common::random_sequences(3, 40, 8, 6)
