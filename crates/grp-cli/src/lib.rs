@@ -10,3 +10,4 @@ pub mod model_file;
 pub mod output;
 pub mod plot;
 pub mod policy;
+pub mod reproduce;

@@ -1,14 +1,228 @@
-//! `grp reproduce`: every experiment of the paper, a report and figures.
+//! `grp reproduce`: every experiment of the paper, a report and figures (the experiments live
+//! in [`grp_cli::reproduce`]; this module owns the flags, progress bars and output directory).
 
+use std::ops::ControlFlow;
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::Ordering;
+use std::time::Instant;
 
-use super::{Failure, usage};
+use anyhow::Context;
+use grp_cli::config::RunConfig;
+use grp_cli::jobs::{ControllerSummary, JobError};
+use grp_cli::output;
+use grp_cli::reproduce::{
+    ClosedLoopSet, DEFAULT_EXTRA_TEST_SEED, DEFAULT_EXTRA_TEST_SWINGS, Plan, ReproduceError,
+    Verdict, run_study, write_outputs,
+};
+
+use super::progress::Progress;
+use super::{Code, Failure, WithCode, interrupt, set_threads, usage};
 
 /// Options of `grp reproduce`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+#[command(after_help = "\
+Trains hip-1, hip-3, knee-1, knee-3, knee-5 and knee-7 on the same demonstrations, evaluates
+hip-1 + knee-3 in closed loop on the test swings and on extra test swings, and writes
+results.json, report.md, models/ and figures (SVG + PNG) into DIR.
+Exit code 0 also when a claim of the paper does not hold (the report says so).
+
+Example:
+  grp reproduce --out runs/reproduce")]
+pub struct Args {
+    /// A TOML run configuration (as written by `grp train`); built-in defaults when absent.
+    /// The six learners take its `[hip]` / `[knee]` settings with only `layers` changed.
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+    /// Output directory (must not exist, unless --force).
+    #[arg(long, value_name = "DIR", default_value = "grp-reproduce")]
+    pub out: PathBuf,
+    /// Replace an existing output directory.
+    #[arg(long)]
+    pub force: bool,
+    /// Master seed of the learners (initial weights, episode order).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Training episodes of every learner (default: the configuration's).
+    #[arg(long, value_name = "N")]
+    pub episodes: Option<usize>,
+    /// Extra closed-loop test swings from another seed (0: none).
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_EXTRA_TEST_SWINGS)]
+    pub extra_test_swings: usize,
+    /// Seed of the extra test swings (must differ from the scenario's training and test seeds).
+    #[arg(long, value_name = "S", default_value_t = DEFAULT_EXTRA_TEST_SEED)]
+    pub extra_test_seed: u64,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+fn load_config(args: &Args) -> Result<RunConfig, Failure> {
+    let mut cfg = match &args.config {
+        None => RunConfig::default(),
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read config {}", path.display()))
+                .code(Code::BadInput)?;
+            RunConfig::from_toml(&text)
+                .with_context(|| format!("invalid config {}", path.display()))
+                .code(Code::BadInput)?
+        }
+    };
+    if let Some(s) = args.seed {
+        cfg.seed = s;
+    }
+    if let Some(n) = args.episodes {
+        cfg.hip.episodes = n;
+        cfg.knee.episodes = n;
+    }
+    Ok(cfg)
+}
+
+fn summary_line(label: &str, set: &ClosedLoopSet) {
+    let fmt = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.2}"));
+    let c = |s: &ControllerSummary| {
+        format!(
+            "mean {}°, max {}°, {}/{} touchdowns",
+            fmt(s.mean_deg),
+            fmt(s.max_deg),
+            s.touchdowns,
+            set.swings
+        )
+    };
+    println!(
+        "closed loop, {label}: learned {} | target {}",
+        c(&set.report.learned),
+        c(&set.report.target)
+    );
+}
 
 /// Runs `grp reproduce`.
-pub fn run(_args: Args) -> Result<ExitCode, Failure> {
-    Err(usage("`grp reproduce` is not implemented yet"))
+pub fn run(args: Args) -> Result<ExitCode, Failure> {
+    if args.threads == Some(0) {
+        return Err(usage("--threads must be at least 1"));
+    }
+    if args.episodes == Some(0) {
+        return Err(usage("--episodes must be at least 1"));
+    }
+    let cfg = load_config(&args)?;
+    let plan = Plan::new(cfg, args.extra_test_swings, args.extra_test_seed).map_err(|e| {
+        let code = if args.config.is_some() && !matches!(e, ReproduceError::Options(_)) {
+            Code::BadInput
+        } else {
+            Code::Usage
+        };
+        Failure {
+            code,
+            error: anyhow::Error::new(e),
+        }
+    })?;
+    set_threads(args.threads)?;
+    let out = output::StagingDir::new(&args.out, args.force).code(Code::Output)?;
+    interrupt::install();
+    let started = Instant::now();
+
+    let progress = Progress::new(args.quiet);
+    let bars: Vec<_> = plan
+        .experiments
+        .iter()
+        .map(|e| progress.bar(&e.name, e.config.config().episodes as u64))
+        .collect();
+    let observer = |i: usize, m: &grp_core::EpisodeMetrics| {
+        bars[i].set_position(m.episode as u64 + 1);
+        bars[i].set_message(format!("RMSE {:.2} N·m", m.rmse));
+        if interrupt::REQUESTED.load(Ordering::SeqCst) {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    };
+    let study = match run_study(&plan, &observer) {
+        Ok(s) => s,
+        Err(ReproduceError::Job(JobError::Interrupted)) => {
+            for b in &bars {
+                b.abandon();
+            }
+            eprintln!(
+                "interrupted: no result was written ({} is left as it was)",
+                args.out.display()
+            );
+            return Ok(Code::Interrupted.into());
+        }
+        Err(e) => {
+            return Err(Failure {
+                code: Code::Failed,
+                error: anyhow::Error::new(e).context("grp reproduce"),
+            });
+        }
+    };
+    for b in &bars {
+        b.finish();
+    }
+    let elapsed = started.elapsed().as_secs_f64();
+    write_outputs(out.dir(), &plan, &study).map_err(|e| Failure {
+        code: match e {
+            ReproduceError::Plot(_) | ReproduceError::Results(_) => Code::Failed,
+            _ => Code::Output,
+        },
+        error: anyhow::Error::new(e).context(format!("writing into {}", out.dir().display())),
+    })?;
+    let dir = out.commit().code(Code::Output)?;
+
+    let r = &study.results;
+    println!(
+        "grp reproduce: {} configurations, seed {}, {} / {} episodes (hip / knee), {:.1} s",
+        r.configurations.len(),
+        r.run_config.seed,
+        r.run_config.hip.episodes,
+        r.run_config.knee.episodes,
+        elapsed
+    );
+    let fits: Vec<String> = r
+        .configurations
+        .iter()
+        .map(|c| match &c.trained {
+            Some(t) => format!("{} {:.2}", c.name, t.fit.rmse),
+            None => format!("{} failed", c.name),
+        })
+        .collect();
+    println!(
+        "torque fit RMSE over the training swings (N·m): {}",
+        fits.join(", ")
+    );
+    if let Some(cl) = &r.closed_loop {
+        let pair = format!("{} + {}", cl.hip, cl.knee);
+        summary_line(&format!("{pair}, {} test swings", cl.test.swings), &cl.test);
+        if let Some(extra) = &cl.extra {
+            summary_line(
+                &format!(
+                    "{pair}, {} extra test swings (seed {})",
+                    extra.swings, extra.seed
+                ),
+                extra,
+            );
+        }
+    }
+    let count = |v: Verdict| r.claims.iter().filter(|c| c.verdict == v).count();
+    println!(
+        "claims of the paper: {} hold, {} partly, {} do not, {} not tested",
+        count(Verdict::Yes),
+        count(Verdict::Partly),
+        count(Verdict::No),
+        count(Verdict::NotTested)
+    );
+    println!("report: {}", dir.join("report.md").display());
+    let failed = r.failed();
+    if !failed.is_empty() {
+        eprintln!(
+            "error: training failed for {} (see {}); the report marks what could not be tested",
+            failed.join(", "),
+            dir.join("results.json").display()
+        );
+        return Ok(Code::Failed.into());
+    }
+    Ok(ExitCode::SUCCESS)
 }
