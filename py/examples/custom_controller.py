@@ -13,7 +13,11 @@ import grp_model
 
 
 def main() -> None:
-    ic = dict(alpha_tgt_deg=60.0, hip_velocity=-1.0, knee_velocity=-3.0)
+    ic: grp_model.InitialCondition = {
+        "alpha_tgt_deg": 60.0,
+        "hip_velocity": -1.0,
+        "knee_velocity": -3.0,
+    }
 
     def passive(state: NDArray[np.float64], features: NDArray[np.float64]) -> tuple[float, float]:
         return (0.0, 0.0)

@@ -25,7 +25,11 @@ def pd(state: NDArray[np.float64], features: NDArray[np.float64]) -> tuple[float
 
 
 def main() -> None:
-    ic = dict(alpha_tgt_deg=ALPHA_TGT_DEG, hip_velocity=-2.0, knee_velocity=-4.0)
+    ic: grp_model.InitialCondition = {
+        "alpha_tgt_deg": ALPHA_TGT_DEG,
+        "hip_velocity": -2.0,
+        "knee_velocity": -4.0,
+    }
     target = grp_model.simulate(**ic)
     mine = grp_model.simulate(**ic, controller=pd)
     err = "-" if mine.error_deg is None else f"{mine.error_deg:.2f}°"

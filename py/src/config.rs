@@ -80,7 +80,8 @@ pub fn config_resolve(py: Python<'_>, kind: &str, json: &str) -> PyResult<String
         }
         "scenario" => {
             let c: ScenarioConfig = parse(py, "ScenarioConfig", &v)?;
-            c.validate().map_err(|e| config_err(py, "ScenarioConfig", e))?;
+            c.validate()
+                .map_err(|e| config_err(py, "ScenarioConfig", e))?;
             to_json(py, &c)
         }
         "grp" => {

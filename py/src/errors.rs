@@ -230,11 +230,13 @@ pub fn arg_array(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Array> {
     let np = py.import("numpy")?;
     let kwargs = PyDict::new(py);
     kwargs.set_item("dtype", np.getattr("float64")?)?;
-    let arr = np.call_method("asarray", (obj,), Some(&kwargs)).map_err(|e| {
-        PyTypeError::new_err(format!(
-            "`{name}` must be a numeric array (or nested sequence of numbers): {e}"
-        ))
-    })?;
+    let arr = np
+        .call_method("asarray", (obj,), Some(&kwargs))
+        .map_err(|e| {
+            PyTypeError::new_err(format!(
+                "`{name}` must be a numeric array (or nested sequence of numbers): {e}"
+            ))
+        })?;
     let arr = arr.cast_into::<PyArrayDyn<f64>>().map_err(PyErr::from)?;
     let ro = arr.readonly();
     let view = ro.as_array();

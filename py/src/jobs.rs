@@ -13,7 +13,9 @@ use serde_json::json;
 use swingleg_sim::sample_initial_conditions;
 
 use crate::config::parse;
-use crate::errors::{arg_count, arg_u64, grp_err, job_err, no_panic, raise, ser_to_py, sim_err, to_py};
+use crate::errors::{
+    arg_count, arg_u64, grp_err, job_err, no_panic, raise, ser_to_py, sim_err, to_py,
+};
 use crate::model::Model;
 
 /// Trains a run (its config as JSON) as `grp train` does: demonstrations from the training

@@ -42,24 +42,23 @@ fn messages(bytes: &[u8], topics: Option<&[String]>) -> Result<Topics, String> {
     Ok(out)
 }
 
-/// `read_mcap_raw(path, topics=None, validate=True)` → {topic: (log_time_ns array, JSON text
-/// of the list of messages)}. With `validate`, the file first passes `grp inspect`'s checks
-/// (magic, CRCs, indexes, schemas, every message); damage raises `McapError` with `kind`.
+/// `read_mcap_raw(path, topics=None)` → {topic: (log_time_ns array, JSON text of the list of
+/// messages)}. The file first passes `grp inspect`'s checks (magic, CRCs, indexes, bounded
+/// chunk sizes, schemas, every message); damage raises `McapError` with `kind`. The check is
+/// not optional: the mcap crate's reader trusts the sizes written in the file, and a damaged
+/// size makes it try to allocate without bound (an abort, not a panic).
 #[pyfunction]
-#[pyo3(signature = (path, topics=None, validate=true))]
+#[pyo3(signature = (path, topics=None))]
 pub fn read_mcap_raw<'py>(
     py: Python<'py>,
     path: PathBuf,
     topics: Option<Vec<String>>,
-    validate: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let bytes = std::fs::read(&path)?;
-    if validate {
-        no_panic(py, "read_mcap", || {
-            py.detach(|| inspect_bytes(&path, &bytes).map(|_| ()))
-                .map_err(|e| log_err(py, &e))
-        })?;
-    }
+    no_panic(py, "read_mcap", || {
+        py.detach(|| inspect_bytes(&path, &bytes).map(|_| ()))
+            .map_err(|e| log_err(py, &e))
+    })?;
     let found = no_panic(py, "read_mcap", || {
         py.detach(|| messages(&bytes, topics.as_deref()))
             .map_err(|e| mcap_err(py, None, format!("{}: {e}", path.display())))

@@ -43,9 +43,14 @@ fn read_text(path: &PathBuf) -> PyResult<String> {
     Ok(std::fs::read_to_string(path)?)
 }
 
-fn write_text(py: Python<'_>, path: &PathBuf, text: &str) -> PyResult<()> {
-    grp_cli::output::write_atomic(path, text.as_bytes())
-        .map_err(|e| raise(py, "GrpError", format!("cannot write {}: {e}", path.display())))
+fn write_text(py: Python<'_>, path: &std::path::Path, text: &str) -> PyResult<()> {
+    grp_cli::output::write_atomic(path, text.as_bytes()).map_err(|e| {
+        raise(
+            py,
+            "GrpError",
+            format!("cannot write {}: {e}", path.display()),
+        )
+    })
 }
 
 /// Rows of a 1-D (n,) or 2-D (N, n) input: (rows, flat data, was_batch).
@@ -76,17 +81,15 @@ pub struct Grp {
 impl Grp {
     /// A fresh, untrained model: weights drawn from N(0, init_std²) with `seed`.
     #[new]
-    #[pyo3(signature = (config=None, *, seed=0))]
+    #[pyo3(signature = (config=None, *, seed=None))]
     fn new(
         py: Python<'_>,
         config: Option<&Bound<'_, PyAny>>,
-        seed: &Bound<'_, PyAny>,
+        seed: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let seed = arg_u64(seed, "seed")?;
+        let seed = seed_or_zero(seed)?;
         let cfg = grp_config(py, config)?;
-        let valid = cfg
-            .validate()
-            .map_err(|e| grp_err(py, "GrpConfig", &e))?;
+        let valid = cfg.validate().map_err(|e| grp_err(py, "GrpConfig", &e))?;
         Ok(Grp {
             inner: grp_core::Grp::new(&valid, seed),
         })
@@ -101,20 +104,18 @@ impl Grp {
     /// stops training early. Returns `(model, history)`, history being one metrics dict per
     /// episode. Deterministic for a seed. Raises `TrainingError` when the learner diverges.
     #[staticmethod]
-    #[pyo3(signature = (inputs, targets, *, config=None, seed=0, progress=None))]
+    #[pyo3(signature = (inputs, targets, *, config=None, seed=None, progress=None))]
     fn train<'py>(
         py: Python<'py>,
         inputs: &Bound<'py, PyAny>,
         targets: &Bound<'py, PyAny>,
         config: Option<&Bound<'py, PyAny>>,
-        seed: &Bound<'py, PyAny>,
+        seed: Option<&Bound<'py, PyAny>>,
         progress: Option<Bound<'py, PyAny>>,
     ) -> PyResult<(Grp, Bound<'py, PyList>)> {
-        let seed = arg_u64(seed, "seed")?;
+        let seed = seed_or_zero(seed)?;
         let cfg = grp_config(py, config)?;
-        let valid = cfg
-            .validate()
-            .map_err(|e| grp_err(py, "GrpConfig", &e))?;
+        let valid = cfg.validate().map_err(|e| grp_err(py, "GrpConfig", &e))?;
         let data = sequences(py, inputs, targets, valid.inputs)?;
         let progress = progress.filter(|p| !p.is_none()).map(|p| p.unbind());
         let failure: Mutex<Option<PyErr>> = Mutex::new(None);
@@ -195,12 +196,12 @@ impl Grp {
             let mut v = LayerValues::for_model(model);
             let mut y = Vec::with_capacity(rows);
             for (i, row) in data.chunks_exact(n).enumerate() {
-                model.forward(row, &mut v).map_err(|e| (i, e))?;
+                model.forward(row, &mut v).map_err(|e| Box::new((i, e)))?;
                 y.push(v.total);
             }
-            Ok::<_, (usize, grp_core::GrpError)>(y)
+            Ok::<_, Box<(usize, grp_core::GrpError)>>(y)
         });
-        let y = out.map_err(|(i, e)| grp_err(py, &format!("x[{i}]"), &e))?;
+        let y = out.map_err(|b| grp_err(py, &format!("x[{}]", b.0), &b.1))?;
         if batch {
             Ok(PyArray1::from_vec(py, y).into_any())
         } else {
@@ -228,17 +229,21 @@ impl Grp {
                 Vec::with_capacity(rows),
             );
             for (i, row) in data.chunks_exact(n).enumerate() {
-                model.forward(row, &mut v).map_err(|e| (i, e))?;
+                model.forward(row, &mut v).map_err(|e| Box::new((i, e)))?;
                 g.extend_from_slice(&v.generator);
                 b.extend_from_slice(&v.rp_activation);
                 p.extend_from_slice(&v.responsibility);
                 t.push(v.total);
             }
-            Ok::<_, (usize, grp_core::GrpError)>((g, b, p, t))
+            Ok::<_, Box<(usize, grp_core::GrpError)>>((g, b, p, t))
         });
-        let (g, b, p, t) = out.map_err(|(i, e)| grp_err(py, &format!("x[{i}]"), &e))?;
+        let (g, b, p, t) = out.map_err(|b| grp_err(py, &format!("x[{}]", b.0), &b.1))?;
         let d = PyDict::new(py);
-        for (name, v) in [("generator", g), ("rp_activation", b), ("responsibility", p)] {
+        for (name, v) in [
+            ("generator", g),
+            ("rp_activation", b),
+            ("responsibility", p),
+        ] {
             let a = PyArray1::from_vec(py, v);
             if batch {
                 d.set_item(name, a.reshape([rows, m])?)?;
@@ -345,10 +350,7 @@ impl Grp {
         let f = py.get_type::<Grp>().getattr("from_json")?;
         PyTuple::new(
             py,
-            [
-                f,
-                PyTuple::new(py, [self.inner.to_json()])?.into_any(),
-            ],
+            [f, PyTuple::new(py, [self.inner.to_json()])?.into_any()],
         )
     }
 }
@@ -370,6 +372,30 @@ impl Grp {
     }
 }
 
+/// A seed argument; None (or absent) is 0.
+fn seed_or_zero(seed: Option<&Bound<'_, PyAny>>) -> PyResult<u64> {
+    match seed.filter(|s| !s.is_none()) {
+        None => Ok(0),
+        Some(s) => arg_u64(s, "seed"),
+    }
+}
+
+fn as_list<'py>(o: &Bound<'py, PyAny>, name: &str) -> PyResult<Vec<Bound<'py, PyAny>>> {
+    let np = o.py().import("numpy")?;
+    if o.is_instance(&np.getattr("ndarray")?)? {
+        return Ok(vec![o.clone()]);
+    }
+    let items: Vec<Bound<'py, PyAny>> = o
+        .try_iter()
+        .map_err(|_| {
+            pyo3::exceptions::PyTypeError::new_err(format!(
+                "`{name}` must be a list of arrays (one per sequence)"
+            ))
+        })?
+        .collect::<PyResult<_>>()?;
+    Ok(items)
+}
+
 fn grp_config(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<GrpConfig> {
     match config_json(config, "grp")? {
         None => Ok(GrpConfig::default()),
@@ -388,24 +414,6 @@ fn sequences(
     targets: &Bound<'_, PyAny>,
     n: usize,
 ) -> PyResult<Vec<Sequence>> {
-    let np = py.import("numpy")?;
-    let is_array = |o: &Bound<'_, PyAny>| -> PyResult<bool> {
-        o.is_instance(&np.getattr("ndarray")?)
-    };
-    let as_list = |o: &Bound<'_, PyAny>, name: &str| -> PyResult<Vec<Bound<'_, PyAny>>> {
-        if is_array(o)? {
-            return Ok(vec![o.clone()]);
-        }
-        let items: Vec<Bound<'_, PyAny>> = o
-            .try_iter()
-            .map_err(|_| {
-                pyo3::exceptions::PyTypeError::new_err(format!(
-                    "`{name}` must be a list of arrays (one per sequence)"
-                ))
-            })?
-            .collect::<PyResult<_>>()?;
-        Ok(items)
-    };
     let xs = as_list(inputs, "inputs")?;
     let ts = as_list(targets, "targets")?;
     if xs.len() != ts.len() {
@@ -428,7 +436,14 @@ fn sequences(
         let xa = arg_array(x, &xn)?;
         let rows = match xa.shape.as_slice() {
             [r, m] if *m == n && *r > 0 => *r,
-            _ => return Err(shape_err(py, &xn, &format!("(T, {n}) with T >= 1"), &xa.shape)),
+            _ => {
+                return Err(shape_err(
+                    py,
+                    &xn,
+                    &format!("(T, {n}) with T >= 1"),
+                    &xa.shape,
+                ));
+            }
         };
         let ta = arg_array(t, &tn)?;
         if ta.shape.as_slice() != [rows] {
@@ -533,16 +548,16 @@ impl Model {
             for (i, row) in data.chunks_exact(N_FEATURES).enumerate() {
                 pair.hip
                     .forward(row, &mut vh)
-                    .map_err(|e| (i, "hip", e))?;
+                    .map_err(|e| Box::new((i, "hip", e)))?;
                 pair.knee
                     .forward(row, &mut vk)
-                    .map_err(|e| (i, "knee", e))?;
+                    .map_err(|e| Box::new((i, "knee", e)))?;
                 y.push(vh.total);
                 y.push(vk.total);
             }
-            Ok::<_, (usize, &str, grp_core::GrpError)>(y)
+            Ok::<_, Box<(usize, &str, grp_core::GrpError)>>(y)
         });
-        let y = out.map_err(|(i, j, e)| grp_err(py, &format!("x[{i}], {j} model"), &e))?;
+        let y = out.map_err(|b| grp_err(py, &format!("x[{}], {} model", b.0, b.1), &b.2))?;
         let a = PyArray1::from_vec(py, y);
         if batch {
             Ok(a.reshape([rows, 2])?.into_any())
@@ -599,10 +614,7 @@ impl Model {
 
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
         let f = py.get_type::<Model>().getattr("from_json")?;
-        PyTuple::new(
-            py,
-            [f, PyTuple::new(py, [self.pair.to_json()])?.into_any()],
-        )
+        PyTuple::new(py, [f, PyTuple::new(py, [self.pair.to_json()])?.into_any()])
     }
 }
 
@@ -656,7 +668,10 @@ pub fn gradient_check<'py>(
             "generator",
             PyArray1::from_slice(py, &grads.generator).reshape([m, n, n])?,
         )?;
-        gd.set_item("rp", PyArray1::from_slice(py, &grads.rp).reshape([m, n, n])?)?;
+        gd.set_item(
+            "rp",
+            PyArray1::from_slice(py, &grads.rp).reshape([m, n, n])?,
+        )?;
         d.set_item(name, gd)?;
     }
     Ok(d)

@@ -8,9 +8,9 @@ use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use swingleg_sim::{
-    ControlError, Controller, InitialCondition, Observation, PlantParams, Scenario,
-    ScenarioConfig, State, Swing, TargetController, Torque, kinematics, mechanical_energy_j,
-    rollout, sample_initial_conditions,
+    ControlError, Controller, InitialCondition, Observation, PlantParams, Scenario, ScenarioConfig,
+    State, Swing, TargetController, Torque, kinematics, mechanical_energy_j, rollout,
+    sample_initial_conditions,
 };
 
 use crate::config::{parse, scenario_of};
@@ -397,6 +397,9 @@ pub fn mechanical_energy<'py>(
     }
 }
 
+/// Reads one field of the kinematics.
+type KinField = fn(&swingleg_sim::Kinematics) -> f64;
+
 /// Kinematics of states of shape (4,) or (N, 4): a dict of floats or (N,) arrays.
 #[pyfunction]
 #[pyo3(name = "kinematics", signature = (state, *, plant=None))]
@@ -409,7 +412,7 @@ pub fn kinematics_py<'py>(
     let (states, batch) = states_of(py, state)?;
     let ks: Vec<_> = states.iter().map(|s| kinematics(&p, s)).collect();
     let d = PyDict::new(py);
-    let fields: [(&str, fn(&swingleg_sim::Kinematics) -> f64); 7] = [
+    let fields: [(&str, KinField); 7] = [
         ("leg_angle_rad", |k| k.leg_angle_rad),
         ("leg_angle_rate_rad_s", |k| k.leg_angle_rate_rad_s),
         ("leg_length_m", |k| k.leg_length_m),

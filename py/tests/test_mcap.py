@@ -96,7 +96,7 @@ def test_damaged_files_raise_mcap_error(
     assert isinstance(e.value, grp_model.GrpError)
 
 
-def test_unvalidated_read_of_garbage_never_crashes(logs: Path, tmp_path: Path) -> None:
+def test_random_damage_never_crashes(logs: Path, tmp_path: Path) -> None:
     good = (logs / "target.mcap").read_bytes()
     rng = np.random.default_rng(0)
     for i in range(30):
@@ -105,11 +105,10 @@ def test_unvalidated_read_of_garbage_never_crashes(logs: Path, tmp_path: Path) -
             b[int(j)] = int(rng.integers(0, 256))
         p = tmp_path / f"f{i}.mcap"
         p.write_bytes(bytes(b))
-        for validate in (True, False):
-            try:
-                grp_model.read_mcap(p, validate=validate)
-            except grp_model.McapError:
-                pass
+        try:
+            grp_model.read_mcap(p)
+        except grp_model.McapError:
+            pass
 
 
 def test_missing_file(tmp_path: Path) -> None:

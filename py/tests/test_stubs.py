@@ -22,7 +22,10 @@ def test_py_typed_and_stubs_are_installed() -> None:
 def test_stubtest() -> None:
     pytest.importorskip("mypy")
     p = subprocess.run(
-        [sys.executable, "-m", "mypy.stubtest", "grp_model", "--ignore-missing-stub"],
+        [
+            sys.executable, "-m", "mypy.stubtest", "grp_model",
+            "--allowlist", str(PY_DIR / "tests" / "stubtest-allowlist.txt"),
+        ],
         capture_output=True,
         text=True,
         cwd=PY_DIR / "tests",

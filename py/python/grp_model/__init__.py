@@ -50,6 +50,7 @@ from ._config import (
     ScenarioConfig,
 )
 from ._api import (
+    InitialCondition,
     Swing,
     TrainResult,
     demonstrations,
@@ -75,6 +76,7 @@ __all__ = [
     "Grp",
     "GrpConfig",
     "GrpError",
+    "InitialCondition",
     "InputError",
     "McapError",
     "Model",

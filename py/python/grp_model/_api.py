@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Union
+from typing import Any, TypedDict, Union
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -15,6 +15,7 @@ from ._config import PlantParams, RunConfig, ScenarioConfig
 from ._grp_model import Grp, Model
 
 __all__ = [
+    "InitialCondition",
     "Swing",
     "TrainResult",
     "simulate",
@@ -32,6 +33,17 @@ __all__ = [
 #: (shape (8,)); it returns the hip and knee torques in N·m, held over the step.
 ControllerFn = Callable[[NDArray[np.float64], NDArray[np.float64]], Any]
 Controller = Union[None, str, "os.PathLike[str]", Model, ControllerFn]
+
+
+class InitialCondition(TypedDict):
+    """What varies between swings: ``simulate(**ic)`` runs one."""
+
+    #: Target leg angle α_tgt, degrees.
+    alpha_tgt_deg: float
+    #: Initial hip velocity Φ̇_h0, rad/s.
+    hip_velocity: float
+    #: Initial knee velocity Φ̇_k0, rad/s.
+    knee_velocity: float
 
 
 @dataclass(frozen=True, eq=False)
@@ -152,13 +164,16 @@ def sample_initial_conditions(
     *,
     seed: int,
     scenario: ScenarioConfig | dict[str, Any] | None = None,
-) -> list[dict[str, float]]:
+) -> list[InitialCondition]:
     """``n`` initial conditions drawn from ``seed`` by the scenario's sampler.
 
     Each is a dict with ``alpha_tgt_deg`` (degrees), ``hip_velocity`` and ``knee_velocity``
     (rad/s), so that ``simulate(**ic)`` runs it. The first k do not depend on n.
     """
-    return _native.sample_initial_conditions(n, seed=seed, scenario=scenario)
+    ics: list[InitialCondition] = _native.sample_initial_conditions(
+        n, seed=seed, scenario=scenario
+    )
+    return ics
 
 
 @dataclass(frozen=True, eq=False)

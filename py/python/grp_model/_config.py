@@ -125,7 +125,8 @@ class _Config:
 
     def to_dict(self) -> dict[str, Any]:
         """Every field as plain Python data (a deep copy), nested configs as dicts."""
-        return json.loads(json.dumps(self._data))
+        copy: dict[str, Any] = json.loads(json.dumps(self._data))
+        return copy
 
     def to_json(self) -> str:
         """The config as a JSON object, every field written out (the Rust struct's serde form)."""
@@ -147,7 +148,9 @@ class _Config:
         return hash((type(self).__name__, self.to_json()))
 
     def __repr__(self) -> str:
-        parts = ", ".join(f"{k}={self._get(k)!r}" for k in self._data)
+        parts = ", ".join(
+            f"{'lambda_' if k == 'lambda' else k}={self._get(k)!r}" for k in self._data
+        )
         return f"{type(self).__name__}({parts})"
 
     def __reduce__(self) -> tuple[Any, tuple[str]]:

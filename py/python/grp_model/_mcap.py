@@ -88,7 +88,6 @@ def read_mcap(
     path: str | os.PathLike[str],
     *,
     topics: Iterable[str] | None = None,
-    validate: bool = True,
 ) -> dict[str, dict[str, np.ndarray[Any, Any]]]:
     """Reads an MCAP log written by ``grp`` into per-topic numpy arrays.
 
@@ -100,13 +99,13 @@ def read_mcap(
     (N, m), ``responsibility`` (N, m)); optional fields that are absent are NaN. Anything
     deeper (the scene's entities) stays as Python objects (an object array).
 
-    ``topics`` restricts the result to those topics. With ``validate`` (default) the file must
-    first pass every check of ``grp inspect`` (magic, CRCs, summary and indexes, JSON schemas,
-    time order); a damaged file raises :class:`~grp_model.McapError` saying what is wrong and
-    where (its ``kind`` says what kind of damage). A missing file raises ``FileNotFoundError``.
+    ``topics`` restricts the result to those topics. The file must first pass every check of
+    ``grp inspect`` (magic, CRCs, summary and indexes, bounded chunk sizes, JSON schemas, time
+    order): a damaged file raises :class:`~grp_model.McapError` saying what is wrong and where
+    (its ``kind`` says what kind of damage). A missing file raises ``FileNotFoundError``.
     """
     wanted = None if topics is None else [str(t) for t in topics]
-    raw = _native.read_mcap_raw(os.fspath(path), wanted, bool(validate))
+    raw = _native.read_mcap_raw(os.fspath(path), wanted)
     out: dict[str, dict[str, np.ndarray[Any, Any]]] = {}
     for topic, (times, text) in raw.items():
         try:
