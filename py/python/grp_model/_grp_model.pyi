@@ -7,6 +7,30 @@ from typing import Any, final
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+__all__ = [
+    "Grp",
+    "Model",
+    "config_resolve",
+    "run_config_from_toml",
+    "run_config_to_toml",
+    "gradient_check",
+    "simulate",
+    "sample_initial_conditions",
+    "demonstrations",
+    "mechanical_energy",
+    "kinematics",
+    "train_run",
+    "evaluate",
+    "read_mcap_raw",
+    "FEATURE_NAMES",
+    "FEATURE_LABELS",
+    "FEATURE_UNITS",
+    "N_FEATURES",
+    "DEFAULT_TRAIN_SEED",
+    "DEFAULT_TEST_SEED",
+    "__version__",
+]
+
 FEATURE_NAMES: list[str]
 FEATURE_LABELS: list[str]
 FEATURE_UNITS: list[str]
