@@ -24,6 +24,7 @@ def main() -> None:
 
     ic = grp_model.sample_initial_conditions(1, seed=model.scenario.test_seed)[0]
     swing = grp_model.simulate(**ic, controller=model)
+    target = grp_model.simulate(**ic)
     assert swing.policy is not None
     pi = swing.policy["knee"]["responsibility"]  # (N, m)
 
@@ -36,13 +37,14 @@ def main() -> None:
         plotted = "no plot (matplotlib not installed)"
     else:
         fig, (ax_t, ax_pi) = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
-        ax_t.plot(swing.t, swing.torque[:, 1], label="learned τ_k")
+        ax_t.plot(target.t, target.torque[:, 1], "k--", label="target controller")
+        ax_t.plot(swing.t, swing.torque[:, 1], label="learned (closed loop)")
         ax_t.set_ylabel("knee torque (N·m)")
         ax_t.legend()
         for k in range(pi.shape[1]):
-            ax_pi.plot(swing.t, pi[:, k], label=f"π^{k + 1}")
+            ax_pi.plot(swing.t, pi[:, k], label=f"$\\pi^{k + 1}$")
         ax_pi.set_xlabel("t (s)")
-        ax_pi.set_ylabel("responsibility")
+        ax_pi.set_ylabel("knee responsibility")
         ax_pi.legend()
         fig.tight_layout()
         fig.savefig(png, dpi=100)
