@@ -408,14 +408,22 @@ fn step(
     let (m, n) = (model.layers(), model.inputs());
     let nn = n * n;
     let cfg = &model.config;
-    // Forward pass, keeping exp(s_i) of every unit for the gradients.
+    // Forward pass, keeping exp(s_i) of every unit for the gradients: all exponents (checked
+    // in layer order), then all 2·m·n exponentials in two vectorised passes, then the sums.
     for k in 0..m {
         let gw = &model.gen_w[k * nn..(k + 1) * nn];
-        s.g[k] = unit::eval(gw, x, &mut s.gexp[k * n..(k + 1) * n])
+        unit::exponents(gw, x, &mut s.gexp[k * n..(k + 1) * n])
             .map_err(|e| locate(overflow(k, "generator", e), loc))?;
         let rw = &model.rp_w[k * nn..(k + 1) * nn];
-        s.b[k] = unit::eval(rw, x, &mut s.rexp[k * n..(k + 1) * n])
+        unit::exponents(rw, x, &mut s.rexp[k * n..(k + 1) * n])
             .map_err(|e| locate(overflow(k, "rp", e), loc))?;
+    }
+    unit::exp_in_place(&mut s.gexp);
+    unit::exp_in_place(&mut s.rexp);
+    for k in 0..m {
+        let (w, e) = (k * nn..(k + 1) * nn, k * n..(k + 1) * n);
+        s.g[k] = unit::combine(&model.gen_w[w.clone()], x, &s.gexp[e.clone()]);
+        s.b[k] = unit::combine(&model.rp_w[w], x, &s.rexp[e]);
     }
     unit::responsibilities(
         cfg.responsibility,

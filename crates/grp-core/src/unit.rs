@@ -81,75 +81,89 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// the diagonal thereby enters `s_i` only at rounding level (ε |W_ii x_i|).
 #[inline]
 pub(crate) fn eval(w: &[f64], x: &[f64], exps: &mut [f64]) -> Result<f64, f64> {
+    let exps = &mut exps[..x.len()];
+    exponents(w, x, exps)?;
+    exp_in_place(exps);
+    Ok(combine(w, x, exps))
+}
+
+/// The first step of [`eval`]: writes the exponents `s_i` into `s` (length n), or returns
+/// `Err(s_i)` for the first one that is above [`MAX_EXPONENT`] or NaN.
+///
+/// The training kernel computes the exponents of all 2m units first, then takes every `exp`
+/// in one [`exp_in_place`] pass, then [`combine`]s: the same operations on each value as
+/// [`eval`], so the same bits.
+#[inline]
+pub(crate) fn exponents(w: &[f64], x: &[f64], s: &mut [f64]) -> Result<(), f64> {
     // The SPEC's width gets a fully unrolled kernel; any other width the generic loop.
     if x.len() == 8 {
-        eval_fixed::<8>(w, x, exps)
+        exponents_fixed::<8>(w, x, s)
     } else {
-        eval_dyn(w, x, exps)
+        exponents_dyn(w, x, s)
     }
 }
 
-/// [`eval`] for a compile-time width N (the compiler unrolls and vectorises everything).
+/// The first exponent that fails the check (slow path of [`exponents`]).
+#[cold]
+fn first_bad(s: &[f64]) -> f64 {
+    s.iter()
+        .copied()
+        .find(|s| s.is_nan() || *s > MAX_EXPONENT)
+        .unwrap_or(f64::NAN)
+}
+
+/// [`exponents`] for a compile-time width N (the compiler unrolls and vectorises the dots).
 #[inline(always)]
-fn eval_fixed<const N: usize>(w: &[f64], x: &[f64], exps: &mut [f64]) -> Result<f64, f64> {
+fn exponents_fixed<const N: usize>(w: &[f64], x: &[f64], s: &mut [f64]) -> Result<(), f64> {
     let x: &[f64; N] = x.try_into().unwrap_or_else(|_| unreachable!());
-    let exps: &mut [f64; N] = (&mut exps[..N])
-        .try_into()
-        .unwrap_or_else(|_| unreachable!());
+    let s: &mut [f64; N] = (&mut s[..N]).try_into().unwrap_or_else(|_| unreachable!());
     let mut bad = false;
-    for (i, s) in exps.iter_mut().enumerate() {
+    for (i, si) in s.iter_mut().enumerate() {
         let row: &[f64; N] = w[i * N..(i + 1) * N]
             .try_into()
             .unwrap_or_else(|_| unreachable!());
-        let si = dot(row, x) - row[i] * x[i];
-        bad |= si.is_nan() | (si > MAX_EXPONENT);
-        *s = si;
+        let v = dot(row, x) - row[i] * x[i];
+        bad |= v.is_nan() | (v > MAX_EXPONENT);
+        *si = v;
     }
-    if bad {
-        let s = exps
-            .iter()
-            .copied()
-            .find(|s| s.is_nan() || *s > MAX_EXPONENT)
-            .unwrap_or(f64::NAN);
-        return Err(s);
-    }
-    for s in exps.iter_mut() {
-        *s = exp_bounded(*s);
-    }
-    let mut u = 0.0;
-    for i in 0..N {
-        u += w[i * N + i] * x[i] * exps[i];
-    }
-    Ok(u)
+    if bad { Err(first_bad(s)) } else { Ok(()) }
 }
 
 #[inline]
-fn eval_dyn(w: &[f64], x: &[f64], exps: &mut [f64]) -> Result<f64, f64> {
+fn exponents_dyn(w: &[f64], x: &[f64], s: &mut [f64]) -> Result<(), f64> {
     let n = x.len();
     debug_assert_eq!(w.len(), n * n);
-    let exps = &mut exps[..n];
+    let s = &mut s[..n];
     let mut bad = false;
-    for (i, (row, s)) in w.chunks_exact(n).zip(exps.iter_mut()).enumerate() {
-        let si = dot(row, x) - row[i] * x[i];
-        bad |= si.is_nan() | (si > MAX_EXPONENT);
-        *s = si;
+    for (i, (row, si)) in w.chunks_exact(n).zip(s.iter_mut()).enumerate() {
+        let v = dot(row, x) - row[i] * x[i];
+        bad |= v.is_nan() | (v > MAX_EXPONENT);
+        *si = v;
     }
-    if bad {
-        let s = exps
-            .iter()
-            .copied()
-            .find(|s| s.is_nan() || *s > MAX_EXPONENT)
-            .unwrap_or(f64::NAN);
-        return Err(s);
-    }
-    for s in exps.iter_mut() {
+    if bad { Err(first_bad(s)) } else { Ok(()) }
+}
+
+/// `v_i ← exp(v_i)` ([`exp_bounded`]) for checked exponents.
+///
+/// Kept out of line on purpose: with a run-time length LLVM's loop vectoriser turns it into
+/// SIMD code, whereas a loop over a constant 8 elements is fully unrolled first and then left
+/// scalar (measured: about twice the instructions).
+#[inline(never)]
+pub(crate) fn exp_in_place(v: &mut [f64]) {
+    for s in v.iter_mut() {
         *s = exp_bounded(*s);
     }
+}
+
+/// The last step of [`eval`]: `U = Σ_i W_ii x_i exp(s_i)` from the exponentials.
+#[inline]
+pub(crate) fn combine(w: &[f64], x: &[f64], exps: &[f64]) -> f64 {
+    let n = x.len();
     let mut u = 0.0;
-    for (i, (row, e)) in w.chunks_exact(n).zip(exps.iter()).enumerate() {
-        u += row[i] * x[i] * e;
+    for (i, (xi, e)) in x.iter().zip(exps).enumerate() {
+        u += w[i * n + i] * xi * e;
     }
-    Ok(u)
+    u
 }
 
 /// Gradient factors of the unit. For both rules the gradient has the form
