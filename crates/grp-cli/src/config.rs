@@ -15,6 +15,17 @@ pub const DEFAULT_HIP_MU: f64 = 1e-3;
 /// Default master seed of a run (learner initial weights and episode shuffling).
 pub const DEFAULT_SEED: u64 = 1;
 
+/// Most layers a learner may have (the paper uses at most 7). A model holds `2 m n²` weights
+/// and costs `O(m n²)` per sample, so a typo such as `layers = 30000` would otherwise exhaust
+/// memory instead of failing with a message.
+pub const MAX_LAYERS: usize = 64;
+/// Most training episodes of a learner (the paper's default is 1000); the per-episode metrics
+/// are kept in memory and written to `train.json`.
+pub const MAX_EPISODES: usize = 1_000_000;
+/// Most training or test swings of a scenario (the paper: 40 and 20); every demonstration is
+/// kept in memory and logged to `train.mcap`.
+pub const MAX_SWINGS: usize = 100_000;
+
 /// Everything a training run depends on.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -78,12 +89,76 @@ pub enum ConfigError {
         /// What is wrong.
         source: Box<GrpError>,
     },
+    /// A field is outside what a swing-leg run accepts (the generic checks of the learner and
+    /// the scenario passed).
+    #[error("`{field}` = {value}: {reason}")]
+    Run {
+        /// Dotted path of the field, e.g. `hip.inputs`.
+        field: String,
+        /// The value given.
+        value: String,
+        /// What is allowed and what to do.
+        reason: String,
+    },
+}
+
+/// Where a TOML error points to: `line L, column C, key a.b.c`, found from the error's span
+/// in the text (toml reports the span but not the key path, and a wrong type is only useful
+/// when it names the field).
+fn locate(text: &str, span: std::ops::Range<usize>) -> String {
+    let start = span.start.min(text.len());
+    let start = (0..=start)
+        .rev()
+        .find(|&i| text.is_char_boundary(i))
+        .unwrap_or(0);
+    let before = &text[..start];
+    let line_no = before.matches('\n').count() + 1;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let col = before[line_start..].chars().count() + 1;
+    let line = text[line_start..].lines().next().unwrap_or("");
+    // The innermost [table] header above the error.
+    let table = before[..line_start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('[') && !l.starts_with("[["))
+        .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_string());
+    let key = line
+        .split_once('=')
+        .map(|(k, _)| k.trim().trim_matches('"').to_string())
+        .filter(|k| !k.is_empty() && !k.starts_with('['));
+    let path = match (table, key) {
+        (Some(t), Some(k)) => Some(format!("{t}.{k}")),
+        (None, Some(k)) => Some(k),
+        (Some(t), None) => Some(format!("[{t}]")),
+        (None, None) => None,
+    };
+    match path {
+        Some(p) => format!("line {line_no}, column {col}, key `{p}`"),
+        None => format!("line {line_no}, column {col}"),
+    }
+}
+
+fn run_err(field: &str, value: impl std::fmt::Display, reason: impl Into<String>) -> ConfigError {
+    ConfigError::Run {
+        field: field.to_string(),
+        value: value.to_string(),
+        reason: reason.into(),
+    }
 }
 
 impl RunConfig {
-    /// Parses a TOML document (unknown keys are errors that name the key and the valid ones).
+    /// Parses a TOML document. Errors are one line that says where (line, column and the key
+    /// path, e.g. `hip.layers`) and what: an unknown key is named with the valid keys of its
+    /// table, a wrong type names the type expected.
     pub fn from_toml(text: &str) -> Result<RunConfig, ConfigError> {
-        toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))
+        toml::from_str(text).map_err(|e| {
+            let what = e.message().trim().replace('\n', "; ");
+            ConfigError::Parse(match e.span() {
+                Some(span) => format!("{}: {what}", locate(text, span)),
+                None => what,
+            })
+        })
     }
 
     /// The configuration as TOML, every field written out.
@@ -91,9 +166,52 @@ impl RunConfig {
         toml::to_string_pretty(self).expect("a RunConfig always serialises to TOML")
     }
 
-    /// Validates every section once.
+    /// Validates every section once: the scenario and the learners on their own, then what a
+    /// swing-leg run needs of them together (8 inputs, at least one swing and one episode, and
+    /// sizes that fit in memory: [`MAX_LAYERS`], [`MAX_EPISODES`], [`MAX_SWINGS`]).
     pub fn validate(&self) -> Result<ValidRun, ConfigError> {
         let scenario = self.scenario.validate().map_err(Box::new)?;
+        for (field, n) in [
+            ("scenario.train_swings", self.scenario.train_swings),
+            ("scenario.test_swings", self.scenario.test_swings),
+        ] {
+            if n == 0 || n > MAX_SWINGS {
+                return Err(run_err(
+                    field,
+                    n,
+                    format!(
+                        "must be in 1..={MAX_SWINGS} (the paper uses 40 training and 20 test swings)"
+                    ),
+                ));
+            }
+        }
+        for (section, c) in [("hip", &self.hip), ("knee", &self.knee)] {
+            if c.inputs != swingleg_sim::N_FEATURES {
+                return Err(run_err(
+                    &format!("{section}.inputs"),
+                    c.inputs,
+                    format!(
+                        "must be {} (the swing-leg features: {}); leave it out to get the default",
+                        swingleg_sim::N_FEATURES,
+                        swingleg_sim::FEATURE_NAMES_ASCII.join(", ")
+                    ),
+                ));
+            }
+            if c.layers > MAX_LAYERS {
+                return Err(run_err(
+                    &format!("{section}.layers"),
+                    c.layers,
+                    format!("must be in 1..={MAX_LAYERS} (the paper uses 1 to 7)"),
+                ));
+            }
+            if c.episodes == 0 || c.episodes > MAX_EPISODES {
+                return Err(run_err(
+                    &format!("{section}.episodes"),
+                    c.episodes,
+                    format!("must be in 1..={MAX_EPISODES} (default 1000)"),
+                ));
+            }
+        }
         let hip = self.hip.validate().map_err(|source| ConfigError::Learner {
             section: "hip",
             source: Box::new(source),

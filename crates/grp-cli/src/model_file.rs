@@ -83,6 +83,24 @@ struct Raw {
     content_hash: String,
 }
 
+/// The path (`hip.layers[0].generator[3]`) of the first `null` in `v`, other than the one
+/// optional field of a model's config (`gamma_max`, null when uncapped). serde's own error for
+/// a null weight would say "invalid type: null, expected f64" without saying where.
+fn first_null(v: &Value, path: &str) -> Option<String> {
+    match v {
+        Value::Null => Some(path.to_string()),
+        Value::Array(items) => items
+            .iter()
+            .enumerate()
+            .find_map(|(i, x)| first_null(x, &format!("{path}[{i}]"))),
+        Value::Object(map) => map
+            .iter()
+            .filter(|(k, _)| k.as_str() != "gamma_max")
+            .find_map(|(k, x)| first_null(x, &format!("{path}.{k}"))),
+        _ => None,
+    }
+}
+
 impl ModelPair {
     /// The hash identifying this pair: SHA-256 over the two model hashes and the scenario.
     pub fn content_hash(&self) -> String {
@@ -137,6 +155,16 @@ impl ModelPair {
             && v != u64::from(FORMAT_VERSION)
         {
             return Err(ModelFileError::Version { found: v });
+        }
+        for joint in ["hip", "knee"] {
+            if let Some(v) = value.get(joint)
+                && let Some(at) = first_null(v, joint)
+            {
+                return Err(ModelFileError::Format(format!(
+                    "`{at}` is null where a number is expected: JSON has no NaN or infinity, so \
+                     a non-finite value was written (or edited) as null; re-train with `grp train`"
+                )));
+            }
         }
         let raw: Raw =
             serde_json::from_value(value).map_err(|e| ModelFileError::Format(e.to_string()))?;

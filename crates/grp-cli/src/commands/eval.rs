@@ -11,7 +11,7 @@ use grp_cli::{logs, output};
 use swingleg_sim::{InitialCondition, Scenario, sample_initial_conditions};
 
 use super::progress::Progress;
-use super::{Code, Failure, WithCode, set_threads, usage};
+use super::{Code, Failure, WithCode, interrupt, set_threads, usage};
 
 /// Options of `grp eval`.
 #[derive(Debug, clap::Args)]
@@ -42,6 +42,14 @@ pub struct Args {
     pub quiet: bool,
 }
 
+/// The temporary file [`grp_cli::mcaplog::LogWriter`] writes before renaming it onto `path`
+/// (`<file name>.tmp-<pid>`), to remove on Ctrl-C.
+pub fn mcap_temp_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(format!(".tmp-{}", std::process::id()));
+    path.with_file_name(name)
+}
+
 /// Reads and validates a model file.
 pub fn load_model(path: &Path) -> Result<ModelPair, Failure> {
     let text = std::fs::read_to_string(path)
@@ -66,6 +74,9 @@ pub fn evaluate_into(
         output::check_absent(&json_path, force).code(Code::Output)?;
         output::check_absent(&mcap_path, force).code(Code::Output)?;
     }
+    for p in [output::temp_path(&json_path), mcap_temp_path(&mcap_path)] {
+        interrupt::remove_on_exit(&p);
+    }
     let bar = progress.bar("evaluation", ics.len() as u64);
     let evaluation = evaluate(sc, &models.hip, &models.knee, ics).code(Code::Failed)?;
     bar.set_position(ics.len() as u64);
@@ -82,12 +93,19 @@ fn fmt_opt(v: Option<f64>) -> String {
 
 /// Prints the per-swing table and the summary on stdout.
 pub fn print_table(report: &EvalReport) {
-    println!(
+    crate::outln!(
         "{:>5} {:>9} {:>9} {:>9} | {:>10} {:>9} | {:>10} {:>9}",
-        "swing", "α_tgt°", "Φ̇h0", "Φ̇k0", "target", "err°", "learned", "err°"
+        "swing",
+        "α_tgt°",
+        "Φ̇h0",
+        "Φ̇k0",
+        "target",
+        "err°",
+        "learned",
+        "err°"
     );
     for (i, s) in report.swings.iter().enumerate() {
-        println!(
+        crate::outln!(
             "{:>5} {:>9.2} {:>9.3} {:>9.3} | {:>10} {:>9} | {:>10} {:>9}",
             i,
             s.alpha_tgt_deg,
@@ -100,7 +118,7 @@ pub fn print_table(report: &EvalReport) {
         );
     }
     let line = |name: &str, c: &ControllerSummary| {
-        println!(
+        crate::outln!(
             "{name:>8}: mean error {}°, max {}°, touchdowns {}/{} (timeouts {}, diverged {})",
             fmt_opt(c.mean_deg),
             fmt_opt(c.max_deg),
@@ -140,13 +158,28 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             .map(Path::to_path_buf)
             .unwrap_or_else(|| PathBuf::from(".")),
     };
+    // A directory this run creates is removed again if the run fails or is interrupted.
+    let created = !dir.exists();
     std::fs::create_dir_all(&dir)
         .with_context(|| format!("cannot create {}", dir.display()))
         .code(Code::Output)?;
+    if created {
+        interrupt::remove_on_exit(&dir);
+    }
+    interrupt::install_immediate();
     let progress = Progress::new(args.quiet);
-    let report = evaluate_into(&dir, &sc, &models, &ics, &progress, Some(args.force))?;
+    let report = match evaluate_into(&dir, &sc, &models, &ics, &progress, Some(args.force)) {
+        Ok(r) => r,
+        Err(e) => {
+            if created {
+                let _ = std::fs::remove_dir(&dir);
+            }
+            return Err(e);
+        }
+    };
+    interrupt::keep(&dir);
     print_table(&report);
-    println!(
+    crate::outln!(
         "wrote {} and {}",
         dir.join("eval.json").display(),
         dir.join("eval.mcap").display()

@@ -21,6 +21,6 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     let report = mcaplog::inspect(&args.file)
         .with_context(|| format!("{} is damaged or not a grp log", args.file.display()))
         .code(Code::BadInput)?;
-    print!("{report}");
+    crate::out!("{report}");
     Ok(ExitCode::SUCCESS)
 }

@@ -13,6 +13,27 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+/// `println!` that never panics: results go to stdout, but a closed stdout (`grp … | head`)
+/// must not abort a job whose real output is its files, so write errors are ignored.
+#[macro_export]
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
+
+/// `print!` that never panics (see [`outln!`]).
+#[macro_export]
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let mut lock = std::io::stdout().lock();
+        let _ = write!(lock, $($arg)*);
+        let _ = lock.flush();
+    }};
+}
+
 /// Exit codes (also documented in the README and in `grp --help`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Code {

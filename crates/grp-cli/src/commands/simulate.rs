@@ -12,7 +12,14 @@ use swingleg_sim::{
     FEATURE_NAMES, InitialCondition, ScenarioConfig, Swing, TargetController, rollout,
 };
 
-use super::{Code, Failure, WithCode, eval::load_model, usage};
+use super::{Code, Failure, WithCode, eval, eval::load_model, interrupt, usage};
+
+/// Largest initial joint speed accepted, rad/s: far beyond any swing (the training ranges
+/// stop at 7 rad/s), and still resolved by RK4 at the default 1 ms step.
+pub const MAX_SPEED_RAD_S: f64 = 100.0;
+
+/// Most steps of one simulated swing (t_max / dt): each step is logged, about 1 kB of MCAP.
+pub const MAX_STEPS: usize = 1_000_000;
 
 /// Options of `grp simulate`.
 #[derive(Debug, clap::Args)]
@@ -91,9 +98,38 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     }
     if !(args.alpha_tgt_deg > 0.0 && args.alpha_tgt_deg < 180.0) {
         return Err(usage(format!(
-            "--alpha-tgt-deg must be in (0, 180) degrees, got {}",
+            "--alpha-tgt-deg must be in (0, 180) degrees (foot in front of and below the hip; \
+             the training range is 50–85), got {}",
             args.alpha_tgt_deg
         )));
+    }
+    for (name, v) in [
+        ("--hip-velocity", args.hip_velocity),
+        ("--knee-velocity", args.knee_velocity),
+    ] {
+        if v.abs() > MAX_SPEED_RAD_S {
+            return Err(usage(format!(
+                "{name} must be within ±{MAX_SPEED_RAD_S} rad/s (the training ranges are −4 to 0 \
+                 for the hip and −7 to −1 for the knee), got {v}"
+            )));
+        }
+    }
+    for path in std::iter::once(&args.out).chain(args.csv.as_ref()) {
+        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty())
+            && !parent.is_dir()
+        {
+            return Err(Failure {
+                code: Code::Output,
+                error: anyhow::anyhow!(
+                    "cannot write {}: directory {} does not exist; create it first",
+                    path.display(),
+                    parent.display()
+                ),
+            });
+        }
+    }
+    if args.csv.as_ref() == Some(&args.out) {
+        return Err(usage("--csv and --out must be different files"));
     }
     let models: Option<ModelPair> = match args.controller.as_str() {
         "target" => None,
@@ -107,10 +143,40 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         scenario.dt_s = dt;
     }
     let sc = scenario.validate().code(Code::Usage)?;
+    if sc.max_steps() > MAX_STEPS {
+        return Err(usage(format!(
+            "--dt-s {} gives {} steps for a swing of up to {} s; the log would be too large: \
+             use --dt-s ≥ {:e}",
+            sc.dt_s(),
+            sc.max_steps(),
+            scenario.t_max_s,
+            scenario.t_max_s / MAX_STEPS as f64
+        )));
+    }
+    if models.is_some() {
+        let [h0, h1] = scenario.hip_velocity_range_rad_s;
+        let [k0, k1] = scenario.knee_velocity_range_rad_s;
+        let [a0, a1] = scenario.alpha_tgt_range_deg;
+        if !(h0..=h1).contains(&args.hip_velocity)
+            || !(k0..=k1).contains(&args.knee_velocity)
+            || !(a0..=a1).contains(&args.alpha_tgt_deg)
+        {
+            eprintln!(
+                "warning: the initial condition is outside the model's training ranges \
+                 (α_tgt {a0}–{a1}°, hip {h0}–{h1} rad/s, knee {k0}–{k1} rad/s); \
+                 the learned controller may leave its domain"
+            );
+        }
+    }
     output::check_absent(&args.out, args.force).code(Code::Output)?;
     if let Some(csv) = &args.csv {
         output::check_absent(csv, args.force).code(Code::Output)?;
     }
+    interrupt::remove_on_exit(&eval::mcap_temp_path(&args.out));
+    if let Some(csv) = &args.csv {
+        interrupt::remove_on_exit(&output::temp_path(csv));
+    }
+    interrupt::install_immediate();
     let ic = InitialCondition {
         alpha_tgt_rad: args.alpha_tgt_deg.to_radians(),
         hip_velocity_rad_s: args.hip_velocity,
@@ -143,13 +209,13 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         output::write_atomic(csv, to_csv(&swing).as_bytes()).code(Code::Output)?;
     }
     match swing.error_deg() {
-        Some(e) => println!(
+        Some(e) => crate::outln!(
             "outcome touchdown after {:.3} s: α_end {:.2}°, error {:.2}°",
             swing.len() as f64 * sc.dt_s(),
             swing.alpha_end_rad.unwrap_or_default().to_degrees(),
             e
         ),
-        None => println!(
+        None => crate::outln!(
             "outcome {} after {:.3} s",
             swing.outcome,
             swing.len() as f64 * sc.dt_s()

@@ -3,12 +3,13 @@
 use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::Context;
-use grp_cli::config::RunConfig;
-use grp_cli::jobs::{Demonstrations, Joint, train_pair};
+use grp_cli::config::{RunConfig, ValidRun};
+use grp_cli::jobs::{Demonstrations, JobError, Joint, TrainedPair, learner_seed, train_joint};
+use grp_cli::model_file::ModelPair;
 use grp_cli::{logs, output};
 use serde_json::json;
 
@@ -83,24 +84,36 @@ pub fn resolve_config(args: &Args) -> Result<RunConfig, Failure> {
 
 /// Runs `grp train`.
 pub fn run(args: Args) -> Result<ExitCode, Failure> {
+    for (flag, v) in [
+        ("--hip-layers", args.hip_layers),
+        ("--knee-layers", args.knee_layers),
+        ("--episodes", args.episodes),
+        ("--threads", args.threads),
+    ] {
+        if v == Some(0) {
+            return Err(usage(format!("{flag} must be at least 1")));
+        }
+    }
     let cfg = resolve_config(&args)?;
-    let from_file = args.config.is_some();
     let run = cfg.validate().map_err(|e| {
-        let code = if from_file {
-            Code::BadInput
-        } else {
-            Code::Usage
+        let (code, context) = match &args.config {
+            Some(path) => (
+                Code::BadInput,
+                format!(
+                    "invalid config {} (or the flags given with it)",
+                    path.display()
+                ),
+            ),
+            None => (Code::Usage, "invalid flag value".to_string()),
         };
         Failure {
             code,
-            error: anyhow::Error::new(e).context("invalid configuration"),
+            error: anyhow::Error::new(e).context(context),
         }
     })?;
-    if args.threads == Some(0) {
-        return Err(usage("--threads must be at least 1"));
-    }
     set_threads(args.threads)?;
     let out = output::StagingDir::new(&args.out, args.force).code(Code::Output)?;
+    interrupt::remove_on_exit(out.dir());
     interrupt::install();
     let started = Instant::now();
     let progress = Progress::new(args.quiet);
@@ -114,6 +127,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
 
     let hip_bar = progress.bar("hip episodes", run.hip.config().episodes as u64);
     let knee_bar = progress.bar("knee episodes", run.knee.config().episodes as u64);
+    let failed = AtomicBool::new(false);
     let observer = |joint: Joint, m: &grp_core::EpisodeMetrics| {
         let bar = match joint {
             Joint::Hip => &hip_bar,
@@ -121,15 +135,26 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         };
         bar.set_position(m.episode as u64 + 1);
         bar.set_message(format!("RMSE {:.2} N·m, γ {:.3e}", m.rmse, m.gamma));
-        if interrupt::REQUESTED.load(Ordering::SeqCst) {
+        // Stop at the end of this episode on Ctrl-C, or when the other joint's learner has
+        // failed (its error ends the run; finishing this one would only waste time).
+        if interrupt::requested() || failed.load(Ordering::SeqCst) {
             ControlFlow::Break(())
         } else {
             ControlFlow::Continue(())
         }
     };
-    let trained = train_pair(&run, &demos, &observer).code(Code::Failed)?;
+    let trained = train_both(&run, &demos, &observer, &failed)
+        .with_context(|| {
+            format!(
+                "training failed; nothing was written to {}",
+                args.out.display()
+            )
+        })
+        .code(Code::Failed)?;
     hip_bar.finish();
     knee_bar.finish();
+    // Ctrl-C after the last episode: keep the finished models, skip the evaluation.
+    let interrupted = trained.stopped_early || interrupt::requested();
 
     let models = &trained.models;
     output::write_atomic(&out.path("model.json"), models.to_json().as_bytes())
@@ -141,7 +166,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     let knee_fit =
         grp_core::fit_report(&models.knee, &demos.sequences(Joint::Knee)).code(Code::Failed)?;
     let train_json = json!({
-        "interrupted": trained.stopped_early,
+        "interrupted": interrupted,
         "model_hash": models.content_hash(),
         "hip": { "episodes": trained.hip_history, "fit": hip_fit },
         "knee": { "episodes": trained.knee_history, "fit": knee_fit },
@@ -153,25 +178,33 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     .code(Code::Output)?;
     logs::write_demonstrations(&out.path("train.mcap"), &run, models, &demos).code(Code::Output)?;
 
-    println!(
+    crate::outln!(
         "trained hip ({} layer(s)) and knee ({} layer(s)) on {} swings in {:.1} s",
         models.hip.layers(),
         models.knee.layers(),
         demos.swings.len(),
         started.elapsed().as_secs_f64()
     );
-    println!(
+    crate::outln!(
         "torque fit over the training swings: hip RMSE {:.2} N·m, knee RMSE {:.2} N·m",
-        hip_fit.rmse, knee_fit.rmse
+        hip_fit.rmse,
+        knee_fit.rmse
     );
 
-    if trained.stopped_early {
+    if interrupted {
+        let staging = out.dir().to_path_buf();
         let dir = out.commit().code(Code::Output)?;
+        interrupt::keep(&staging);
         eprintln!(
-            "interrupted: kept the models as trained so far (hip {} episodes, knee {} episodes) in {}; evaluation skipped",
+            "interrupted: kept the models as trained so far (hip {} of {} episodes, knee {} of {} \
+             episodes) with config.toml, train.json (\"interrupted\": true) and train.mcap in {}; \
+             evaluation skipped (run `grp eval --model {}` for it)",
             trained.hip_history.len(),
+            run.hip.config().episodes,
             trained.knee_history.len(),
-            dir.display()
+            run.knee.config().episodes,
+            dir.display(),
+            dir.join("model.json").display()
         );
         return Ok(Code::Interrupted.into());
     }
@@ -180,7 +213,48 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         let report = eval::evaluate_into(out.dir(), &run.scenario, models, &ics, &progress, None)?;
         eval::print_table(&report);
     }
+    let staging = out.dir().to_path_buf();
     let dir = out.commit().code(Code::Output)?;
-    println!("wrote {}", dir.display());
+    interrupt::keep(&staging);
+    crate::outln!("wrote {}", dir.display());
+    if interrupt::requested() {
+        // Ctrl-C during the evaluation, which runs to its end (a few seconds): all is kept.
+        eprintln!(
+            "interrupted during the evaluation, which was completed: everything was kept in {}",
+            dir.display()
+        );
+        return Ok(Code::Interrupted.into());
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Trains the hip and the knee model in parallel, like [`grp_cli::jobs::train_pair`], but sets
+/// `failed` as soon as one learner fails so that the observer can stop the other at the end of
+/// its current episode instead of letting it run all its episodes for nothing.
+fn train_both(
+    run: &ValidRun,
+    demos: &Demonstrations,
+    observer: &(dyn Fn(Joint, &grp_core::EpisodeMetrics) -> ControlFlow<()> + Sync),
+    failed: &AtomicBool,
+) -> Result<TrainedPair, JobError> {
+    let seed = run.config.seed;
+    let one = |cfg, joint| {
+        let r = train_joint(cfg, demos, joint, learner_seed(seed, joint), observer);
+        if r.is_err() {
+            failed.store(true, Ordering::SeqCst);
+        }
+        r
+    };
+    let (hip, knee) = rayon::join(|| one(&run.hip, Joint::Hip), || one(&run.knee, Joint::Knee));
+    let (hip, knee) = (hip?, knee?);
+    Ok(TrainedPair {
+        stopped_early: hip.stopped_early || knee.stopped_early,
+        models: ModelPair {
+            scenario: run.config.scenario.clone(),
+            hip: hip.model,
+            knee: knee.model,
+        },
+        hip_history: hip.history,
+        knee_history: knee.history,
+    })
 }
