@@ -13,8 +13,10 @@ What it checks, for each file:
   counts, time range, channel/schema/chunk/metadata counts agree with the statistics;
 * every channel has message encoding ``json`` and a schema of encoding ``jsonschema``, which is
   a valid JSON Schema; every message parses with ``json.loads`` and validates against its
-  channel's schema (from the file's schema records, with ``jsonschema``); ``foxglove.*``
-  schemas equal the official copies and messages validate against those too;
+  channel's schema (from the file's schema records; each schema is checked against its
+  meta-schema with ``jsonschema``, messages are validated with ``jsonschema_rs`` when it is
+  installed — 50× faster — else with ``jsonschema``); ``foxglove.*`` schemas equal the
+  official copies, so messages validate against those too;
 * ``log_time`` never decreases across channels, ``publish_time == log_time``, every Foxglove
   ``timestamp`` (FrameTransform's, and each SceneUpdate entity's) equals the log time;
 * the messages of each swing (their ``swing`` field) occupy contiguous, non-overlapping time
@@ -53,13 +55,43 @@ class CheckError(Exception):
     """A file is damaged or breaks the grp log conventions; the message says how."""
 
 
+try:  # much faster (a compiled validator); an independent implementation too, not grp's
+    import jsonschema_rs
+except ImportError:  # pragma: no cover - the pure-Python jsonschema alone is enough, only slower
+    jsonschema_rs = None
+
+_CHECKED_SCHEMAS: Dict[str, Any] = {}
+
+
+class _Error:
+    """The first validation error, whichever library found it."""
+
+    def __init__(self, path: List[Any], message: str):
+        self.absolute_path = path
+        self.message = message
+
+
+class _RsValidator:
+    def __init__(self, doc: Any):
+        self._v = jsonschema_rs.validator_for(doc)
+
+    def iter_errors(self, value: Any):
+        for e in self._v.iter_errors(value):
+            yield _Error(list(e.instance_path), e.message)
+
+
 def _validator(doc: Any, what: str):
-    cls = validators.validator_for(doc, default=Draft202012Validator)
-    try:
-        cls.check_schema(doc)
-    except SchemaError as e:
-        raise CheckError(f"{what} is not a valid JSON Schema: {e.message}") from None
-    return cls(doc)
+    # The schema itself is checked against its meta-schema by `jsonschema` (once per distinct
+    # schema per process: the same few schemas recur in every file).
+    key = json.dumps(doc, sort_keys=True)
+    if key not in _CHECKED_SCHEMAS:
+        cls = validators.validator_for(doc, default=Draft202012Validator)
+        try:
+            cls.check_schema(doc)
+        except SchemaError as e:
+            raise CheckError(f"{what} is not a valid JSON Schema: {e.message}") from None
+        _CHECKED_SCHEMAS[key] = _RsValidator(doc) if jsonschema_rs is not None else cls(doc)
+    return _CHECKED_SCHEMAS[key]
 
 
 def _official(name: str, foxglove_dir: Optional[Path]) -> Optional[Any]:
@@ -127,7 +159,9 @@ def _check(path: Path, foxglove_dir: Optional[Path]) -> Dict[str, Any]:
             official = _official(schema.name, foxglove_dir)
             if official is not None and official != doc:
                 raise CheckError(f"schema {schema.name} differs from the official Foxglove schema")
-            checkers[sid] = (schema.name, own, _validator(official, schema.name) if official else None)
+            # The official copy equals the file's schema (checked above): validating against
+            # `own` is validating against the official schema.
+            checkers[sid] = (schema.name, own, None)
         for cid, ch in summary.channels.items():
             if ch.message_encoding != "json":
                 raise CheckError(f"channel {ch.topic} has message encoding {ch.message_encoding!r}, not json")
