@@ -195,19 +195,20 @@ impl Plan {
 
 /// Trains every configuration of the plan in parallel (longest first, one sequential learner
 /// per task) and returns the outcomes in plan order. `observer(i, metrics)` is called after
-/// each episode of configuration `i`, and may stop it.
+/// each episode of configuration `i`, and may stop it. Each outcome comes with the wall time
+/// its training took, in seconds (for the summary; never part of the results).
 pub fn train_all(
     plan: &Plan,
     demos: &Demonstrations,
     observer: &(dyn Fn(usize, &EpisodeMetrics) -> ControlFlow<()> + Sync),
-) -> Vec<Result<grp_core::TrainOutcome, JobError>> {
+) -> Vec<(Result<grp_core::TrainOutcome, JobError>, f64)> {
     let n = plan.experiments.len();
     let mut order: Vec<usize> = (0..n).collect();
     // Cost per sample grows with the layer count; a stable sort keeps ties in plan order.
     order.sort_by_key(|&i| std::cmp::Reverse(plan.experiments[i].config.config().layers));
     let next = AtomicUsize::new(0);
-    let slots: Vec<Mutex<Option<Result<grp_core::TrainOutcome, JobError>>>> =
-        (0..n).map(|_| Mutex::new(None)).collect();
+    type Slot = Mutex<Option<(Result<grp_core::TrainOutcome, JobError>, f64)>>;
+    let slots: Vec<Slot> = (0..n).map(|_| Mutex::new(None)).collect();
     let workers = rayon::current_num_threads().clamp(1, n.max(1));
     rayon::scope(|s| {
         for _ in 0..workers {
@@ -216,8 +217,10 @@ pub fn train_all(
                     let k = next.fetch_add(1, Ordering::SeqCst);
                     let Some(&i) = order.get(k) else { break };
                     let e = &plan.experiments[i];
+                    let started = std::time::Instant::now();
                     let r = train_joint(&e.config, demos, e.joint, e.seed, &|_, m| observer(i, m));
-                    *slots[i].lock().expect("no panic while holding the lock") = Some(r);
+                    let secs = started.elapsed().as_secs_f64();
+                    *slots[i].lock().expect("no panic while holding the lock") = Some((r, secs));
                 }
             });
         }
@@ -559,6 +562,8 @@ pub struct Study {
     pub closed_loop_pair: Option<ModelPair>,
     /// The closed-loop evaluation on the test swings.
     pub closed_loop: Option<Evaluation>,
+    /// Wall time of each configuration's training, s (plan order; empty from [`analyse`]).
+    pub train_seconds: Vec<f64>,
 }
 
 /// One model's per-layer values along a recorded swing (open loop: the swing's own features);
@@ -650,14 +655,17 @@ pub fn run_study(
 ) -> Result<Study, ReproduceError> {
     let sc = &plan.run.scenario;
     let demos = Demonstrations::generate(sc, &sc.training_set())?;
-    let outcomes = train_all(plan, &demos, observer);
+    let (outcomes, train_seconds): (Vec<_>, Vec<_>) =
+        train_all(plan, &demos, observer).into_iter().unzip();
     if outcomes.iter().any(|o| {
         o.as_ref().is_ok_and(|o| o.stopped_early) || matches!(o, Err(JobError::Interrupted))
     }) {
         return Err(JobError::Interrupted.into());
     }
     let test = Demonstrations::generate(sc, &sc.test_set())?;
-    analyse(plan, &demos, test.swings, outcomes)
+    let mut study = analyse(plan, &demos, test.swings, outcomes)?;
+    study.train_seconds = train_seconds;
+    Ok(study)
 }
 
 /// The analyses of [`run_study`] once the models are trained.
@@ -911,6 +919,7 @@ pub fn analyse(
         along: along_all,
         closed_loop_pair: pair,
         closed_loop: evaluation,
+        train_seconds: Vec::new(),
     })
 }
 
@@ -1540,12 +1549,12 @@ pub fn write_figures(
     let fs = r.data.figure_swing;
     if !study.test_swings.is_empty() {
         for (joint, stem, fig) in [
-            (Joint::Hip, "fig4_hip", "Fig. 4 analogue"),
-            (Joint::Knee, "fig5_knee", "Fig. 5 analogue"),
+            (Joint::Hip, "fig4_hip", "Fig. 4"),
+            (Joint::Knee, "fig5_knee", "Fig. 5"),
         ] {
             let f = LineFigure {
                 title: format!(
-                    "{fig}: {} torque, test swing {fs} (learned: Σ G^k π^k, open loop)",
+                    "{fig}: {}, test swing {fs}; learned = Σ G^k π^k (open loop)",
                     joint.name()
                 ),
                 x_label: "time (s)".into(),

@@ -162,7 +162,6 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     for b in &bars {
         b.finish();
     }
-    let elapsed = started.elapsed().as_secs_f64();
     write_outputs(out.dir(), &plan, &study).map_err(|e| Failure {
         code: match e {
             ReproduceError::Plot(_) | ReproduceError::Results(_) => Code::Failed,
@@ -171,6 +170,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         error: anyhow::Error::new(e).context(format!("writing into {}", out.dir().display())),
     })?;
     let dir = out.commit().code(Code::Output)?;
+    let elapsed = started.elapsed().as_secs_f64();
 
     let r = &study.results;
     println!(
@@ -181,6 +181,13 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         r.run_config.knee.episodes,
         elapsed
     );
+    let times: Vec<String> = r
+        .configurations
+        .iter()
+        .zip(&study.train_seconds)
+        .map(|(c, t)| format!("{} {t:.1}", c.name))
+        .collect();
+    println!("training wall time (s): {}", times.join(", "));
     let fits: Vec<String> = r
         .configurations
         .iter()
