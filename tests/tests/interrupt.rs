@@ -106,8 +106,8 @@ fn ctrl_c_keeps_the_models_trained_so_far() {
     assert_eq!(train["interrupted"], serde_json::Value::Bool(true));
     let hip_done = train["hip"]["episodes"].as_array().unwrap().len();
     let knee_done = train["knee"]["episodes"].as_array().unwrap().len();
-    assert!(hip_done >= 1 && hip_done < 1_000_000, "{hip_done}");
-    assert!(knee_done >= 1 && knee_done < 1_000_000, "{knee_done}");
+    assert!((1..1_000_000).contains(&hip_done), "{hip_done}");
+    assert!((1..1_000_000).contains(&knee_done), "{knee_done}");
     assert!(
         stderr.contains(&format!("hip {hip_done} of 1000000 episodes")),
         "{stderr}"
