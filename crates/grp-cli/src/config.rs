@@ -151,14 +151,27 @@ impl RunConfig {
     /// Parses a TOML document. Errors are one line that says where (line, column and the key
     /// path, e.g. `hip.layers`) and what: an unknown key is named with the valid keys of its
     /// table, a wrong type names the type expected.
+    ///
+    /// The document is laid over the built-in defaults key by key, so a partial section keeps
+    /// the run's defaults for that section: `[knee]` with only `mu = 1e-4` is still the 3-layer
+    /// knee, `[hip]` with only `layers = 3` keeps the hip's own rate.
     pub fn from_toml(text: &str) -> Result<RunConfig, ConfigError> {
-        toml::from_str(text).map_err(|e| {
+        // Parsed on its own first, for errors that point into the user's text.
+        toml::from_str::<RunConfig>(text).map_err(|e| {
             let what = e.message().trim().replace('\n', "; ");
             ConfigError::Parse(match e.span() {
                 Some(span) => format!("{}: {what}", locate(text, span)),
                 None => what,
             })
-        })
+        })?;
+        let user: toml::Table =
+            toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        let mut merged =
+            toml::Table::try_from(RunConfig::default()).expect("defaults serialise to TOML");
+        merge(&mut merged, user);
+        merged
+            .try_into()
+            .map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))
     }
 
     /// The configuration as TOML, every field written out.
@@ -245,4 +258,16 @@ pub fn derive_seed(master: u64, stream: &str) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^ (z >> 31)
+}
+
+/// Lays `over` onto `base`: tables are merged key by key, any other value replaces.
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
 }
