@@ -4,7 +4,6 @@
 use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use anyhow::Context;
@@ -122,6 +121,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     })?;
     set_threads(args.threads)?;
     let out = output::StagingDir::new(&args.out, args.force).code(Code::Output)?;
+    interrupt::remove_on_exit(out.dir());
     interrupt::install();
     let started = Instant::now();
 
@@ -134,13 +134,20 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     let observer = |i: usize, m: &grp_core::EpisodeMetrics| {
         bars[i].set_position(m.episode as u64 + 1);
         bars[i].set_message(format!("RMSE {:.2} N·m", m.rmse));
-        if interrupt::REQUESTED.load(Ordering::SeqCst) {
+        if interrupt::requested() {
             ControlFlow::Break(())
         } else {
             ControlFlow::Continue(())
         }
     };
     let study = match run_study(&plan, &observer) {
+        Ok(_) if interrupt::requested() => {
+            eprintln!(
+                "interrupted: no result was written ({} is left as it was)",
+                args.out.display()
+            );
+            return Ok(Code::Interrupted.into());
+        }
         Ok(s) => s,
         Err(ReproduceError::Job(JobError::Interrupted)) => {
             for b in &bars {
@@ -169,7 +176,9 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         },
         error: anyhow::Error::new(e).context(format!("writing into {}", out.dir().display())),
     })?;
+    let staging = out.dir().to_path_buf();
     let dir = out.commit().code(Code::Output)?;
+    interrupt::keep(&staging);
     let elapsed = started.elapsed().as_secs_f64();
 
     let r = &study.results;
