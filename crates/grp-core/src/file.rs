@@ -205,8 +205,10 @@ impl Grp {
             raw.normalisation.input_scale,
             n,
         )?;
-        let mut gen_w = Vec::with_capacity(m * n * n);
-        let mut rp_w = Vec::with_capacity(m * n * n);
+        // Capacity from what the file holds, not from `m n²`: a small file that claims a huge
+        // `inputs` must get a shape error, not an allocation of terabytes.
+        let mut gen_w = Vec::with_capacity(raw.layers.iter().map(|l| l.generator.len()).sum());
+        let mut rp_w = Vec::with_capacity(raw.layers.iter().map(|l| l.rp.len()).sum());
         for (k, l) in raw.layers.into_iter().enumerate() {
             gen_w.extend(finite_vec(
                 &format!("layers[{k}].generator"),

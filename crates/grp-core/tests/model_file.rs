@@ -189,3 +189,21 @@ fn unknown_fields_and_bad_configs_are_refused() {
         GrpError::ModelFile { .. }
     ));
 }
+
+/// Regression (found by crafting what the fuzz target hinted at, docs/reliability.md): a file
+/// of a few megabytes that claims `inputs = 300000` (with as many input scales) used to reserve
+/// m·n² weights before checking the layers' lengths, and aborted the process on an allocation of
+/// 720 GB. It must be a shape error.
+#[test]
+fn a_huge_claimed_input_width_is_a_shape_error_not_an_allocation() {
+    let m = trained();
+    let n = 300_000;
+    let text = edited(&m, |v| {
+        v["config"]["inputs"] = n.into();
+        v["normalisation"]["input_scale"] = Value::Array(vec![1.0.into(); n]);
+    });
+    match Grp::from_json(&text) {
+        Err(GrpError::ShapeMismatch { what, .. }) => assert!(what.contains("layers[0]"), "{what}"),
+        other => panic!("expected a shape mismatch, got {other:?}"),
+    }
+}
