@@ -47,8 +47,8 @@ fn main() {
     while i < args.len() {
         match args[i].as_str() {
             "--base" => {
-                base = RunConfig::from_toml(&std::fs::read_to_string(&args[i + 1]).unwrap())
-                    .unwrap();
+                base =
+                    RunConfig::from_toml(&std::fs::read_to_string(&args[i + 1]).unwrap()).unwrap();
                 i += 1;
             }
             "--swings" => {
@@ -64,7 +64,12 @@ fn main() {
                 grid.push((k.to_string(), v.split(',').map(str::to_string).collect()));
                 i += 1;
             }
-            other => panic!("unknown argument {other}"),
+            other => {
+                eprintln!(
+                    "unknown argument {other}; usage: study [--base FILE.toml] [--swings N] [--test-seed S] --set PATH=V1,V2 ..."
+                );
+                std::process::exit(2);
+            }
         }
         i += 1;
     }
@@ -113,10 +118,11 @@ fn main() {
                 Err(e) => return (label, json!({"error": e.to_string()})),
             };
             let t0 = Instant::now();
-            let trained = match train_pair(&run, &demos, &|_, _| std::ops::ControlFlow::Continue(())) {
-                Ok(t) => t,
-                Err(e) => return (label, json!({"error": e.to_string()})),
-            };
+            let trained =
+                match train_pair(&run, &demos, &|_, _| std::ops::ControlFlow::Continue(())) {
+                    Ok(t) => t,
+                    Err(e) => return (label, json!({"error": e.to_string()})),
+                };
             let m = &trained.models;
             let hip_fit = grp_core::fit_report(&m.hip, &demos.sequences(Joint::Hip)).unwrap();
             let knee_fit = grp_core::fit_report(&m.knee, &demos.sequences(Joint::Knee)).unwrap();
@@ -133,7 +139,9 @@ fn main() {
             (label, row)
         })
         .collect();
-    println!("| setting | hip RMSE | knee RMSE (π) | knee RMSE (r_RP) | mean err° | max err° | touchdowns |");
+    println!(
+        "| setting | hip RMSE | knee RMSE (π) | knee RMSE (r_RP) | mean err° | max err° | touchdowns |"
+    );
     println!("| --- | --- | --- | --- | --- | --- | --- |");
     for (label, r) in &rows {
         if let Some(e) = r.get("error") {
@@ -152,5 +160,9 @@ fn main() {
             ics.len()
         );
     }
-    eprintln!("{} combinations in {:.1} s", rows.len(), started.elapsed().as_secs_f64());
+    eprintln!(
+        "{} combinations in {:.1} s",
+        rows.len(),
+        started.elapsed().as_secs_f64()
+    );
 }
