@@ -341,6 +341,15 @@ fn corrupted_model_files_are_rejected_naming_file_and_field() {
     let mut m = v.clone();
     m["scenario"]["dt_s"] = (-1.0).into();
     cases.push(("scenario", m.to_string(), vec!["scenario", "dt_s"]));
+    // A small file that claims a huge input width (it used to abort on a 720 GB allocation).
+    let mut m = v.clone();
+    m["hip"]["config"]["inputs"] = 300_000.into();
+    m["hip"]["normalisation"]["input_scale"] = Value::Array(vec![1.0.into(); 300_000]);
+    cases.push((
+        "huge_inputs",
+        m.to_string(),
+        vec!["hip", "layers[0].generator"],
+    ));
     let mut m = v.clone();
     m["extra"] = 1.into();
     cases.push(("unknown_key", m.to_string(), vec!["extra"]));
