@@ -56,6 +56,7 @@
 
 use std::path::PathBuf;
 
+mod bounds;
 mod crc;
 mod inspect;
 pub mod jsonschema;

@@ -2,7 +2,8 @@
 //!
 //! The top-level record framing is walked by hand (so that every problem can be given an
 //! offset, and no length in the file is trusted before it is bounded by the file's size);
-//! records are parsed with `mcap::parse_record`, and chunks are decompressed and their CRCs
+//! records are parsed with `mcap::parse_record` once their length prefixes are bounded by the
+//! record body (`bounds.rs`), and chunks are decompressed and their CRCs
 //! checked by the mcap crate's sans-io reader with a record-length limit.
 //!
 //! Order of checks: magic and footer; record framing; data-section and summary CRCs (a data
@@ -500,7 +501,7 @@ impl<'a> Checker<'a> {
                             format!("Footer record at offset {pos} is not the last record"),
                         ));
                     }
-                    let footer = match mcap::parse_record(opcode, body) {
+                    let footer = match super::bounds::parse_record(opcode, body) {
                         Ok(Record::Footer(f)) => f,
                         _ => {
                             return Err(self.err(
@@ -537,7 +538,7 @@ impl<'a> Checker<'a> {
     fn check_crcs(&mut self) -> Result<(), LogError> {
         let data_end = self.data_end.unwrap_or(0);
         let rec = self.recs.iter().find(|r| r.pos == data_end).copied();
-        let saved = match rec.map(|r| mcap::parse_record(r.opcode, r.body)) {
+        let saved = match rec.map(|r| super::bounds::parse_record(r.opcode, r.body)) {
             Some(Ok(Record::DataEnd(d))) => d.data_section_crc,
             _ => {
                 return Err(self.err(
@@ -600,7 +601,7 @@ impl<'a> Checker<'a> {
     }
 
     fn parse(&self, rec: &Rec<'a>) -> Result<Record<'a>, LogError> {
-        mcap::parse_record(rec.opcode, rec.body).map_err(|e| {
+        super::bounds::parse_record(rec.opcode, rec.body).map_err(|e| {
             self.err(
                 Damage::Corrupt,
                 format!(
@@ -1051,7 +1052,7 @@ impl<'a> Checker<'a> {
             index_len: 0,
         };
         for (opcode, data, offset) in inner {
-            let r = mcap::parse_record(opcode, &data).map_err(|e| {
+            let r = super::bounds::parse_record(opcode, &data).map_err(|e| {
                 self.err(
                     Damage::Corrupt,
                     format!(
