@@ -6,6 +6,7 @@
 //! independently and collected in input order.
 
 use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use grp_core::{EpisodeMetrics, Grp, GrpError, Sequence, TrainOutcome, ValidConfig};
 use rayon::prelude::*;
@@ -140,33 +141,36 @@ pub fn train_joint(
     })
 }
 
-/// Trains the hip and the knee model of a run in parallel.
+/// Trains the hip and the knee model of a run in parallel. When one learner fails, the other
+/// stops at the end of its current episode (its result would be thrown away with the error).
 pub fn train_pair(
     run: &ValidRun,
     demos: &Demonstrations,
     observer: &(dyn Fn(Joint, &EpisodeMetrics) -> ControlFlow<()> + Sync),
 ) -> Result<TrainedPair, JobError> {
     let seed = run.config.seed;
-    let (hip, knee) = rayon::join(
-        || {
-            train_joint(
-                &run.hip,
-                demos,
-                Joint::Hip,
-                learner_seed(seed, Joint::Hip),
-                observer,
-            )
-        },
-        || {
-            train_joint(
-                &run.knee,
-                demos,
-                Joint::Knee,
-                learner_seed(seed, Joint::Knee),
-                observer,
-            )
-        },
-    );
+    let failed = AtomicBool::new(false);
+    let stop_on_failure = |joint: Joint, m: &EpisodeMetrics| {
+        if failed.load(Ordering::SeqCst) {
+            ControlFlow::Break(())
+        } else {
+            observer(joint, m)
+        }
+    };
+    let one = |cfg, joint| {
+        let r = train_joint(
+            cfg,
+            demos,
+            joint,
+            learner_seed(seed, joint),
+            &stop_on_failure,
+        );
+        if r.is_err() {
+            failed.store(true, Ordering::SeqCst);
+        }
+        r
+    };
+    let (hip, knee) = rayon::join(|| one(&run.hip, Joint::Hip), || one(&run.knee, Joint::Knee));
     let (hip, knee) = (hip?, knee?);
     Ok(TrainedPair {
         stopped_early: hip.stopped_early || knee.stopped_early,

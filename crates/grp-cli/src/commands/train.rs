@@ -3,13 +3,11 @@
 use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::Context;
-use grp_cli::config::{RunConfig, ValidRun};
-use grp_cli::jobs::{Demonstrations, JobError, Joint, TrainedPair, learner_seed, train_joint};
-use grp_cli::model_file::ModelPair;
+use grp_cli::config::RunConfig;
+use grp_cli::jobs::{Demonstrations, Joint, train_pair};
 use grp_cli::{logs, output};
 use serde_json::json;
 
@@ -127,7 +125,6 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
 
     let hip_bar = progress.bar("hip episodes", run.hip.config().episodes as u64);
     let knee_bar = progress.bar("knee episodes", run.knee.config().episodes as u64);
-    let failed = AtomicBool::new(false);
     let observer = |joint: Joint, m: &grp_core::EpisodeMetrics| {
         let bar = match joint {
             Joint::Hip => &hip_bar,
@@ -135,15 +132,15 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         };
         bar.set_position(m.episode as u64 + 1);
         bar.set_message(format!("RMSE {:.2} N·m, γ {:.3e}", m.rmse, m.gamma));
-        // Stop at the end of this episode on Ctrl-C, or when the other joint's learner has
-        // failed (its error ends the run; finishing this one would only waste time).
-        if interrupt::requested() || failed.load(Ordering::SeqCst) {
+        // Stop at the end of this episode on Ctrl-C (`train_pair` also stops a learner when the
+        // other one has failed).
+        if interrupt::requested() {
             ControlFlow::Break(())
         } else {
             ControlFlow::Continue(())
         }
     };
-    let trained = train_both(&run, &demos, &observer, &failed)
+    let trained = train_pair(&run, &demos, &observer)
         .with_context(|| {
             format!(
                 "training failed; nothing was written to {}",
@@ -226,35 +223,4 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         return Ok(Code::Interrupted.into());
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// Trains the hip and the knee model in parallel, like [`grp_cli::jobs::train_pair`], but sets
-/// `failed` as soon as one learner fails so that the observer can stop the other at the end of
-/// its current episode instead of letting it run all its episodes for nothing.
-fn train_both(
-    run: &ValidRun,
-    demos: &Demonstrations,
-    observer: &(dyn Fn(Joint, &grp_core::EpisodeMetrics) -> ControlFlow<()> + Sync),
-    failed: &AtomicBool,
-) -> Result<TrainedPair, JobError> {
-    let seed = run.config.seed;
-    let one = |cfg, joint| {
-        let r = train_joint(cfg, demos, joint, learner_seed(seed, joint), observer);
-        if r.is_err() {
-            failed.store(true, Ordering::SeqCst);
-        }
-        r
-    };
-    let (hip, knee) = rayon::join(|| one(&run.hip, Joint::Hip), || one(&run.knee, Joint::Knee));
-    let (hip, knee) = (hip?, knee?);
-    Ok(TrainedPair {
-        stopped_early: hip.stopped_early || knee.stopped_early,
-        models: ModelPair {
-            scenario: run.config.scenario.clone(),
-            hip: hip.model,
-            knee: knee.model,
-        },
-        hip_history: hip.history,
-        knee_history: knee.history,
-    })
 }
