@@ -112,6 +112,9 @@ pub struct Trainer {
     rng: ChaCha8Rng,
     xbuf: Vec<f64>,
     s: Scratch,
+    /// The instruction set the update kernel runs with (detected once; every choice gives the
+    /// same bits, see [`step`]).
+    arch: pulp::Arch,
     sample_in_episode: usize,
     acc_sq: f64,
     acc_ref_sq: f64,
@@ -229,6 +232,7 @@ impl Trainer {
             rng,
             xbuf: vec![0.0; n],
             s,
+            arch: pulp::Arch::new(),
             sample_in_episode: 0,
             acc_sq: 0.0,
             acc_ref_sq: 0.0,
@@ -277,7 +281,13 @@ impl Trainer {
             ..Loc::default()
         };
         let t = target / self.model.target_scale();
-        let info = step(&mut self.model, &mut self.s, &self.xbuf, t, loc)?;
+        let info = self.arch.dispatch(Step {
+            model: &mut self.model,
+            s: &mut self.s,
+            x: &self.xbuf,
+            t,
+            loc,
+        })?;
         self.account(t, info);
         Ok(self.physical(info))
     }
@@ -365,7 +375,13 @@ impl Trainer {
                 };
                 let t = self.data_t[idx];
                 let x = &self.data_x[idx * n..(idx + 1) * n];
-                let info = step(&mut self.model, &mut self.s, x, t, loc)?;
+                let info = self.arch.dispatch(Step {
+                    model: &mut self.model,
+                    s: &mut self.s,
+                    x,
+                    t,
+                    loc,
+                })?;
                 self.account(t, info);
             }
         }
@@ -397,7 +413,33 @@ fn locate(e: GrpError, loc: Loc) -> GrpError {
     }
 }
 
+/// One call of [`step`], as an operation for [`pulp::Arch::dispatch`] (a closure would not be
+/// inlined into the instruction-set-specific function, and would be compiled for the baseline).
+struct Step<'a> {
+    model: &'a mut Grp,
+    s: &'a mut Scratch,
+    x: &'a [f64],
+    t: f64,
+    loc: Loc,
+}
+
+impl pulp::WithSimd for Step<'_> {
+    type Output = Result<(f64, f64), GrpError>;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> Self::Output {
+        step(self.model, self.s, self.x, self.t, self.loc)
+    }
+}
+
 /// The update kernel in normalised/scaled units. Returns (output, reference output), scaled.
+///
+/// Always inlined, as is everything it calls, so that under [`pulp::Arch::dispatch`] the whole
+/// kernel is compiled for the detected instruction set (AVX2 or AVX-512 on x86-64) and LLVM
+/// vectorises it with the wider registers. Rust never contracts `a * b + c` into an FMA and
+/// never reassociates floating-point sums, so every instruction set computes the same
+/// operations in the same order: the same bits (tested against `Arch::Scalar`).
+#[inline(always)]
 fn step(
     model: &mut Grp,
     s: &mut Scratch,

@@ -93,7 +93,7 @@ pub(crate) fn eval(w: &[f64], x: &[f64], exps: &mut [f64]) -> Result<f64, f64> {
 /// The training kernel computes the exponents of all 2m units first, then takes every `exp`
 /// in one [`exp_in_place`] pass, then [`combine`]s: the same operations on each value as
 /// [`eval`], so the same bits.
-#[inline]
+#[inline(always)]
 pub(crate) fn exponents(w: &[f64], x: &[f64], s: &mut [f64]) -> Result<(), f64> {
     // The SPEC's width gets a fully unrolled kernel; any other width the generic loop.
     if x.len() == 8 {
@@ -129,7 +129,7 @@ fn exponents_fixed<const N: usize>(w: &[f64], x: &[f64], s: &mut [f64]) -> Resul
     if bad { Err(first_bad(s)) } else { Ok(()) }
 }
 
-#[inline]
+#[inline(always)]
 fn exponents_dyn(w: &[f64], x: &[f64], s: &mut [f64]) -> Result<(), f64> {
     let n = x.len();
     debug_assert_eq!(w.len(), n * n);
@@ -145,10 +145,10 @@ fn exponents_dyn(w: &[f64], x: &[f64], s: &mut [f64]) -> Result<(), f64> {
 
 /// `v_i ← exp(v_i)` ([`exp_bounded`]) for checked exponents.
 ///
-/// Kept out of line on purpose: with a run-time length LLVM's loop vectoriser turns it into
-/// SIMD code, whereas a loop over a constant 8 elements is fully unrolled first and then left
-/// scalar (measured: about twice the instructions).
-#[inline(never)]
+/// Call it on run-time lengths only: LLVM's loop vectoriser turns that into SIMD code, whereas
+/// a loop over a constant 8 elements is fully unrolled first and then left scalar (measured:
+/// about twice the instructions).
+#[inline(always)]
 pub(crate) fn exp_in_place(v: &mut [f64]) {
     for s in v.iter_mut() {
         *s = exp_bounded(*s);
@@ -156,7 +156,7 @@ pub(crate) fn exp_in_place(v: &mut [f64]) {
 }
 
 /// The last step of [`eval`]: `U = Σ_i W_ii x_i exp(s_i)` from the exponentials.
-#[inline]
+#[inline(always)]
 pub(crate) fn combine(w: &[f64], x: &[f64], exps: &[f64]) -> f64 {
     let n = x.len();
     let mut u = 0.0;
@@ -169,7 +169,7 @@ pub(crate) fn combine(w: &[f64], x: &[f64], exps: &[f64]) -> f64 {
 /// Gradient factors of the unit. For both rules the gradient has the form
 /// `∂U/∂W_ij = c_i x_j` (j ≠ i) and `∂U/∂W_ii = d_i`:
 /// exact `c_i = T_i`, `d_i = x_i exp(s_i)`; paper `c_i = U`, `d_i = U / W_ii`.
-#[inline]
+#[inline(always)]
 pub(crate) fn factors(
     rule: GradientRule,
     w: &[f64],
@@ -199,7 +199,7 @@ pub(crate) fn factors(
 
 /// One gradient step: `out = w + rate (g ∂U/∂W − λ w)`, with `∂U/∂W` given by [`factors`].
 /// `g` is the outer factor of the loss (the error, `−∂J/∂U`).
-#[inline]
+#[inline(always)]
 #[allow(clippy::too_many_arguments)] // a hot kernel: explicit slices, no struct packing
 pub(crate) fn descend(
     w: &[f64],
@@ -268,7 +268,7 @@ pub(crate) fn unit_gradient(x: &[f64], c: &[f64], d: &[f64], out: &mut [f64]) {
 }
 
 /// True when every value is finite (vectorisable: `v · 0` is 0 for finite v, NaN otherwise).
-#[inline]
+#[inline(always)]
 pub(crate) fn all_finite(v: &[f64]) -> bool {
     let mut acc = [0.0f64; 8];
     let mut chunks = v.chunks_exact(8);
@@ -284,7 +284,7 @@ pub(crate) fn all_finite(v: &[f64]) -> bool {
 }
 
 /// Numerically stable logistic function.
-#[inline]
+#[inline(always)]
 pub(crate) fn sigmoid(z: f64) -> f64 {
     // Arguments of exp are ≤ 0 here, inside exp_bounded's domain.
     if z >= 0.0 {
@@ -306,7 +306,7 @@ fn ln_sigmoid(z: f64) -> f64 {
 }
 
 /// In-place numerically stable softmax of `v`.
-#[inline]
+#[inline(always)]
 pub(crate) fn softmax_in_place(v: &mut [f64]) {
     let max = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let mut sum = 0.0;
@@ -322,7 +322,7 @@ pub(crate) fn softmax_in_place(v: &mut [f64]) {
 
 /// From RP activations `b` compute the sigmoids `sig = σ(w b)` (the quantity trained under the
 /// sigmoid rules) and the responsibilities `pi` that weight the generators in the output.
-#[inline]
+#[inline(always)]
 pub(crate) fn responsibilities(
     rule: ResponsibilityRule,
     slope: f64,
@@ -351,7 +351,7 @@ pub(crate) fn responsibilities(
 }
 
 /// The outer factor `−∂J_RP/∂b^k` of the RP loss of each rule (see [`ResponsibilityRule`]).
-#[inline]
+#[inline(always)]
 pub(crate) fn rp_outer(rule: ResponsibilityRule, slope: f64, r_ref: f64, sig: f64, pi: f64) -> f64 {
     match rule {
         ResponsibilityRule::Sigmoid | ResponsibilityRule::NormalisedSigmoid => {
@@ -364,6 +364,7 @@ pub(crate) fn rp_outer(rule: ResponsibilityRule, slope: f64, r_ref: f64, sig: f6
 /// Reference responsibilities `out_k = softmax_k(−γ |e_k|)`, computed stably (shifted by the
 /// smallest error, so the best layer gets `exp(0) = 1` before normalisation). With one layer the
 /// result is exactly 1. `errors_abs` may hold signed errors: their absolute value is used.
+#[inline(always)]
 pub fn reference_responsibility(errors_abs: &[f64], gamma: f64, out: &mut [f64]) {
     let n = errors_abs.len().min(out.len());
     let min = errors_abs[..n]
