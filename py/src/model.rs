@@ -368,7 +368,7 @@ impl Grp {
         } else {
             self.inner.generator_weights(k)
         };
-        Ok(PyArray1::from_slice(py, w).reshape([n, n])?.into_any())
+        Ok(PyArray1::from_vec(py, w).reshape([n, n])?.into_any())
     }
 }
 

@@ -1582,7 +1582,7 @@ pub fn write_figures(
                 &title,
                 &labels,
                 &labels,
-                model.generator_weights(first),
+                &model.generator_weights(first),
                 &dir.join("fig6_weights"),
             )?);
         }

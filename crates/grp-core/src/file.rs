@@ -19,6 +19,7 @@ use sha2::{Digest, Sha256};
 use crate::GrpError;
 use crate::config::GrpConfig;
 use crate::model::Grp;
+use crate::unit;
 
 /// Value of the `"format"` field.
 pub const FORMAT: &str = "grp-model";
@@ -32,9 +33,9 @@ struct Normalisation<'a> {
 }
 
 #[derive(Serialize)]
-struct Layer<'a> {
-    generator: &'a [f64],
-    rp: &'a [f64],
+struct Layer {
+    generator: Vec<f64>,
+    rp: Vec<f64>,
 }
 
 #[derive(Serialize)]
@@ -45,7 +46,7 @@ struct Content<'a> {
     normalisation: Normalisation<'a>,
     gamma: f64,
     episodes_trained: usize,
-    layers: Vec<Layer<'a>>,
+    layers: Vec<Layer>,
 }
 
 #[derive(Serialize)]
@@ -236,8 +237,15 @@ impl Grp {
         model
             .set_input_scale(&input_scale)
             .map_err(|e| file_err(e.to_string()))?;
-        model.gen_w = gen_w;
-        model.rp_w = rp_w;
+        // The file is row-major, the model stores each matrix column-major.
+        let nn = n * n;
+        let store = |w: Vec<f64>| -> Vec<f64> {
+            w.chunks_exact(nn)
+                .flat_map(|l| unit::transposed(l, n))
+                .collect()
+        };
+        model.gen_w = store(gen_w);
+        model.rp_w = store(rp_w);
         model.gamma = gamma;
         model.episodes_trained = raw.episodes_trained;
         let computed = model.content_hash();

@@ -83,7 +83,7 @@ impl Eval {
         let m = model.layers();
         let (mut g, mut b, mut sig, mut pi) =
             (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
-        let mut exps = vec![0.0; model.inputs()];
+        let mut exps = vec![0.0; 2 * model.inputs()];
         model.forward_scaled(xn, &mut exps, &mut g, &mut b, &mut sig, &mut pi)?;
         Ok((g, b, sig, pi))
     }
@@ -94,9 +94,9 @@ impl Eval {
         let (g, _, sig, pi) = Self::forward(model, &self.xn)?;
         let sq = |v: &[f64]| v.iter().map(|w| w * w).sum::<f64>();
         let jg = (0..m)
-            .map(|k| 0.5 * ((self.t - g[k]).powi(2) + lam * sq(model.generator_weights(k))))
+            .map(|k| 0.5 * ((self.t - g[k]).powi(2) + lam * sq(model.generator_storage(k))))
             .collect();
-        let reg: f64 = 0.5 * lam * sq(&model.rp_w[..m * nn]);
+        let reg: f64 = 0.5 * lam * sq(&model.rp_w[..m * nn]); // any layout: a sum of squares
         let jrp = match model.config().responsibility {
             ResponsibilityRule::Sigmoid | ResponsibilityRule::NormalisedSigmoid => {
                 0.5 * (0..m).map(|k| (self.rref[k] - sig[k]).powi(2)).sum::<f64>() + reg
@@ -121,29 +121,32 @@ pub fn analytic_gradients(
     let nn = n * n;
     let cfg = model.config();
     let (g, b, sig, pi) = Eval::forward(model, &ev.xn)?;
-    let mut exps = vec![0.0; n];
+    let mut scratch = vec![0.0; 2 * n];
+    let simd = pulp::Scalar::new(); // portable code: the gradient check need not be fast
     let (mut c, mut d) = (vec![0.0; n], vec![0.0; n]);
     let mut out = Gradients {
         generator: vec![0.0; m * nn],
         rp: vec![0.0; m * nn],
     };
     for k in 0..m {
-        let w = model.generator_weights(k);
-        unit::eval(w, &ev.xn, &mut exps).map_err(|_| overflow_err())?;
-        unit::factors(rule, w, &ev.xn, &exps, g[k], &mut c, &mut d);
+        let w = model.generator_storage(k);
+        unit::eval(simd, w, &ev.xn, &mut scratch).map_err(|_| overflow_err())?;
+        let (exps, diag) = scratch.split_at(n);
+        unit::factors(simd, rule, diag, &ev.xn, exps, g[k], &mut c, &mut d);
         let dst = &mut out.generator[k * nn..(k + 1) * nn];
         unit::unit_gradient(&ev.xn, &c, &d, dst);
         let e = ev.t - g[k];
-        for (o, wij) in dst.iter_mut().zip(w) {
+        for (o, wij) in dst.iter_mut().zip(model.generator_weights(k)) {
             *o = -e * *o + cfg.lambda * wij;
         }
-        let r = model.rp_weights(k);
-        unit::eval(r, &ev.xn, &mut exps).map_err(|_| overflow_err())?;
-        unit::factors(rule, r, &ev.xn, &exps, b[k], &mut c, &mut d);
+        let r = model.rp_storage(k);
+        unit::eval(simd, r, &ev.xn, &mut scratch).map_err(|_| overflow_err())?;
+        let (exps, diag) = scratch.split_at(n);
+        unit::factors(simd, rule, diag, &ev.xn, exps, b[k], &mut c, &mut d);
         let dst = &mut out.rp[k * nn..(k + 1) * nn];
         unit::unit_gradient(&ev.xn, &c, &d, dst);
         let delta = unit::rp_outer(cfg.responsibility, cfg.rp_slope, ev.rref[k], sig[k], pi[k]);
-        for (o, rij) in dst.iter_mut().zip(r) {
+        for (o, rij) in dst.iter_mut().zip(model.rp_weights(k)) {
             *o = -delta * *o + cfg.lambda * rij;
         }
     }
@@ -169,14 +172,16 @@ fn numeric_gradients(model: &Grp, ev: &Eval, h: f64) -> Result<(Gradients, f64, 
     let (mut jg_max, mut jr_max) = (0.0f64, 0.0f64);
     for rp in [false, true] {
         for idx in 0..m * nn {
-            let k = idx / nn;
+            // idx indexes the row-major output; `at` the column-major storage.
+            let (k, ij) = (idx / nn, idx % nn);
+            let at_idx = k * nn + (ij % n) * n + ij / n;
             let at = |p: &mut Grp, dw: f64| -> Result<f64, GrpError> {
                 let w = if rp { &mut p.rp_w } else { &mut p.gen_w };
-                let w0 = w[idx];
-                w[idx] = w0 + dw;
+                let w0 = w[at_idx];
+                w[at_idx] = w0 + dw;
                 let r = ev.losses(p);
                 let w = if rp { &mut p.rp_w } else { &mut p.gen_w };
-                w[idx] = w0;
+                w[at_idx] = w0;
                 let (jg, jr) = r?;
                 Ok(if rp { jr } else { jg[k] })
             };

@@ -23,12 +23,50 @@ pub struct Grp {
     pub(crate) config: GrpConfig,
     pub(crate) input_scale: Vec<f64>,
     pub(crate) inv_input_scale: Vec<f64>,
-    /// m·n² generator weights, layer-major.
+    /// m·n² generator weights, layer-major, each layer's matrix **column-major**
+    /// (`gen_w[k n² + j n + i] = W^k_ij`, the layout of the kernels in `unit`).
     pub(crate) gen_w: Vec<f64>,
-    /// m·n² RP weights, layer-major.
+    /// m·n² RP weights, laid out like `gen_w`.
     pub(crate) rp_w: Vec<f64>,
     pub(crate) gamma: f64,
     pub(crate) episodes_trained: usize,
+}
+
+/// [`Grp::forward_scaled`] as an operation for [`pulp::Arch::dispatch`] (see `unit::arch`).
+struct Forward<'a> {
+    model: &'a Grp,
+    xn: &'a [f64],
+    exps: &'a mut [f64],
+    g: &'a mut [f64],
+    b: &'a mut [f64],
+    sig: &'a mut [f64],
+    pi: &'a mut [f64],
+}
+
+impl pulp::WithSimd for Forward<'_> {
+    type Output = Result<f64, GrpError>;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, simd: S) -> Self::Output {
+        let Forward {
+            model,
+            xn,
+            exps,
+            g,
+            b,
+            sig,
+            pi,
+        } = self;
+        for k in 0..model.layers() {
+            let w = model.generator_storage(k);
+            g[k] = unit::eval(simd, w, xn, exps).map_err(|s| overflow(k, "generator", s))?;
+            let r = model.rp_storage(k);
+            b[k] = unit::eval(simd, r, xn, exps).map_err(|s| overflow(k, "rp", s))?;
+        }
+        let c = &model.config;
+        unit::responsibilities(c.responsibility, c.rp_slope, b, sig, pi);
+        Ok(g.iter().zip(pi.iter()).map(|(g, p)| g * p).sum())
+    }
 }
 
 /// Per-layer values of one forward pass, in physical units. Reuse one across calls: after the
@@ -67,7 +105,7 @@ impl LayerValues {
     pub fn for_model(model: &Grp) -> Self {
         let mut v = Self::new(model.layers());
         v.xn = vec![0.0; model.inputs()];
-        v.exps = vec![0.0; model.inputs()];
+        v.exps = vec![0.0; 2 * model.inputs()];
         v
     }
 }
@@ -114,11 +152,11 @@ impl Grp {
         for k in 0..m {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(k as u64 + 1);
-            for w in &mut gen_w[k * nn..(k + 1) * nn] {
-                *w = normal.sample(&mut rng);
-            }
-            for w in &mut rp_w[k * nn..(k + 1) * nn] {
-                *w = normal.sample(&mut rng);
+            // Drawn in row-major order (W_00, W_01, …), stored column-major.
+            for dst in [&mut gen_w, &mut rp_w] {
+                for ij in 0..nn {
+                    dst[k * nn + (ij % n) * n + ij / n] = normal.sample(&mut rng);
+                }
             }
         }
         Grp {
@@ -165,14 +203,22 @@ impl Grp {
         self.inputs() * self.inputs()
     }
 
-    /// Generator weights of layer k (n×n row-major, `W[i*n + j]`, acting on normalised inputs).
-    /// Panics if `k >= layers()`.
-    pub fn generator_weights(&self, k: usize) -> &[f64] {
+    /// Generator weights of layer k (a row-major copy of the n×n matrix, `W[i*n + j]`, acting
+    /// on normalised inputs). Panics if `k >= layers()`.
+    pub fn generator_weights(&self, k: usize) -> Vec<f64> {
+        unit::transposed(self.generator_storage(k), self.inputs())
+    }
+    /// RP weights of layer k (a row-major copy of the n×n matrix). Panics if `k >= layers()`.
+    pub fn rp_weights(&self, k: usize) -> Vec<f64> {
+        unit::transposed(self.rp_storage(k), self.inputs())
+    }
+    /// Layer k's generator matrix as stored (column-major).
+    pub(crate) fn generator_storage(&self, k: usize) -> &[f64] {
         let nn = self.nn();
         &self.gen_w[k * nn..(k + 1) * nn]
     }
-    /// RP weights of layer k (n×n row-major). Panics if `k >= layers()`.
-    pub fn rp_weights(&self, k: usize) -> &[f64] {
+    /// Layer k's RP matrix as stored (column-major).
+    pub(crate) fn rp_storage(&self, k: usize) -> &[f64] {
         let nn = self.nn();
         &self.rp_w[k * nn..(k + 1) * nn]
     }
@@ -196,8 +242,9 @@ impl Grp {
                 hint: "weights must be finite",
             });
         }
+        let n = self.inputs();
         let dst = if rp { &mut self.rp_w } else { &mut self.gen_w };
-        dst[k * nn..(k + 1) * nn].copy_from_slice(w);
+        dst[k * nn..(k + 1) * nn].copy_from_slice(&unit::transposed(w, n));
         Ok(())
     }
 
@@ -240,7 +287,7 @@ impl Grp {
     }
 
     /// Forward pass on normalised input `xn`, scaled units. Fills `g`, `b`, `sig`, `pi`;
-    /// returns the scaled output. `exps` is scratch of length n (overwritten per unit).
+    /// returns the scaled output. `exps` is scratch of length 2n (overwritten per unit).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn forward_scaled(
         &self,
@@ -251,16 +298,15 @@ impl Grp {
         sig: &mut [f64],
         pi: &mut [f64],
     ) -> Result<f64, GrpError> {
-        let nn = self.nn();
-        for k in 0..self.layers() {
-            let w = &self.gen_w[k * nn..(k + 1) * nn];
-            g[k] = unit::eval(w, xn, exps).map_err(|s| overflow(k, "generator", s))?;
-            let r = &self.rp_w[k * nn..(k + 1) * nn];
-            b[k] = unit::eval(r, xn, exps).map_err(|s| overflow(k, "rp", s))?;
-        }
-        unit::responsibilities(self.config.responsibility, self.config.rp_slope, b, sig, pi);
-        let y: f64 = g.iter().zip(pi.iter()).map(|(g, p)| g * p).sum();
-        Ok(y)
+        unit::arch().dispatch(Forward {
+            model: self,
+            xn,
+            exps,
+            g,
+            b,
+            sig,
+            pi,
+        })
     }
 
     /// Forward pass: per-layer `G^k` (physical units), `b^k`, `π^k` and the output
@@ -276,7 +322,7 @@ impl Grp {
         check_len("LayerValues (layers)", m, out.rp_activation.len())?;
         check_len("LayerValues (layers)", m, out.responsibility.len())?;
         out.xn.resize(n, 0.0);
-        out.exps.resize(n, 0.0);
+        out.exps.resize(2 * n, 0.0);
         out.sig.resize(m, 0.0);
         for ((xn, &xi), &inv) in out.xn.iter_mut().zip(x).zip(&self.inv_input_scale) {
             *xn = xi * inv;

@@ -96,6 +96,12 @@ struct Scratch {
     d: Vec<f64>,
     next_gen: Vec<f64>,
     next_rp: Vec<f64>,
+    /// The diagonals of the model's matrices (m·n each), kept in step with them so that the
+    /// kernel reads them as vectors, and their spare buffers.
+    gdiag: Vec<f64>,
+    rdiag: Vec<f64>,
+    next_gdiag: Vec<f64>,
+    next_rdiag: Vec<f64>,
 }
 
 /// The online learner. Owns a normalised copy of the data and every buffer an update needs.
@@ -210,7 +216,7 @@ impl Trainer {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(0);
         let nn = n * n;
-        let s = Scratch {
+        let mut s = Scratch {
             gexp: vec![0.0; m * n],
             rexp: vec![0.0; m * n],
             g: vec![0.0; m],
@@ -223,7 +229,16 @@ impl Trainer {
             d: vec![0.0; n],
             next_gen: vec![0.0; m * nn],
             next_rp: vec![0.0; m * nn],
+            gdiag: vec![0.0; m * n],
+            rdiag: vec![0.0; m * n],
+            next_gdiag: vec![0.0; m * n],
+            next_rdiag: vec![0.0; m * n],
         };
+        for k in 0..m {
+            let (ws, ds) = (k * nn..(k + 1) * nn, k * n..(k + 1) * n);
+            unit::diagonal(&model.gen_w[ws.clone()], &mut s.gdiag[ds.clone()]);
+            unit::diagonal(&model.rp_w[ws], &mut s.rdiag[ds]);
+        }
         Ok(Trainer {
             data_x,
             data_t,
@@ -427,8 +442,8 @@ impl pulp::WithSimd for Step<'_> {
     type Output = Result<(f64, f64), GrpError>;
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _: S) -> Self::Output {
-        step(self.model, self.s, self.x, self.t, self.loc)
+    fn with_simd<S: pulp::Simd>(self, simd: S) -> Self::Output {
+        step(simd, self.model, self.s, self.x, self.t, self.loc)
     }
 }
 
@@ -440,32 +455,43 @@ impl pulp::WithSimd for Step<'_> {
 /// never reassociates floating-point sums, so every instruction set computes the same
 /// operations in the same order: the same bits (tested against `Arch::Scalar`).
 #[inline(always)]
-fn step(
+fn step<S: pulp::Simd>(
+    simd: S,
     model: &mut Grp,
     s: &mut Scratch,
     x: &[f64],
     t: f64,
     loc: Loc,
 ) -> Result<(f64, f64), GrpError> {
-    let (m, n) = (model.layers(), model.inputs());
+    let n = model.inputs();
     let nn = n * n;
     let cfg = &model.config;
     // Forward pass, keeping exp(s_i) of every unit for the gradients: all exponents (checked
     // in layer order), then all 2·m·n exponentials in two vectorised passes, then the sums.
-    for k in 0..m {
-        let gw = &model.gen_w[k * nn..(k + 1) * nn];
-        unit::exponents(gw, x, &mut s.gexp[k * n..(k + 1) * n])
+    let units = (model
+        .gen_w
+        .chunks_exact(nn)
+        .zip(model.rp_w.chunks_exact(nn)))
+    .zip(s.gdiag.chunks_exact(n).zip(s.rdiag.chunks_exact(n)))
+    .zip(s.gexp.chunks_exact_mut(n).zip(s.rexp.chunks_exact_mut(n)));
+    for (k, (((gw, rw), (gd, rd)), (ge, re))) in units.enumerate() {
+        unit::exponents(simd, gw, gd, x, ge)
             .map_err(|e| locate(overflow(k, "generator", e), loc))?;
-        let rw = &model.rp_w[k * nn..(k + 1) * nn];
-        unit::exponents(rw, x, &mut s.rexp[k * n..(k + 1) * n])
-            .map_err(|e| locate(overflow(k, "rp", e), loc))?;
+        unit::exponents(simd, rw, rd, x, re).map_err(|e| locate(overflow(k, "rp", e), loc))?;
     }
     unit::exp_in_place(&mut s.gexp);
     unit::exp_in_place(&mut s.rexp);
-    for k in 0..m {
-        let (w, e) = (k * nn..(k + 1) * nn, k * n..(k + 1) * n);
-        s.g[k] = unit::combine(&model.gen_w[w.clone()], x, &s.gexp[e.clone()]);
-        s.b[k] = unit::combine(&model.rp_w[w], x, &s.rexp[e]);
+    for (u, (d, e)) in
+        s.g.iter_mut()
+            .zip(s.gdiag.chunks_exact(n).zip(s.gexp.chunks_exact(n)))
+    {
+        *u = unit::combine(d, x, e);
+    }
+    for (u, (d, e)) in
+        s.b.iter_mut()
+            .zip(s.rdiag.chunks_exact(n).zip(s.rexp.chunks_exact(n)))
+    {
+        *u = unit::combine(d, x, e);
     }
     unit::responsibilities(
         cfg.responsibility,
@@ -480,55 +506,105 @@ fn step(
     reference_responsibility(&s.err, model.gamma, &mut s.rref);
     let y: f64 = s.g.iter().zip(&s.pi).map(|(g, p)| g * p).sum();
     let yr: f64 = s.g.iter().zip(&s.rref).map(|(g, r)| g * r).sum();
-    // Gradient steps into the spare buffers; committed only if everything is finite.
-    for k in 0..m {
-        let (lo, hi) = (k * nn, (k + 1) * nn);
-        let xe = &s.gexp[k * n..(k + 1) * n];
-        let gw = &model.gen_w[lo..hi];
-        unit::factors(cfg.gradient, gw, x, xe, s.g[k], &mut s.c, &mut s.d);
-        let rate = cfg.mu * s.rref[k];
-        unit::descend(
-            gw,
-            x,
-            &s.c,
-            &s.d,
-            s.err[k],
-            rate,
-            cfg.lambda,
-            &mut s.next_gen[lo..hi],
-        );
-
-        let re = &s.rexp[k * n..(k + 1) * n];
-        let rw = &model.rp_w[lo..hi];
-        unit::factors(cfg.gradient, rw, x, re, s.b[k], &mut s.c, &mut s.d);
-        let delta = unit::rp_outer(
-            cfg.responsibility,
-            cfg.rp_slope,
-            s.rref[k],
-            s.sig[k],
-            s.pi[k],
-        );
-        unit::descend(
-            rw,
-            x,
-            &s.c,
-            &s.d,
-            delta,
-            cfg.mu_rp,
-            cfg.lambda,
-            &mut s.next_rp[lo..hi],
-        );
-    }
+    // Gradient steps into the spare buffers (generators at rate r_RP^k μ, RPs at μ_RP; each
+    // reads only the old weights, so the order does not matter); committed only if
+    // everything is finite.
+    let (rule, lambda) = (cfg.gradient, cfg.lambda);
+    let (c, d) = (&mut s.c[..], &mut s.d[..]);
+    let sum = descend_bank(
+        simd,
+        (rule, lambda),
+        Bank {
+            w: &model.gen_w,
+            diag: &s.gdiag,
+            exps: &s.gexp,
+            u: &s.g,
+        },
+        x,
+        |k| (s.err[k], cfg.mu * s.rref[k]),
+        (c, d),
+        (&mut s.next_gen, &mut s.next_gdiag),
+    ) + descend_bank(
+        simd,
+        (rule, lambda),
+        Bank {
+            w: &model.rp_w,
+            diag: &s.rdiag,
+            exps: &s.rexp,
+            u: &s.b,
+        },
+        x,
+        |k| {
+            let outer = unit::rp_outer(
+                cfg.responsibility,
+                cfg.rp_slope,
+                s.rref[k],
+                s.sig[k],
+                s.pi[k],
+            );
+            (outer, cfg.mu_rp)
+        },
+        (c, d),
+        (&mut s.next_rp, &mut s.next_rdiag),
+    );
+    // A finite sum of every new weight proves them all finite; otherwise look closer.
     let ok = y.is_finite()
         && yr.is_finite()
-        && unit::all_finite(&s.next_gen)
-        && unit::all_finite(&s.next_rp);
+        && (sum.is_finite() || unit::all_finite(&s.next_gen) && unit::all_finite(&s.next_rp));
     if !ok {
         return Err(non_finite(s, y, yr, nn, loc));
     }
     std::mem::swap(&mut model.gen_w, &mut s.next_gen);
     std::mem::swap(&mut model.rp_w, &mut s.next_rp);
+    std::mem::swap(&mut s.gdiag, &mut s.next_gdiag);
+    std::mem::swap(&mut s.rdiag, &mut s.next_rdiag);
     Ok((y, yr))
+}
+
+/// The m units of one kind (generators or RPs) as the update kernel reads them: weights
+/// (m·n², column-major per unit), diagonals and exponentials (m·n), unit outputs (m).
+struct Bank<'a> {
+    w: &'a [f64],
+    diag: &'a [f64],
+    exps: &'a [f64],
+    u: &'a [f64],
+}
+
+/// The gradient step of every unit of `bank` into `next` (weights, diagonals); `outer_rate(k)`
+/// gives unit k's outer loss factor and rate. Returns the sum of the new weights (see
+/// [`unit::descend`]).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn descend_bank<S: pulp::Simd>(
+    simd: S,
+    (rule, lambda): (crate::config::GradientRule, f64),
+    bank: Bank<'_>,
+    x: &[f64],
+    outer_rate: impl Fn(usize) -> (f64, f64),
+    (c, d): (&mut [f64], &mut [f64]),
+    (next, next_diag): (&mut [f64], &mut [f64]),
+) -> f64 {
+    let n = x.len();
+    let units = (bank.w.chunks_exact(n * n).zip(next.chunks_exact_mut(n * n)))
+        .zip(bank.diag.chunks_exact(n).zip(next_diag.chunks_exact_mut(n)))
+        .zip(bank.exps.chunks_exact(n).zip(bank.u));
+    let mut sum = 0.0;
+    for (k, (((w, out), (diag, out_diag)), (exps, &u))) in units.enumerate() {
+        unit::factors(simd, rule, diag, x, exps, u, c, d);
+        let (outer, rate) = outer_rate(k);
+        let (c, d) = (&mut *c, &mut *d);
+        sum += unit::descend(
+            simd,
+            w,
+            diag,
+            x,
+            (c, d),
+            (outer, rate, lambda),
+            out,
+            out_diag,
+        );
+    }
+    sum
 }
 
 fn overflow(layer: usize, unit: &'static str, exponent: f64) -> GrpError {

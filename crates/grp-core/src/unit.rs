@@ -1,7 +1,14 @@
 //! The multiplicative unit and its gradients (shared by inference, training and the gradient check).
 //!
-//! Weights are an n×n row-major matrix, `w[i*n + j] = W_ij`. The unit is
-//! `U(x) = Σ_i T_i`, `T_i = W_ii x_i exp(s_i)`, `s_i = Σ_{j≠i} W_ij x_j` — one `exp` per row.
+//! The unit is `U(x) = Σ_i T_i`, `T_i = W_ii x_i exp(s_i)`, `s_i = Σ_{j≠i} W_ij x_j` — one
+//! `exp` per row. Weights are stored **column-major** (`wt[j*n + i] = W_ij`, column j of W
+//! contiguous): every step of the kernel is then lane-wise over the rows i — the exponents are
+//! sums of columns scaled by `x_j`, the gradient step updates a column with `x_j` times a
+//! per-row factor — so the compiler vectorises it without horizontal sums or shuffles.
+//! The public API ([`crate::Grp::generator_weights`], model files) speaks row-major.
+use std::sync::OnceLock;
+
+use pulp::{Arch, Simd};
 
 use crate::config::{GradientRule, ResponsibilityRule};
 
@@ -57,50 +64,137 @@ pub(crate) fn exp_bounded(x: f64) -> f64 {
     if x0 < -708.0 { 0.0 } else { p * scale }
 }
 
-/// Dot product with four independent accumulators (vectorisable, order fixed for determinism).
-#[inline(always)]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for l in 0..4 {
-            acc[l] += x[l] * y[l];
-        }
-    }
-    for (l, (x, y)) in ra.iter().zip(rb).enumerate() {
-        acc[l] += x * y;
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3])
+/// The instruction set the kernels run with: detected once per process (AVX-512 or AVX2 on
+/// x86-64 where the CPU has them, NEON on aarch64, else portable code). Every choice computes
+/// the same operations in the same order, so the same bits: Rust never contracts `a * b + c`
+/// into an FMA nor reassociates a sum, and the kernels use separate multiplies and adds.
+pub(crate) fn arch() -> Arch {
+    static ARCH: OnceLock<Arch> = OnceLock::new();
+    *ARCH.get_or_init(Arch::new)
 }
 
-/// Evaluates the unit. Writes `exp(s_i)` into `exps` (length n) and returns `U(x)`, or
-/// `Err(s_i)` for the first exponent that is above [`MAX_EXPONENT`] or NaN.
-///
-/// `s_i` is computed as the full row dot product minus `W_ii x_i` (one vectorised dot per row);
-/// the diagonal thereby enters `s_i` only at rounding level (ε |W_ii x_i|).
-#[inline]
-pub(crate) fn eval(w: &[f64], x: &[f64], exps: &mut [f64]) -> Result<f64, f64> {
-    let exps = &mut exps[..x.len()];
-    exponents(w, x, exps)?;
+/// Evaluates the unit (weights `wt` column-major). `scratch` has length 2n: writes `exp(s_i)`
+/// into its first half (and the diagonal into the second). Returns `U(x)`, or `Err(s_i)` for
+/// the first exponent that is above [`MAX_EXPONENT`] or NaN.
+#[inline(always)]
+pub(crate) fn eval<S: Simd>(
+    simd: S,
+    wt: &[f64],
+    x: &[f64],
+    scratch: &mut [f64],
+) -> Result<f64, f64> {
+    let n = x.len();
+    let (exps, diag) = scratch[..2 * n].split_at_mut(n);
+    diagonal(wt, diag);
+    exponents(simd, wt, diag, x, exps)?;
     exp_in_place(exps);
-    Ok(combine(w, x, exps))
+    Ok(combine(diag, x, exps))
+}
+
+/// Copies the diagonal of the n×n matrix `w` (either layout) into `diag` (length n).
+#[inline(always)]
+pub(crate) fn diagonal(w: &[f64], diag: &mut [f64]) {
+    let n = diag.len();
+    for (i, d) in diag.iter_mut().enumerate() {
+        *d = w[i * n + i];
+    }
+}
+
+/// `out_i = a_i b_i`, in SIMD blocks.
+#[inline(always)]
+fn mul_into<S: Simd>(simd: S, a: &[f64], b: &[f64], out: &mut [f64]) {
+    let (ah, at) = S::as_simd_f64s(a);
+    let (bh, bt) = S::as_simd_f64s(b);
+    let (oh, ot) = S::as_mut_simd_f64s(out);
+    for ((o, &a), &b) in oh.iter_mut().zip(ah).zip(bh) {
+        *o = simd.mul_f64s(a, b);
+    }
+    for ((o, a), b) in ot.iter_mut().zip(at).zip(bt) {
+        *o = a * b;
+    }
 }
 
 /// The first step of [`eval`]: writes the exponents `s_i` into `s` (length n), or returns
 /// `Err(s_i)` for the first one that is above [`MAX_EXPONENT`] or NaN.
 ///
+/// `s_i` is the full row sum `Σ_j W_ij x_j`, accumulated as four partial sums over
+/// `j ≡ 0, 1, 2, 3 (mod 4)` in increasing j and added as `(a_0 + a_1) + (a_2 + a_3)`, minus
+/// `W_ii x_i`; the diagonal thereby enters `s_i` only at rounding level (ε |W_ii x_i|). Each
+/// partial sum is a vector over the rows. The order is fixed, the same on every instruction
+/// set and for every n.
+///
 /// The training kernel computes the exponents of all 2m units first, then takes every `exp`
 /// in one [`exp_in_place`] pass, then [`combine`]s: the same operations on each value as
 /// [`eval`], so the same bits.
 #[inline(always)]
-pub(crate) fn exponents(w: &[f64], x: &[f64], s: &mut [f64]) -> Result<(), f64> {
-    // The SPEC's width gets a fully unrolled kernel; any other width the generic loop.
+pub(crate) fn exponents<S: Simd>(
+    simd: S,
+    wt: &[f64],
+    diag: &[f64],
+    x: &[f64],
+    s: &mut [f64],
+) -> Result<(), f64> {
+    // The SPEC's width gets a kernel specialised for it (constant trip counts, unrolled).
     if x.len() == 8 {
-        exponents_fixed::<8>(w, x, s)
+        exponents_n(simd, &wt[..64], &diag[..8], &x[..8], &mut s[..8])
     } else {
-        exponents_dyn(w, x, s)
+        let n = x.len();
+        exponents_n(simd, &wt[..n * n], &diag[..n], x, &mut s[..n])
     }
+}
+
+#[inline(always)]
+fn exponents_n<S: Simd>(
+    simd: S,
+    wt: &[f64],
+    diag: &[f64],
+    x: &[f64],
+    s: &mut [f64],
+) -> Result<(), f64> {
+    let n = x.len();
+    let (sh, st) = S::as_mut_simd_f64s(s);
+    let blocks = sh.len();
+    // Rows in SIMD blocks: a_l += column_j[rows] · x_j, four columns at a time.
+    for (b, sb) in sh.iter_mut().enumerate() {
+        let col = |j: usize| S::as_simd_f64s(&wt[j * n..(j + 1) * n]).0[b];
+        let mul = |j: usize| simd.mul_f64s(col(j), simd.splat_f64s(x[j]));
+        let mut a = [simd.splat_f64s(0.0); 4];
+        let full = n / 4 * 4;
+        for j0 in (0..full).step_by(4) {
+            for (l, al) in a.iter_mut().enumerate() {
+                *al = simd.add_f64s(*al, mul(j0 + l));
+            }
+        }
+        for (l, j) in (full..n).enumerate() {
+            a[l] = simd.add_f64s(a[l], mul(j));
+        }
+        *sb = simd.add_f64s(simd.add_f64s(a[0], a[1]), simd.add_f64s(a[2], a[3]));
+    }
+    // The rows left over (n not a multiple of the lane count), in the same order.
+    let i0 = blocks * S::F64_LANES;
+    for (r, si) in st.iter_mut().enumerate() {
+        let i = i0 + r;
+        let mut a = [0.0f64; 4];
+        for (j, xj) in x.iter().enumerate() {
+            a[j % 4] += wt[j * n + i] * xj;
+        }
+        *si = (a[0] + a[1]) + (a[2] + a[3]);
+    }
+    // Minus the diagonal terms, in SIMD blocks.
+    let (dh, dt) = S::as_simd_f64s(diag);
+    let (xh, xt) = S::as_simd_f64s(x);
+    let (sh, st) = S::as_mut_simd_f64s(s);
+    for ((sb, &d), &xb) in sh.iter_mut().zip(dh).zip(xh) {
+        *sb = simd.sub_f64s(*sb, simd.mul_f64s(d, xb));
+    }
+    for ((si, d), xi) in st.iter_mut().zip(dt).zip(xt) {
+        *si -= d * xi;
+    }
+    let mut bad = false;
+    for &v in s.iter() {
+        bad |= v.is_nan() | (v > MAX_EXPONENT);
+    }
+    if bad { Err(first_bad(s)) } else { Ok(()) }
 }
 
 /// The first exponent that fails the check (slow path of [`exponents`]).
@@ -110,37 +204,6 @@ fn first_bad(s: &[f64]) -> f64 {
         .copied()
         .find(|s| s.is_nan() || *s > MAX_EXPONENT)
         .unwrap_or(f64::NAN)
-}
-
-/// [`exponents`] for a compile-time width N (the compiler unrolls and vectorises the dots).
-#[inline(always)]
-fn exponents_fixed<const N: usize>(w: &[f64], x: &[f64], s: &mut [f64]) -> Result<(), f64> {
-    let x: &[f64; N] = x.try_into().unwrap_or_else(|_| unreachable!());
-    let s: &mut [f64; N] = (&mut s[..N]).try_into().unwrap_or_else(|_| unreachable!());
-    let mut bad = false;
-    for (i, si) in s.iter_mut().enumerate() {
-        let row: &[f64; N] = w[i * N..(i + 1) * N]
-            .try_into()
-            .unwrap_or_else(|_| unreachable!());
-        let v = dot(row, x) - row[i] * x[i];
-        bad |= v.is_nan() | (v > MAX_EXPONENT);
-        *si = v;
-    }
-    if bad { Err(first_bad(s)) } else { Ok(()) }
-}
-
-#[inline(always)]
-fn exponents_dyn(w: &[f64], x: &[f64], s: &mut [f64]) -> Result<(), f64> {
-    let n = x.len();
-    debug_assert_eq!(w.len(), n * n);
-    let s = &mut s[..n];
-    let mut bad = false;
-    for (i, (row, si)) in w.chunks_exact(n).zip(s.iter_mut()).enumerate() {
-        let v = dot(row, x) - row[i] * x[i];
-        bad |= v.is_nan() | (v > MAX_EXPONENT);
-        *si = v;
-    }
-    if bad { Err(first_bad(s)) } else { Ok(()) }
 }
 
 /// `v_i ← exp(v_i)` ([`exp_bounded`]) for checked exponents.
@@ -155,13 +218,13 @@ pub(crate) fn exp_in_place(v: &mut [f64]) {
     }
 }
 
-/// The last step of [`eval`]: `U = Σ_i W_ii x_i exp(s_i)` from the exponentials.
+/// The last step of [`eval`]: `U = Σ_i W_ii x_i exp(s_i)` from the diagonal and the
+/// exponentials, summed in order.
 #[inline(always)]
-pub(crate) fn combine(w: &[f64], x: &[f64], exps: &[f64]) -> f64 {
-    let n = x.len();
+pub(crate) fn combine(diag: &[f64], x: &[f64], exps: &[f64]) -> f64 {
     let mut u = 0.0;
-    for (i, (xi, e)) in x.iter().zip(exps).enumerate() {
-        u += w[i * n + i] * xi * e;
+    for ((wii, xi), e) in diag.iter().zip(x).zip(exps) {
+        u += wii * xi * e;
     }
     u
 }
@@ -170,9 +233,11 @@ pub(crate) fn combine(w: &[f64], x: &[f64], exps: &[f64]) -> f64 {
 /// `∂U/∂W_ij = c_i x_j` (j ≠ i) and `∂U/∂W_ii = d_i`:
 /// exact `c_i = T_i`, `d_i = x_i exp(s_i)`; paper `c_i = U`, `d_i = U / W_ii`.
 #[inline(always)]
-pub(crate) fn factors(
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn factors<S: Simd>(
+    simd: S,
     rule: GradientRule,
-    w: &[f64],
+    diag: &[f64],
     x: &[f64],
     exps: &[f64],
     u: f64,
@@ -180,83 +245,123 @@ pub(crate) fn factors(
     d: &mut [f64],
 ) {
     let n = x.len();
+    let (c, d) = (&mut c[..n], &mut d[..n]);
     match rule {
         GradientRule::Exact => {
-            for i in 0..n {
-                let di = x[i] * exps[i];
-                d[i] = di;
-                c[i] = w[i * n + i] * di;
-            }
+            mul_into(simd, x, exps, d);
+            mul_into(simd, diag, d, c);
         }
         GradientRule::Paper => {
-            for i in 0..n {
-                c[i] = u;
-                d[i] = u / w[i * n + i];
+            for ((ci, di), wii) in c.iter_mut().zip(d.iter_mut()).zip(diag) {
+                *ci = u;
+                *di = u / wii;
             }
         }
     }
 }
 
-/// One gradient step: `out = w + rate (g ∂U/∂W − λ w)`, with `∂U/∂W` given by [`factors`].
-/// `g` is the outer factor of the loss (the error, `−∂J/∂U`).
+/// One gradient step: `out = w + rate (g ∂U/∂W − λ w)`, with `∂U/∂W` given by [`factors`]
+/// (`wt` and `out` column-major). `g` is the outer factor of the loss (the error, `−∂J/∂U`).
+///
+/// Off the diagonal `out_ij = (1 − rate λ) W_ij + (rate g c_i) x_j`, on it
+/// `out_ii = (1 − rate λ) W_ii + (rate g) d_i`; the new diagonal also goes to `out_diag`.
+/// Overwrites the factors `c`, `d` (with `rate g c` and the new diagonal).
+///
+/// Returns a sum of the values written: finite whenever all of them are, so that a finite
+/// sum proves the step finite without a second pass (the sum also includes the off-diagonal
+/// formula at the diagonal positions, which are then overwritten: a non-finite sum is
+/// therefore only a reason to look, see [`all_finite`]).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)] // a hot kernel: explicit slices, no struct packing
-pub(crate) fn descend(
-    w: &[f64],
+pub(crate) fn descend<S: Simd>(
+    simd: S,
+    wt: &[f64],
+    diag: &[f64],
     x: &[f64],
-    c: &[f64],
-    d: &[f64],
-    g: f64,
-    rate: f64,
-    lambda: f64,
+    (c, d): (&mut [f64], &mut [f64]),
+    (g, rate, lambda): (f64, f64, f64),
     out: &mut [f64],
-) {
-    if x.len() == 8 {
-        return descend_fixed::<8>(w, x, c, d, g, rate, lambda, out);
-    }
+    out_diag: &mut [f64],
+) -> f64 {
     let n = x.len();
-    let decay = 1.0 - rate * lambda;
-    let rg = rate * g;
-    for (i, (orow, wrow)) in out.chunks_exact_mut(n).zip(w.chunks_exact(n)).enumerate() {
-        let f = rg * c[i];
-        for ((o, &wij), &xj) in orow.iter_mut().zip(wrow).zip(x) {
-            *o = decay * wij + f * xj;
-        }
-        orow[i] = decay * wrow[i] + rg * d[i];
+    if n == 8 {
+        let (c, d) = (&mut c[..8], &mut d[..8]);
+        let (w, dg, x, o, od) = (
+            &wt[..64],
+            &diag[..8],
+            &x[..8],
+            &mut out[..64],
+            &mut out_diag[..8],
+        );
+        descend_n(simd, w, dg, x, (c, d), (g, rate, lambda), o, od)
+    } else {
+        let nn = n * n;
+        let (c, d) = (&mut c[..n], &mut d[..n]);
+        let (w, dg, o, od) = (&wt[..nn], &diag[..n], &mut out[..nn], &mut out_diag[..n]);
+        descend_n(simd, w, dg, x, (c, d), (g, rate, lambda), o, od)
     }
 }
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn descend_fixed<const N: usize>(
-    w: &[f64],
+fn descend_n<S: Simd>(
+    simd: S,
+    wt: &[f64],
+    diag: &[f64],
     x: &[f64],
-    c: &[f64],
-    d: &[f64],
-    g: f64,
-    rate: f64,
-    lambda: f64,
+    (c, d): (&mut [f64], &mut [f64]),
+    (g, rate, lambda): (f64, f64, f64),
     out: &mut [f64],
-) {
-    let x: &[f64; N] = x.try_into().unwrap_or_else(|_| unreachable!());
+    out_diag: &mut [f64],
+) -> f64 {
+    let n = x.len();
     let decay = 1.0 - rate * lambda;
     let rg = rate * g;
-    for i in 0..N {
-        let wrow: &[f64; N] = w[i * N..(i + 1) * N]
-            .try_into()
-            .unwrap_or_else(|_| unreachable!());
-        let orow: &mut [f64; N] = (&mut out[i * N..(i + 1) * N])
-            .try_into()
-            .unwrap_or_else(|_| unreachable!());
-        let f = rg * c[i];
-        for j in 0..N {
-            orow[j] = decay * wrow[j] + f * x[j];
+    let vdecay = simd.splat_f64s(decay);
+    let vrg = simd.splat_f64s(rg);
+    // c ← rg c and the new diagonal decay W_ii + rg d_i, in SIMD blocks; d ← the new diagonal.
+    {
+        let (ch, ct) = S::as_mut_simd_f64s(c);
+        for cb in ch.iter_mut() {
+            *cb = simd.mul_f64s(vrg, *cb);
         }
-        orow[i] = decay * wrow[i] + rg * d[i];
+        for ci in ct.iter_mut() {
+            *ci *= rg;
+        }
+        let (wh, wtl) = S::as_simd_f64s(diag);
+        let (dh, dt) = S::as_mut_simd_f64s(d);
+        for (db, &w) in dh.iter_mut().zip(wh) {
+            *db = simd.add_f64s(simd.mul_f64s(vdecay, w), simd.mul_f64s(vrg, *db));
+        }
+        for (di, w) in dt.iter_mut().zip(wtl) {
+            *di = decay * w + rg * *di;
+        }
     }
+    let (fh, ft) = S::as_simd_f64s(c);
+    let mut vsum = simd.splat_f64s(0.0);
+    let mut sum = 0.0;
+    for ((ocol, wcol), &xj) in out.chunks_exact_mut(n).zip(wt.chunks_exact(n)).zip(x) {
+        let vx = simd.splat_f64s(xj);
+        let (oh, ot) = S::as_mut_simd_f64s(ocol);
+        let (wh, wtail) = S::as_simd_f64s(wcol);
+        for ((o, &w), &f) in oh.iter_mut().zip(wh).zip(fh) {
+            *o = simd.add_f64s(simd.mul_f64s(vdecay, w), simd.mul_f64s(f, vx));
+            vsum = simd.add_f64s(vsum, *o);
+        }
+        for ((o, &w), &f) in ot.iter_mut().zip(wtail).zip(ft) {
+            *o = decay * w + f * xj;
+            sum += *o;
+        }
+    }
+    for (i, (&v, od)) in d.iter().zip(out_diag.iter_mut()).enumerate() {
+        out[i * n + i] = v;
+        *od = v;
+        sum += v;
+    }
+    simd.reduce_sum_f64s(vsum) + sum
 }
 
-/// The full gradient `∂U/∂W` (n×n) from the factors.
+/// The full gradient `∂U/∂W` (n×n, **row-major**) from the factors.
 pub(crate) fn unit_gradient(x: &[f64], c: &[f64], d: &[f64], out: &mut [f64]) {
     let n = x.len();
     for (i, orow) in out.chunks_exact_mut(n).enumerate() {
@@ -267,20 +372,15 @@ pub(crate) fn unit_gradient(x: &[f64], c: &[f64], d: &[f64], out: &mut [f64]) {
     }
 }
 
-/// True when every value is finite (vectorisable: `v · 0` is 0 for finite v, NaN otherwise).
-#[inline(always)]
+/// The transpose of a square n×n matrix (row-major ↔ column-major).
+pub(crate) fn transposed(w: &[f64], n: usize) -> Vec<f64> {
+    (0..n * n).map(|k| w[(k % n) * n + k / n]).collect()
+}
+
+/// True when every value is finite (the slow path of the check after [`descend`]).
+#[cold]
 pub(crate) fn all_finite(v: &[f64]) -> bool {
-    let mut acc = [0.0f64; 8];
-    let mut chunks = v.chunks_exact(8);
-    for ch in &mut chunks {
-        for (a, &x) in acc.iter_mut().zip(ch) {
-            *a += x * 0.0;
-        }
-    }
-    for (a, &x) in acc.iter_mut().zip(chunks.remainder()) {
-        *a += x * 0.0;
-    }
-    acc.iter().sum::<f64>() == 0.0
+    v.iter().all(|x| x.is_finite())
 }
 
 /// Numerically stable logistic function.
@@ -309,19 +409,20 @@ fn ln_sigmoid(z: f64) -> f64 {
 #[inline(always)]
 pub(crate) fn softmax_in_place(v: &mut [f64]) {
     let max = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let mut sum = 0.0;
     for a in v.iter_mut() {
-        *a = exp_bounded(*a - max); // argument ≤ 0
-        sum += *a;
+        *a -= max; // ≤ 0
     }
+    exp_in_place(v);
+    let sum: f64 = v.iter().sum();
     let inv = 1.0 / sum;
     for a in v.iter_mut() {
         *a *= inv;
     }
 }
 
-/// From RP activations `b` compute the sigmoids `sig = σ(w b)` (the quantity trained under the
-/// sigmoid rules) and the responsibilities `pi` that weight the generators in the output.
+/// From RP activations `b` compute the responsibilities `pi` that weight the generators in the
+/// output and, under the sigmoid rules, the sigmoids `sig = σ(w b)` they train (`sig` is left
+/// as it is under the softmax rule, which does not use it).
 #[inline(always)]
 pub(crate) fn responsibilities(
     rule: ResponsibilityRule,
@@ -330,8 +431,10 @@ pub(crate) fn responsibilities(
     sig: &mut [f64],
     pi: &mut [f64],
 ) {
-    for (s, &bk) in sig.iter_mut().zip(b) {
-        *s = sigmoid(slope * bk);
+    if rule != ResponsibilityRule::Softmax {
+        for (s, &bk) in sig.iter_mut().zip(b) {
+            *s = sigmoid(slope * bk);
+        }
     }
     match rule {
         ResponsibilityRule::Sigmoid => pi.copy_from_slice(sig),
@@ -371,11 +474,11 @@ pub fn reference_responsibility(errors_abs: &[f64], gamma: f64, out: &mut [f64])
         .iter()
         .map(|e| e.abs())
         .fold(f64::INFINITY, f64::min);
-    let mut sum = 0.0;
     for (o, e) in out[..n].iter_mut().zip(&errors_abs[..n]) {
-        *o = exp_bounded(-gamma * (e.abs() - min)); // argument ≤ 0; exactly 1 at the best layer
-        sum += *o;
+        *o = -gamma * (e.abs() - min); // ≤ 0; exactly 0 at the best layer (exp gives 1)
     }
+    exp_in_place(&mut out[..n]);
+    let sum: f64 = out[..n].iter().sum();
     let inv = 1.0 / sum;
     for o in &mut out[..n] {
         *o *= inv;
@@ -386,22 +489,75 @@ pub fn reference_responsibility(errors_abs: &[f64], gamma: f64, out: &mut [f64])
 mod tests {
     use super::*;
 
-    #[test]
-    fn descend_is_w_plus_rate_times_gradient() {
-        let n = 3;
-        let w: Vec<f64> = (0..9).map(|k| 0.1 * k as f64 - 0.3).collect();
-        let x = [0.5, 1.5, 0.25];
-        let mut e = [0.0; 3];
-        let u = eval(&w, &x, &mut e).unwrap();
-        let (mut c, mut d) = ([0.0; 3], [0.0; 3]);
-        factors(GradientRule::Exact, &w, &x, &e, u, &mut c, &mut d);
+    /// Evaluates and descends one unit of width n with `simd`; checks both against the
+    /// formulas written out on the row-major matrix; returns every value computed.
+    fn unit_step<S: Simd>(simd: S, n: usize) -> Vec<f64> {
+        let w: Vec<f64> = (0..n * n)
+            .map(|k| 0.37 * ((k * 7) % 11) as f64 / 11.0 - 0.15)
+            .collect();
+        let wt = transposed(&w, n);
+        let x: Vec<f64> = (0..n).map(|i| 0.9 - 0.23 * i as f64).collect();
+        let mut scratch = vec![0.0; 2 * n];
+        let u = eval(simd, &wt, &x, &mut scratch).unwrap();
+        let direct: f64 = (0..n)
+            .map(|i| {
+                let s: f64 = (0..n)
+                    .filter(|&j| j != i)
+                    .map(|j| w[i * n + j] * x[j])
+                    .sum();
+                w[i * n + i] * x[i] * s.exp()
+            })
+            .sum();
+        assert!(
+            (u - direct).abs() <= 1e-14 * direct.abs(),
+            "n = {n}: {u} vs {direct}"
+        );
+        let (exps, diag) = scratch.split_at(n);
+        let (mut c, mut d) = (vec![0.0; n], vec![0.0; n]);
+        factors(simd, GradientRule::Exact, diag, &x, exps, u, &mut c, &mut d);
         let mut g = vec![0.0; n * n];
         unit_gradient(&x, &c, &d, &mut g);
-        let mut out = vec![0.0; n * n];
-        descend(&w, &x, &c, &d, 0.7, 1e-2, 1e-3, &mut out);
+        let (mut out, mut out_diag) = (vec![0.0; n * n], vec![0.0; n]);
+        let (g_out, rate, lambda) = (0.7, 1e-2, 1e-3);
+        let sum = descend(
+            simd,
+            &wt,
+            diag,
+            &x,
+            (&mut c, &mut d),
+            (g_out, rate, lambda),
+            &mut out,
+            &mut out_diag,
+        );
+        assert!((sum - out.iter().sum::<f64>()).abs() < 1.0, "{sum}");
+        let new = transposed(&out, n);
         for k in 0..n * n {
-            let want = w[k] + 1e-2 * (0.7 * g[k] - 1e-3 * w[k]);
-            assert!((out[k] - want).abs() <= 1e-15, "{k}");
+            let want = w[k] + rate * (g_out * g[k] - lambda * w[k]);
+            assert!((new[k] - want).abs() <= 1e-15, "n = {n}, {k}");
+        }
+        for i in 0..n {
+            assert_eq!(out_diag[i], out[i * n + i]);
+        }
+        let mut all = vec![u];
+        all.extend(scratch.iter().chain(&out));
+        all
+    }
+
+    #[test]
+    fn kernels_match_the_formulas_and_every_instruction_set_gives_the_same_bits() {
+        struct Op(usize);
+        impl pulp::WithSimd for Op {
+            type Output = Vec<f64>;
+            fn with_simd<S: Simd>(self, simd: S) -> Vec<f64> {
+                unit_step(simd, self.0)
+            }
+        }
+        // n = 8 takes the specialised path; 3, 5 and 11 leave rows over for the scalar tail.
+        for n in [1, 3, 5, 8, 11] {
+            let portable = unit_step(pulp::Scalar::new(), n);
+            let detected = arch().dispatch(Op(n));
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&portable), bits(&detected), "n = {n}, {:?}", arch());
         }
     }
 

@@ -9,7 +9,8 @@ use grp_core::{Grp, GrpConfig, ResponsibilityRule, Trainer};
 
 fn distance(m: &Grp, a: usize, b: usize) -> f64 {
     let d = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(x, y)| (x - y).powi(2)).sum::<f64>();
-    (d(m.generator_weights(a), m.generator_weights(b)) + d(m.rp_weights(a), m.rp_weights(b))).sqrt()
+    (d(&m.generator_weights(a), &m.generator_weights(b)) + d(&m.rp_weights(a), &m.rp_weights(b)))
+        .sqrt()
 }
 
 #[test]

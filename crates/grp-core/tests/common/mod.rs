@@ -80,7 +80,7 @@ pub fn weight_bits(m: &Grp) -> Vec<u64> {
     (0..m.layers())
         .flat_map(|k| {
             m.generator_weights(k)
-                .iter()
+                .into_iter()
                 .chain(m.rp_weights(k))
                 .map(|w| w.to_bits())
                 .collect::<Vec<_>>()
