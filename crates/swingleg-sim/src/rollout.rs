@@ -217,10 +217,39 @@ fn absurd(s: &State) -> bool {
 ///
 /// Errors: [`SimError::TargetOutOfRange`] if α_tgt is not in (0, π),
 /// [`SimError::NonFiniteInitialState`], and the controller's failures.
-pub fn rollout(
+///
+/// Generic over the controller so that a concrete one is inlined into the loop (a
+/// `&mut dyn Controller` works too). The loop runs under [`pulp::Arch::dispatch`]: it is
+/// compiled for the CPU's best instruction set (AVX2/AVX-512 on x86-64) and computes the same
+/// bits on every one (no FMA contraction, no reassociation).
+pub fn rollout<C: Controller + ?Sized>(
     sc: &Scenario,
     ic: &InitialCondition,
-    ctrl: &mut dyn Controller,
+    ctrl: &mut C,
+) -> Result<Swing, SimError> {
+    pulp::Arch::new().dispatch(Rollout { sc, ic, ctrl })
+}
+
+/// One [`rollout`] as an operation for [`pulp::Arch::dispatch`].
+struct Rollout<'a, C: ?Sized> {
+    sc: &'a Scenario,
+    ic: &'a InitialCondition,
+    ctrl: &'a mut C,
+}
+
+impl<C: Controller + ?Sized> pulp::WithSimd for Rollout<'_, C> {
+    type Output = Result<Swing, SimError>;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> Self::Output {
+        rollout_loop(self.sc, self.ic, self.ctrl)
+    }
+}
+
+#[inline(always)]
+fn rollout_loop<C: Controller + ?Sized>(
+    sc: &Scenario,
+    ic: &InitialCondition,
+    ctrl: &mut C,
 ) -> Result<Swing, SimError> {
     let alpha_tgt = ic.alpha_tgt_rad;
     if !(alpha_tgt.is_finite() && alpha_tgt > 0.0 && alpha_tgt < std::f64::consts::PI) {
