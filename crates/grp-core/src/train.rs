@@ -247,7 +247,7 @@ impl Trainer {
             rng,
             xbuf: vec![0.0; n],
             s,
-            arch: pulp::Arch::new(),
+            arch: unit::arch(),
             sample_in_episode: 0,
             acc_sq: 0.0,
             acc_ref_sq: 0.0,
@@ -729,4 +729,46 @@ pub fn fit_report(model: &Grp, data: &[Sequence]) -> Result<FitReport, GrpError>
         mean_responsibility: acc_pi.iter().map(|a| a * inv).collect(),
         mean_reference_responsibility: acc_rref.iter().map(|a| a * inv).collect(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::GrpConfig;
+
+    /// Training with the portable code and with the detected instruction set gives the same
+    /// bits (weights and every prediction), for the SPEC's n = 8 and for a width with a tail.
+    #[test]
+    fn every_instruction_set_trains_the_same_bits() {
+        for n in [8usize, 5] {
+            let data: Vec<Sequence> = (0..3)
+                .map(|s| Sequence {
+                    inputs: (0..40 * n)
+                        .map(|i| ((i * 13 + s * 7) % 17) as f64 / 17.0 - 0.4)
+                        .collect(),
+                    targets: (0..40)
+                        .map(|t| 30.0 * ((t + s) as f64 * 0.3).sin())
+                        .collect(),
+                })
+                .collect();
+            let cfg = GrpConfig {
+                layers: 3,
+                inputs: n,
+                ..GrpConfig::default()
+            }
+            .validate()
+            .unwrap();
+            let run = |arch: pulp::Arch| {
+                let mut tr = Trainer::new(&cfg, &data, 5).unwrap();
+                tr.arch = arch;
+                let rmse: Vec<u64> = (0..4)
+                    .map(|_| tr.run_episode().unwrap().rmse.to_bits())
+                    .collect();
+                let m = tr.into_model();
+                let w: Vec<u64> = m.gen_w.iter().chain(&m.rp_w).map(|w| w.to_bits()).collect();
+                (rmse, w)
+            };
+            assert_eq!(run(pulp::Arch::Scalar), run(unit::arch()), "n = {n}");
+        }
+    }
 }

@@ -4,8 +4,11 @@
 //! `exp` per row. Weights are stored **column-major** (`wt[j*n + i] = W_ij`, column j of W
 //! contiguous): every step of the kernel is then lane-wise over the rows i — the exponents are
 //! sums of columns scaled by `x_j`, the gradient step updates a column with `x_j` times a
-//! per-row factor — so the compiler vectorises it without horizontal sums or shuffles.
-//! The public API ([`crate::Grp::generator_weights`], model files) speaks row-major.
+//! per-row factor — so it is written with plain lane-wise SIMD operations (pulp's portable
+//! [`Simd`] API), without horizontal sums or shuffles. Callers run the kernels under
+//! [`arch`]'s dispatch, so they are compiled for the CPU's widest instruction set; every one
+//! gives the same bits. The public API ([`crate::Grp::generator_weights`], model files)
+//! speaks row-major.
 use std::sync::OnceLock;
 
 use pulp::{Arch, Simd};
