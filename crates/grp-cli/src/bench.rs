@@ -137,23 +137,53 @@ impl BenchReport {
 /// timed runs of at least [`Budget::run_s`] each, after calibration and warm-up; returns the
 /// median time per operation, s.
 pub fn median_per_op(budget: &Budget, mut work: impl FnMut(u64)) -> f64 {
-    let time = |work: &mut dyn FnMut(u64), iters: u64| {
+    medians_per_op(budget, 1, |_, iters| work(iters))[0]
+}
+
+/// [`median_per_op`] for `count` variants of a workload (`work(variant, iters)`), timed in
+/// turn — run r of every variant before run r + 1 of any — so that a slow spell of the
+/// machine hits all of them alike and their ratio (a parallel speed-up) stays fair.
+pub fn medians_per_op(budget: &Budget, count: usize, mut work: impl FnMut(usize, u64)) -> Vec<f64> {
+    let mut time = |v: usize, iters: u64| {
         let t0 = Instant::now();
-        work(iters);
+        work(v, iters);
         t0.elapsed().as_secs_f64()
     };
-    let mut iters = 1u64;
-    while time(&mut work, iters) < budget.run_s && iters < 1 << 40 {
-        iters *= 2;
-    }
-    for _ in 0..budget.warmup_runs {
-        time(&mut work, iters);
-    }
-    let mut per_op: Vec<f64> = (0..budget.runs.max(1))
-        .map(|_| time(&mut work, iters) / iters as f64)
+    let iters: Vec<u64> = (0..count)
+        .map(|v| {
+            let mut iters = 1u64;
+            while time(v, iters) < budget.run_s && iters < 1 << 40 {
+                iters *= 2;
+            }
+            iters
+        })
         .collect();
-    per_op.sort_by(f64::total_cmp);
-    per_op[per_op.len() / 2]
+    for _ in 0..budget.warmup_runs {
+        for (v, &n) in iters.iter().enumerate() {
+            time(v, n);
+        }
+    }
+    let mut per_op = vec![Vec::with_capacity(budget.runs.max(1)); count];
+    for _ in 0..budget.runs.max(1) {
+        for (v, &n) in iters.iter().enumerate() {
+            per_op[v].push(time(v, n) / n as f64);
+        }
+    }
+    per_op
+        .into_iter()
+        .map(|mut t| {
+            t.sort_by(f64::total_cmp);
+            t[t.len() / 2]
+        })
+        .collect()
+}
+
+/// `{"1": rate(times[0]), "N": rate(times[1])}`.
+fn per_thread_count(times: &[f64], rate: impl Fn(f64) -> f64) -> BTreeMap<String, f64> {
+    BTreeMap::from([
+        ("1".to_owned(), rate(times[0])),
+        ("N".to_owned(), rate(times[1])),
+    ])
 }
 
 fn pool(threads: usize) -> rayon::ThreadPool {
@@ -259,20 +289,17 @@ pub fn run(budget: &Budget, threads: usize) -> Result<BenchReport, JobError> {
     let mut sweep = (0..4u64)
         .map(|s| Trainer::new(&knee3, &knee_data, s).map_err(learn))
         .collect::<Result<Vec<_>, _>>()?;
-    let mut multi_train_samples_per_s = BTreeMap::new();
-    for (key, n) in [("1", 1), ("N", threads)] {
-        let p = pool(n);
-        let per_round = median_per_op(budget, |iters| {
-            p.install(|| {
-                for _ in 0..iters {
-                    sweep.par_iter_mut().for_each(|tr| {
-                        black_box(tr.run_episode().ok());
-                    });
-                }
-            })
-        });
-        multi_train_samples_per_s.insert(key.to_owned(), (4 * samples) as f64 / per_round);
-    }
+    let pools = [pool(1), pool(threads)];
+    let per_round = medians_per_op(budget, 2, |v, iters| {
+        pools[v].install(|| {
+            for _ in 0..iters {
+                sweep.par_iter_mut().for_each(|tr| {
+                    black_box(tr.run_episode().ok());
+                });
+            }
+        })
+    });
+    let multi_train_samples_per_s = per_thread_count(&per_round, |t| (4 * samples) as f64 / t);
 
     // Closed-loop evaluation with briefly trained models.
     let eval_cfg = |c: &ValidConfig| {
@@ -294,18 +321,14 @@ pub fn run(budget: &Budget, threads: usize) -> Result<BenchReport, JobError> {
         learner_seed(seed, Joint::Knee),
     )?;
     let test_ics = sc.test_set();
-    let mut eval_swings_per_s = BTreeMap::new();
-    for (key, n) in [("1", 1), ("N", threads)] {
-        let p = pool(n);
-        let per_set = median_per_op(budget, |iters| {
-            p.install(|| {
-                for _ in 0..iters {
-                    black_box(evaluate(sc, &hip, &knee, black_box(&test_ics)).ok());
-                }
-            })
-        });
-        eval_swings_per_s.insert(key.to_owned(), test_ics.len() as f64 / per_set);
-    }
+    let per_set = medians_per_op(budget, 2, |v, iters| {
+        pools[v].install(|| {
+            for _ in 0..iters {
+                black_box(evaluate(sc, &hip, &knee, black_box(&test_ics)).ok());
+            }
+        })
+    });
+    let eval_swings_per_s = per_thread_count(&per_set, |t| test_ics.len() as f64 / t);
 
     Ok(BenchReport {
         rk4_step_ns,

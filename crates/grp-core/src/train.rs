@@ -443,7 +443,13 @@ impl pulp::WithSimd for Step<'_> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, simd: S) -> Self::Output {
-        step(simd, self.model, self.s, self.x, self.t, self.loc)
+        // The SPEC's width gets a copy of the kernel with n constant (unrolled loops).
+        let x = if self.x.len() == 8 {
+            &self.x[..8]
+        } else {
+            self.x
+        };
+        step(simd, self.model, self.s, x, self.t, self.loc)
     }
 }
 
@@ -463,7 +469,7 @@ fn step<S: pulp::Simd>(
     t: f64,
     loc: Loc,
 ) -> Result<(f64, f64), GrpError> {
-    let n = model.inputs();
+    let n = x.len(); // = model.inputs()
     let nn = n * n;
     let cfg = &model.config;
     // Forward pass, keeping exp(s_i) of every unit for the gradients: all exponents (checked
