@@ -449,3 +449,34 @@ pub fn reference_dump() -> Result<serde_json::Value, JobError> {
         },
     }))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The timed runs of the variants alternate (so that both see the same machine), each with
+    /// its own calibrated repetition count.
+    #[test]
+    fn medians_per_op_times_the_variants_in_turn() {
+        let budget = Budget {
+            run_s: 1e-4,
+            runs: 5,
+            warmup_runs: 1,
+            eval_train_episodes: 1,
+        };
+        let mut calls = Vec::new();
+        let medians = medians_per_op(&budget, 2, |v, iters| {
+            calls.push((v, iters));
+            // Variant 1 is three times the work of variant 0.
+            let spin = iters * if v == 0 { 200 } else { 600 };
+            black_box((0..spin).fold(0u64, |a, i| a.wrapping_add(black_box(i))));
+        });
+        assert_eq!(medians.len(), 2);
+        assert!(medians.iter().all(|t| t.is_finite() && *t > 0.0));
+        let timed = &calls[calls.len() - 2 * (budget.runs + budget.warmup_runs)..];
+        for (i, &(v, _)) in timed.iter().enumerate() {
+            assert_eq!(v, i % 2, "{calls:?}");
+        }
+        assert!(timed.iter().filter(|c| c.0 == 0).all(|c| c.1 == timed[0].1));
+    }
+}
