@@ -456,8 +456,8 @@ impl pulp::WithSimd for Step<'_> {
 /// The update kernel in normalised/scaled units. Returns (output, reference output), scaled.
 ///
 /// Always inlined, as is everything it calls, so that under [`pulp::Arch::dispatch`] the whole
-/// kernel is compiled for the detected instruction set (AVX2 or AVX-512 on x86-64) and LLVM
-/// vectorises it with the wider registers. Rust never contracts `a * b + c` into an FMA and
+/// kernel, with the explicit SIMD operations of `unit`, is compiled for the detected
+/// instruction set (AVX2 or AVX-512 on x86-64). Rust never contracts `a * b + c` into an FMA and
 /// never reassociates floating-point sums, so every instruction set computes the same
 /// operations in the same order: the same bits (tested against `Arch::Scalar`).
 #[inline(always)]
