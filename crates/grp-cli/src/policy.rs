@@ -56,7 +56,9 @@ impl<'m> LearnedController<'m> {
 
     /// The recorded steps since the last reset (empty when not recording).
     pub fn take_record(&mut self) -> Vec<PolicyStep> {
-        self.record.as_mut().map(std::mem::take).unwrap_or_default()
+        let mut r = self.record.as_mut().map(std::mem::take).unwrap_or_default();
+        r.shrink_to_fit(); // the reserve of `control` was for the longest possible swing
+        r
     }
 }
 
@@ -75,6 +77,9 @@ impl Controller for LearnedController<'_> {
             .forward(&obs.features, &mut self.current.knee)
             .map_err(|e| control_error("knee", e))?;
         if let Some(r) = self.record.as_mut() {
+            if r.is_empty() {
+                r.reserve(obs.scenario.max_steps()); // a swing's worth, once
+            }
             r.push(self.current.clone());
         }
         Ok(Torque {

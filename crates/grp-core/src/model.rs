@@ -71,7 +71,10 @@ impl pulp::WithSimd for Forward<'_> {
 
 /// Per-layer values of one forward pass, in physical units. Reuse one across calls: after the
 /// first call [`Grp::forward`] does not allocate.
-#[derive(Clone, Debug, PartialEq, Default)]
+///
+/// Clones and comparisons cover the values, not the scratch buffers the forward pass keeps
+/// inside (a clone is three allocations, e.g. one per step of a recorded swing).
+#[derive(Debug, Default)]
 pub struct LayerValues {
     /// `G^k` per layer, physical units (target unit, e.g. N·m).
     pub generator: Vec<f64>,
@@ -85,6 +88,27 @@ pub struct LayerValues {
     xn: Vec<f64>,
     exps: Vec<f64>,
     sig: Vec<f64>,
+}
+
+impl Clone for LayerValues {
+    fn clone(&self) -> Self {
+        Self {
+            generator: self.generator.clone(),
+            rp_activation: self.rp_activation.clone(),
+            responsibility: self.responsibility.clone(),
+            total: self.total,
+            ..Self::default()
+        }
+    }
+}
+
+impl PartialEq for LayerValues {
+    fn eq(&self, other: &Self) -> bool {
+        self.generator == other.generator
+            && self.rp_activation == other.rp_activation
+            && self.responsibility == other.responsibility
+            && self.total == other.total
+    }
 }
 
 impl LayerValues {
@@ -417,5 +441,25 @@ mod tests {
             all.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
         };
         assert_eq!(run(true), run(false));
+    }
+
+    /// A clone carries the values (equal to the original) but none of the scratch buffers.
+    #[test]
+    fn layer_values_clone_the_values_only() {
+        let cfg = GrpConfig::default().validate().unwrap();
+        let model = Grp::new(&cfg, 1);
+        let mut v = LayerValues::for_model(&model);
+        model.forward(&[0.1; 8], &mut v).unwrap();
+        let c = v.clone();
+        assert_eq!(c, v);
+        assert_eq!(c.generator, v.generator);
+        assert_eq!(c.total.to_bits(), v.total.to_bits());
+        assert_eq!(
+            (c.xn.capacity(), c.exps.capacity(), c.sig.capacity()),
+            (0, 0, 0)
+        );
+        let mut other = c.clone();
+        other.responsibility[0] += 1.0;
+        assert_ne!(other, v);
     }
 }
