@@ -9,13 +9,10 @@ use grp_cli::jobs::{Demonstrations, Joint, evaluate as eval_job, train_pair};
 use grp_core::EpisodeMetrics;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict};
-use serde_json::json;
 use swingleg_sim::sample_initial_conditions;
 
 use crate::config::parse;
-use crate::errors::{
-    arg_count, arg_u64, grp_err, job_err, no_panic, raise, ser_to_py, sim_err, to_py,
-};
+use crate::errors::{arg_count, arg_u64, grp_err, job_err, no_panic, raise, ser_to_py, sim_err};
 use crate::model::Model;
 
 /// Trains a run (its config as JSON) as `grp train` does: demonstrations from the training
@@ -73,27 +70,16 @@ pub fn train_run<'py>(
             let sc = &run.scenario;
             let demos = Demonstrations::generate(sc, &sc.training_set())?;
             let trained = train_pair(&run, &demos, &observer)?;
-            let fits = grp_core::fit_report(&trained.models.hip, &demos.sequences(Joint::Hip))
-                .and_then(|h| {
-                    grp_core::fit_report(&trained.models.knee, &demos.sequences(Joint::Knee))
-                        .map(|k| (h, k))
-                });
-            Ok::<_, grp_cli::jobs::JobError>((trained, fits))
+            let report = trained.report(&demos, trained.stopped_early);
+            Ok::<_, grp_cli::jobs::JobError>((trained, report))
         }))
     })?;
     if let Some(e) = failure.into_inner().ok().flatten() {
         return Err(e);
     }
-    let (trained, fits) = result.map_err(|e| job_err(py, &e))?;
-    let (hip_fit, knee_fit) = fits.map_err(|e| grp_err(py, "fit report", &e))?;
+    let (trained, report) = result.map_err(|e| job_err(py, &e))?;
+    let report = report.map_err(|e| grp_err(py, "fit report", &e))?;
     let models = &trained.models;
-    // The same object as `grp train` writes to train.json (crates/grp-cli/src/commands/train.rs).
-    let report = json!({
-        "interrupted": trained.stopped_early,
-        "model_hash": models.content_hash(),
-        "hip": { "episodes": trained.hip_history, "fit": hip_fit },
-        "knee": { "episodes": trained.knee_history, "fit": knee_fit },
-    });
     let d = PyDict::new(py);
     d.set_item(
         "model",
@@ -101,7 +87,7 @@ pub fn train_run<'py>(
             pair: models.clone(),
         },
     )?;
-    d.set_item("report", to_py(py, &report)?)?;
+    d.set_item("report", ser_to_py(py, &report)?)?;
     d.set_item(
         "config",
         serde_json::to_string(&run.config).map_err(|e| raise(py, "GrpError", e.to_string()))?,

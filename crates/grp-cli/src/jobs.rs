@@ -124,6 +124,52 @@ pub struct TrainedPair {
     pub stopped_early: bool,
 }
 
+impl TrainedPair {
+    /// The training report: the per-episode metrics and the models' fit on the
+    /// demonstrations ([`grp_core::fit_report`]). `interrupted` is recorded as given (the CLI
+    /// also counts a Ctrl-C after the last episode).
+    pub fn report(
+        &self,
+        demos: &Demonstrations,
+        interrupted: bool,
+    ) -> Result<TrainReport, GrpError> {
+        let joint = |j: Joint, model: &Grp, episodes: &[EpisodeMetrics]| {
+            Ok(JointReport {
+                episodes: episodes.to_vec(),
+                fit: grp_core::fit_report(model, &demos.sequences(j))?,
+            })
+        };
+        Ok(TrainReport {
+            interrupted,
+            model_hash: self.models.content_hash(),
+            hip: joint(Joint::Hip, &self.models.hip, &self.hip_history)?,
+            knee: joint(Joint::Knee, &self.models.knee, &self.knee_history)?,
+        })
+    }
+}
+
+/// `train.json`, written by `grp train` and returned by the Python `train`.
+#[derive(Clone, Debug, Serialize)]
+pub struct TrainReport {
+    /// Training stopped before the configured episode count.
+    pub interrupted: bool,
+    /// [`ModelPair::content_hash`] of the trained models.
+    pub model_hash: String,
+    /// The hip learner.
+    pub hip: JointReport,
+    /// The knee learner.
+    pub knee: JointReport,
+}
+
+/// One learner's part of a [`TrainReport`].
+#[derive(Clone, Debug, Serialize)]
+pub struct JointReport {
+    /// Metrics of every episode, in order.
+    pub episodes: Vec<EpisodeMetrics>,
+    /// The trained model's fit over the training swings.
+    pub fit: grp_core::FitReport,
+}
+
 /// Trains one joint's model on the demonstrations.
 pub fn train_joint(
     cfg: &ValidConfig,

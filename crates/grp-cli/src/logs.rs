@@ -51,14 +51,6 @@ pub fn policy_along(
         .collect()
 }
 
-fn outcome(o: swingleg_sim::Outcome) -> Outcome {
-    match o {
-        swingleg_sim::Outcome::Touchdown => Outcome::Touchdown,
-        swingleg_sim::Outcome::Timeout => Outcome::Timeout,
-        swingleg_sim::Outcome::Diverged => Outcome::Diverged,
-    }
-}
-
 fn grp_msg(
     swing: u32,
     t_s: f64,
@@ -171,14 +163,14 @@ pub fn write_swings(
                 },
             )?;
         }
-        let touchdown = swing.outcome == swingleg_sim::Outcome::Touchdown;
+        let touchdown = swing.outcome == Outcome::Touchdown;
         log.swing(&SwingMsg {
             swing: k,
             alpha_tgt_deg: swing.initial.alpha_tgt_rad.to_degrees(),
             hip_velocity_rad_s: swing.initial.hip_velocity_rad_s,
             knee_velocity_rad_s: swing.initial.knee_velocity_rad_s,
             controller: entry.controller.to_string(),
-            outcome: outcome(swing.outcome),
+            outcome: swing.outcome,
             alpha_end_deg: swing
                 .alpha_end_rad
                 .filter(|_| touchdown)

@@ -9,9 +9,12 @@ pub mod reproduce;
 pub mod simulate;
 pub mod train;
 
+use std::path::Path;
 use std::process::ExitCode;
 
+use anyhow::Context;
 use clap::{Parser, Subcommand};
+use grp_cli::config::RunConfig;
 
 /// `println!` that never panics: results go to stdout, but a closed stdout (`grp … | head`)
 /// must not abort a job whose real output is its files, so write errors are ignored.
@@ -149,4 +152,32 @@ pub fn set_threads(threads: Option<usize>) -> Result<(), Failure> {
             .code(Code::Usage)?;
     }
     Ok(())
+}
+
+/// The run configuration of `--config FILE` (built-in defaults without it), with the flags
+/// every training command shares laid over it: `--seed` and `--episodes` (both learners).
+pub fn run_config(
+    path: Option<&Path>,
+    seed: Option<u64>,
+    episodes: Option<usize>,
+) -> Result<RunConfig, Failure> {
+    let mut cfg = match path {
+        None => RunConfig::default(),
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read config {}", path.display()))
+                .code(Code::BadInput)?;
+            RunConfig::from_toml(&text)
+                .with_context(|| format!("invalid config {}", path.display()))
+                .code(Code::BadInput)?
+        }
+    };
+    if let Some(s) = seed {
+        cfg.seed = s;
+    }
+    if let Some(n) = episodes {
+        cfg.hip.episodes = n;
+        cfg.knee.episodes = n;
+    }
+    Ok(cfg)
 }

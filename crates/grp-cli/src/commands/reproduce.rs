@@ -6,8 +6,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::Context;
-use grp_cli::config::RunConfig;
 use grp_cli::jobs::{ControllerSummary, JobError};
 use grp_cli::output;
 use grp_cli::reproduce::{
@@ -16,7 +14,7 @@ use grp_cli::reproduce::{
 };
 
 use super::progress::Progress;
-use super::{Code, Failure, WithCode, interrupt, set_threads, usage};
+use super::{Code, Failure, WithCode, interrupt, run_config, set_threads, usage};
 
 /// Options of `grp reproduce`.
 #[derive(Debug, clap::Args)]
@@ -59,28 +57,6 @@ pub struct Args {
     pub quiet: bool,
 }
 
-fn load_config(args: &Args) -> Result<RunConfig, Failure> {
-    let mut cfg = match &args.config {
-        None => RunConfig::default(),
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read config {}", path.display()))
-                .code(Code::BadInput)?;
-            RunConfig::from_toml(&text)
-                .with_context(|| format!("invalid config {}", path.display()))
-                .code(Code::BadInput)?
-        }
-    };
-    if let Some(s) = args.seed {
-        cfg.seed = s;
-    }
-    if let Some(n) = args.episodes {
-        cfg.hip.episodes = n;
-        cfg.knee.episodes = n;
-    }
-    Ok(cfg)
-}
-
 fn summary_line(label: &str, set: &ClosedLoopSet) {
     let fmt = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.2}"));
     let c = |s: &ControllerSummary| {
@@ -107,7 +83,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     if args.episodes == Some(0) {
         return Err(usage("--episodes must be at least 1"));
     }
-    let cfg = load_config(&args)?;
+    let cfg = run_config(args.config.as_deref(), args.seed, args.episodes)?;
     let plan = Plan::new(cfg, args.extra_test_swings, args.extra_test_seed).map_err(|e| {
         let code = if args.config.is_some() && !matches!(e, ReproduceError::Options(_)) {
             Code::BadInput

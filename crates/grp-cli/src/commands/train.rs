@@ -9,10 +9,9 @@ use anyhow::Context;
 use grp_cli::config::RunConfig;
 use grp_cli::jobs::{Demonstrations, Joint, train_pair};
 use grp_cli::{logs, output};
-use serde_json::json;
 
 use super::progress::Progress;
-use super::{Code, Failure, WithCode, eval, interrupt, set_threads, usage};
+use super::{Code, Failure, WithCode, eval, interrupt, run_config, set_threads, usage};
 
 /// Options of `grp train`.
 #[derive(Debug, clap::Args)]
@@ -53,29 +52,12 @@ pub struct Args {
 
 /// Loads the configuration file (or defaults) and applies the flags.
 pub fn resolve_config(args: &Args) -> Result<RunConfig, Failure> {
-    let mut cfg = match &args.config {
-        None => RunConfig::default(),
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read config {}", path.display()))
-                .code(Code::BadInput)?;
-            RunConfig::from_toml(&text)
-                .with_context(|| format!("invalid config {}", path.display()))
-                .code(Code::BadInput)?
-        }
-    };
-    if let Some(s) = args.seed {
-        cfg.seed = s;
-    }
+    let mut cfg = run_config(args.config.as_deref(), args.seed, args.episodes)?;
     if let Some(m) = args.hip_layers {
         cfg.hip.layers = m;
     }
     if let Some(m) = args.knee_layers {
         cfg.knee.layers = m;
-    }
-    if let Some(n) = args.episodes {
-        cfg.hip.episodes = n;
-        cfg.knee.episodes = n;
     }
     Ok(cfg)
 }
@@ -158,19 +140,10 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         .code(Code::Output)?;
     output::write_atomic(&out.path("config.toml"), run.config.to_toml().as_bytes())
         .code(Code::Output)?;
-    let hip_fit =
-        grp_core::fit_report(&models.hip, &demos.sequences(Joint::Hip)).code(Code::Failed)?;
-    let knee_fit =
-        grp_core::fit_report(&models.knee, &demos.sequences(Joint::Knee)).code(Code::Failed)?;
-    let train_json = json!({
-        "interrupted": interrupted,
-        "model_hash": models.content_hash(),
-        "hip": { "episodes": trained.hip_history, "fit": hip_fit },
-        "knee": { "episodes": trained.knee_history, "fit": knee_fit },
-    });
+    let report = trained.report(&demos, interrupted).code(Code::Failed)?;
     output::write_atomic(
         &out.path("train.json"),
-        (serde_json::to_string_pretty(&train_json).expect("serialises") + "\n").as_bytes(),
+        (serde_json::to_string_pretty(&report).expect("serialises") + "\n").as_bytes(),
     )
     .code(Code::Output)?;
     logs::write_demonstrations(&out.path("train.mcap"), &run, models, &demos).code(Code::Output)?;
@@ -184,8 +157,8 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     );
     crate::outln!(
         "torque fit over the training swings: hip RMSE {:.2} N·m, knee RMSE {:.2} N·m",
-        hip_fit.rmse,
-        knee_fit.rmse
+        report.hip.fit.rmse,
+        report.knee.fit.rmse
     );
 
     if interrupted {

@@ -116,34 +116,9 @@ impl Joint {
     }
 }
 
-/// How a swing ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Outcome {
-    /// The foot reached the ground.
-    Touchdown,
-    /// `t_max` passed without touchdown.
-    Timeout,
-    /// The state stopped being finite or left its bounds.
-    Diverged,
-}
-
-impl Outcome {
-    /// The name written in the log: `touchdown`, `timeout` or `diverged`.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Outcome::Touchdown => "touchdown",
-            Outcome::Timeout => "timeout",
-            Outcome::Diverged => "diverged",
-        }
-    }
-}
-
-impl std::fmt::Display for Outcome {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
+/// How a swing ended: the simulator's own type, written as `touchdown`, `timeout` or
+/// `diverged`.
+pub use swingleg_sim::Outcome;
 
 /// `/swingleg/swing`: one message per swing, written at its end (schema `swingleg.Swing`).
 /// `alpha_end_deg` and `error_deg` are present exactly when `outcome` is touchdown.
