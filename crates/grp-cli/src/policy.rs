@@ -64,6 +64,9 @@ impl<'m> LearnedController<'m> {
 
 impl Controller for LearnedController<'_> {
     fn reset(&mut self, _ic: &swingleg_sim::InitialCondition) {
+        // Models with memory (latched responsibilities) start every swing afresh.
+        self.current.hip.reset();
+        self.current.knee.reset();
         if let Some(r) = self.record.as_mut() {
             r.clear();
         }

@@ -44,6 +44,34 @@ pub enum ResponsibilityRule {
     /// `−∂J_RP/∂R^k = w (r_RP^k − π^k) ∂b^k/∂R^k − λ R^k`.
     #[default]
     Softmax,
+    /// Responsibilities with memory, left to right (requires [`ReferenceRule::Segments`]): one
+    /// layer `c` is in charge at a time, `π = onehot(c)`, output `G^c`. A swing starts with
+    /// `c = 0`; at each step, layer `c + 1` takes over when its switch detector says so,
+    /// `σ(w b^{c+1}) > ½`, and `c` never goes back within the swing. The RP of layer k ≥ 1 is
+    /// trained as a logistic classifier of "layer k has taken over" on the samples of segments
+    /// k − 1 (target 0) and k (target 1): loss `J_RP^k = −r ln σ^k − (1 − r) ln(1 − σ^k) + ½ λ Σ
+    /// (R^k)²`, so `−∂J_RP^k/∂R^k = w (r − σ^k) ∂b^k/∂R^k − λ R^k`; RP 0 is never used. Per-swing
+    /// prediction treats its rows as one swing in time order from its start.
+    Latched,
+}
+
+/// How the reference responsibilities `r_RP` — which layer each sample trains, and what the
+/// RPs learn to predict — are decided.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ReferenceRule {
+    /// The paper's rule, step by step: `r_RP = softmax_k(−γ |e_G^k|)`, γ annealed by β.
+    PerStep,
+    /// Over whole sequences (default): each training sequence (a swing) is cut into segments
+    /// labelled 0, 1, 2, … in time order, `r_RP = onehot(label)`. The labels start as m equal
+    /// time bins and are re-decided every `segment_every` episodes, `segment_rounds` times, by
+    /// dynamic programming: the labelling that minimises `Σ_t (r_t − G^{l_t}(x_t))² +
+    /// switch_penalty · (number of switches)` (scaled units) over labellings that start at 0 and
+    /// only ever advance by one, a sequence free to end before the last label (hard EM). Each
+    /// generator is thus trained on whole segments and specialises; labels the data does not
+    /// need are never reached (retired).
+    #[default]
+    Segments,
 }
 
 /// Input normalisation applied before the units (part of the saved model).
@@ -107,6 +135,16 @@ pub struct GrpConfig {
     pub responsibility: ResponsibilityRule,
     /// Shuffle the order of the sequences each episode (seeded). Default true.
     pub shuffle: bool,
+    /// Reference rule. Default `segments` (the paper's: `per_step`).
+    pub reference: ReferenceRule,
+    /// Cost of one segment switch in the segmentation (`segments` only), in scaled target units
+    /// squared (`(N·m / target_scale)²` summed over steps), ≥ 0. Default 0.01.
+    pub switch_penalty: f64,
+    /// Episodes between two segmentations (`segments` only), ≥ 1. Default 50.
+    pub segment_every: usize,
+    /// How many times the segments are re-decided (`segments` only); after the last round they
+    /// stay fixed. Default 8.
+    pub segment_rounds: usize,
 }
 
 impl Default for GrpConfig {
@@ -126,13 +164,35 @@ impl Default for GrpConfig {
             target_scale: 100.0,
             input_normalisation: InputNormalisation::MaxAbs,
             gradient: GradientRule::Exact,
-            responsibility: ResponsibilityRule::Softmax,
+            responsibility: ResponsibilityRule::Latched,
             shuffle: true,
+            reference: ReferenceRule::Segments,
+            switch_penalty: 0.01,
+            segment_every: 50,
+            segment_rounds: 8,
         }
     }
 }
 
 impl GrpConfig {
+    /// The project's defaults before segment references (grp 0.1): per-step reference
+    /// responsibilities and a softmax over the RP outputs, the rest as [`GrpConfig::default`].
+    /// Kept as a named recipe for comparison.
+    pub fn per_step() -> Self {
+        Self {
+            reference: ReferenceRule::PerStep,
+            responsibility: ResponsibilityRule::Softmax,
+            ..Self::default()
+        }
+    }
+
+    /// True when the configuration uses only what model files of format version 1 could say
+    /// (no segment references, no latched responsibilities).
+    pub fn is_v1(&self) -> bool {
+        self.reference == ReferenceRule::PerStep
+            && self.responsibility != ResponsibilityRule::Latched
+    }
+
     /// The paper's recipe, as far as the paper gives one: independent sigmoid RPs, raw inputs,
     /// and the rates of the SPEC §5 prototype (μ = 1e-5, μ_RP = 1e-2, λ = 1e-7, γ_0 = 1,
     /// β = 1.01, weights N(0, 0.1²), target scale 100 N·m, 1000 episodes), exact gradients.
@@ -143,6 +203,7 @@ impl GrpConfig {
             mu_rp: 1e-2,
             input_normalisation: InputNormalisation::None,
             responsibility: ResponsibilityRule::Sigmoid,
+            reference: ReferenceRule::PerStep,
             ..Self::default()
         }
     }
@@ -261,6 +322,25 @@ impl GrpConfig {
             self.target_scale > 0.0,
             "must be finite and > 0 (the torque scale in N·m; try 100)",
         )?;
+        finite_in(
+            "switch_penalty",
+            self.switch_penalty,
+            self.switch_penalty >= 0.0,
+            "must be finite and ≥ 0 (try 0.01)",
+        )?;
+        if self.segment_every == 0 {
+            return Err(bad("segment_every", 0, "must be at least 1 (try 50)"));
+        }
+        if self.responsibility == ResponsibilityRule::Latched
+            && self.reference != ReferenceRule::Segments
+        {
+            return Err(bad(
+                "responsibility",
+                "latched",
+                "needs reference = \"segments\" (its switch detectors learn the segment \
+                 boundaries); with reference = \"per_step\" use \"softmax\"",
+            ));
+        }
         Ok(ValidConfig(self.clone()))
     }
 }

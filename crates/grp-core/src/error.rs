@@ -105,11 +105,14 @@ pub enum GrpError {
         reason: String,
     },
     /// A model file of a format version this build does not read.
-    #[error("model file has format_version {found}; this build reads version {supported} only")]
+    #[error(
+        "model file has format_version {found}; this build reads versions 1 to {supported} \
+         (a newer grp wrote it? upgrade grp)"
+    )]
     UnsupportedVersion {
         /// Version found (as written in the file).
         found: String,
-        /// The version this build reads.
+        /// The newest version this build reads.
         supported: u32,
     },
     /// A slice or array has the wrong length.

@@ -17,14 +17,93 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use crate::GrpError;
-use crate::config::GrpConfig;
+use crate::config::{GrpConfig, ReferenceRule};
 use crate::model::Grp;
 use crate::unit;
 
 /// Value of the `"format"` field.
 pub const FORMAT: &str = "grp-model";
-/// The model file version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The newest model file version this build writes; it reads every version from 1 to this one.
+///
+/// - 1: per-step reference responsibilities only (grp 0.1).
+/// - 2: adds `config.reference`, `switch_penalty`, `segment_every`, `segment_rounds` and the
+///   `latched` responsibility rule.
+///
+/// A model that uses nothing of version 2 is written as version 1, byte for byte as grp 0.1
+/// wrote it (same content hash), so older builds still read it.
+pub const FORMAT_VERSION: u32 = 2;
+
+/// The config keys that version 1 files do not have.
+const V2_KEYS: [&str; 4] = [
+    "reference",
+    "switch_penalty",
+    "segment_every",
+    "segment_rounds",
+];
+
+/// The version a model's file has: the oldest that can say everything about it.
+fn version_of(cfg: &GrpConfig) -> u32 {
+    if cfg.is_v1() { 1 } else { FORMAT_VERSION }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The version-1 view is the full config without the version-2 keys, in the same order: a
+    /// field added to `GrpConfig` must be added to `ConfigV1` or to `V2_KEYS`.
+    #[test]
+    fn the_v1_view_is_the_config_without_the_v2_keys() {
+        let c = GrpConfig::per_step();
+        let full = serde_json::to_string(&c).unwrap();
+        let mut want: serde_json::Map<String, serde_json::Value> =
+            serde_json::from_str(&full).unwrap();
+        for k in V2_KEYS {
+            assert!(want.remove(k).is_some(), "{k} is a config field");
+        }
+        let v1 = serde_json::to_string(&ConfigV1(&c)).unwrap();
+        let got: serde_json::Map<String, serde_json::Value> = serde_json::from_str(&v1).unwrap();
+        assert_eq!(got, want);
+        // Same order: the full JSON starts with the v1 JSON's fields.
+        assert!(full.starts_with(&v1[..v1.len() - 1]), "{v1}\n{full}");
+    }
+}
+
+/// The config as a file of version 1 writes it: every field but [`V2_KEYS`], in struct order.
+struct ConfigV1<'a>(&'a GrpConfig);
+
+impl Serialize for ConfigV1<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let c = self.0;
+        let mut st = s.serialize_struct("GrpConfig", 16)?;
+        st.serialize_field("layers", &c.layers)?;
+        st.serialize_field("inputs", &c.inputs)?;
+        st.serialize_field("mu", &c.mu)?;
+        st.serialize_field("mu_rp", &c.mu_rp)?;
+        st.serialize_field("lambda", &c.lambda)?;
+        st.serialize_field("gamma0", &c.gamma0)?;
+        st.serialize_field("beta", &c.beta)?;
+        st.serialize_field("gamma_max", &c.gamma_max)?;
+        st.serialize_field("rp_slope", &c.rp_slope)?;
+        st.serialize_field("init_std", &c.init_std)?;
+        st.serialize_field("episodes", &c.episodes)?;
+        st.serialize_field("target_scale", &c.target_scale)?;
+        st.serialize_field("input_normalisation", &c.input_normalisation)?;
+        st.serialize_field("gradient", &c.gradient)?;
+        st.serialize_field("responsibility", &c.responsibility)?;
+        st.serialize_field("shuffle", &c.shuffle)?;
+        st.end()
+    }
+}
+
+/// The config as the file of its version writes it.
+#[derive(Serialize)]
+#[serde(untagged)]
+enum ConfigOut<'a> {
+    V1(ConfigV1<'a>),
+    Latest(&'a GrpConfig),
+}
 
 #[derive(Serialize)]
 struct Normalisation<'a> {
@@ -42,7 +121,7 @@ struct Layer {
 struct Content<'a> {
     format: &'static str,
     format_version: u32,
-    config: &'a GrpConfig,
+    config: ConfigOut<'a>,
     normalisation: Normalisation<'a>,
     gamma: f64,
     episodes_trained: usize,
@@ -85,10 +164,15 @@ struct RawFile {
 }
 
 fn content(g: &Grp) -> Content<'_> {
+    let version = version_of(&g.config);
     Content {
         format: FORMAT,
-        format_version: FORMAT_VERSION,
-        config: &g.config,
+        format_version: version,
+        config: if version == 1 {
+            ConfigOut::V1(ConfigV1(&g.config))
+        } else {
+            ConfigOut::Latest(&g.config)
+        },
         normalisation: Normalisation {
             input_scale: &g.input_scale,
             target_scale: g.config.target_scale,
@@ -181,18 +265,34 @@ impl Grp {
                 )));
             }
         }
-        match obj.get("format_version") {
-            Some(fv) if fv.as_u64() == Some(u64::from(FORMAT_VERSION)) => {}
-            other => {
+        let version = match obj.get("format_version").and_then(|v| v.as_u64()) {
+            Some(fv) if (1..=u64::from(FORMAT_VERSION)).contains(&fv) => fv as u32,
+            _ => {
                 return Err(GrpError::UnsupportedVersion {
-                    found: other.map_or_else(|| "missing".to_owned(), |v| v.to_string()),
+                    found: obj
+                        .get("format_version")
+                        .map_or_else(|| "missing".to_owned(), |v| v.to_string()),
                     supported: FORMAT_VERSION,
                 });
+            }
+        };
+        if version == 1 {
+            let cfg = obj.get("config").and_then(|c| c.as_object());
+            if let Some(k) = V2_KEYS.iter().find(|k| cfg.is_some_and(|c| c.contains_key(**k))) {
+                return Err(file_err(format!(
+                    "config.{k} is not part of format version 1; the file was edited or \
+                     its format_version is wrong"
+                )));
             }
         }
         let raw: RawFile =
             serde_json::from_value(v).map_err(|e| file_err(format!("bad field: {e}")))?;
-        let cfg = raw.config.validate()?;
+        let mut config = raw.config;
+        if version == 1 {
+            // What version 1 meant by a config without these keys.
+            config.reference = ReferenceRule::PerStep;
+        }
+        let cfg = config.validate()?;
         let (m, n) = (cfg.layers, cfg.inputs);
         if raw.layers.len() != m {
             return Err(GrpError::ShapeMismatch {

@@ -84,7 +84,7 @@ impl Eval {
         let (mut g, mut b, mut sig, mut pi) =
             (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
         let mut exps = vec![0.0; 2 * model.inputs()];
-        model.forward_scaled(xn, &mut exps, &mut g, &mut b, &mut sig, &mut pi)?;
+        model.forward_scaled(xn, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
         Ok((g, b, sig, pi))
     }
 
@@ -103,6 +103,17 @@ impl Eval {
             }
             ResponsibilityRule::Softmax => {
                 -(0..m).map(|k| self.rref[k] * pi[k].ln()).sum::<f64>() + reg
+            }
+            // Each switch detector's cross-entropy, with the reference responsibilities as its
+            // targets (in training they are 0 or 1, and only two layers learn from a sample).
+            ResponsibilityRule::Latched => {
+                -(0..m)
+                    .map(|k| {
+                        let r = self.rref[k];
+                        r * sig[k].ln() + (1.0 - r) * (1.0 - sig[k]).ln()
+                    })
+                    .sum::<f64>()
+                    + reg
             }
         };
         Ok((jg, jrp))

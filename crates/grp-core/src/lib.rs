@@ -68,10 +68,13 @@ mod error;
 mod file;
 pub mod gradcheck;
 mod model;
+pub mod segment;
 mod train;
 mod unit;
 
-pub use config::{GradientRule, GrpConfig, InputNormalisation, ResponsibilityRule, ValidConfig};
+pub use config::{
+    GradientRule, GrpConfig, InputNormalisation, ReferenceRule, ResponsibilityRule, ValidConfig,
+};
 pub use error::GrpError;
 pub use file::{FORMAT, FORMAT_VERSION};
 pub use model::{Grp, LayerValues};

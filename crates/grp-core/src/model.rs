@@ -41,6 +41,7 @@ struct Forward<'a> {
     b: &'a mut [f64],
     sig: &'a mut [f64],
     pi: &'a mut [f64],
+    latch: &'a mut usize,
 }
 
 impl pulp::WithSimd for Forward<'_> {
@@ -56,6 +57,7 @@ impl pulp::WithSimd for Forward<'_> {
             b,
             sig,
             pi,
+            latch,
         } = self;
         for k in 0..model.layers() {
             let w = model.generator_storage(k);
@@ -64,13 +66,16 @@ impl pulp::WithSimd for Forward<'_> {
             b[k] = unit::eval(simd, r, xn, exps).map_err(|s| overflow(k, "rp", s))?;
         }
         let c = &model.config;
-        unit::responsibilities(c.responsibility, c.rp_slope, b, sig, pi);
+        unit::responsibilities(c.responsibility, c.rp_slope, b, sig, pi, latch);
         Ok(g.iter().zip(pi.iter()).map(|(g, p)| g * p).sum())
     }
 }
 
-/// Per-layer values of one forward pass, in physical units. Reuse one across calls: after the
-/// first call [`Grp::forward`] does not allocate.
+/// Per-layer values of one forward pass, in physical units, and the state a model with memory
+/// carries from step to step of one swing. Reuse one across the steps of a swing: after the
+/// first call [`Grp::forward`] does not allocate. At the start of each new swing, call
+/// [`LayerValues::reset`] (or make a new one): under [`crate::ResponsibilityRule::Latched`] the
+/// layer in charge only advances within a swing.
 ///
 /// Clones and comparisons cover the values, not the scratch buffers the forward pass keeps
 /// inside (a clone is three allocations, e.g. one per step of a recorded swing).
@@ -85,6 +90,8 @@ pub struct LayerValues {
     pub responsibility: Vec<f64>,
     /// Output `Σ_k G^k π^k`, physical units.
     pub total: f64,
+    /// The layer in charge under the latched rule (0 at a swing's start; 0 under other rules).
+    pub latched: usize,
     xn: Vec<f64>,
     exps: Vec<f64>,
     sig: Vec<f64>,
@@ -97,6 +104,7 @@ impl Clone for LayerValues {
             rp_activation: self.rp_activation.clone(),
             responsibility: self.responsibility.clone(),
             total: self.total,
+            latched: self.latched,
             ..Self::default()
         }
     }
@@ -108,6 +116,7 @@ impl PartialEq for LayerValues {
             && self.rp_activation == other.rp_activation
             && self.responsibility == other.responsibility
             && self.total == other.total
+            && self.latched == other.latched
     }
 }
 
@@ -119,6 +128,7 @@ impl LayerValues {
             rp_activation: vec![0.0; m],
             responsibility: vec![0.0; m],
             total: 0.0,
+            latched: 0,
             xn: Vec::new(),
             exps: Vec::new(),
             sig: vec![0.0; m],
@@ -131,6 +141,11 @@ impl LayerValues {
         v.xn = vec![0.0; model.inputs()];
         v.exps = vec![0.0; 2 * model.inputs()];
         v
+    }
+
+    /// Starts a new swing: forgets the state carried from the previous steps.
+    pub fn reset(&mut self) {
+        self.latched = 0;
     }
 }
 
@@ -311,7 +326,8 @@ impl Grp {
     }
 
     /// Forward pass on normalised input `xn`, scaled units. Fills `g`, `b`, `sig`, `pi`;
-    /// returns the scaled output. `exps` is scratch of length 2n (overwritten per unit).
+    /// returns the scaled output. `exps` is scratch of length 2n (overwritten per unit). `latch`
+    /// is the latched rule's layer in charge, advanced by this step.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn forward_scaled(
         &self,
@@ -321,6 +337,7 @@ impl Grp {
         b: &mut [f64],
         sig: &mut [f64],
         pi: &mut [f64],
+        latch: &mut usize,
     ) -> Result<f64, GrpError> {
         unit::arch().dispatch(Forward {
             model: self,
@@ -330,12 +347,15 @@ impl Grp {
             b,
             sig,
             pi,
+            latch,
         })
     }
 
     /// Forward pass: per-layer `G^k` (physical units), `b^k`, `π^k` and the output
-    /// `Σ G^k π^k` (physical units) for physical input `x` (length n). No allocation once `out`
-    /// has been used with this model (or was built by [`LayerValues::for_model`]).
+    /// `Σ G^k π^k` (physical units) for physical input `x` (length n), as the next step of the
+    /// swing whose state `out` carries (see [`LayerValues`]). No allocation once `out` has been
+    /// used with this model (or was built by [`LayerValues::for_model`]). On error the carried
+    /// state is unchanged.
     ///
     /// Errors: [`GrpError::ShapeMismatch`] (x or `out` sized wrong), [`GrpError::NonFinite`]
     /// (input or output), [`GrpError::Overflow`] (an exponent above [`MAX_EXPONENT`]).
@@ -351,6 +371,7 @@ impl Grp {
         for ((xn, &xi), &inv) in out.xn.iter_mut().zip(x).zip(&self.inv_input_scale) {
             *xn = xi * inv;
         }
+        let mut latch = out.latched;
         let y = self.forward_scaled(
             &out.xn,
             &mut out.exps,
@@ -358,6 +379,7 @@ impl Grp {
             &mut out.rp_activation,
             &mut out.sig,
             &mut out.responsibility,
+            &mut latch,
         )?;
         let ts = self.config.target_scale;
         for g in &mut out.generator {
@@ -373,11 +395,12 @@ impl Grp {
                 hint: HINT,
             });
         }
+        out.latched = latch;
         Ok(())
     }
 
-    /// The output `Σ G^k π^k` (physical units) for physical input `x`. Allocates its scratch;
-    /// use [`Grp::forward`] in loops.
+    /// The output `Σ G^k π^k` (physical units) for physical input `x`, as the first step of a
+    /// swing. Allocates its scratch; use [`Grp::forward`] in loops and for swings.
     pub fn predict(&self, x: &[f64]) -> Result<f64, GrpError> {
         let mut v = LayerValues::for_model(self);
         self.forward(x, &mut v)?;
@@ -422,7 +445,9 @@ mod tests {
             let (mut g, mut b, mut sig, mut pi) =
                 (vec![0.0; 4], vec![0.0; 4], vec![0.0; 4], vec![0.0; 4]);
             let mut exps = vec![0.0; 2 * n];
+            let mut latch = 0;
             let op = Forward {
+                latch: &mut latch,
                 model: &model,
                 xn: &xn,
                 exps: &mut exps,

@@ -8,8 +8,9 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 
 use crate::GrpError;
-use crate::config::{InputNormalisation, ValidConfig};
+use crate::config::{InputNormalisation, ReferenceRule, ResponsibilityRule, ValidConfig};
 use crate::model::{Grp, HINT, LayerValues, check_inputs};
+use crate::segment;
 use crate::unit::{self, reference_responsibility};
 
 /// One demonstration sequence (e.g. one swing): T samples of n inputs and a target each.
@@ -126,6 +127,10 @@ pub struct Trainer {
     acc_ref_sq: f64,
     acc_pi: Vec<f64>,
     acc_rref: Vec<f64>,
+    /// Segment label of every sample (`segments` reference; empty otherwise).
+    labels: Vec<u8>,
+    /// The latched rule's layer in charge in the current sequence.
+    latch: usize,
 }
 
 /// Validates shapes and finiteness of the data.
@@ -239,10 +244,12 @@ impl Trainer {
             unit::diagonal(&model.gen_w[ws.clone()], &mut s.gdiag[ds.clone()]);
             unit::diagonal(&model.rp_w[ws], &mut s.rdiag[ds]);
         }
-        Ok(Trainer {
+        let mut trainer = Trainer {
             data_x,
             data_t,
             order: (0..data.len()).collect(),
+            labels: Vec::new(),
+            latch: 0,
             offsets,
             rng,
             xbuf: vec![0.0; n],
@@ -254,7 +261,75 @@ impl Trainer {
             acc_pi: vec![0.0; m],
             acc_rref: vec![0.0; m],
             model,
-        })
+        };
+        if trainer.model.config.reference == ReferenceRule::Segments {
+            if m > usize::from(u8::MAX) + 1 {
+                return Err(GrpError::InvalidConfig {
+                    field: "layers",
+                    value: m.to_string(),
+                    reason: "at most 256 layers with reference = \"segments\"".into(),
+                });
+            }
+            // A fresh model starts from equal time bins; a trained one from its own segmentation.
+            if trainer.model.episodes_trained == 0 {
+                trainer.labels = (0..trainer.offsets.len() - 1)
+                    .flat_map(|q| {
+                        let len = trainer.offsets[q + 1] - trainer.offsets[q];
+                        (0..len).map(move |t| (t * m / len) as u8)
+                    })
+                    .collect();
+            } else {
+                trainer.resegment()?;
+            }
+        }
+        Ok(trainer)
+    }
+
+    /// The segment label of every training sample, sequence after sequence (`segments`
+    /// reference; empty under `per_step`).
+    pub fn labels(&self) -> &[u8] {
+        &self.labels
+    }
+
+    /// Re-decides the segments of every training sequence with the current generators (see
+    /// [`ReferenceRule::Segments`]); returns the number of samples per label.
+    pub fn resegment(&mut self) -> Result<Vec<usize>, GrpError> {
+        let (m, n) = (self.model.layers(), self.model.inputs());
+        self.labels.resize(self.data_t.len(), 0);
+        let mut cost = Vec::new();
+        let mut dp = segment::Scratch::default();
+        let (mut g, mut b, mut sig, mut pi) =
+            (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+        let mut exps = vec![0.0; 2 * n];
+        for q in 0..self.offsets.len() - 1 {
+            let (lo, hi) = (self.offsets[q], self.offsets[q + 1]);
+            cost.clear();
+            for idx in lo..hi {
+                let x = &self.data_x[idx * n..(idx + 1) * n];
+                self.model
+                    .forward_scaled(x, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
+                let t = self.data_t[idx];
+                cost.extend(g.iter().map(|g| (t - g) * (t - g)));
+            }
+            segment::left_to_right(
+                &cost,
+                m,
+                self.model.config.switch_penalty,
+                &mut dp,
+                &mut self.labels[lo..hi],
+            );
+        }
+        let mut counts = vec![0; m];
+        for &l in &self.labels {
+            counts[usize::from(l)] += 1;
+        }
+        Ok(counts)
+    }
+
+    /// Starts a new sequence for [`Trainer::update`]: the latched rule's layer in charge goes
+    /// back to the first.
+    pub fn start_sequence(&mut self) {
+        self.latch = 0;
     }
 
     /// The model as trained so far.
@@ -278,7 +353,47 @@ impl Trainer {
     /// forward pass, reference responsibilities, then one gradient step of every generator
     /// (rate `r_RP^k μ`) and every RP (rate `μ_RP`). Does not allocate. On error the weights are
     /// unchanged. Counts towards the current episode's metrics (see [`Trainer::finish_episode`]).
+    /// Consecutive calls are consecutive steps of one sequence (see [`Trainer::start_sequence`]).
+    /// Under the `segments` reference the sample's segment must be given:
+    /// [`Trainer::update_labelled`].
     pub fn update(&mut self, x: &[f64], target: f64) -> Result<UpdateInfo, GrpError> {
+        if self.model.config.reference == ReferenceRule::Segments {
+            return Err(GrpError::InvalidData {
+                sequence: None,
+                reason: "reference = \"segments\" needs each sample's segment: call \
+                         update_labelled, or train on whole sequences (run_episode)"
+                    .into(),
+            });
+        }
+        self.update_with(x, target, None)
+    }
+
+    /// [`Trainer::update`] with the sample's segment label given (0-based layer, < m): the
+    /// reference responsibilities are one-hot on it, whatever the reference rule.
+    pub fn update_labelled(
+        &mut self,
+        x: &[f64],
+        target: f64,
+        label: usize,
+    ) -> Result<UpdateInfo, GrpError> {
+        if label >= self.model.layers() {
+            return Err(GrpError::InvalidData {
+                sequence: None,
+                reason: format!(
+                    "segment label {label} is not a layer of this {}-layer model",
+                    self.model.layers()
+                ),
+            });
+        }
+        self.update_with(x, target, Some(label))
+    }
+
+    fn update_with(
+        &mut self,
+        x: &[f64],
+        target: f64,
+        label: Option<usize>,
+    ) -> Result<UpdateInfo, GrpError> {
         let n = self.model.inputs();
         check_inputs(x, n)?;
         if !target.is_finite() {
@@ -301,6 +416,8 @@ impl Trainer {
             s: &mut self.s,
             x: &self.xbuf,
             t,
+            label,
+            latch: &mut self.latch,
             loc,
         })?;
         self.account(t, info);
@@ -372,15 +489,19 @@ impl Trainer {
 
     /// One episode: every sequence once, in a seeded shuffled order (or data order if
     /// `shuffle = false`), its samples in time order, one update per sample; then
-    /// [`Trainer::finish_episode`].
+    /// [`Trainer::finish_episode`]; then, under the `segments` reference, a new segmentation
+    /// when the episode count is a multiple of `segment_every` (the first `segment_rounds`
+    /// times).
     pub fn run_episode(&mut self) -> Result<EpisodeMetrics, GrpError> {
         self.reset_episode();
         if self.model.config.shuffle {
             self.order.shuffle(&mut self.rng);
         }
         let n = self.model.inputs();
+        let segments = !self.labels.is_empty();
         for oi in 0..self.order.len() {
             let seq = self.order[oi];
+            self.latch = 0;
             for idx in self.offsets[seq]..self.offsets[seq + 1] {
                 let loc = Loc {
                     episode: self.model.episodes_trained,
@@ -395,12 +516,20 @@ impl Trainer {
                     s: &mut self.s,
                     x,
                     t,
+                    label: segments.then(|| usize::from(self.labels[idx])),
+                    latch: &mut self.latch,
                     loc,
                 })?;
                 self.account(t, info);
             }
         }
-        self.finish_episode()
+        let metrics = self.finish_episode()?;
+        let c = &self.model.config;
+        let done = self.model.episodes_trained;
+        if segments && done % c.segment_every == 0 && done / c.segment_every <= c.segment_rounds {
+            self.resegment()?;
+        }
+        Ok(metrics)
     }
 }
 
@@ -435,6 +564,9 @@ struct Step<'a> {
     s: &'a mut Scratch,
     x: &'a [f64],
     t: f64,
+    /// The sample's segment (reference one-hot on it), or `None` for the per-step reference.
+    label: Option<usize>,
+    latch: &'a mut usize,
     loc: Loc,
 }
 
@@ -449,7 +581,14 @@ impl pulp::WithSimd for Step<'_> {
         } else {
             self.x
         };
-        step(simd, self.model, self.s, x, self.t, self.loc)
+        step(
+            simd,
+            self.model,
+            self.s,
+            (x, self.t, self.label),
+            self.latch,
+            self.loc,
+        )
     }
 }
 
@@ -465,8 +604,8 @@ fn step<S: pulp::Simd>(
     simd: S,
     model: &mut Grp,
     s: &mut Scratch,
-    x: &[f64],
-    t: f64,
+    (x, t, label): (&[f64], f64, Option<usize>),
+    latch: &mut usize,
     loc: Loc,
 ) -> Result<(f64, f64), GrpError> {
     let n = x.len(); // = model.inputs()
@@ -499,17 +638,28 @@ fn step<S: pulp::Simd>(
     {
         *u = unit::combine(d, x, e);
     }
+    // The latch advances only if the update is committed.
+    let mut next_latch = *latch;
     unit::responsibilities(
         cfg.responsibility,
         cfg.rp_slope,
         &s.b,
         &mut s.sig,
         &mut s.pi,
+        &mut next_latch,
     );
     for (e, g) in s.err.iter_mut().zip(&s.g) {
         *e = t - g;
     }
-    reference_responsibility(&s.err, model.gamma, &mut s.rref);
+    match label {
+        Some(l) => {
+            s.rref.fill(0.0);
+            s.rref[l] = 1.0;
+        }
+        None => reference_responsibility(&s.err, model.gamma, &mut s.rref),
+    }
+    let latched = cfg.responsibility == ResponsibilityRule::Latched;
+    let label = label.unwrap_or(0);
     let y: f64 = s.g.iter().zip(&s.pi).map(|(g, p)| g * p).sum();
     let yr: f64 = s.g.iter().zip(&s.rref).map(|(g, r)| g * r).sum();
     // Gradient steps into the spare buffers (generators at rate r_RP^k μ, RPs at μ_RP; each
@@ -548,7 +698,13 @@ fn step<S: pulp::Simd>(
                 s.sig[k],
                 s.pi[k],
             );
-            (outer, cfg.mu_rp)
+            // A switch detector k learns only from the segments on either side of its switch.
+            let rate = if !latched || (k >= 1 && (label == k - 1 || label == k)) {
+                cfg.mu_rp
+            } else {
+                0.0
+            };
+            (outer, rate)
         },
         (c, d),
         (&mut s.next_rp, &mut s.next_rdiag),
@@ -564,6 +720,7 @@ fn step<S: pulp::Simd>(
     std::mem::swap(&mut model.rp_w, &mut s.next_rp);
     std::mem::swap(&mut s.gdiag, &mut s.next_gdiag);
     std::mem::swap(&mut s.rdiag, &mut s.next_rdiag);
+    *latch = next_latch;
     Ok((y, yr))
 }
 
@@ -695,10 +852,14 @@ pub struct FitReport {
 }
 
 /// Evaluates `model` on `data`: RMSE with predicted and with reference responsibilities, per
-/// generator, and mean responsibilities.
+/// generator, and mean responsibilities. Each sequence is one swing, predicted in time order
+/// from its start. The reference responsibilities are the model's own rule: `softmax(−γ|e|)`
+/// per step, or, under the `segments` reference, one-hot on the optimal segmentation of the
+/// sequence by the model's generators.
 pub fn fit_report(model: &Grp, data: &[Sequence]) -> Result<FitReport, GrpError> {
     let (m, n) = (model.layers(), model.inputs());
     validate_data(data, n)?;
+    let segments = model.config.reference == ReferenceRule::Segments;
     let mut v = LayerValues::for_model(model);
     let mut err = vec![0.0; m];
     let mut rref = vec![0.0; m];
@@ -708,20 +869,45 @@ pub fn fit_report(model: &Grp, data: &[Sequence]) -> Result<FitReport, GrpError>
     let mut acc_rref = vec![0.0; m];
     let mut cnt = 0usize;
     let ts = model.target_scale();
+    let (mut gens, mut totals, mut cost, mut labels) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut dp = segment::Scratch::default();
     for seq in data {
-        for (x, &t) in seq.inputs.chunks_exact(n).zip(&seq.targets) {
+        v.reset();
+        gens.clear();
+        totals.clear();
+        for x in seq.inputs.chunks_exact(n) {
             model.forward(x, &mut v)?;
+            gens.extend_from_slice(&v.generator);
             for k in 0..m {
-                err[k] = (t - v.generator[k]) / ts;
-                sq_gen[k] += (t - v.generator[k]).powi(2);
                 acc_pi[k] += v.responsibility[k];
             }
-            reference_responsibility(&err, model.gamma(), &mut rref);
-            let yr: f64 = v.generator.iter().zip(&rref).map(|(g, r)| g * r).sum();
+            totals.push(v.total);
+        }
+        if segments {
+            cost.clear();
+            for (g, &t) in gens.chunks_exact(m).zip(&seq.targets) {
+                cost.extend(g.iter().map(|g| ((t - g) / ts).powi(2)));
+            }
+            labels.resize(seq.len(), 0);
+            segment::left_to_right(&cost, m, model.config.switch_penalty, &mut dp, &mut labels);
+        }
+        for (i, (g, &t)) in gens.chunks_exact(m).zip(&seq.targets).enumerate() {
+            for k in 0..m {
+                err[k] = (t - g[k]) / ts;
+                sq_gen[k] += (t - g[k]).powi(2);
+            }
+            if segments {
+                rref.fill(0.0);
+                rref[usize::from(labels[i])] = 1.0;
+            } else {
+                reference_responsibility(&err, model.gamma(), &mut rref);
+            }
+            let yr: f64 = g.iter().zip(&rref).map(|(g, r)| g * r).sum();
             for (a, r) in acc_rref.iter_mut().zip(&rref) {
                 *a += r;
             }
-            sq += (v.total - t).powi(2);
+            sq += (totals[i] - t).powi(2);
             sq_ref += (yr - t).powi(2);
             cnt += 1;
         }

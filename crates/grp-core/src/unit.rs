@@ -424,8 +424,10 @@ pub(crate) fn softmax_in_place(v: &mut [f64]) {
 }
 
 /// From RP activations `b` compute the responsibilities `pi` that weight the generators in the
-/// output and, under the sigmoid rules, the sigmoids `sig = σ(w b)` they train (`sig` is left
-/// as it is under the softmax rule, which does not use it).
+/// output and, under the sigmoid and latched rules, the sigmoids `sig = σ(w b)` they train (`sig`
+/// is left as it is under the softmax rule, which does not use it). Under the latched rule
+/// `latch` is the layer in charge before this step: it advances by one when the next layer's
+/// sigmoid exceeds ½, and `pi` is one-hot on it; the other rules ignore it.
 #[inline(always)]
 pub(crate) fn responsibilities(
     rule: ResponsibilityRule,
@@ -433,6 +435,7 @@ pub(crate) fn responsibilities(
     b: &[f64],
     sig: &mut [f64],
     pi: &mut [f64],
+    latch: &mut usize,
 ) {
     if rule != ResponsibilityRule::Softmax {
         for (s, &bk) in sig.iter_mut().zip(b) {
@@ -453,6 +456,17 @@ pub(crate) fn responsibilities(
             }
             softmax_in_place(pi);
         }
+        ResponsibilityRule::Latched => {
+            let c = (*latch).min(pi.len() - 1);
+            let c = if c + 1 < pi.len() && sig[c + 1] > 0.5 {
+                c + 1
+            } else {
+                c
+            };
+            *latch = c;
+            pi.fill(0.0);
+            pi[c] = 1.0;
+        }
     }
 }
 
@@ -464,6 +478,7 @@ pub(crate) fn rp_outer(rule: ResponsibilityRule, slope: f64, r_ref: f64, sig: f6
             (r_ref - sig) * slope * sig * (1.0 - sig)
         }
         ResponsibilityRule::Softmax => slope * (r_ref - pi),
+        ResponsibilityRule::Latched => slope * (r_ref - sig),
     }
 }
 
@@ -603,6 +618,23 @@ mod tests {
         assert!(!all_finite(&v));
     }
 
+    /// The latched rule advances one layer at a time, only when the next layer's sigmoid is
+    /// above ½, and never goes back.
+    #[test]
+    fn latched_responsibility_advances_by_one_and_never_back() {
+        let (mut s, mut p, mut c) = ([0.0; 3], [0.0; 3], 0usize);
+        let mut step = |b: [f64; 3], c: &mut usize| {
+            responsibilities(ResponsibilityRule::Latched, 1.0, &b, &mut s, &mut p, c);
+            p
+        };
+        assert_eq!(step([5.0, -1.0, 9.0], &mut c), [1.0, 0.0, 0.0]); // layer 2 cannot jump in
+        assert_eq!(step([0.0, 0.1, 9.0], &mut c), [0.0, 1.0, 0.0]);
+        assert_eq!(step([9.0, -9.0, -1.0], &mut c), [0.0, 1.0, 0.0]); // no way back
+        assert_eq!(step([0.0, 0.0, 0.2], &mut c), [0.0, 0.0, 1.0]);
+        assert_eq!(step([0.0, 0.0, -9.0], &mut c), [0.0, 0.0, 1.0]); // the last layer stays
+        assert_eq!(c, 2);
+    }
+
     #[test]
     fn normalised_sigmoid_survives_underflow() {
         let b = [-1e4, -2e4];
@@ -613,6 +645,7 @@ mod tests {
             &b,
             &mut s,
             &mut p,
+            &mut 0,
         );
         assert!(p.iter().all(|v| v.is_finite()));
         assert!((p[0] + p[1] - 1.0).abs() < 1e-12);

@@ -16,7 +16,7 @@ fn same_seed_same_bits() {
         episodes: 15,
         input_normalisation: InputNormalisation::MaxAbs,
         responsibility: ResponsibilityRule::Softmax,
-        ..GrpConfig::default()
+        ..GrpConfig::per_step()
     });
     let data = common::random_sequences(6, 40, 8, 3);
     let run = |seed| train(&cfg, &data, seed, &mut |_| ControlFlow::Continue(())).unwrap();
@@ -33,14 +33,14 @@ fn layer_draw_does_not_depend_on_layer_count() {
     let one = Grp::new(
         &common::cfg(GrpConfig {
             layers: 1,
-            ..GrpConfig::default()
+            ..GrpConfig::per_step()
         }),
         5,
     );
     let three = Grp::new(
         &common::cfg(GrpConfig {
             layers: 3,
-            ..GrpConfig::default()
+            ..GrpConfig::per_step()
         }),
         5,
     );
@@ -52,7 +52,7 @@ fn layer_draw_does_not_depend_on_layer_count() {
 fn observer_can_stop_training() {
     let cfg = common::cfg(GrpConfig {
         episodes: 10,
-        ..GrpConfig::default()
+        ..GrpConfig::per_step()
     });
     let data = common::random_sequences(2, 10, 8, 3);
     let out = train(&cfg, &data, 1, &mut |m| {

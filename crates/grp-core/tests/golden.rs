@@ -34,7 +34,7 @@ fn default_recipe_m3_n8() {
     let cfg = GrpConfig {
         layers: 3,
         episodes: 6,
-        ..GrpConfig::default()
+        ..GrpConfig::per_step()
     };
     assert_eq!(
         hash(cfg, 11),
@@ -50,7 +50,7 @@ fn sigmoid_rps_and_the_papers_gradient_m2_n5() {
         episodes: 4,
         responsibility: ResponsibilityRule::Sigmoid,
         gradient: GradientRule::Paper,
-        ..GrpConfig::default()
+        ..GrpConfig::per_step()
     };
     assert_eq!(
         hash(cfg, 3),
@@ -63,7 +63,7 @@ fn one_layer_n8() {
     let cfg = GrpConfig {
         layers: 1,
         episodes: 6,
-        ..GrpConfig::default()
+        ..GrpConfig::per_step()
     };
     assert_eq!(
         hash(cfg, 5),

@@ -28,7 +28,7 @@ fn model(m: usize, n: usize, rule: u8, weights: &[f64], gamma: f64, lambda: f64)
         lambda,
         rp_slope: 1.3,
         responsibility: rule_of(rule),
-        ..GrpConfig::default()
+        ..GrpConfig::per_step()
     });
     let mut g = Grp::new(&c, 0);
     let nn = n * n;
@@ -105,7 +105,7 @@ fn trainer_update_is_the_checked_gradient_step() {
                 responsibility: rule,
                 gradient: grad,
                 input_normalisation: InputNormalisation::MaxAbs,
-                ..GrpConfig::default()
+                ..GrpConfig::per_step()
             });
             let data = common::pd_sequences(2, 20, 5);
             let mut tr = Trainer::new(&c, &data, 11).unwrap();

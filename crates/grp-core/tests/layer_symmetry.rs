@@ -24,7 +24,7 @@ fn equal_layers_stay_equal() {
             layers: 2,
             mu: 1e-3,
             responsibility: rule,
-            ..GrpConfig::default()
+            ..GrpConfig::per_step()
         });
         let data = common::random_sequences(4, 50, 8, 2);
         let mut model = Grp::new(&cfg, 8);
@@ -51,7 +51,7 @@ fn seeded_layers_start_and_stay_different() {
     let cfg = common::cfg(GrpConfig {
         layers: 3,
         mu: 1e-3,
-        ..GrpConfig::default()
+        ..GrpConfig::per_step()
     });
     let model = Grp::new(&cfg, 8);
     let d0: Vec<f64> = [(0, 1), (0, 2), (1, 2)]

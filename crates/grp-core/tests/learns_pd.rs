@@ -23,7 +23,7 @@ fn one_layer_learns_the_hip_pd_target() {
         lambda: 1e-7,
         episodes: 150,
         input_normalisation: InputNormalisation::MaxAbs,
-        ..GrpConfig::default()
+        ..GrpConfig::per_step()
     });
     let out = train(&cfg, &train_data, 3, &mut |_| ControlFlow::Continue(())).unwrap();
     let spread = {

@@ -17,7 +17,7 @@ fn trained() -> Grp {
         mu: 1e-3,
         input_normalisation: InputNormalisation::MaxAbs,
         responsibility: ResponsibilityRule::NormalisedSigmoid,
-        ..GrpConfig::default()
+        ..GrpConfig::per_step()
     });
     let data = common::random_sequences(3, 30, 8, 4);
     let mut tr = Trainer::new(&cfg, &data, 2).unwrap();
@@ -129,11 +129,11 @@ fn nan_weight_is_a_non_finite_error() {
 #[test]
 fn unknown_version_is_refused() {
     let m = trained();
-    for bad in [Value::from(2), Value::from("1"), Value::Null] {
+    for bad in [Value::from(3), Value::from(0), Value::from("1"), Value::Null] {
         let s = edited(&m, |v| v["format_version"] = bad.clone());
         let e = Grp::from_json(&s).unwrap_err();
         assert!(
-            matches!(e, GrpError::UnsupportedVersion { supported: 1, .. }),
+            matches!(e, GrpError::UnsupportedVersion { supported: 2, .. }),
             "{e}"
         );
     }

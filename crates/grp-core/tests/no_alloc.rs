@@ -20,7 +20,7 @@ fn data(swings: usize, len: usize) -> Vec<Sequence> {
 fn the_per_sample_path_does_not_allocate() {
     let cfg = GrpConfig {
         layers: 7,
-        ..GrpConfig::default()
+        ..GrpConfig::per_step()
     }
     .validate()
     .expect("valid");

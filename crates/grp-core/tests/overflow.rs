@@ -18,7 +18,7 @@ fn overflow_names_the_exact_place_and_keeps_weights() {
         mu: 0.0,
         mu_rp: 0.0,
         shuffle: false,
-        ..GrpConfig::default()
+        ..GrpConfig::per_step()
     });
     let mut model = Grp::new(&cfg, 1);
     model.set_rp_weights(1, &[0.1, 0.0, 1.0, 0.1]).unwrap();
@@ -72,7 +72,7 @@ fn diverging_training_stops_with_overflow_and_finite_weights() {
         mu_rp: 1.0,
         shuffle: false,
         input_normalisation: InputNormalisation::None,
-        ..GrpConfig::default()
+        ..GrpConfig::per_step()
     });
     let data: Vec<Sequence> = common::random_sequences(3, 40, 8, 6)
         .into_iter()
@@ -136,7 +136,7 @@ fn diverging_training_stops_with_overflow_and_finite_weights() {
 
 #[test]
 fn non_finite_data_are_refused() {
-    let cfg = common::cfg(GrpConfig::default());
+    let cfg = common::cfg(GrpConfig::per_step());
     let mut bad = common::random_sequences(2, 5, 8, 1);
     bad[1].inputs[3] = f64::NAN;
     assert!(matches!(

@@ -19,7 +19,7 @@ fn reference_responsibility_is_one_for_one_layer() {
         layers: 1,
         gamma0: 5.0,
         beta: 2.0,
-        ..GrpConfig::default()
+        ..GrpConfig::per_step()
     });
     let data = common::random_sequences(3, 40, 8, 9);
     let mut tr = Trainer::new(&cfg, &data, 4).unwrap();
