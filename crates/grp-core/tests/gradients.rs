@@ -8,14 +8,17 @@
 mod common;
 
 use grp_core::gradcheck::{analytic_gradients, check};
-use grp_core::{GradientRule, Grp, GrpConfig, InputNormalisation, ResponsibilityRule, Trainer};
+use grp_core::{
+    GradientRule, Grp, GrpConfig, InputNormalisation, ReferenceRule, ResponsibilityRule, Trainer,
+};
 use proptest::prelude::*;
 
 fn rule_of(i: u8) -> ResponsibilityRule {
-    match i % 3 {
+    match i % 4 {
         0 => ResponsibilityRule::Sigmoid,
         1 => ResponsibilityRule::NormalisedSigmoid,
-        _ => ResponsibilityRule::Softmax,
+        2 => ResponsibilityRule::Softmax,
+        _ => ResponsibilityRule::Latched,
     }
 }
 
@@ -28,6 +31,13 @@ fn model(m: usize, n: usize, rule: u8, weights: &[f64], gamma: f64, lambda: f64)
         lambda,
         rp_slope: 1.3,
         responsibility: rule_of(rule),
+        // The latched rule needs segment references (the check uses the per-step ones as
+        // the switch detectors' targets: any target in [0, 1] checks the cross-entropy).
+        reference: if rule_of(rule) == ResponsibilityRule::Latched {
+            ReferenceRule::Segments
+        } else {
+            ReferenceRule::PerStep
+        },
         ..GrpConfig::per_step()
     });
     let mut g = Grp::new(&c, 0);
@@ -43,7 +53,7 @@ fn model(m: usize, n: usize, rule: u8, weights: &[f64], gamma: f64, lambda: f64)
 }
 
 fn case() -> impl Strategy<Value = (usize, usize, u8, Vec<f64>, Vec<f64>, f64, f64, f64)> {
-    (1usize..=3, 1usize..=5, 0u8..3).prop_flat_map(|(m, n, rule)| {
+    (1usize..=3, 1usize..=5, 0u8..4).prop_flat_map(|(m, n, rule)| {
         (
             Just(m),
             Just(n),
