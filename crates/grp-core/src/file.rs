@@ -2,13 +2,15 @@
 //! SHA-256 content hash.
 //!
 //! ```text
-//! { "format": "grp-model", "format_version": 1,
+//! { "format": "grp-model", "format_version": 2,
 //!   "config": { ...GrpConfig... },
 //!   "normalisation": { "input_scale": [n], "target_scale": 100.0 },
 //!   "gamma": 1.0, "episodes_trained": 0,
-//!   "layers": [ { "generator": [n*n row-major], "rp": [n*n] }, ... ],
+//!   "layers": [ { "generator": [n*n row-major], "rp": [n*n], "rp_bias": c }, ... ],
 //!   "content_hash": "<sha256 hex>" }
 //! ```
+//! Version 1 (a model with per-step references) has neither the config's segment keys nor
+//! `rp_bias` (see [`FORMAT_VERSION`]).
 //! The hash is the SHA-256 of the compact JSON (serde_json, fields in the order above, floats in
 //! shortest round-trip form) of everything except `content_hash`. Floats round-trip exactly, so a
 //! loaded model re-hashes to the stored value unless the content was changed.
@@ -115,6 +117,9 @@ struct Normalisation<'a> {
 struct Layer {
     generator: Vec<f64>,
     rp: Vec<f64>,
+    /// The switch detector's intercept (version 2 only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rp_bias: Option<f64>,
 }
 
 #[derive(Serialize)]
@@ -147,6 +152,9 @@ struct RawNormalisation {
 struct RawLayer {
     generator: Vec<Option<f64>>,
     rp: Vec<Option<f64>>,
+    /// Present in every layer of a version-2 file (checked on the raw JSON), absent in version 1.
+    #[serde(default)]
+    rp_bias: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -183,6 +191,7 @@ fn content(g: &Grp) -> Content<'_> {
             .map(|k| Layer {
                 generator: g.generator_weights(k),
                 rp: g.rp_weights(k),
+                rp_bias: (version > 1).then(|| g.rp_bias[k]),
             })
             .collect(),
     }
@@ -276,6 +285,16 @@ impl Grp {
                 });
             }
         };
+        let layers = obj.get("layers").and_then(|l| l.as_array());
+        for (k, l) in layers.into_iter().flatten().enumerate() {
+            let has = l.as_object().is_some_and(|l| l.contains_key("rp_bias"));
+            if has != (version > 1) {
+                return Err(file_err(format!(
+                    "layers[{k}].rp_bias must be {} in a version {version} file",
+                    if version > 1 { "present" } else { "absent" }
+                )));
+            }
+        }
         if version == 1 {
             let cfg = obj.get("config").and_then(|c| c.as_object());
             if let Some(k) = V2_KEYS.iter().find(|k| cfg.is_some_and(|c| c.contains_key(**k))) {
@@ -310,7 +329,11 @@ impl Grp {
         // `inputs` must get a shape error, not an allocation of terabytes.
         let mut gen_w = Vec::with_capacity(raw.layers.iter().map(|l| l.generator.len()).sum());
         let mut rp_w = Vec::with_capacity(raw.layers.iter().map(|l| l.rp.len()).sum());
+        let mut rp_bias = vec![0.0; m];
         for (k, l) in raw.layers.into_iter().enumerate() {
+            if version > 1 {
+                rp_bias[k] = finite_vec(&format!("layers[{k}].rp_bias"), vec![l.rp_bias], 1)?[0];
+            }
             gen_w.extend(finite_vec(
                 &format!("layers[{k}].generator"),
                 l.generator,
@@ -346,6 +369,7 @@ impl Grp {
         };
         model.gen_w = store(gen_w);
         model.rp_w = store(rp_w);
+        model.rp_bias = rp_bias;
         model.gamma = gamma;
         model.episodes_trained = raw.episodes_trained;
         let computed = model.content_hash();

@@ -28,6 +28,9 @@ pub struct Grp {
     pub(crate) gen_w: Vec<f64>,
     /// m·n² RP weights, laid out like `gen_w`.
     pub(crate) rp_w: Vec<f64>,
+    /// Per layer, the intercept c^k of the switch detector `σ(w b^k + c^k)` (latched rule
+    /// only; 0 and unused under the other rules).
+    pub(crate) rp_bias: Vec<f64>,
     pub(crate) gamma: f64,
     pub(crate) episodes_trained: usize,
 }
@@ -66,7 +69,14 @@ impl pulp::WithSimd for Forward<'_> {
             b[k] = unit::eval(simd, r, xn, exps).map_err(|s| overflow(k, "rp", s))?;
         }
         let c = &model.config;
-        unit::responsibilities(c.responsibility, c.rp_slope, b, sig, pi, latch);
+        unit::responsibilities(
+            c.responsibility,
+            c.rp_slope,
+            (b, &model.rp_bias),
+            sig,
+            pi,
+            latch,
+        );
         Ok(g.iter().zip(pi.iter()).map(|(g, p)| g * p).sum())
     }
 }
@@ -205,6 +215,7 @@ impl Grp {
             inv_input_scale: vec![1.0; n],
             gen_w,
             rp_w,
+            rp_bias: vec![0.0; m],
             episodes_trained: 0,
         }
     }
@@ -247,6 +258,12 @@ impl Grp {
     pub fn generator_weights(&self, k: usize) -> Vec<f64> {
         unit::transposed(self.generator_storage(k), self.inputs())
     }
+    /// The intercept c^k of layer k's switch detector `σ(w b^k + c^k)` (latched rule; 0 under
+    /// the other rules, which have none). Panics if `k >= layers()`.
+    pub fn rp_bias(&self, k: usize) -> f64 {
+        self.rp_bias[k]
+    }
+
     /// RP weights of layer k (a row-major copy of the n×n matrix). Panics if `k >= layers()`.
     pub fn rp_weights(&self, k: usize) -> Vec<f64> {
         unit::transposed(self.rp_storage(k), self.inputs())

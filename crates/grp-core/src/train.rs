@@ -97,6 +97,7 @@ struct Scratch {
     d: Vec<f64>,
     next_gen: Vec<f64>,
     next_rp: Vec<f64>,
+    next_bias: Vec<f64>,
     /// The diagonals of the model's matrices (m·n each), kept in step with them so that the
     /// kernel reads them as vectors, and their spare buffers.
     gdiag: Vec<f64>,
@@ -234,6 +235,7 @@ impl Trainer {
             d: vec![0.0; n],
             next_gen: vec![0.0; m * nn],
             next_rp: vec![0.0; m * nn],
+            next_bias: vec![0.0; m],
             gdiag: vec![0.0; m * n],
             rdiag: vec![0.0; m * n],
             next_gdiag: vec![0.0; m * n],
@@ -643,7 +645,7 @@ fn step<S: pulp::Simd>(
     unit::responsibilities(
         cfg.responsibility,
         cfg.rp_slope,
-        &s.b,
+        (&s.b, &model.rp_bias),
         &mut s.sig,
         &mut s.pi,
         &mut next_latch,
@@ -660,6 +662,14 @@ fn step<S: pulp::Simd>(
     }
     let latched = cfg.responsibility == ResponsibilityRule::Latched;
     let label = label.unwrap_or(0);
+    // A switch detector k learns only from the segments on either side of its switch.
+    let rp_rate = |k: usize| {
+        if !latched || (k >= 1 && (label == k - 1 || label == k)) {
+            cfg.mu_rp
+        } else {
+            0.0
+        }
+    };
     let y: f64 = s.g.iter().zip(&s.pi).map(|(g, p)| g * p).sum();
     let yr: f64 = s.g.iter().zip(&s.rref).map(|(g, r)| g * r).sum();
     // Gradient steps into the spare buffers (generators at rate r_RP^k μ, RPs at μ_RP; each
@@ -698,19 +708,22 @@ fn step<S: pulp::Simd>(
                 s.sig[k],
                 s.pi[k],
             );
-            // A switch detector k learns only from the segments on either side of its switch.
-            let rate = if !latched || (k >= 1 && (label == k - 1 || label == k)) {
-                cfg.mu_rp
-            } else {
-                0.0
-            };
-            (outer, rate)
+            (outer, rp_rate(k))
         },
         (c, d),
         (&mut s.next_rp, &mut s.next_rdiag),
     );
+    // The detectors' intercepts: −∂J_RP^k/∂c^k = r_RP^k − σ^k (no regularisation).
+    let mut bias_ok = true;
+    if latched {
+        for (k, nb) in s.next_bias.iter_mut().enumerate() {
+            *nb = model.rp_bias[k] + rp_rate(k) * (s.rref[k] - s.sig[k]);
+            bias_ok &= nb.is_finite();
+        }
+    }
     // A finite sum of every new weight proves them all finite; otherwise look closer.
-    let ok = y.is_finite()
+    let ok = bias_ok
+        && y.is_finite()
         && yr.is_finite()
         && (sum.is_finite() || unit::all_finite(&s.next_gen) && unit::all_finite(&s.next_rp));
     if !ok {
@@ -720,6 +733,9 @@ fn step<S: pulp::Simd>(
     std::mem::swap(&mut model.rp_w, &mut s.next_rp);
     std::mem::swap(&mut s.gdiag, &mut s.next_gdiag);
     std::mem::swap(&mut s.rdiag, &mut s.next_rdiag);
+    if latched {
+        std::mem::swap(&mut model.rp_bias, &mut s.next_bias);
+    }
     *latch = next_latch;
     Ok((y, yr))
 }

@@ -427,17 +427,22 @@ pub(crate) fn softmax_in_place(v: &mut [f64]) {
 /// output and, under the sigmoid and latched rules, the sigmoids `sig = σ(w b)` they train (`sig`
 /// is left as it is under the softmax rule, which does not use it). Under the latched rule
 /// `latch` is the layer in charge before this step: it advances by one when the next layer's
-/// sigmoid exceeds ½, and `pi` is one-hot on it; the other rules ignore it.
+/// sigmoid exceeds ½, and `pi` is one-hot on it; the other rules ignore it. The latched rule's
+/// sigmoids carry an intercept per layer, `σ(w b^k + c^k)` (`bias`); the others have none.
 #[inline(always)]
 pub(crate) fn responsibilities(
     rule: ResponsibilityRule,
     slope: f64,
-    b: &[f64],
+    (b, bias): (&[f64], &[f64]),
     sig: &mut [f64],
     pi: &mut [f64],
     latch: &mut usize,
 ) {
-    if rule != ResponsibilityRule::Softmax {
+    if rule == ResponsibilityRule::Latched {
+        for ((s, &bk), &ck) in sig.iter_mut().zip(b).zip(bias) {
+            *s = sigmoid(slope * bk + ck);
+        }
+    } else if rule != ResponsibilityRule::Softmax {
         for (s, &bk) in sig.iter_mut().zip(b) {
             *s = sigmoid(slope * bk);
         }
@@ -624,7 +629,7 @@ mod tests {
     fn latched_responsibility_advances_by_one_and_never_back() {
         let (mut s, mut p, mut c) = ([0.0; 3], [0.0; 3], 0usize);
         let mut step = |b: [f64; 3], c: &mut usize| {
-            responsibilities(ResponsibilityRule::Latched, 1.0, &b, &mut s, &mut p, c);
+            responsibilities(ResponsibilityRule::Latched, 1.0, (&b, &[0.0; 3]), &mut s, &mut p, c);
             p
         };
         assert_eq!(step([5.0, -1.0, 9.0], &mut c), [1.0, 0.0, 0.0]); // layer 2 cannot jump in
@@ -642,7 +647,7 @@ mod tests {
         responsibilities(
             ResponsibilityRule::NormalisedSigmoid,
             1.0,
-            &b,
+            (&b, &[0.0; 2]),
             &mut s,
             &mut p,
             &mut 0,

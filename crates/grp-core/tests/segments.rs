@@ -196,3 +196,27 @@ fn a_segment_model_file_round_trips_as_version_2_and_a_per_step_one_stays_versio
     let e = Grp::from_json(&edited).unwrap_err();
     assert!(e.to_string().contains("config.reference"), "{e}");
 }
+
+/// The switch detectors' intercepts learn by the cross-entropy gradient `r − σ`, and only for
+/// the detectors next to the sample's segment.
+#[test]
+fn the_detector_intercepts_descend_the_cross_entropy() {
+    let (data, _) = rise_and_fall(1, 10);
+    let c = common::cfg(GrpConfig {
+        layers: 3,
+        ..cfg(ReferenceRule::Segments, ResponsibilityRule::Latched)
+    });
+    let mut tr = Trainer::new(&c, &data, 1).unwrap();
+    let x = &data[0].inputs[4..8];
+    let before = tr.model().clone();
+    let mut v = LayerValues::for_model(&before);
+    before.forward(x, &mut v).unwrap();
+    tr.update_labelled(x, 1.0, 1).unwrap();
+    let sigma = |k: usize| 1.0 / (1.0 + (-(v.rp_activation[k] + before.rp_bias(k))).exp());
+    let after = tr.model();
+    assert_eq!(after.rp_bias(0), 0.0);
+    let want1 = c.mu_rp * (1.0 - sigma(1)); // segment 1: its detector says "switched"
+    let want2 = c.mu_rp * (0.0 - sigma(2)); // segment 1 is before detector 2's switch
+    assert!((after.rp_bias(1) - want1).abs() < 1e-15, "{} vs {want1}", after.rp_bias(1));
+    assert!((after.rp_bias(2) - want2).abs() < 1e-15, "{} vs {want2}", after.rp_bias(2));
+}

@@ -415,9 +415,14 @@ class ScenarioConfig(_Config):
 class GrpConfig(_Config):
     """Hyper-parameters of one GRP model and its training (grp-core ``GrpConfig``).
 
-    ``gradient`` is ``"exact"`` (default) or ``"paper"``; ``responsibility`` is ``"sigmoid"``
-    (default, the paper's), ``"normalisedsigmoid"`` or ``"softmax"``;
-    ``input_normalisation`` is ``"none"`` (default) or ``"maxabs"``.
+    Defaults (``GrpConfig()``) are the project's recipe: segment references
+    (``reference="segments"``) with latched responsibilities (``responsibility="latched"``).
+    ``GrpConfig.per_step()`` is the previous recipe (per-step references, a softmax over the RP
+    outputs), ``GrpConfig.paper()`` the paper's. ``gradient`` is ``"exact"`` (default) or
+    ``"paper"``; ``responsibility`` is ``"latched"`` (default), ``"sigmoid"`` (the paper's),
+    ``"normalisedsigmoid"`` or ``"softmax"``; ``input_normalisation`` is ``"maxabs"`` (default)
+    or ``"none"`` (the paper's); ``reference`` is ``"segments"`` (default) or ``"per_step"``
+    (the paper's).
     """
 
     _kind = "grp"
@@ -442,6 +447,10 @@ class GrpConfig(_Config):
         gradient: str = DEFAULT,
         responsibility: str = DEFAULT,
         shuffle: bool = DEFAULT,
+        reference: str = DEFAULT,
+        switch_penalty: float = DEFAULT,
+        segment_every: int = DEFAULT,
+        segment_rounds: int = DEFAULT,
         **extra: Any,
     ) -> None:
         fields: dict[str, Any] = dict(
@@ -460,6 +469,10 @@ class GrpConfig(_Config):
             gradient=gradient,
             responsibility=responsibility,
             shuffle=shuffle,
+            reference=reference,
+            switch_penalty=switch_penalty,
+            segment_every=segment_every,
+            segment_rounds=segment_rounds,
         )
         # `lambda` is a Python keyword: accept `lambda_=` (or `**{"lambda": ...}`).
         fields["lambda"] = lambda_
@@ -539,13 +552,44 @@ class GrpConfig(_Config):
 
     @property
     def responsibility(self) -> str:
-        """Responsibility rule: ``"sigmoid"``, ``"normalisedsigmoid"`` or ``"softmax"``."""
+        """Responsibility rule: ``"latched"`` (default), ``"sigmoid"``, ``"normalisedsigmoid"``
+        or ``"softmax"``."""
         return str(self._get("responsibility"))
 
     @property
     def shuffle(self) -> bool:
         """Shuffle the order of the sequences each episode (seeded). Default True."""
         return bool(self._get("shuffle"))
+
+    @property
+    def reference(self) -> str:
+        """Reference responsibilities: ``"segments"`` (default; left-to-right segments of each
+        training swing, re-decided by dynamic programming) or ``"per_step"`` (the paper's
+        softmax(−γ|e|) at every step)."""
+        return str(self._get("reference"))
+
+    @property
+    def switch_penalty(self) -> float:
+        """Cost of one segment switch, in (N·m / target_scale)² (segments only). Default 0.01."""
+        return float(self._get("switch_penalty"))
+
+    @property
+    def segment_every(self) -> int:
+        """Episodes between two segmentations (segments only), ≥ 1. Default 50."""
+        return int(self._get("segment_every"))
+
+    @property
+    def segment_rounds(self) -> int:
+        """How many times the segments are re-decided (segments only). Default 8."""
+        return int(self._get("segment_rounds"))
+
+    @classmethod
+    def per_step(cls, **overrides: Any) -> GrpConfig:
+        """The recipe before segment references (grp 0.1): per-step references and a softmax
+        over the RP outputs, the rest as the defaults."""
+        fields: dict[str, Any] = dict(reference="per_step", responsibility="softmax")
+        fields.update(overrides)
+        return cls(**fields)
 
 
 class RunConfig(_Config):
