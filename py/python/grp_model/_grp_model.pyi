@@ -52,7 +52,14 @@ class Grp:
         config: Any = None,
         seed: int | None = None,
         progress: Callable[[dict[str, Any]], Any] | None = None,
-    ) -> tuple[Grp, list[dict[str, Any]]]: ...
+    ) -> tuple[Grp, list[dict[str, Any]]]:
+        """Trains a fresh model on demonstration sequences, online, as grp-core's ``train``.
+
+        Returns a tuple ``(model, history)``: the trained :class:`Grp` and one metrics dict per
+        episode (``episode``, ``samples``, ``rmse``, ``rmse_reference``, ``gamma``,
+        ``mean_responsibility``, ``mean_reference_responsibility``). Unpack it:
+        ``model, history = Grp.train(x, y)``.
+        """
     @staticmethod
     def load(path: str | PathLike[str]) -> Grp: ...
     @staticmethod
