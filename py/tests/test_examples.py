@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import subprocess
@@ -17,6 +18,8 @@ EXPECTED = {
     "custom_controller.py": r"^passive swing: energy drift \S+ J over \d+ steps; replayed target: identical$",
     "train_and_plot.py": r"^trained hip 1 / knee 3 layers for \d+ episodes: learned mean error (\d+\.\d+°|-), touchdowns \d+/\d+",
     "read_log.py": r"^\S+\.mcap: \d+ topics, /swingleg/state \d+ steps, outcome \w+",
+    # A caption line, then a markdown table (checked row by row in test_behaviour_cloning).
+    "behaviour_cloning.py": r"^behaviour cloning on \d+ demonstrations \(\d+ samples\); GRP \d+ episodes",
 }
 
 
@@ -24,7 +27,11 @@ def test_every_example_is_checked() -> None:
     assert sorted(p.name for p in EXAMPLES.glob("*.py")) == sorted(EXPECTED)
 
 
-def run_example(name: str, *args: str, env: dict[str, str] | None = None) -> str:
+def run_example(
+    name: str, *args: str, env: dict[str, str] | None = None, lines: int | None = 1
+) -> str:
+    """Runs an example; checks its exit code, its number of stdout lines (None: any) and that
+    the first matches EXPECTED. Returns stdout (stripped)."""
     p = subprocess.run(
         [sys.executable, str(EXAMPLES / name), *args],
         capture_output=True,
@@ -33,10 +40,11 @@ def run_example(name: str, *args: str, env: dict[str, str] | None = None) -> str
         timeout=600,
     )
     assert p.returncode == 0, p.stderr
-    lines = p.stdout.strip().splitlines()
-    assert len(lines) == 1, p.stdout
-    assert re.search(EXPECTED[name], lines[0]), lines[0]
-    return lines[0]
+    out = p.stdout.strip()
+    if lines is not None:
+        assert len(out.splitlines()) == lines, p.stdout
+    assert re.search(EXPECTED[name], out.splitlines()[0]), out
+    return out
 
 
 @pytest.mark.parametrize("name", ["simulate_swing.py", "custom_controller.py"])
@@ -62,3 +70,46 @@ def test_read_log(grp_bin: Path, tmp_path: Path) -> None:
     log = tmp_path / "swing.mcap"
     run_grp(grp_bin, "simulate", "--alpha-tgt-deg", 70, "--hip-velocity", -2, "--knee-velocity", -4, "--out", log)
     run_example("read_log.py", str(log))
+
+
+BC_CONTROLLERS = ["target", "GRP hip-1 + knee-3", "linear LSQ", "MLP (128, 128)", "HistGB per joint"]
+
+
+def test_behaviour_cloning() -> None:
+    """The baselines' table at a small size: every controller on both sets of swings, every
+    number finite, the learned controllers' fit always given, max ≥ mean."""
+    swings, extra = 4, 3
+    out = run_example(
+        "behaviour_cloning.py",
+        *("--episodes", "3", "--max-iter", "5", "--demos", "6"),
+        *("--swings", str(swings), "--extra-swings", str(extra)),
+        lines=None,
+    )
+    header, *rows = [line for line in out.splitlines()[1:] if line.startswith("|")]
+    assert header.split("|")[1:-1] == [
+        " swings ", " controller ", " touchdowns ", " mean err° ", " max err° ",
+        " mean gap° ", " max gap° ", " hip RMSE N·m ", " knee RMSE N·m ",
+    ]
+    table = [[c.strip() for c in r.split("|")[1:-1]] for r in rows[1:]]  # rows[0]: | --- |
+    assert [(r[0], r[1]) for r in table] == [
+        (s, c) for s in ("test", "extra (20240003)") for c in BC_CONTROLLERS
+    ]
+    for set_name, controller, touchdowns, *numbers in table:
+        k, n = map(int, touchdowns.split("/"))
+        assert n == (swings if set_name == "test" else extra) and 0 <= k <= n
+        values = [None if v == "-" else float(v) for v in numbers]
+        assert all(v is None or (math.isfinite(v) and v >= 0) for v in values), numbers
+        mean_err, max_err, mean_gap, max_gap, hip, knee = values
+        assert (mean_err is None) == (k == 0) and (mean_err is None or max_err >= mean_err)
+        if controller == "target":
+            assert values[2:] == [None] * 4, "the target's gap and fit are not reported"
+        else:
+            assert hip is not None and knee is not None and hip > 0 and knee > 0
+            assert mean_gap is None or max_gap >= mean_gap
+    # A fixed seed gives the same table (the regressors are seeded; one thread each).
+    assert run_example(
+        "behaviour_cloning.py",
+        *("--episodes", "3", "--max-iter", "5", "--demos", "6"),
+        *("--swings", str(swings), "--extra-swings", str(extra)),
+        lines=None,
+    ) == out
