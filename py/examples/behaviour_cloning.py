@@ -22,8 +22,10 @@ The regressors' hyper-parameters are fixed in advance (below), not tuned on any 
 only data-driven choice, when to stop, is made on a random 10 % of the training samples
 (``early_stopping``). Same seed, same table.
 
-Run: python py/examples/behaviour_cloning.py [--episodes 1000] [--max-iter 200]
-         [--swings N] [--extra-swings 200] [--extra-seed 20240003] [--seed 1]
+Run: python py/examples/behaviour_cloning.py [--episodes 1000] [--max-iter 200] [--demos 40]
+         [--swings 20] [--extra-swings 200] [--extra-seed 20240003] [--seed 1]
+(The defaults are the full size, except --extra-swings 0; the pytest runs a small size. Progress
+goes to stderr.)
 """
 
 from __future__ import annotations
