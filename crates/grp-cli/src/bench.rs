@@ -224,21 +224,36 @@ fn rollout_step_s(budget: &Budget, sc: &Scenario, ics: &[InitialCondition]) -> f
     per_batch / steps.max(1) as f64
 }
 
-/// Time of one `Trainer::update` with m layers, cycling through the samples of `data`, s.
+/// Time of one online update with m layers, cycling through the samples of `data`, s. Under
+/// segment references each sample is labelled with its equal time bin (the first segmentation),
+/// through `Trainer::update_labelled`.
 fn update_s(budget: &Budget, layers: usize, data: &[Sequence]) -> f64 {
     let cfg = learner(layers);
     let mut tr = Trainer::new(&cfg, data, 1).expect("a trainer");
     let n = cfg.inputs;
-    let samples: Vec<(&[f64], f64)> = data
+    let samples: Vec<(&[f64], f64, usize)> = data
         .iter()
-        .flat_map(|s| s.inputs.chunks_exact(n).zip(s.targets.iter().copied()))
+        .flat_map(|s| {
+            let len = s.len();
+            s.inputs
+                .chunks_exact(n)
+                .zip(s.targets.iter().copied())
+                .enumerate()
+                .map(move |(t, (x, y))| (x, y, t * layers / len))
+        })
         .collect();
+    let labelled = cfg.reference == grp_core::ReferenceRule::Segments;
     let mut i = 0usize;
     median_per_op(budget, |iters| {
         for _ in 0..iters {
-            let (x, t) = samples[i];
+            let (x, t, label) = samples[i];
             i = (i + 1) % samples.len();
-            black_box(tr.update(black_box(x), black_box(t)).ok());
+            let r = if labelled {
+                tr.update_labelled(black_box(x), black_box(t), label)
+            } else {
+                tr.update(black_box(x), black_box(t))
+            };
+            black_box(r.expect("the benchmark's updates stay finite"));
         }
     })
 }
@@ -392,7 +407,13 @@ pub fn reference_dump() -> Result<serde_json::Value, JobError> {
     };
 
     // One update, m = 7, on a mid-swing sample of the knee.
-    let cfg7 = learner(7);
+    // The per-step recipe: the one the NumPy reference implements.
+    let cfg7 = GrpConfig {
+        layers: 7,
+        ..GrpConfig::per_step()
+    }
+    .validate()
+    .map_err(learn)?;
     let mut tr = Trainer::new(&cfg7, &knee_data, 7).map_err(learn)?;
     let before = weights(tr.model());
     let t = swing.len() / 2;
@@ -404,7 +425,10 @@ pub fn reference_dump() -> Result<serde_json::Value, JobError> {
     // One episode of the knee learner, in data order.
     let cfg_ep = GrpConfig {
         shuffle: false,
-        ..run.knee.config().clone()
+        layers: run.knee.layers,
+        mu: run.knee.mu,
+        mu_rp: run.knee.mu_rp,
+        ..GrpConfig::per_step()
     }
     .validate()
     .map_err(learn)?;

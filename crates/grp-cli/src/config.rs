@@ -7,10 +7,14 @@ use grp_core::{GrpConfig, GrpError, ValidConfig};
 use serde::{Deserialize, Serialize};
 use swingleg_sim::{Scenario, ScenarioConfig, SimError};
 
-/// The hip learner's default generator rate: the hip torque is dominated by a PD law that a
-/// single generator represents almost exactly, and it fits best at a rate ~3× the knee's
-/// (`docs/reproduction.md`).
-pub const DEFAULT_HIP_MU: f64 = 1e-3;
+/// The hip learner's default generator rate (`docs/reproduction.md`, the segment study).
+pub const DEFAULT_HIP_MU: f64 = 3e-3;
+/// The knee learner's default generator rate: the knee's laws change more within a swing and
+/// its segments fit best at a rate ~3× the hip's (`docs/reproduction.md`, the segment study).
+pub const DEFAULT_KNEE_MU: f64 = 1e-2;
+/// Layers of each default learner: enough segments for the target controller's phases and the
+/// changes of law inside them; the labels a joint does not need are never reached.
+pub const DEFAULT_LAYERS: usize = 6;
 
 /// Default master seed of a run (learner initial weights and episode shuffling).
 pub const DEFAULT_SEED: u64 = 1;
@@ -35,9 +39,10 @@ pub struct RunConfig {
     pub seed: u64,
     /// The swing-leg world: plant, target controller, scenario, training and test sets.
     pub scenario: ScenarioConfig,
-    /// The hip learner (default: 1 layer, μ = [`DEFAULT_HIP_MU`], otherwise `GrpConfig`'s defaults).
+    /// The hip learner (default: [`DEFAULT_LAYERS`] layers, μ = [`DEFAULT_HIP_MU`], otherwise
+    /// `GrpConfig`'s defaults).
     pub hip: GrpConfig,
-    /// The knee learner (default: 3 layers).
+    /// The knee learner (default: [`DEFAULT_LAYERS`] layers, μ = [`DEFAULT_KNEE_MU`]).
     pub knee: GrpConfig,
 }
 
@@ -47,12 +52,13 @@ impl Default for RunConfig {
             seed: DEFAULT_SEED,
             scenario: ScenarioConfig::default(),
             hip: GrpConfig {
-                layers: 1,
+                layers: DEFAULT_LAYERS,
                 mu: DEFAULT_HIP_MU,
                 ..GrpConfig::default()
             },
             knee: GrpConfig {
-                layers: 3,
+                layers: DEFAULT_LAYERS,
+                mu: DEFAULT_KNEE_MU,
                 ..GrpConfig::default()
             },
         }

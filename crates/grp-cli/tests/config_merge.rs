@@ -1,17 +1,19 @@
 //! A hand-written run config may give only the keys it changes: each section is laid over the
-//! run's own defaults (a partial `[knee]` is still the 3-layer knee, a partial `[hip]` keeps the
-//! hip's rate), while unknown keys and wrong types are still rejected.
+//! run's own defaults (a partial `[hip]` keeps the run's layer count, a partial `[knee]` keeps
+//! the knee's own rate), while unknown keys and wrong types are still rejected.
 
-use grp_cli::config::{DEFAULT_HIP_MU, RunConfig};
+use grp_cli::config::{DEFAULT_KNEE_MU, DEFAULT_LAYERS, RunConfig};
+use grp_core::GrpConfig;
 
 #[test]
 fn partial_sections_keep_the_run_defaults_of_their_section() {
-    let cfg = RunConfig::from_toml("[knee]\nmu = 1e-4\n[hip]\nlayers = 3\n").unwrap();
+    let cfg = RunConfig::from_toml("[hip]\nmu = 1e-4\n[knee]\nlayers = 3\n").unwrap();
     let d = RunConfig::default();
+    assert_ne!(DEFAULT_KNEE_MU, GrpConfig::default().mu, "the test needs a knee-only rate");
+    assert_eq!(cfg.hip.layers, DEFAULT_LAYERS);
+    assert_eq!(cfg.hip.mu, 1e-4);
     assert_eq!(cfg.knee.layers, 3);
-    assert_eq!(cfg.knee.mu, 1e-4);
-    assert_eq!(cfg.hip.layers, 3);
-    assert_eq!(cfg.hip.mu, DEFAULT_HIP_MU);
+    assert_eq!(cfg.knee.mu, DEFAULT_KNEE_MU);
     assert_eq!(cfg.scenario, d.scenario);
     assert_eq!(RunConfig::from_toml("").unwrap(), d);
 }

@@ -89,10 +89,12 @@ pub enum InputNormalisation {
 
 /// All hyper-parameters of a GRP model and its training.
 ///
-/// Defaults are the best recipe of the project's study (`docs/reproduction.md`): input
-/// normalisation `maxabs`, a `softmax` over the RP outputs, μ = 3e-4, μ_RP = 1e-3, the rest as
-/// in the SPEC's prototype. [`GrpConfig::paper`] is the paper's recipe (sigmoid RPs, raw inputs,
-/// the SPEC §5 prototype's rates), kept selectable for comparison.
+/// Defaults are the best recipe of the project's study (`docs/reproduction.md`): segment
+/// references with latched responsibilities, input normalisation `maxabs`, μ = 3e-3,
+/// μ_RP = 1e-2, the rest as in the SPEC's prototype. [`GrpConfig::per_step`] is the previous
+/// recipe (per-step references, a softmax over the RP outputs, μ = 3e-4, μ_RP = 1e-3) and
+/// [`GrpConfig::paper`] the paper's (sigmoid RPs, raw inputs, the SPEC §5 prototype's rates),
+/// both kept selectable for comparison.
 #[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct GrpConfig {
@@ -101,9 +103,10 @@ pub struct GrpConfig {
     /// Input width n, ≥ 1. Default 8 (the SPEC §4 features).
     pub inputs: usize,
     /// Generator learning rate μ (dimensionless, per sample); layer k steps with `r_RP^k μ`.
-    /// Default 3e-4 (the paper's recipe: 1e-5).
+    /// Default 3e-3 (the per-step recipe: 3e-4; the paper's: 1e-5).
     pub mu: f64,
-    /// RP learning rate μ_RP (dimensionless, per sample). Default 1e-3 (the paper's recipe: 1e-2).
+    /// RP learning rate μ_RP (dimensionless, per sample). Default 1e-2 (the per-step recipe:
+    /// 1e-3; the paper's: 1e-2).
     pub mu_rp: f64,
     /// L2 regularisation λ on both generator and RP weights (dimensionless). Default 1e-7.
     pub lambda: f64,
@@ -131,7 +134,8 @@ pub struct GrpConfig {
     pub input_normalisation: InputNormalisation,
     /// Gradient formulas. Default `exact`.
     pub gradient: GradientRule,
-    /// Responsibility rule. Default `softmax` (the paper's: `sigmoid`).
+    /// Responsibility rule. Default `latched` (the per-step recipe: `softmax`; the paper's:
+    /// `sigmoid`).
     pub responsibility: ResponsibilityRule,
     /// Shuffle the order of the sequences each episode (seeded). Default true.
     pub shuffle: bool,
@@ -152,8 +156,8 @@ impl Default for GrpConfig {
         Self {
             layers: 1,
             inputs: 8,
-            mu: 3e-4,
-            mu_rp: 1e-3,
+            mu: 3e-3,
+            mu_rp: 1e-2,
             lambda: 1e-7,
             gamma0: 1.0,
             beta: 1.01,
@@ -180,6 +184,8 @@ impl GrpConfig {
     /// Kept as a named recipe for comparison.
     pub fn per_step() -> Self {
         Self {
+            mu: 3e-4,
+            mu_rp: 1e-3,
             reference: ReferenceRule::PerStep,
             responsibility: ResponsibilityRule::Softmax,
             ..Self::default()
