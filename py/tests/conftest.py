@@ -59,8 +59,9 @@ def run_grp(grp_bin: Path, *args: Any) -> subprocess.CompletedProcess[str]:
 
 @pytest.fixture(scope="session")
 def trained() -> grp_model.TrainResult:
-    """A hip (1 layer) + knee (3 layers) pair trained for a few episodes, seed 5."""
-    return grp_model.train(episodes=EPISODES, seed=5)
+    """A hip (1 layer) + knee (3 layers) pair of the default recipe trained for a few episodes,
+    seed 5 (small on purpose: the defaults have 6 layers each)."""
+    return grp_model.train(episodes=EPISODES, seed=5, hip_layers=1, knee_layers=3)
 
 
 @pytest.fixture(scope="session")

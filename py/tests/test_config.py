@@ -34,9 +34,12 @@ def test_defaults() -> None:
     assert sc.alpha_tgt_range_deg == (50.0, 85.0)
     assert sc.plant == PlantParams() and sc.gains.kp == 110.0
     run = RunConfig()
-    assert run.seed == 1 and run.hip.layers == 1 and run.knee.layers == 3
+    assert run.seed == 1 and run.hip.layers == 6 and run.knee.layers == 6
     g = GrpConfig()
     assert g.lambda_ == 1e-7 and g.gamma_max is None and g.gradient == "exact"
+    assert g.reference == "segments" and g.responsibility == "latched"
+    old = GrpConfig.per_step()
+    assert old.reference == "per_step" and old.responsibility == "softmax" and old.mu == 3e-4
 
 
 def test_construction_and_replace() -> None:

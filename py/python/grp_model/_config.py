@@ -491,7 +491,7 @@ class GrpConfig(_Config):
 
     @property
     def mu(self) -> float:
-        """Generator learning rate μ per sample (layer k steps with r_RP^k μ). Default 1e-5."""
+        """Generator learning rate μ per sample (layer k steps with r_RP^k μ). Default 3e-3."""
         return float(self._get("mu"))
 
     @property
@@ -542,7 +542,7 @@ class GrpConfig(_Config):
 
     @property
     def input_normalisation(self) -> str:
-        """Input normalisation: ``"none"`` (default) or ``"maxabs"``."""
+        """Input normalisation: ``"maxabs"`` (default) or ``"none"`` (the paper's)."""
         return str(self._get("input_normalisation"))
 
     @property
@@ -585,9 +585,12 @@ class GrpConfig(_Config):
 
     @classmethod
     def per_step(cls, **overrides: Any) -> GrpConfig:
-        """The recipe before segment references (grp 0.1): per-step references and a softmax
-        over the RP outputs, the rest as the defaults."""
-        fields: dict[str, Any] = dict(reference="per_step", responsibility="softmax")
+        """The recipe before segment references (grp 0.1, ``GrpConfig::per_step`` in Rust):
+        per-step references, a softmax over the RP outputs, μ = 3e-4, μ_RP = 1e-3, the rest as
+        the defaults."""
+        fields: dict[str, Any] = dict(
+            reference="per_step", responsibility="softmax", mu=3e-4, mu_rp=1e-3
+        )
         fields.update(overrides)
         return cls(**fields)
 
@@ -595,7 +598,8 @@ class GrpConfig(_Config):
 class RunConfig(_Config):
     """Everything a training run depends on (grp-cli ``RunConfig``, the TOML of ``grp train``).
 
-    Defaults: seed 1, the benchmark scenario, a 1-layer hip learner and a 3-layer knee learner.
+    Defaults: seed 1, the benchmark scenario, 6-layer hip and knee learners (segment references,
+    latched responsibilities; μ 3e-3 for the hip, 1e-2 for the knee).
     A ``hip``/``knee`` given as a dict fills its missing fields from ``GrpConfig``'s defaults,
     as the TOML file does.
     """
