@@ -1,0 +1,54 @@
+"""Prediction with temporal state: a model with latched responsibilities treats the rows of one
+``predict`` call as one swing in time order from its start, and the learned controller starts
+every swing afresh, so one swing predicted at once equals the same swing streamed step by step
+through the closed loop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import grp_model
+
+IC = dict(alpha_tgt_deg=70.0, hip_velocity=-2.0, knee_velocity=-4.0)
+
+
+@pytest.fixture(scope="module")
+def latched() -> grp_model.Model:
+    demos = grp_model.demonstrations(n=8, seed=3)
+    x = [np.ascontiguousarray(s.features) for s in demos]
+    cfg = grp_model.GrpConfig(layers=3, episodes=60, segment_every=10)
+    assert cfg.responsibility == "latched"
+    hip, _ = grp_model.Grp.train(x, [s.torque[:, 0].copy() for s in demos], config=cfg, seed=1)
+    knee, _ = grp_model.Grp.train(x, [s.torque[:, 1].copy() for s in demos], config=cfg, seed=2)
+    return grp_model.Model(hip, knee)
+
+
+def test_the_latched_layer_advances_and_never_goes_back(latched: grp_model.Model) -> None:
+    sw = grp_model.simulate(**IC)
+    layer = np.argmax(latched.knee.predict_layers(sw.features)["responsibility"], axis=1)
+    assert layer[0] == 0 and np.all(np.diff(layer) >= 0)
+    assert layer[-1] > 0, "the knee's latch never advanced along a target swing"
+
+
+def test_a_swing_predicted_at_once_equals_it_streamed(latched: grp_model.Model) -> None:
+    for ic in (IC, dict(alpha_tgt_deg=55.0, hip_velocity=-1.0, knee_velocity=-6.0)):
+        sw = grp_model.simulate(**ic, controller=latched)
+        np.testing.assert_array_equal(latched.predict(sw.features), sw.torque)
+        assert sw.policy is not None
+        np.testing.assert_array_equal(
+            latched.knee.predict_layers(sw.features)["responsibility"],
+            sw.policy["knee"]["responsibility"],
+        )
+
+
+def test_each_call_is_a_new_swing(latched: grp_model.Model) -> None:
+    sw = grp_model.simulate(**IC)
+    whole = latched.knee.predict(sw.features)
+    # The second half predicted on its own starts from the first layer again.
+    half = len(sw) // 2
+    again = latched.knee.predict(sw.features[half:])
+    layer_whole = np.argmax(latched.knee.predict_layers(sw.features)["responsibility"], axis=1)
+    assert layer_whole[half] > 0
+    assert not np.array_equal(whole[half:], again)
+    np.testing.assert_array_equal(latched.knee.predict(sw.features), whole)
