@@ -9,7 +9,11 @@ use grp_core::GrpConfig;
 fn partial_sections_keep_the_run_defaults_of_their_section() {
     let cfg = RunConfig::from_toml("[hip]\nmu = 1e-4\n[knee]\nlayers = 3\n").unwrap();
     let d = RunConfig::default();
-    assert_ne!(DEFAULT_KNEE_MU, GrpConfig::default().mu, "the test needs a knee-only rate");
+    assert_ne!(
+        DEFAULT_KNEE_MU,
+        GrpConfig::default().mu,
+        "the test needs a knee-only rate"
+    );
     assert_eq!(cfg.hip.layers, DEFAULT_LAYERS);
     assert_eq!(cfg.hip.mu, 1e-4);
     assert_eq!(cfg.knee.layers, 3);

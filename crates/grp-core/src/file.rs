@@ -297,7 +297,10 @@ impl Grp {
         }
         if version == 1 {
             let cfg = obj.get("config").and_then(|c| c.as_object());
-            if let Some(k) = V2_KEYS.iter().find(|k| cfg.is_some_and(|c| c.contains_key(**k))) {
+            if let Some(k) = V2_KEYS
+                .iter()
+                .find(|k| cfg.is_some_and(|c| c.contains_key(**k)))
+            {
                 return Err(file_err(format!(
                     "config.{k} is not part of format version 1; the file was edited or \
                      its format_version is wrong"

@@ -449,40 +449,37 @@ mod tests {
     /// instruction set.
     #[test]
     fn forward_is_the_same_on_every_instruction_set() {
-        let cfg = GrpConfig {
-            layers: 4,
-            ..GrpConfig::default()
+        for base in [GrpConfig::default(), GrpConfig::per_step()] {
+            let cfg = GrpConfig { layers: 4, ..base }.validate().unwrap();
+            let model = Grp::new(&cfg, 3);
+            let n = model.inputs();
+            let xn: Vec<f64> = (0..n).map(|i| 0.8 - 0.3 * i as f64).collect();
+            let run = |portable: bool| {
+                let (mut g, mut b, mut sig, mut pi) =
+                    (vec![0.0; 4], vec![0.0; 4], vec![0.0; 4], vec![0.0; 4]);
+                let mut exps = vec![0.0; 2 * n];
+                let mut latch = 0;
+                let op = Forward {
+                    latch: &mut latch,
+                    model: &model,
+                    xn: &xn,
+                    exps: &mut exps,
+                    g: &mut g,
+                    b: &mut b,
+                    sig: &mut sig,
+                    pi: &mut pi,
+                };
+                let y = if portable {
+                    op.with_simd(pulp::Scalar::new())
+                } else {
+                    unit::arch().dispatch(op)
+                };
+                let mut all = vec![y.unwrap()];
+                all.extend(g.iter().chain(&b).chain(&pi));
+                all.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+            };
+            assert_eq!(run(true), run(false));
         }
-        .validate()
-        .unwrap();
-        let model = Grp::new(&cfg, 3);
-        let n = model.inputs();
-        let xn: Vec<f64> = (0..n).map(|i| 0.8 - 0.3 * i as f64).collect();
-        let run = |portable: bool| {
-            let (mut g, mut b, mut sig, mut pi) =
-                (vec![0.0; 4], vec![0.0; 4], vec![0.0; 4], vec![0.0; 4]);
-            let mut exps = vec![0.0; 2 * n];
-            let mut latch = 0;
-            let op = Forward {
-                latch: &mut latch,
-                model: &model,
-                xn: &xn,
-                exps: &mut exps,
-                g: &mut g,
-                b: &mut b,
-                sig: &mut sig,
-                pi: &mut pi,
-            };
-            let y = if portable {
-                op.with_simd(pulp::Scalar::new())
-            } else {
-                unit::arch().dispatch(op)
-            };
-            let mut all = vec![y.unwrap()];
-            all.extend(g.iter().chain(&b).chain(&pi));
-            all.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
-        };
-        assert_eq!(run(true), run(false));
     }
 
     /// A clone carries the values (equal to the original) but none of the scratch buffers.

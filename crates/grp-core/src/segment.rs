@@ -39,7 +39,11 @@ pub fn left_to_right(cost: &[f64], m: usize, penalty: f64, s: &mut Scratch, out:
             } else {
                 f64::INFINITY
             };
-            let (v, a) = if adv < stay { (adv, true) } else { (stay, false) };
+            let (v, a) = if adv < stay {
+                (adv, true)
+            } else {
+                (stay, false)
+            };
             s.next[k] = v + cost[t * m + k];
             s.advanced[t * m + k] = a;
         }
@@ -127,7 +131,9 @@ mod tests {
     fn is_optimal_against_brute_force() {
         let mut x = 12345u64;
         let mut rnd = || {
-            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (x >> 11) as f64 / (1u64 << 53) as f64
         };
         for trial in 0..200 {

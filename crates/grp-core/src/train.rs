@@ -959,24 +959,31 @@ mod tests {
                         .collect(),
                 })
                 .collect();
-            let cfg = GrpConfig {
-                layers: 3,
-                inputs: n,
-                ..GrpConfig::default()
+            for base in [GrpConfig::default(), GrpConfig::per_step()] {
+                let cfg = GrpConfig {
+                    layers: 3,
+                    inputs: n,
+                    segment_every: 2,
+                    ..base
+                }
+                .validate()
+                .unwrap();
+                let run = |arch: pulp::Arch| {
+                    let mut tr = Trainer::new(&cfg, &data, 5).unwrap();
+                    tr.arch = arch;
+                    let rmse: Vec<u64> = (0..4)
+                        .map(|_| tr.run_episode().unwrap().rmse.to_bits())
+                        .collect();
+                    let labels = tr.labels().to_vec();
+                    let m = tr.into_model();
+                    let w: Vec<u64> = (m.gen_w.iter().chain(&m.rp_w).chain(&m.rp_bias))
+                        .map(|w| w.to_bits())
+                        .collect();
+                    (rmse, w, labels)
+                };
+                let r = cfg.reference;
+                assert_eq!(run(pulp::Arch::Scalar), run(unit::arch()), "n = {n}, {r:?}");
             }
-            .validate()
-            .unwrap();
-            let run = |arch: pulp::Arch| {
-                let mut tr = Trainer::new(&cfg, &data, 5).unwrap();
-                tr.arch = arch;
-                let rmse: Vec<u64> = (0..4)
-                    .map(|_| tr.run_episode().unwrap().rmse.to_bits())
-                    .collect();
-                let m = tr.into_model();
-                let w: Vec<u64> = m.gen_w.iter().chain(&m.rp_w).map(|w| w.to_bits()).collect();
-                (rmse, w)
-            };
-            assert_eq!(run(pulp::Arch::Scalar), run(unit::arch()), "n = {n}");
         }
     }
 }

@@ -629,7 +629,14 @@ mod tests {
     fn latched_responsibility_advances_by_one_and_never_back() {
         let (mut s, mut p, mut c) = ([0.0; 3], [0.0; 3], 0usize);
         let mut step = |b: [f64; 3], c: &mut usize| {
-            responsibilities(ResponsibilityRule::Latched, 1.0, (&b, &[0.0; 3]), &mut s, &mut p, c);
+            responsibilities(
+                ResponsibilityRule::Latched,
+                1.0,
+                (&b, &[0.0; 3]),
+                &mut s,
+                &mut p,
+                c,
+            );
             p
         };
         assert_eq!(step([5.0, -1.0, 9.0], &mut c), [1.0, 0.0, 0.0]); // layer 2 cannot jump in

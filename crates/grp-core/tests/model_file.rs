@@ -129,7 +129,12 @@ fn nan_weight_is_a_non_finite_error() {
 #[test]
 fn unknown_version_is_refused() {
     let m = trained();
-    for bad in [Value::from(3), Value::from(0), Value::from("1"), Value::Null] {
+    for bad in [
+        Value::from(3),
+        Value::from(0),
+        Value::from("1"),
+        Value::Null,
+    ] {
         let s = edited(&m, |v| v["format_version"] = bad.clone());
         let e = Grp::from_json(&s).unwrap_err();
         assert!(

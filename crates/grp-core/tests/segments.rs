@@ -69,7 +69,11 @@ fn the_segmentation_finds_the_regimes_and_the_latch_recognises_them() {
     let truth: Vec<u8> = regime.concat();
     let agree = |l: &[u8]| l.iter().zip(&truth).filter(|(a, b)| a == b).count();
     let found = agree(tr.labels());
-    assert!(found * 100 >= 97 * truth.len(), "labels agree on {found} of {}", truth.len());
+    assert!(
+        found * 100 >= 97 * truth.len(),
+        "labels agree on {found} of {}",
+        truth.len()
+    );
 
     // At run time the latched layer follows the regime, and the fit beats any per-step rule.
     let model = tr.into_model();
@@ -83,13 +87,23 @@ fn the_segmentation_finds_the_regimes_and_the_latch_recognises_them() {
             assert_eq!(v.responsibility[v.latched], 1.0);
         }
     }
-    assert!(hits * 100 >= 95 * truth.len(), "latched layer right on {hits} of {}", truth.len());
+    assert!(
+        hits * 100 >= 95 * truth.len(),
+        "latched layer right on {hits} of {}",
+        truth.len()
+    );
     let latched = rmse(&model, &data);
     let per_step = rmse(
-        &trained(cfg(ReferenceRule::PerStep, ResponsibilityRule::Softmax), &data),
+        &trained(
+            cfg(ReferenceRule::PerStep, ResponsibilityRule::Softmax),
+            &data,
+        ),
         &data,
     );
-    assert!(latched < 0.5 * per_step, "latched {latched} vs per-step {per_step}");
+    assert!(
+        latched < 0.5 * per_step,
+        "latched {latched} vs per-step {per_step}"
+    );
 }
 
 /// Labels only advance one at a time, so a label the data does not need is either never
@@ -147,7 +161,10 @@ fn segment_references_need_labels_for_single_updates() {
     let x = &data[0].inputs[..4];
     let e = tr.update(x, 1.0).unwrap_err();
     assert!(e.to_string().contains("update_labelled"), "{e}");
-    assert!(tr.update_labelled(x, 1.0, 2).is_err(), "label 2 of a 2-layer model");
+    assert!(
+        tr.update_labelled(x, 1.0, 2).is_err(),
+        "label 2 of a 2-layer model"
+    );
     // Only the switch detector next to the label learns: RP 0 never moves.
     let before = tr.model().clone();
     tr.update_labelled(x, 1.0, 1).unwrap();
@@ -192,7 +209,10 @@ fn a_segment_model_file_round_trips_as_version_2_and_a_per_step_one_stays_versio
     // Byte for byte (the unused segment settings are not part of a version-1 file).
     assert_eq!(Grp::from_json(&json).unwrap().to_json(), json);
     // A version-1 file that claims a version-2 key was edited.
-    let edited = json.replace("\"shuffle\": true", "\"shuffle\": true, \"reference\": \"segments\"");
+    let edited = json.replace(
+        "\"shuffle\": true",
+        "\"shuffle\": true, \"reference\": \"segments\"",
+    );
     let e = Grp::from_json(&edited).unwrap_err();
     assert!(e.to_string().contains("config.reference"), "{e}");
 }
@@ -217,6 +237,14 @@ fn the_detector_intercepts_descend_the_cross_entropy() {
     assert_eq!(after.rp_bias(0), 0.0);
     let want1 = c.mu_rp * (1.0 - sigma(1)); // segment 1: its detector says "switched"
     let want2 = c.mu_rp * (0.0 - sigma(2)); // segment 1 is before detector 2's switch
-    assert!((after.rp_bias(1) - want1).abs() < 1e-15, "{} vs {want1}", after.rp_bias(1));
-    assert!((after.rp_bias(2) - want2).abs() < 1e-15, "{} vs {want2}", after.rp_bias(2));
+    assert!(
+        (after.rp_bias(1) - want1).abs() < 1e-15,
+        "{} vs {want1}",
+        after.rp_bias(1)
+    );
+    assert!(
+        (after.rp_bias(2) - want2).abs() < 1e-15,
+        "{} vs {want2}",
+        after.rp_bias(2)
+    );
 }
