@@ -4,7 +4,8 @@ demonstrations, driven in closed loop through ``simulate(controller=callable)``.
 Every controller learns features → (hip torque, knee torque) from the target controller's
 training swings (``grp_model.demonstrations()``: 40 swings of the default scenario):
 
-- ``GRP``: the default hip-1 + knee-3 pair of ``grp train`` (``grp_model.train``);
+- ``GRP``: the default pair of ``grp train`` (``grp_model.train``; 6-layer hip and knee with
+  segment references and latched responsibilities);
 - ``linear LSQ``: least squares with a constant term (``numpy.linalg.lstsq``, an SVD solve);
 - ``MLP``: ``MLPRegressor`` (ReLU, Adam) on standardised inputs and outputs, both joints at once;
 - ``HistGB``: one ``HistGradientBoostingRegressor`` per joint.
@@ -160,9 +161,9 @@ def score(
         if r.alpha_end_deg is not None and t.alpha_end_deg is not None
     ]
     row.mean_gap, row.max_gap = stats(gaps)
-    # Open loop: the controller reads the target's recorded features, step by step.
-    x = np.concatenate([t.features for t in targets])
-    residual = predict(x) - np.concatenate([t.torque for t in targets])
+    # Open loop: the controller reads the target's recorded features, one swing per call (a
+    # model with temporal state, as the default GRP, sees each swing in time order from its start).
+    residual = np.concatenate([predict(t.features) - t.torque for t in targets])
     row.hip_rmse, row.knee_rmse = (float(v) for v in np.sqrt(np.mean(residual**2, axis=0)))
     return row
 

@@ -16,7 +16,7 @@ from conftest import EXAMPLES, run_grp
 EXPECTED = {
     "simulate_swing.py": r"^target: touchdown, error \d+\.\d+°; python PD: \w+",
     "custom_controller.py": r"^passive swing: energy drift \S+ J over \d+ steps; replayed target: identical$",
-    "train_and_plot.py": r"^trained hip 1 / knee 3 layers for \d+ episodes: learned mean error (\d+\.\d+°|-), touchdowns \d+/\d+",
+    "train_and_plot.py": r"^trained hip \d+ / knee \d+ layers for \d+ episodes: learned mean error (\d+\.\d+°|-), touchdowns \d+/\d+",
     "read_log.py": r"^\S+\.mcap: \d+ topics, /swingleg/state \d+ steps, outcome \w+",
     # A caption line, then a markdown table (checked row by row in test_behaviour_cloning).
     "behaviour_cloning.py": r"^behaviour cloning on \d+ demonstrations \(\d+ samples\); GRP \d+ episodes",
@@ -72,7 +72,7 @@ def test_read_log(grp_bin: Path, tmp_path: Path) -> None:
     run_example("read_log.py", str(log))
 
 
-BC_CONTROLLERS = ["target", "GRP hip-1 + knee-3", "linear LSQ", "MLP (128, 128)", "HistGB per joint"]
+BC_CONTROLLERS = ["target", "GRP hip-6 + knee-6", "linear LSQ", "MLP (128, 128)", "HistGB per joint"]
 
 
 def test_behaviour_cloning() -> None:

@@ -16,7 +16,12 @@ def test_train_equals_grp_train(
     grp_bin: Path, tmp_path: Path, trained: grp_model.TrainResult
 ) -> None:
     out = tmp_path / "run"
-    run_grp(grp_bin, "train", "--out", out, "--episodes", EPISODES, "--seed", 5, "--quiet")
+    cfg = tmp_path / "layers.toml"
+    cfg.write_text("[hip]\nlayers = 1\n[knee]\nlayers = 3\n")  # the fixture's small pair
+    run_grp(
+        grp_bin, "train", "--config", cfg, "--out", out, "--episodes", EPISODES, "--seed", 5,
+        "--quiet",
+    )
     assert (out / "model.json").read_text() == trained.model.to_json()
     assert json.loads((out / "train.json").read_text()) == trained.report
     assert grp_model.RunConfig.load(out / "config.toml") == trained.config
@@ -66,7 +71,7 @@ def test_evaluation_report(model: grp_model.Model) -> None:
 
 
 def test_training_is_deterministic(trained: grp_model.TrainResult) -> None:
-    again = grp_model.train(episodes=EPISODES, seed=5)
+    again = grp_model.train(episodes=EPISODES, seed=5, hip_layers=1, knee_layers=3)
     assert again.model.to_json() == trained.model.to_json()
     assert again.report == trained.report
     other = grp_model.train(episodes=1, seed=6, knee_layers=2)

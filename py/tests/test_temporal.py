@@ -44,11 +44,13 @@ def test_a_swing_predicted_at_once_equals_it_streamed(latched: grp_model.Model) 
 
 def test_each_call_is_a_new_swing(latched: grp_model.Model) -> None:
     sw = grp_model.simulate(**IC)
+    layer = np.argmax(latched.knee.predict_layers(sw.features)["responsibility"], axis=1)
+    assert layer.max() == 2, "the 3-layer knee's latch should reach its last layer"
+    h = int(np.argmax(layer == 2))
+    # The rest of the swing predicted on its own starts from the first layer again: it can
+    # have advanced by one layer at most at its first step.
+    again = latched.knee.predict_layers(sw.features[h:])["responsibility"]
+    assert np.argmax(again[0]) <= 1
+    # Calls do not leak state into each other.
     whole = latched.knee.predict(sw.features)
-    # The second half predicted on its own starts from the first layer again.
-    half = len(sw) // 2
-    again = latched.knee.predict(sw.features[half:])
-    layer_whole = np.argmax(latched.knee.predict_layers(sw.features)["responsibility"], axis=1)
-    assert layer_whole[half] > 0
-    assert not np.array_equal(whole[half:], again)
     np.testing.assert_array_equal(latched.knee.predict(sw.features), whole)
