@@ -63,6 +63,7 @@ pub fn sim_class(e: &SimError) -> &'static str {
     match e {
         SimError::InvalidParameter { .. }
         | SimError::InvalidRange { .. }
+        | SimError::InvalidSeed { .. }
         | SimError::TargetOutOfRange { .. } => "ConfigError",
         SimError::NonFiniteInitialState { .. } | SimError::NonFiniteTorque { .. } => {
             "NonFiniteError"
@@ -80,7 +81,9 @@ pub fn sim_err(py: Python<'_>, e: &SimError) -> PyErr {
 pub fn job_err(py: Python<'_>, e: &JobError) -> PyErr {
     match e {
         JobError::Sim { source, .. } => raise(py, sim_class(source), e.to_string()),
-        JobError::Learn { source, .. } => raise(py, grp_class(source), e.to_string()),
+        JobError::Learn { source, .. } | JobError::Model { source, .. } => {
+            raise(py, grp_class(source), e.to_string())
+        }
         JobError::Interrupted => raise(py, "GrpError", e.to_string()),
     }
 }

@@ -102,6 +102,8 @@ def test_unknown_keys_name_the_key_and_the_valid_ones() -> None:
         (lambda: RunConfig(seed=-1), "seed"),
         (lambda: RunConfig(knee={"episodes": "many"}), "episodes"),
         (lambda: ScenarioConfig(dt_s=object()), "dt_s"),
+        (lambda: ScenarioConfig(validation_seed=20240001), "validation_seed"),
+        (lambda: ScenarioConfig(test_seed=5, validation_seed=5), "validation_seed"),
     ],
 )
 def test_bad_values_name_the_field(make: object, field: str) -> None:
@@ -127,3 +129,12 @@ def test_from_json_errors() -> None:
         ScenarioConfig.from_json("{not json")
     with pytest.raises(grp_model.ConfigError):
         ScenarioConfig.from_json("[1, 2]")
+
+
+def test_the_validation_set_is_part_of_the_scenario() -> None:
+    sc = ScenarioConfig()
+    assert (sc.validation_swings, sc.validation_seed) == (20, 20240004)
+    assert len({sc.train_seed, sc.test_seed, sc.validation_seed}) == 3
+    other = ScenarioConfig(validation_swings=5, validation_seed=11)
+    assert (other.validation_swings, other.validation_seed) == (5, 11)
+    assert ScenarioConfig.from_json(other.to_json()) == other

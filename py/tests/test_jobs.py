@@ -70,6 +70,29 @@ def test_evaluation_report(model: grp_model.Model) -> None:
     assert sw.error_deg == pytest.approx(s0["target"]["error_deg"], abs=1e-6)
 
 
+def test_evaluate_reports_imitation_and_fit(model: grp_model.Model) -> None:
+    r = grp_model.evaluate(model, swings=4, seed=1)
+    assert set(r["imitation"]) == {"mean_gap_deg", "max_gap_deg", "swings"}
+    assert set(r["fit"]) == {"hip_rmse_nm", "knee_rmse_nm"}
+    assert r["fit"]["hip_rmse_nm"] > 0 and r["fit"]["knee_rmse_nm"] > 0
+    gaps = []
+    for s in r["swings"]:
+        assert "gap_deg" in s
+        t, lrn = s["target"], s["learned"]
+        if t["outcome"] == "touchdown" and lrn["outcome"] == "touchdown":
+            assert s["gap_deg"] == pytest.approx(abs(lrn["alpha_end_deg"] - t["alpha_end_deg"]))
+            gaps.append(s["gap_deg"])
+        else:
+            assert s["gap_deg"] is None
+    im = r["imitation"]
+    assert im["swings"] == len(gaps)
+    if gaps:
+        assert im["mean_gap_deg"] == pytest.approx(sum(gaps) / len(gaps))
+        assert im["max_gap_deg"] == pytest.approx(max(gaps))
+    else:
+        assert im["mean_gap_deg"] is None and im["max_gap_deg"] is None
+
+
 def test_training_is_deterministic(trained: grp_model.TrainResult) -> None:
     again = grp_model.train(episodes=EPISODES, seed=5, hip_layers=1, knee_layers=3)
     assert again.model.to_json() == trained.model.to_json()

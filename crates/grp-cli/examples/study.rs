@@ -6,7 +6,10 @@
 //! ```
 //! Each `--set PATH=V1,V2,...` sets a key of the run config (TOML path, dot-separated; values
 //! parsed as TOML, bare words as strings; `a.x+b.x=...` sets both paths to each value). Prints one JSON line per combination and a markdown
-//! table at the end. Every combination uses the same demonstrations and test swings.
+//! table at the end. Every combination uses the same demonstrations and is scored in closed loop
+//! on the scenario's **validation** swings (`validation_swings` from `validation_seed`; override
+//! with `--swings N` and `--validation-seed S`), never on the test swings, which are kept to
+//! score the chosen setting once (`grp reproduce`, `grp eval`).
 
 use std::time::Instant;
 
@@ -42,7 +45,7 @@ fn main() {
     let mut base = RunConfig::default();
     let mut grid: Vec<(String, Vec<String>)> = Vec::new();
     let mut swings: Option<usize> = None;
-    let mut test_seed: Option<u64> = None;
+    let mut validation_seed: Option<u64> = None;
     let mut i = 0;
     while i < args.len() {
         match args[i].as_str() {
@@ -55,8 +58,8 @@ fn main() {
                 swings = Some(args[i + 1].parse().unwrap());
                 i += 1;
             }
-            "--test-seed" => {
-                test_seed = Some(args[i + 1].parse().unwrap());
+            "--validation-seed" => {
+                validation_seed = Some(args[i + 1].parse().unwrap());
                 i += 1;
             }
             "--set" => {
@@ -66,7 +69,7 @@ fn main() {
             }
             other => {
                 eprintln!(
-                    "unknown argument {other}; usage: study [--base FILE.toml] [--swings N] [--test-seed S] --set PATH=V1,V2 ..."
+                    "unknown argument {other}; usage: study [--base FILE.toml] [--swings N] [--validation-seed S] --set PATH=V1,V2 ..."
                 );
                 std::process::exit(2);
             }
@@ -89,11 +92,22 @@ fn main() {
     let base_run = base.validate().unwrap();
     let sc = &base_run.scenario;
     let demos = Demonstrations::generate(sc, &sc.training_set()).unwrap();
-    let ics = sample_initial_conditions(
-        sc,
-        swings.unwrap_or(base.scenario.test_swings),
-        test_seed.unwrap_or(base.scenario.test_seed),
+    let (n, seed) = (
+        swings.unwrap_or(base.scenario.validation_swings),
+        validation_seed.unwrap_or(base.scenario.validation_seed),
     );
+    if n == 0 {
+        eprintln!("no validation swings: set scenario.validation_swings or pass --swings N");
+        std::process::exit(2);
+    }
+    if seed == base.scenario.test_seed || seed == base.scenario.train_seed {
+        eprintln!(
+            "--validation-seed {seed} is the training or test seed: selecting on those swings would score the choice on the data it was made on"
+        );
+        std::process::exit(2);
+    }
+    let ics = sample_initial_conditions(sc, n, seed);
+    eprintln!("selecting on {n} validation swings (seed {seed})");
     let started = Instant::now();
     let rows: Vec<(String, serde_json::Value)> = combos
         .par_iter()
@@ -133,6 +147,7 @@ fn main() {
                 "knee_gen_rmse": knee_fit.rmse_generator,
                 "knee_mean_pi": knee_fit.mean_responsibility,
                 "learned": ev.report.learned, "target": ev.report.target,
+                "imitation": ev.report.imitation, "fit": ev.report.fit,
                 "seconds": t0.elapsed().as_secs_f64(),
             });
             eprintln!("{label}: {row}");
@@ -140,24 +155,25 @@ fn main() {
         })
         .collect();
     println!(
-        "| setting | hip RMSE | knee RMSE (π) | knee RMSE (r_RP) | mean err° | max err° | touchdowns |"
+        "| setting | hip RMSE | knee RMSE (π) | knee RMSE (r_RP) | validation mean err° | max err° | touchdowns | gap° |"
     );
-    println!("| --- | --- | --- | --- | --- | --- | --- |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
     for (label, r) in &rows {
         if let Some(e) = r.get("error") {
-            println!("| {label} | error: {e} | | | | | |");
+            println!("| {label} | error: {e} | | | | | | |");
             continue;
         }
         let f = |v: &serde_json::Value| v.as_f64().map_or("-".into(), |x| format!("{x:.2}"));
         println!(
-            "| {label} | {} | {} | {} | {} | {} | {}/{} |",
+            "| {label} | {} | {} | {} | {} | {} | {}/{} | {} |",
             f(&r["hip_rmse"]),
             f(&r["knee_rmse"]),
             f(&r["knee_rmse_ref"]),
             f(&r["learned"]["mean_deg"]),
             f(&r["learned"]["max_deg"]),
             r["learned"]["touchdowns"],
-            ics.len()
+            ics.len(),
+            f(&r["imitation"]["mean_gap_deg"])
         );
     }
     eprintln!(

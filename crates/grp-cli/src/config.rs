@@ -204,6 +204,13 @@ impl RunConfig {
                 ));
             }
         }
+        if self.scenario.validation_swings > MAX_SWINGS {
+            return Err(run_err(
+                "scenario.validation_swings",
+                self.scenario.validation_swings,
+                format!("must be in 0..={MAX_SWINGS} (default 20; 0 = no validation set)"),
+            ));
+        }
         for (section, c) in [("hip", &self.hip), ("knee", &self.knee)] {
             if c.inputs != swingleg_sim::N_FEATURES {
                 return Err(run_err(

@@ -1,6 +1,18 @@
 //! The jobs that join the simulator and the learner: demonstrations from the target
 //! controller, training of the hip and knee models, closed-loop evaluation.
 //!
+//! ## Imitation and fit (`eval.json`)
+//! Beside the landing error |α_end − α_tgt| of each controller, an evaluation measures how
+//! closely the learned controller imitates the target controller it was trained on:
+//! - the **imitation gap** of a swing, `gap = |α_end(learned) − α_end(target)|` in degrees,
+//!   from the same initial condition (null unless both swings ended in touchdown);
+//!   [`Imitation`] holds its mean and max over the swings where both touched down;
+//! - the **fit** ([`TorqueFit`]): the open-loop torque RMSE of the models along the target
+//!   controller's swings, `sqrt(Σ_swings Σ_t (τ_model(x_t) − τ_target,t)² / N)` pooled over
+//!   all N steps, per joint, in N·m. The models read the recorded features of each target
+//!   swing in time order from its start ([`values_along`]), so a model with temporal state
+//!   sees the same history as in closed loop.
+//!
 //! Everything here is a pure function of its inputs and seeds; parallel parts (rayon) give
 //! bit-identical results for any thread count because each swing and each model is computed
 //! independently and collected in input order.
@@ -8,12 +20,12 @@
 use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use grp_core::{EpisodeMetrics, Grp, GrpError, Sequence, TrainOutcome, ValidConfig};
+use grp_core::{EpisodeMetrics, Grp, GrpError, LayerValues, Sequence, TrainOutcome, ValidConfig};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use swingleg_sim::{
     InitialCondition, Outcome, PhaseMachine, Scenario, SimError, Swing, TargetController,
-    TargetTerms, kinematics, rollout, rollout_batch, target_terms,
+    TargetTerms, Torque, kinematics, rollout, rollout_batch, target_terms,
 };
 
 use crate::config::{ValidRun, derive_seed};
@@ -57,6 +69,14 @@ pub enum JobError {
         /// `hip` or `knee`.
         joint: &'static str,
         /// The learner's error.
+        source: Box<GrpError>,
+    },
+    /// A model failed while it was evaluated along a recorded swing (open loop).
+    #[error("{stage}: {source}")]
+    Model {
+        /// Which model along which swing.
+        stage: String,
+        /// The model's error.
         source: Box<GrpError>,
     },
     /// The run was interrupted before anything was finished.
@@ -272,6 +292,120 @@ impl SwingResult {
     }
 }
 
+/// One model's per-layer values along a recorded swing (open loop: the swing's own features).
+///
+/// This is the one place where a model is evaluated step by step along a recorded swing: a
+/// fresh [`LayerValues`] per swing, the swing's rows in time order from its start, so that a
+/// model whose values depend on the swing's history sees the same history as in closed loop.
+/// Call it once per swing; never share its state between swings.
+pub fn values_along(model: &Grp, swing: &Swing) -> Result<Vec<LayerValues>, GrpError> {
+    let mut v = LayerValues::for_model(model);
+    swing
+        .features
+        .iter()
+        .map(|x| {
+            model.forward(x, &mut v)?;
+            Ok(v.clone())
+        })
+        .collect()
+}
+
+/// The torques a hip and a knee model command along a recorded swing (open loop, through
+/// [`values_along`]).
+pub fn torques_along(hip: &Grp, knee: &Grp, swing: &Swing) -> Result<Vec<Torque>, JobError> {
+    let err = |joint: &str| {
+        let joint = joint.to_string();
+        move |source| JobError::Model {
+            stage: format!("{joint} model along a target swing"),
+            source: Box::new(source),
+        }
+    };
+    let h = values_along(hip, swing).map_err(err("hip"))?;
+    let k = values_along(knee, swing).map_err(err("knee"))?;
+    Ok(h.iter()
+        .zip(&k)
+        .map(|(h, k)| Torque {
+            hip_nm: h.total,
+            knee_nm: k.total,
+        })
+        .collect())
+}
+
+/// How closely the learned controller's landings follow the target controller's
+/// (`eval.json` → `imitation`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Imitation {
+    /// Mean of `gap_deg` over the swings where both controllers touched down, degrees (null
+    /// when there is none).
+    pub mean_gap_deg: Option<f64>,
+    /// Max of `gap_deg` over those swings, degrees (null when there is none).
+    pub max_gap_deg: Option<f64>,
+    /// Swings where both controllers touched down.
+    pub swings: usize,
+}
+
+impl Imitation {
+    /// Mean and max of the gaps that exist.
+    pub fn of(gaps: impl IntoIterator<Item = Option<f64>>) -> Self {
+        let (mut sum, mut max, mut n) = (0.0, None::<f64>, 0usize);
+        for g in gaps.into_iter().flatten() {
+            sum += g;
+            n += 1;
+            max = Some(max.map_or(g, |m| m.max(g)));
+        }
+        Imitation {
+            mean_gap_deg: (n > 0).then(|| sum / n as f64),
+            max_gap_deg: max,
+            swings: n,
+        }
+    }
+}
+
+/// The imitation gap |α_end(learned) − α_end(target)| of one swing, degrees; `None` unless
+/// both touched down.
+pub fn gap_deg(target: &SwingResult, learned: &SwingResult) -> Option<f64> {
+    match (
+        target.outcome,
+        target.alpha_end_deg,
+        learned.outcome,
+        learned.alpha_end_deg,
+    ) {
+        (Outcome::Touchdown, Some(t), Outcome::Touchdown, Some(l)) => Some((l - t).abs()),
+        _ => None,
+    }
+}
+
+/// Open-loop torque RMSE of a controller along the target controller's swings, N·m
+/// (`eval.json` → `fit`; see the module doc).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TorqueFit {
+    /// Hip torque RMSE, N·m.
+    pub hip_rmse_nm: f64,
+    /// Knee torque RMSE, N·m.
+    pub knee_rmse_nm: f64,
+}
+
+impl TorqueFit {
+    /// The RMSE of each prediction against its target swing's torques, pooled over all
+    /// steps. Each prediction must have one torque per step of its swing.
+    pub fn of<'a>(pairs: impl IntoIterator<Item = (&'a Swing, &'a [Torque])>) -> Self {
+        let (mut hip, mut knee, mut n) = (0.0, 0.0, 0usize);
+        for (s, p) in pairs {
+            assert_eq!(s.torques.len(), p.len(), "one torque per step");
+            for (t, q) in s.torques.iter().zip(p) {
+                hip += (q.hip_nm - t.hip_nm).powi(2);
+                knee += (q.knee_nm - t.knee_nm).powi(2);
+                n += 1;
+            }
+        }
+        let rmse = |sq: f64| if n == 0 { 0.0 } else { (sq / n as f64).sqrt() };
+        TorqueFit {
+            hip_rmse_nm: rmse(hip),
+            knee_rmse_nm: rmse(knee),
+        }
+    }
+}
+
 /// One evaluation swing in `eval.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EvalSwingResult {
@@ -285,6 +419,10 @@ pub struct EvalSwingResult {
     pub target: SwingResult,
     /// The learned controller's swing.
     pub learned: SwingResult,
+    /// Imitation gap |α_end(learned) − α_end(target)|, degrees (null unless both touched
+    /// down).
+    #[serde(default)]
+    pub gap_deg: Option<f64>,
 }
 
 /// Landing statistics of one controller over a set of swings (`eval.json`).
@@ -294,6 +432,10 @@ pub struct ControllerSummary {
     pub mean_deg: Option<f64>,
     /// Max landing error over the touchdowns, degrees (null when there is none).
     pub max_deg: Option<f64>,
+    /// Mean signed landing error α_end − α_tgt over the touchdowns, degrees (null when there
+    /// is none). Negative: the leg lands before it has retracted back to α_tgt (short).
+    #[serde(default)]
+    pub signed_mean_deg: Option<f64>,
     /// Swings that ended in touchdown.
     pub touchdowns: usize,
     /// Swings that reached t_max without touchdown.
@@ -303,21 +445,24 @@ pub struct ControllerSummary {
 }
 
 impl ControllerSummary {
-    /// Mean and max over the touchdowns; other outcomes are counted, never averaged in.
-    pub fn of<'a>(results: impl IntoIterator<Item = &'a SwingResult>) -> Self {
+    /// Mean and max over the touchdowns of (result, α_tgt in degrees) pairs; other outcomes
+    /// are counted, never averaged in.
+    pub fn of<'a>(results: impl IntoIterator<Item = (&'a SwingResult, f64)>) -> Self {
         let mut out = ControllerSummary {
             mean_deg: None,
             max_deg: None,
+            signed_mean_deg: None,
             touchdowns: 0,
             timeouts: 0,
             diverged: 0,
         };
-        let mut sum = 0.0;
-        for r in results {
+        let (mut sum, mut signed) = (0.0, 0.0);
+        for (r, alpha_tgt_deg) in results {
             match (r.outcome, r.error_deg) {
                 (Outcome::Touchdown, Some(e)) => {
                     out.touchdowns += 1;
                     sum += e;
+                    signed += r.alpha_end_deg.map_or(0.0, |a| a - alpha_tgt_deg);
                     out.max_deg = Some(out.max_deg.map_or(e, |m: f64| m.max(e)));
                 }
                 (Outcome::Timeout, _) => out.timeouts += 1,
@@ -326,6 +471,7 @@ impl ControllerSummary {
         }
         if out.touchdowns > 0 {
             out.mean_deg = Some(sum / out.touchdowns as f64);
+            out.signed_mean_deg = Some(signed / out.touchdowns as f64);
         }
         out
     }
@@ -338,8 +484,40 @@ pub struct EvalReport {
     pub target: ControllerSummary,
     /// The learned controller over the same initial conditions.
     pub learned: ControllerSummary,
+    /// The imitation gaps summarised.
+    pub imitation: Imitation,
+    /// The learned models' open-loop torque fit along the target controller's swings.
+    pub fit: TorqueFit,
     /// Per swing, in order.
     pub swings: Vec<EvalSwingResult>,
+}
+
+impl EvalReport {
+    /// The report of a set of (target, learned) swing pairs from the same initial conditions,
+    /// with `fit` computed along the target swings.
+    pub fn of<'a>(pairs: impl IntoIterator<Item = (&'a Swing, &'a Swing)>, fit: TorqueFit) -> Self {
+        let results: Vec<EvalSwingResult> = pairs
+            .into_iter()
+            .map(|(t, l)| {
+                let (target, learned) = (SwingResult::of(t), SwingResult::of(l));
+                EvalSwingResult {
+                    alpha_tgt_deg: t.initial.alpha_tgt_rad.to_degrees(),
+                    hip_velocity: t.initial.hip_velocity_rad_s,
+                    knee_velocity: t.initial.knee_velocity_rad_s,
+                    gap_deg: gap_deg(&target, &learned),
+                    target,
+                    learned,
+                }
+            })
+            .collect();
+        EvalReport {
+            target: ControllerSummary::of(results.iter().map(|r| (&r.target, r.alpha_tgt_deg))),
+            learned: ControllerSummary::of(results.iter().map(|r| (&r.learned, r.alpha_tgt_deg))),
+            imitation: Imitation::of(results.iter().map(|r| r.gap_deg)),
+            fit,
+            swings: results,
+        }
+    }
 }
 
 /// One evaluation swing with everything needed for logs and figures.
@@ -362,14 +540,15 @@ pub struct Evaluation {
     pub report: EvalReport,
 }
 
-/// Runs the target and the learned controller from each initial condition (in parallel).
+/// Runs the target and the learned controller from each initial condition (in parallel), and
+/// the models along the target's swings for the fit.
 pub fn evaluate(
     sc: &Scenario,
     hip: &Grp,
     knee: &Grp,
     ics: &[InitialCondition],
 ) -> Result<Evaluation, JobError> {
-    let swings = ics
+    let runs = ics
         .par_iter()
         .enumerate()
         .map(|(i, ic)| {
@@ -381,34 +560,172 @@ pub fn evaluate(
             };
             let target =
                 rollout(sc, ic, &mut TargetController::new(sc)).map_err(sim_err("target"))?;
+            let open_loop = torques_along(hip, knee, &target).map_err(|e| match e {
+                JobError::Model { stage, source } => JobError::Model {
+                    stage: format!("evaluation swing {i}: {stage}"),
+                    source,
+                },
+                e => e,
+            })?;
             let mut ctrl = LearnedController::recording(hip, knee);
             let learned = rollout(sc, ic, &mut ctrl).map_err(sim_err("learned"))?;
-            Ok(EvalSwing {
-                target,
-                learned,
-                policy: ctrl.take_record(),
-            })
+            Ok((
+                EvalSwing {
+                    target,
+                    learned,
+                    policy: ctrl.take_record(),
+                },
+                open_loop,
+            ))
         })
         .collect::<Result<Vec<_>, JobError>>()?;
-    let results: Vec<EvalSwingResult> = swings
-        .iter()
-        .map(|s| EvalSwingResult {
-            alpha_tgt_deg: s.target.initial.alpha_tgt_rad.to_degrees(),
-            hip_velocity: s.target.initial.hip_velocity_rad_s,
-            knee_velocity: s.target.initial.knee_velocity_rad_s,
-            target: SwingResult::of(&s.target),
-            learned: SwingResult::of(&s.learned),
-        })
-        .collect();
-    let report = EvalReport {
-        target: ControllerSummary::of(results.iter().map(|r| &r.target)),
-        learned: ControllerSummary::of(results.iter().map(|r| &r.learned)),
-        swings: results,
-    };
+    let (swings, open_loop): (Vec<EvalSwing>, Vec<Vec<Torque>>) = runs.into_iter().unzip();
+    let fit = TorqueFit::of(
+        swings
+            .iter()
+            .zip(&open_loop)
+            .map(|(s, p)| (&s.target, p.as_slice())),
+    );
+    let report = EvalReport::of(swings.iter().map(|s| (&s.target, &s.learned)), fit);
     Ok(Evaluation { swings, report })
+}
+
+/// The closed-loop evaluation of any controller against the target controller: from each
+/// initial condition (in parallel), the target's swing, `open_loop(target swing)` (the
+/// controller's torques along it, for the fit; evaluate a model with temporal state through
+/// [`values_along`]) and the swing of a fresh `make()` controller. Returns the swing pairs
+/// (target, learned) and the report.
+pub fn evaluate_with<C, F, G>(
+    sc: &Scenario,
+    ics: &[InitialCondition],
+    make: F,
+    open_loop: G,
+) -> Result<(Vec<(Swing, Swing)>, EvalReport), JobError>
+where
+    C: swingleg_sim::Controller,
+    F: Fn() -> C + Sync,
+    G: Fn(&Swing) -> Result<Vec<Torque>, JobError> + Sync,
+{
+    let runs = ics
+        .par_iter()
+        .enumerate()
+        .map(|(i, ic)| {
+            let sim_err = |who: &'static str| {
+                move |source| JobError::Sim {
+                    stage: format!("evaluation swing {i} ({who} controller)"),
+                    source: Box::new(source),
+                }
+            };
+            let target =
+                rollout(sc, ic, &mut TargetController::new(sc)).map_err(sim_err("target"))?;
+            let torques = open_loop(&target)?;
+            let learned = rollout(sc, ic, &mut make()).map_err(sim_err("learned"))?;
+            Ok(((target, learned), torques))
+        })
+        .collect::<Result<Vec<_>, JobError>>()?;
+    let fit = TorqueFit::of(runs.iter().map(|((t, _), p)| (t, p.as_slice())));
+    let report = EvalReport::of(runs.iter().map(|((t, l), _)| (t, l)), fit);
+    Ok((runs.into_iter().map(|(p, _)| p).collect(), report))
 }
 
 /// Whether every swing of a summary ended in touchdown.
 pub fn all_touchdown(s: &ControllerSummary) -> bool {
     s.timeouts == 0 && s.diverged == 0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::RunConfig;
+    use swingleg_sim::sample_initial_conditions;
+
+    /// A quickly trained pair (few swings, few episodes): good enough to land some swings and
+    /// miss others, which is what the bookkeeping below must handle.
+    fn small_pair() -> (Scenario, ModelPair) {
+        let mut cfg = RunConfig::default();
+        cfg.scenario.train_swings = 10;
+        cfg.hip.episodes = 30;
+        cfg.knee.episodes = 30;
+        let run = cfg.validate().unwrap();
+        let demos = Demonstrations::generate(&run.scenario, &run.scenario.training_set()).unwrap();
+        let trained = train_pair(&run, &demos, &|_, _| ControlFlow::Continue(())).unwrap();
+        (run.scenario, trained.models)
+    }
+
+    #[test]
+    fn gap_and_fit_match_separately_simulated_target_swings() {
+        let (sc, pair) = small_pair();
+        let ics = sample_initial_conditions(&sc, 6, 99);
+        let ev = evaluate(&sc, &pair.hip, &pair.knee, &ics).unwrap();
+        let r = &ev.report;
+        let (mut gaps, mut sq, mut n) = (Vec::new(), [0.0f64; 2], 0usize);
+        for (i, ic) in ics.iter().enumerate() {
+            // The target's swing simulated on its own, the learned one likewise.
+            let target = rollout(&sc, ic, &mut TargetController::new(&sc)).unwrap();
+            let learned = rollout(&sc, ic, &mut LearnedController::new(&pair.hip, &pair.knee));
+            let learned = learned.unwrap();
+            let want = match (target.alpha_end_rad, learned.alpha_end_rad) {
+                (Some(t), Some(l)) => Some((l - t).abs().to_degrees()),
+                _ => None,
+            };
+            let got = r.swings[i].gap_deg;
+            match (want, got) {
+                (Some(w), Some(g)) => assert!((w - g).abs() < 1e-9, "swing {i}: {w} vs {g}"),
+                (None, None) => {}
+                _ => panic!("swing {i}: gap {got:?}, expected {want:?}"),
+            }
+            gaps.extend(want);
+            // The fit: each model fed the target swing's features from a fresh state.
+            let (mut vh, mut vk) = (
+                LayerValues::for_model(&pair.hip),
+                LayerValues::for_model(&pair.knee),
+            );
+            for (x, t) in target.features.iter().zip(&target.torques) {
+                pair.hip.forward(x, &mut vh).unwrap();
+                pair.knee.forward(x, &mut vk).unwrap();
+                sq[0] += (vh.total - t.hip_nm).powi(2);
+                sq[1] += (vk.total - t.knee_nm).powi(2);
+                n += 1;
+            }
+        }
+        assert_eq!(r.imitation.swings, gaps.len());
+        assert!(!gaps.is_empty(), "no swing with two touchdowns: {r:?}");
+        let mean = gaps.iter().sum::<f64>() / gaps.len() as f64;
+        let max = gaps.iter().copied().fold(f64::MIN, f64::max);
+        assert!((r.imitation.mean_gap_deg.unwrap() - mean).abs() < 1e-9);
+        assert!((r.imitation.max_gap_deg.unwrap() - max).abs() < 1e-9);
+        let hip = (sq[0] / n as f64).sqrt();
+        let knee = (sq[1] / n as f64).sqrt();
+        assert!((r.fit.hip_rmse_nm - hip).abs() < 1e-9 * (1.0 + hip));
+        assert!((r.fit.knee_rmse_nm - knee).abs() < 1e-9 * (1.0 + knee));
+        assert!(r.fit.knee_rmse_nm > 0.0);
+    }
+
+    #[test]
+    fn the_gap_needs_two_touchdowns() {
+        let td = |a: f64| SwingResult {
+            outcome: Outcome::Touchdown,
+            alpha_end_deg: Some(a),
+            error_deg: Some(0.0),
+        };
+        let timeout = SwingResult {
+            outcome: Outcome::Timeout,
+            alpha_end_deg: None,
+            error_deg: None,
+        };
+        assert_eq!(gap_deg(&td(60.0), &td(62.5)), Some(2.5));
+        assert_eq!(gap_deg(&td(62.5), &td(60.0)), Some(2.5));
+        assert_eq!(gap_deg(&td(60.0), &timeout), None);
+        assert_eq!(gap_deg(&timeout, &td(60.0)), None);
+        let im = Imitation::of([Some(1.0), None, Some(3.0)]);
+        assert_eq!(
+            im,
+            Imitation {
+                mean_gap_deg: Some(2.0),
+                max_gap_deg: Some(3.0),
+                swings: 2
+            }
+        );
+        assert_eq!(Imitation::of([None]).mean_gap_deg, None);
+    }
 }

@@ -2,6 +2,7 @@
 //! (demonstrations, training, evaluation), MCAP logging and figures.
 //! The `grp_model` Python wheel reuses this library so that Python and the CLI run the same code.
 
+pub mod baseline;
 pub mod bench;
 pub mod config;
 pub mod jobs;

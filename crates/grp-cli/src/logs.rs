@@ -31,24 +31,19 @@ pub struct SwingLog<'a> {
     pub models: Option<&'a ModelPair>,
 }
 
-/// The models' per-layer values along a recorded swing (open loop: the swing's own features).
+/// The models' per-layer values along a recorded swing (open loop: the swing's own features),
+/// each model through [`crate::jobs::values_along`].
 pub fn policy_along(
     models: &ModelPair,
     swing: &Swing,
 ) -> Result<Vec<PolicyStep>, grp_core::GrpError> {
-    let mut step = PolicyStep {
-        hip: LayerValues::for_model(&models.hip),
-        knee: LayerValues::for_model(&models.knee),
-    };
-    swing
-        .features
-        .iter()
-        .map(|x| {
-            models.hip.forward(x, &mut step.hip)?;
-            models.knee.forward(x, &mut step.knee)?;
-            Ok(step.clone())
-        })
-        .collect()
+    let hip = crate::jobs::values_along(&models.hip, swing)?;
+    let knee = crate::jobs::values_along(&models.knee, swing)?;
+    Ok(hip
+        .into_iter()
+        .zip(knee)
+        .map(|(hip, knee)| PolicyStep { hip, knee })
+        .collect())
 }
 
 fn grp_msg(

@@ -102,18 +102,30 @@ fn first_null(v: &Value, path: &str) -> Option<String> {
 }
 
 impl ModelPair {
-    /// The hash identifying this pair: SHA-256 over the two model hashes and the scenario.
+    /// The hash identifying this pair: SHA-256 over the two model hashes and the scenario
+    /// (its compact JSON). The validation-set fields (`validation_swings`, `validation_seed`,
+    /// the last two of the scenario, added after the first files were written) enter the hash
+    /// only when they differ from their defaults, so that a file written before they existed
+    /// keeps its hash and still loads (the fields take their defaults).
     pub fn content_hash(&self) -> String {
+        let json = serde_json::to_string(&self.scenario).expect("scenario serialises");
+        let d = ScenarioConfig::default();
+        let defaults = self.scenario.validation_swings == d.validation_swings
+            && self.scenario.validation_seed == d.validation_seed;
+        let tail = format!(
+            ",\"validation_swings\":{},\"validation_seed\":{}}}",
+            d.validation_swings, d.validation_seed
+        );
+        let scenario = match json.strip_suffix(&tail) {
+            Some(head) if defaults => format!("{head}}}"),
+            _ => json,
+        };
         let mut h = Sha256::new();
         h.update(self.hip.content_hash().as_bytes());
         h.update(b"\n");
         h.update(self.knee.content_hash().as_bytes());
         h.update(b"\n");
-        h.update(
-            serde_json::to_string(&self.scenario)
-                .expect("scenario serialises")
-                .as_bytes(),
-        );
+        h.update(scenario.as_bytes());
         h.finalize().iter().map(|b| format!("{b:02x}")).collect()
     }
 
@@ -190,5 +202,63 @@ impl ModelPair {
             });
         }
         Ok(pair)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use grp_core::GrpConfig;
+
+    fn pair() -> ModelPair {
+        let cfg = GrpConfig {
+            layers: 2,
+            ..GrpConfig::default()
+        }
+        .validate()
+        .unwrap();
+        let m = Grp::new(&cfg, 3);
+        ModelPair {
+            scenario: ScenarioConfig::default(),
+            hip: m.clone(),
+            knee: m,
+        }
+    }
+
+    #[test]
+    fn a_file_from_before_the_validation_set_still_loads_with_its_hash() {
+        let p = pair();
+        let mut v: Value = serde_json::from_str(&p.to_json()).unwrap();
+        let sc = v["scenario"].as_object_mut().unwrap();
+        assert!(sc.remove("validation_swings").is_some());
+        assert!(sc.remove("validation_seed").is_some());
+        let old = ModelPair::from_json(&v.to_string()).unwrap();
+        assert_eq!(old.content_hash(), p.content_hash());
+        assert_eq!(old.scenario, ScenarioConfig::default());
+        // The hash is that of the scenario without the two fields.
+        let mut h = Sha256::new();
+        h.update(p.hip.content_hash().as_bytes());
+        h.update(b"\n");
+        h.update(p.knee.content_hash().as_bytes());
+        h.update(b"\n");
+        let full = serde_json::to_string(&p.scenario).unwrap();
+        let cut = full.find(",\"validation_swings\"").unwrap();
+        h.update(format!("{}}}", &full[..cut]).as_bytes());
+        let want: String = h.finalize().iter().map(|b| format!("{b:02x}")).collect();
+        assert_eq!(p.content_hash(), want);
+    }
+
+    #[test]
+    fn a_non_default_validation_set_is_part_of_the_hash() {
+        let p = pair();
+        let mut q = p.clone();
+        q.scenario.validation_seed = 77;
+        assert_ne!(p.content_hash(), q.content_hash());
+        let mut r = p.clone();
+        r.scenario.validation_swings = 5;
+        assert_ne!(p.content_hash(), r.content_hash());
+        assert_ne!(q.content_hash(), r.content_hash());
+        let back = ModelPair::from_json(&q.to_json()).unwrap();
+        assert_eq!(back.content_hash(), q.content_hash());
     }
 }

@@ -13,6 +13,18 @@
 //! - the closed-loop evaluation of hip-1 + knee-3 on the scenario's test swings and on extra
 //!   test swings drawn from another seed.
 //!
+//! - per configuration, the agreement of the arg-max layer with the target controller's phase
+//!   (1–4, [`Swing::phases`]) along the test swings ([`Modularity`], from
+//!   [`grp_core::modularity`]): NMI and ARI pooled over all steps, the layer × phase
+//!   contingency table, switches and active layers per swing; beside it the same numbers for
+//!   partitions that know nothing of the controller ([`ModularityReference`]: 4 equal time bins
+//!   per swing, and k-means with k = 4 on the standardised features, seed [`KMEANS_SEED`]);
+//! - a behaviour-cloning baseline, linear least squares from the features to the torques
+//!   ([`crate::baseline::LinearBc`]), fitted on the same training swings and run in closed loop
+//!   on the same swings as the GRP pair;
+//! - every closed-loop evaluation on the validation swings (where hyper-parameters are chosen),
+//!   the test swings (which only score) and the extra test swings, each labelled with its set.
+//!
 //! A layer is *active* on a swing when it has the largest π^k for at least 10 ms of it (SPEC
 //! §6), counted over the whole swing (the steps need not be contiguous). A *switch* is a step
 //! at which the arg-max layer differs from the previous step's. Layers are numbered 1..m in
@@ -26,14 +38,16 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use grp_core::modularity::{self as md, ModularityError};
 use grp_core::{EpisodeMetrics, FitReport, Grp, GrpConfig, GrpError, LayerValues, ValidConfig};
 use serde::{Deserialize, Serialize};
 use swingleg_sim::{FEATURE_NAMES_ASCII, Swing, sample_initial_conditions};
 
+use crate::baseline::{BaselineError, LinearBc};
 use crate::config::{ConfigError, RunConfig, ValidRun};
 use crate::jobs::{
-    ControllerSummary, Demonstrations, EvalReport, Evaluation, JobError, Joint, all_touchdown,
-    evaluate, learner_seed, train_joint,
+    ControllerSummary, Demonstrations, EvalReport, Evaluation, JobError, Joint, TorqueFit,
+    all_touchdown, evaluate, evaluate_with, learner_seed, train_joint, values_along,
 };
 use crate::model_file::ModelPair;
 use crate::output::{OutputError, write_atomic};
@@ -42,7 +56,7 @@ use crate::plot::{LineFigure, Panel, PlotError, Series, grouped_bars, heatmap, l
 /// The `format` tag of `results.json`.
 pub const RESULTS_FORMAT: &str = "grp-reproduce-results";
 /// The version of the `results.json` layout this build writes.
-pub const RESULTS_FORMAT_VERSION: u32 = 1;
+pub const RESULTS_FORMAT_VERSION: u32 = 2;
 /// Default number of extra closed-loop test swings.
 pub const DEFAULT_EXTRA_TEST_SWINGS: usize = 200;
 /// Default seed of the extra test swings (the default scenario's training and test seeds are
@@ -63,6 +77,12 @@ pub const EXPERIMENTS: [(Joint, usize); 6] = [
 pub const CLOSED_LOOP_LAYERS: (usize, usize) = (1, 3);
 /// The two knee configurations whose switching times are compared.
 pub const SWITCH_PAIR: (usize, usize) = (5, 7);
+/// The target controller's phases 1..=4 (labels 0..4 in the modularity measures).
+pub const PHASES: usize = 4;
+/// Seed of the k-means reference partition.
+pub const KMEANS_SEED: u64 = 20_240_012;
+/// k-means++ restarts of the k-means reference partition (the least inertia is kept).
+pub const KMEANS_RESTARTS: usize = 10;
 
 /// Why `grp reproduce` failed.
 #[derive(Debug, thiserror::Error)]
@@ -103,6 +123,24 @@ pub enum ReproduceError {
     /// `results.json` could not be read back.
     #[error("results.json: {0}")]
     Results(String),
+    /// A module–phase measure could not be computed.
+    #[error("module–phase agreement: {0}")]
+    Modularity(#[from] ModularityError),
+    /// The behaviour-cloning baseline could not be fitted.
+    #[error(transparent)]
+    Baseline(#[from] BaselineError),
+    /// A target swing holds a step without a phase 1..=4.
+    #[error(
+        "test swing {swing}, step {step}: phase {phase} is not one of the target controller's 1..=4"
+    )]
+    Phase {
+        /// The test swing.
+        swing: usize,
+        /// The step.
+        step: usize,
+        /// The phase found.
+        phase: u8,
+    },
 }
 
 /// One configuration to train.
@@ -146,11 +184,13 @@ impl Plan {
         let run = config.validate()?;
         let sc = &run.config.scenario;
         if extra_test_swings > 0
-            && (extra_test_seed == sc.test_seed || extra_test_seed == sc.train_seed)
+            && (extra_test_seed == sc.test_seed
+                || extra_test_seed == sc.train_seed
+                || (sc.validation_swings > 0 && extra_test_seed == sc.validation_seed))
         {
             return Err(ReproduceError::Options(format!(
-                "--extra-test-seed {extra_test_seed} is the scenario's training or test seed; \
-                 choose another one so that the extra swings are new"
+                "--extra-test-seed {extra_test_seed} is the scenario's training, validation or \
+                 test seed; choose another one so that the extra swings are new"
             )));
         }
         let experiments = EXPERIMENTS
@@ -323,8 +363,16 @@ pub struct DataSummary {
     pub training_swings: usize,
     /// Samples (time steps) over the training swings.
     pub training_samples: usize,
+    /// Seed of the training swings.
+    pub training_seed: u64,
     /// Test swings (target controller) along which responsibilities are computed.
     pub test_swings: usize,
+    /// Seed of the test swings.
+    pub test_seed: u64,
+    /// Validation swings (closed loop only; 0 = none).
+    pub validation_swings: usize,
+    /// Seed of the validation swings.
+    pub validation_seed: u64,
     /// Time step, s.
     pub dt_s: f64,
     /// RMS of the target torque over the training swings, N·m.
@@ -396,6 +444,49 @@ pub struct ConfigResult {
     /// The trained model's numbers (absent when training failed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub trained: Option<Trained>,
+    /// The arg-max layer against the target controller's phase along the test swings
+    /// (absent when training failed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub modularity: Option<Modularity>,
+}
+
+/// How a labeling of the test swings' steps (a model's arg-max layer, or a reference
+/// partition) agrees with the target controller's phase 1–4 ([`grp_core::modularity`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Modularity {
+    /// Normalised mutual information with the phase, arithmetic-mean normalisation, pooled
+    /// over all steps of the test swings (1: the labels are the phases up to renaming).
+    pub nmi: f64,
+    /// Adjusted Rand index with the phase, pooled over all steps (1: the same partition,
+    /// about 0: no better than chance).
+    pub ari: f64,
+    /// `contingency[k][p]`: fraction of all steps with label k + 1 and phase p + 1.
+    pub contingency: Vec<Vec<f64>>,
+    /// Per test swing, steps whose label differs from the previous step's.
+    pub switches_per_swing: Vec<usize>,
+    /// Per test swing, labels that hold for at least the active time (`criteria.active_min_ms`).
+    pub active_layers_per_swing: Vec<usize>,
+    /// Mean of `switches_per_swing`.
+    pub mean_switches_per_swing: f64,
+    /// Mean of `active_layers_per_swing`.
+    pub mean_active_layers_per_swing: f64,
+}
+
+/// The module–phase numbers of partitions that know nothing of the controller, and of the
+/// phases themselves: what a "good" [`Modularity`] is.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModularityReference {
+    /// The target controller's phases against themselves (NMI = ARI = 1): their switches and
+    /// active phases per swing.
+    pub phases: Modularity,
+    /// Each test swing cut into [`PHASES`] equal time bins.
+    pub time_bins: Modularity,
+    /// k-means with k = [`PHASES`] on the standardised features of all test-swing steps.
+    pub kmeans: Modularity,
+    /// The k-means seed ([`KMEANS_SEED`]).
+    pub kmeans_seed: u64,
+    /// The k-means restarts ([`KMEANS_RESTARTS`]).
+    pub kmeans_restarts: usize,
 }
 
 /// Whether the switches of two models on the same swings coincide.
@@ -425,6 +516,8 @@ pub struct SwitchComparison {
 /// One closed-loop evaluation.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ClosedLoopSet {
+    /// Which swings: `validation`, `test` or `extra`.
+    pub set: String,
     /// Seed of the initial conditions.
     pub seed: u64,
     /// Number of swings.
@@ -442,9 +535,30 @@ pub struct ClosedLoop {
     pub knee: String,
     /// Content hash of the pair's model file (`models/closed_loop.json`).
     pub model_hash: String,
+    /// The scenario's validation swings (absent when the scenario has none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub validation: Option<ClosedLoopSet>,
     /// The scenario's test swings.
     pub test: ClosedLoopSet,
     /// Extra test swings from another seed (absent when `--extra-test-swings 0`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub extra: Option<ClosedLoopSet>,
+}
+
+/// The linear behaviour-cloning baseline ([`LinearBc`]) in closed loop, on the same swings as
+/// the GRP pair (`report.learned` is the baseline).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LinearBcResults {
+    /// The fitted weights (per joint: 8 feature weights, then the constant).
+    pub weights: LinearBc,
+    /// Torque RMSE on the training swings, N·m.
+    pub training_fit: TorqueFit,
+    /// On the validation swings (absent when the scenario has none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub validation: Option<ClosedLoopSet>,
+    /// On the test swings.
+    pub test: ClosedLoopSet,
+    /// On the extra test swings (absent when `--extra-test-swings 0`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub extra: Option<ClosedLoopSet>,
 }
@@ -513,6 +627,10 @@ pub struct Results {
     /// The closed-loop evaluations (absent if hip-1 or knee-3 failed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub closed_loop: Option<ClosedLoop>,
+    /// Module–phase numbers of reference partitions of the test swings.
+    pub modularity_reference: ModularityReference,
+    /// The linear behaviour-cloning baseline.
+    pub linear_bc: LinearBcResults,
     /// The paper's claims beside ours.
     pub claims: Vec<Claim>,
 }
@@ -566,20 +684,6 @@ pub struct Study {
     pub train_seconds: Vec<f64>,
 }
 
-/// One model's per-layer values along a recorded swing (open loop: the swing's own features);
-/// the single-model counterpart of [`crate::logs::policy_along`].
-pub fn values_along(model: &Grp, swing: &Swing) -> Result<Vec<LayerValues>, GrpError> {
-    let mut v = LayerValues::for_model(model);
-    swing
-        .features
-        .iter()
-        .map(|x| {
-            model.forward(x, &mut v)?;
-            Ok(v.clone())
-        })
-        .collect()
-}
-
 /// The arg-max layer (0-based; ties to the lower layer) of each step.
 pub fn argmax_layers(values: &[LayerValues]) -> Vec<usize> {
     values
@@ -598,11 +702,7 @@ pub fn argmax_layers(values: &[LayerValues]) -> Vec<usize> {
 
 /// Steps each layer is the arg-max.
 fn argmax_steps(argmax: &[usize], m: usize) -> Vec<usize> {
-    let mut steps = vec![0; m];
-    for &k in argmax {
-        steps[k] += 1;
-    }
-    steps
+    md::label_steps(argmax, m)
 }
 
 /// The smallest number of steps that last at least `ms` milliseconds.
@@ -612,12 +712,104 @@ pub fn min_steps(ms: f64, dt_s: f64) -> usize {
 
 /// Active layers (1-based) of one swing: arg-max for at least `min_steps` steps.
 pub fn active_layers(argmax: &[usize], m: usize, min_steps: usize) -> Vec<usize> {
-    argmax_steps(argmax, m)
+    md::active_labels(argmax, m, min_steps)
+        .into_iter()
+        .map(|k| k + 1)
+        .collect()
+}
+
+/// The target controller's phase at each step of each swing, as labels 0..[`PHASES`].
+pub fn phase_labels(swings: &[Swing]) -> Result<Vec<Vec<usize>>, ReproduceError> {
+    swings
         .iter()
         .enumerate()
-        .filter(|&(_, &s)| s >= min_steps)
-        .map(|(k, _)| k + 1)
+        .map(|(swing, s)| {
+            s.phases
+                .iter()
+                .enumerate()
+                .map(|(step, &phase)| {
+                    if (1..=PHASES as u8).contains(&phase) {
+                        Ok(usize::from(phase - 1))
+                    } else {
+                        Err(ReproduceError::Phase { swing, step, phase })
+                    }
+                })
+                .collect()
+        })
         .collect()
+}
+
+/// The agreement of per-swing labels in `0..n_labels` with per-swing phase labels
+/// ([`phase_labels`]), pooled over all steps (see [`Modularity`]).
+pub fn modularity_of(
+    labels: &[Vec<usize>],
+    n_labels: usize,
+    phases: &[Vec<usize>],
+    min_steps: usize,
+) -> Result<Modularity, ModularityError> {
+    let pooled: Vec<usize> = labels.iter().flatten().copied().collect();
+    let pooled_phases: Vec<usize> = phases.iter().flatten().copied().collect();
+    if labels.len() != phases.len() {
+        return Err(ModularityError::LengthMismatch {
+            a: labels.len(),
+            b: phases.len(),
+        });
+    }
+    let n = md::contingency(&pooled, &pooled_phases, n_labels, PHASES)?;
+    let total = pooled.len().max(1) as f64;
+    let switches: Vec<usize> = labels.iter().map(|l| md::switches(l)).collect();
+    let active: Vec<usize> = labels
+        .iter()
+        .map(|l| md::active_labels(l, n_labels, min_steps).len())
+        .collect();
+    let mean = |v: &[usize]| v.iter().sum::<usize>() as f64 / v.len().max(1) as f64;
+    Ok(Modularity {
+        nmi: md::nmi(&n),
+        ari: md::ari(&n),
+        contingency: n
+            .iter()
+            .map(|r| r.iter().map(|&c| c as f64 / total).collect())
+            .collect(),
+        mean_switches_per_swing: mean(&switches),
+        mean_active_layers_per_swing: mean(&active),
+        switches_per_swing: switches,
+        active_layers_per_swing: active,
+    })
+}
+
+/// The reference partitions of the test swings and their agreement with the phases.
+pub fn modularity_reference(
+    swings: &[Swing],
+    phases: &[Vec<usize>],
+    min_steps: usize,
+) -> Result<ModularityReference, ModularityError> {
+    let bins: Vec<Vec<usize>> = swings
+        .iter()
+        .map(|s| md::equal_time_bins(s.len(), PHASES))
+        .collect();
+    let dim = swingleg_sim::N_FEATURES;
+    let mut data: Vec<f64> = swings
+        .iter()
+        .flat_map(|s| s.features.iter().flatten().copied())
+        .collect();
+    md::standardise(&mut data, dim);
+    let flat = md::kmeans(&data, dim, PHASES, KMEANS_RESTARTS, KMEANS_SEED)?;
+    let mut rest = flat.as_slice();
+    let km: Vec<Vec<usize>> = swings
+        .iter()
+        .map(|s| {
+            let (a, b) = rest.split_at(s.len());
+            rest = b;
+            a.to_vec()
+        })
+        .collect();
+    Ok(ModularityReference {
+        phases: modularity_of(phases, PHASES, phases, min_steps)?,
+        time_bins: modularity_of(&bins, PHASES, phases, min_steps)?,
+        kmeans: modularity_of(&km, PHASES, phases, min_steps)?,
+        kmeans_seed: KMEANS_SEED,
+        kmeans_restarts: KMEANS_RESTARTS,
+    })
 }
 
 /// Times (s) of the steps whose arg-max layer differs from the previous step's.
@@ -693,7 +885,11 @@ pub fn analyse(
     let data = DataSummary {
         training_swings: demos.swings.len(),
         training_samples: seqs.hip.iter().map(|s| s.len()).sum(),
+        training_seed: sc.config().train_seed,
         test_swings: test_swings.len(),
+        test_seed: sc.config().test_seed,
+        validation_swings: sc.config().validation_swings,
+        validation_seed: sc.config().validation_seed,
         dt_s: sc.dt_s(),
         target_rms_nm: PerJoint {
             hip: rms(&seqs.hip),
@@ -702,6 +898,8 @@ pub fn analyse(
         figure_swing,
     };
     let min_active = min_steps(criteria.active_min_ms, sc.dt_s());
+    let phases = phase_labels(&test_swings)?;
+    let modularity_reference = modularity_reference(&test_swings, &phases, min_active)?;
 
     let mut configurations = Vec::new();
     let mut models = Vec::new();
@@ -715,6 +913,7 @@ pub fn analyse(
             seed: e.seed,
             error: None,
             trained: None,
+            modularity: None,
         };
         let outcome = match outcome {
             Ok(o) => o,
@@ -753,6 +952,7 @@ pub fn analyse(
             }
         }
         let argmax: Vec<Vec<usize>> = along.iter().map(|a| argmax_layers(a)).collect();
+        entry.modularity = Some(modularity_of(&argmax, layers, &phases, min_active)?);
         let per_swing: Vec<Vec<usize>> = argmax
             .iter()
             .map(|a| active_layers(a, layers, min_active))
@@ -866,36 +1066,82 @@ pub fn analyse(
         }),
         _ => None,
     };
+    // The closed-loop sets: (name, seed, initial conditions).
+    let mut sets = Vec::new();
+    if sc.config().validation_swings > 0 {
+        sets.push((
+            "validation",
+            sc.config().validation_seed,
+            sc.validation_set(),
+        ));
+    }
+    sets.push(("test", sc.config().test_seed, sc.test_set()));
+    if plan.extra_test_swings > 0 {
+        let ics = sample_initial_conditions(sc, plan.extra_test_swings, plan.extra_test_seed);
+        sets.push(("extra", plan.extra_test_seed, ics));
+    }
+    let set_of = |name: &str, seed: u64, swings: usize, report: EvalReport| ClosedLoopSet {
+        set: name.to_string(),
+        seed,
+        swings,
+        report,
+    };
     let (closed_loop, evaluation) = match &pair {
         None => (None, None),
         Some(pair) => {
-            let test_ics = sc.test_set();
-            let evaluation = evaluate(sc, &pair.hip, &pair.knee, &test_ics)?;
-            let extra = if plan.extra_test_swings > 0 {
-                let ics =
-                    sample_initial_conditions(sc, plan.extra_test_swings, plan.extra_test_seed);
-                let ev = evaluate(sc, &pair.hip, &pair.knee, &ics)?;
-                Some(ClosedLoopSet {
-                    seed: plan.extra_test_seed,
-                    swings: ics.len(),
-                    report: ev.report,
-                })
-            } else {
-                None
-            };
+            let (mut validation, mut test, mut extra, mut test_eval) = (None, None, None, None);
+            for (name, seed, ics) in &sets {
+                let ev = evaluate(sc, &pair.hip, &pair.knee, ics)?;
+                let set = Some(set_of(name, *seed, ics.len(), ev.report.clone()));
+                match *name {
+                    "validation" => validation = set,
+                    "test" => {
+                        test = set;
+                        test_eval = Some(ev);
+                    }
+                    _ => extra = set,
+                }
+            }
             let cl = ClosedLoop {
                 hip: experiment_name(Joint::Hip, CLOSED_LOOP_LAYERS.0),
                 knee: experiment_name(Joint::Knee, CLOSED_LOOP_LAYERS.1),
                 model_hash: pair.content_hash(),
-                test: ClosedLoopSet {
-                    seed: sc.config().test_seed,
-                    swings: test_ics.len(),
-                    report: evaluation.report.clone(),
-                },
+                validation,
+                test: test.expect("the test set is always evaluated"),
                 extra,
             };
-            (Some(cl), Some(evaluation))
+            (Some(cl), test_eval)
         }
+    };
+    let bc = LinearBc::fit(demos)?;
+    let bc_fit = demos
+        .swings
+        .iter()
+        .map(|s| bc.torques_along(s))
+        .collect::<Result<Vec<_>, _>>()?;
+    let training_fit = TorqueFit::of(
+        demos
+            .swings
+            .iter()
+            .zip(&bc_fit)
+            .map(|(s, p)| (s, p.as_slice())),
+    );
+    let (mut validation, mut test, mut extra) = (None, None, None);
+    for (name, seed, ics) in &sets {
+        let (_, report) = evaluate_with(sc, ics, || &bc, |s| bc.torques_along(s))?;
+        let set = Some(set_of(name, *seed, ics.len(), report));
+        match *name {
+            "validation" => validation = set,
+            "test" => test = set,
+            _ => extra = set,
+        }
+    }
+    let linear_bc = LinearBcResults {
+        weights: bc.clone(),
+        training_fit,
+        validation,
+        test: test.expect("the test set is always evaluated"),
+        extra,
     };
 
     let mut results = Results {
@@ -909,6 +1155,8 @@ pub fn analyse(
         configurations,
         switching,
         closed_loop,
+        modularity_reference,
+        linear_bc,
         claims: Vec::new(),
     };
     results.claims = claims(&results);
@@ -984,8 +1232,20 @@ fn active_verdict(t: &Trained, want: usize) -> Verdict {
 }
 
 fn active_text(r: &Results, t: &Trained, want: usize) -> String {
+    let phases = r
+        .configurations
+        .iter()
+        .find(|c| c.trained.as_ref().is_some_and(|x| std::ptr::eq(x, t)))
+        .and_then(|c| c.modularity.as_ref())
+        .map_or_else(String::new, |m| {
+            format!(
+                "; arg-max layer vs the target's phase: NMI {} (equal time bins {})",
+                f3(m.nmi),
+                f3(r.modularity_reference.time_bins.nmi)
+            )
+        });
     format!(
-        "{} active on test swing {} (layers {}); exactly {} active on {} of {} test swings",
+        "{} active on test swing {} (layers {}); exactly {} active on {} of {} test swings{phases}",
         t.active.figure_swing_count,
         r.data.figure_swing,
         layer_list(&t.active.figure_swing),
@@ -1290,6 +1550,180 @@ fn cell(s: &str) -> String {
     s.replace('|', "\\|")
 }
 
+/// The report's module–phase section: the summary table and the contingency tables.
+fn modularity_section(s: &mut String, r: &Results) {
+    use std::fmt::Write as _;
+    let _ = writeln!(s, "\n## Modules and the target controller's phases\n");
+    let _ = writeln!(
+        s,
+        "Along the {} test swings (open loop, as above): the arg-max layer of each model against the target controller's phase (1 flex, 2 hold, 3 stop, 4 extend), pooled over all steps. \
+         NMI = normalised mutual information (arithmetic-mean normalisation; 1 = the layers are the phases up to renaming, 0 = they tell nothing of the phase); \
+         ARI = adjusted Rand index (1 = the same partition, about 0 = chance). A layer is active on a swing when it is the arg-max for at least {} ms. \
+         The reference rows know nothing of the controller: {} equal time bins per swing, and k-means (k = {}, seed {}, {} restarts) on the standardised features.\n",
+        r.data.test_swings,
+        f2(r.criteria.active_min_ms),
+        PHASES,
+        PHASES,
+        r.modularity_reference.kmeans_seed,
+        r.modularity_reference.kmeans_restarts
+    );
+    let _ = writeln!(
+        s,
+        "| labeling (test swings) | NMI | ARI | switches per swing (mean) | active per swing (mean) |"
+    );
+    let _ = writeln!(s, "| --- | --- | --- | --- | --- |");
+    let row = |s: &mut String, name: &str, m: &Modularity| {
+        let _ = writeln!(
+            s,
+            "| {name} | {} | {} | {} | {} |",
+            f3(m.nmi),
+            f3(m.ari),
+            f2(m.mean_switches_per_swing),
+            f2(m.mean_active_layers_per_swing)
+        );
+    };
+    let mr = &r.modularity_reference;
+    row(s, "target phases (themselves)", &mr.phases);
+    for c in &r.configurations {
+        match &c.modularity {
+            Some(m) => row(s, &c.name, m),
+            None => {
+                let _ = writeln!(s, "| {} | failed | failed | — | — |", c.name);
+            }
+        }
+    }
+    row(s, "reference: equal time bins", &mr.time_bins);
+    row(s, "reference: k-means on the features", &mr.kmeans);
+    let _ = writeln!(
+        s,
+        "\nFraction of all test-swing steps with a given arg-max layer and target phase (the cells of one configuration sum to 1):\n"
+    );
+    let _ = writeln!(
+        s,
+        "| configuration, layer | phase 1 | phase 2 | phase 3 | phase 4 |"
+    );
+    let _ = writeln!(s, "| --- | --- | --- | --- | --- |");
+    for c in &r.configurations {
+        if let Some(m) = &c.modularity {
+            for (k, rowv) in m.contingency.iter().enumerate() {
+                let _ = writeln!(
+                    s,
+                    "| {}, layer {} | {} |",
+                    c.name,
+                    k + 1,
+                    list_sep(rowv, " | ")
+                );
+            }
+        }
+    }
+}
+
+fn list_sep(v: &[f64], sep: &str) -> String {
+    v.iter().map(|&x| f3(x)).collect::<Vec<_>>().join(sep)
+}
+
+/// The report's reading of the numbers: deviation against imitation, modules against phases.
+fn meaning_section(s: &mut String, r: &Results) {
+    use std::fmt::Write as _;
+    let _ = writeln!(s, "\n## What the numbers mean\n");
+    let sets: Vec<(&str, &ClosedLoopSet)> = match &r.closed_loop {
+        Some(cl) => [Some(&cl.test), cl.extra.as_ref()]
+            .into_iter()
+            .flatten()
+            .map(|x| (x.set.as_str(), x))
+            .collect(),
+        None => Vec::new(),
+    };
+    for (name, set) in sets {
+        let (t, l) = (&set.report.target, &set.report.learned);
+        let short = set
+            .report
+            .swings
+            .iter()
+            .filter(|w| {
+                w.target.outcome == swingleg_sim::Outcome::Touchdown
+                    && w.target.alpha_end_deg.is_some_and(|a| a < w.alpha_tgt_deg)
+            })
+            .count();
+        let better =
+            all_touchdown(l) && matches!((l.mean_deg, t.mean_deg), (Some(lm), Some(tm)) if lm < tm);
+        let bc = [
+            r.linear_bc.test.clone(),
+            r.linear_bc
+                .extra
+                .clone()
+                .unwrap_or_else(|| r.linear_bc.test.clone()),
+        ]
+        .into_iter()
+        .find(|b| b.set == name)
+        .map(|b| b.report);
+        let bc_text = bc.map_or_else(String::new, |b| {
+            format!(
+                " The linear behaviour-cloning baseline's mean gap on the same swings is {}° (signed mean {}°).",
+                f2o(b.imitation.mean_gap_deg),
+                f2o(b.learned.signed_mean_deg)
+            )
+        });
+        if better {
+            let _ = writeln!(
+                s,
+                "- **{name} swings: the GRP lands better than the target it imitates, by deviating from it.** The target controller lands short on {short} of {} swings: its signed mean error α_end − α_tgt is {}° (mean |error| {}°); \
+                 the GRP's signed mean is {}° (mean |error| {}°). The GRP's landings differ from the target's by {}° on average (max {}°), \
+                 so its smaller landing error is a departure from the demonstrated behaviour, not an imitation of it.{bc_text}",
+                set.swings,
+                f2o(t.signed_mean_deg),
+                f2o(t.mean_deg),
+                f2o(l.signed_mean_deg),
+                f2o(l.mean_deg),
+                f2o(set.report.imitation.mean_gap_deg),
+                f2o(set.report.imitation.max_gap_deg)
+            );
+        } else {
+            let _ = writeln!(
+                s,
+                "- **{name} swings:** target signed mean error {}° (short on {short} of {} swings), GRP {}° ({} of {} swings touched down); the GRP's landings differ from the target's by {}° on average (max {}°) where both touched down.{bc_text}",
+                f2o(t.signed_mean_deg),
+                set.swings,
+                f2o(l.signed_mean_deg),
+                l.touchdowns,
+                set.swings,
+                f2o(set.report.imitation.mean_gap_deg),
+                f2o(set.report.imitation.max_gap_deg)
+            );
+        }
+    }
+    let mr = &r.modularity_reference;
+    let best_ref = mr.time_bins.nmi.max(mr.kmeans.nmi);
+    for c in r.configurations.iter().filter(|c| c.layers > 1) {
+        let Some(m) = &c.modularity else { continue };
+        let verdict = if m.nmi > best_ref {
+            "agree with the target's phases better than the partitions that know nothing of the controller"
+        } else {
+            "agree with the target's phases no better than the partitions that know nothing of the controller, so the layers are not the controller's phases"
+        };
+        let _ = writeln!(
+            s,
+            "- **{}**: NMI {} and ARI {} against the phases (equal time bins {} / {}, k-means {} / {}): its layers {verdict}. \
+             It uses {} layers per test swing on average and switches {} times per swing, where the target switches phase {} times.",
+            c.name,
+            f3(m.nmi),
+            f3(m.ari),
+            f3(mr.time_bins.nmi),
+            f3(mr.time_bins.ari),
+            f3(mr.kmeans.nmi),
+            f3(mr.kmeans.ari),
+            f2(m.mean_active_layers_per_swing),
+            f2(m.mean_switches_per_swing),
+            f2(mr.phases.mean_switches_per_swing)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nThe paper's claims about active layers and switching (C4, C7, C9–C11) count layers and switches only; the rows above say whether those layers mean anything: \
+         a count can match the paper while the layers cut the swing differently from the controller's phases.\n"
+    );
+}
+
 /// `report.md`, from the numbers of `results.json` only.
 pub fn report_markdown(r: &Results) -> String {
     use std::fmt::Write as _;
@@ -1309,6 +1743,19 @@ pub fn report_markdown(r: &Results) -> String {
         r.data.test_swings,
         cfg.hip.episodes,
         cfg.knee.episodes
+    );
+    let d = &r.data;
+    let _ = writeln!(
+        s,
+        "Which swings each number comes from: **training** = the {} demonstrations the learners and the linear baseline were fitted on (seed {}); \
+         **validation** = {} swings (seed {}) on which hyper-parameters are to be chosen; **test** = the {} test swings (seed {}), which only score; \
+         **extra** = further test swings from another seed. Every table below names its set.\n",
+        d.training_swings,
+        d.training_seed,
+        d.validation_swings,
+        d.validation_seed,
+        d.test_swings,
+        d.test_seed
     );
     let failed = r.failed();
     if !failed.is_empty() {
@@ -1358,6 +1805,10 @@ pub fn report_markdown(r: &Results) -> String {
     let _ = writeln!(s, "## Configurations\n");
     let _ = writeln!(
         s,
+        "Open loop, the models fed the target controller's recorded swings: the RMSE columns are over the training swings, \"test RMSE\" and the active layers over the test swings.\n"
+    );
+    let _ = writeln!(
+        s,
         "| configuration | RMSE, predicted π (N·m) | RMSE, reference r_RP (N·m) | RMSE per generator (N·m) | mean π per layer | test RMSE, predicted π (N·m) | γ final | active layers, test swing {} | test swings by number of active layers |",
         r.data.figure_swing
     );
@@ -1398,47 +1849,87 @@ pub fn report_markdown(r: &Results) -> String {
         }
     }
 
+    modularity_section(&mut s, r);
+
     let _ = writeln!(s, "\n## Closed loop\n");
     match &r.closed_loop {
         None => {
-            let _ = writeln!(s, "Not run: hip-1 or knee-3 failed to train.");
+            let _ = writeln!(
+                s,
+                "GRP not run: hip-1 or knee-3 failed to train. The linear baseline's rows follow.\n"
+            );
         }
         Some(cl) => {
             let _ = writeln!(
                 s,
-                "{} + {}, model `models/closed_loop.json` (hash `{}`): τ = Σ_k G^k π^k of each model drives its joint.\n",
-                cl.hip, cl.knee, cl.model_hash
+                "GRP = {} + {}, model `models/closed_loop.json` (hash `{}`): τ = Σ_k G^k π^k of each model drives its joint. \
+                 Linear BC = linear least squares from the 8 features and a constant to both torques, fitted on the training swings (torque RMSE there: hip {} N·m, knee {} N·m).\n",
+                cl.hip,
+                cl.knee,
+                cl.model_hash,
+                f2(r.linear_bc.training_fit.hip_rmse_nm),
+                f2(r.linear_bc.training_fit.knee_rmse_nm)
             );
-            let _ = writeln!(
-                s,
-                "| test set | seed | swings | target mean (°) | target max (°) | learned mean (°) | learned max (°) | learned touchdowns | timeouts | diverged |"
-            );
-            let _ = writeln!(
-                s,
-                "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
-            );
-            let mut row = |name: &str, set: &ClosedLoopSet| {
-                let (t, l) = (&set.report.target, &set.report.learned);
-                let _ = writeln!(
-                    s,
-                    "| {name} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-                    set.seed,
-                    set.swings,
-                    f2o(t.mean_deg),
-                    f2o(t.max_deg),
-                    f2o(l.mean_deg),
-                    f2o(l.max_deg),
-                    l.touchdowns,
-                    l.timeouts,
-                    l.diverged
-                );
-            };
-            row("test", &cl.test);
-            if let Some(extra) = &cl.extra {
-                row("extra", extra);
-            }
         }
     }
+    let _ = writeln!(
+        s,
+        "Landing error |α_end − α_tgt| (mean, max over touchdowns); signed mean α_end − α_tgt (negative: the leg lands before it has retracted back to α_tgt, short); \
+         imitation gap |α_end(controller) − α_end(target)| over the swings where both touched down; \
+         fit = open-loop torque RMSE of the controller along the target controller's swings of the same set.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| set | seed | swings | controller | mean (°) | max (°) | signed mean (°) | touchdowns | timeouts | diverged | gap mean (°) | gap max (°) | fit hip (N·m) | fit knee (N·m) |"
+    );
+    let _ = writeln!(
+        s,
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+    );
+    let mut row = |set: &ClosedLoopSet, who: &str, c: &ControllerSummary, learned: bool| {
+        let rep = &set.report;
+        let (gm, gx, fh, fk) = if learned {
+            (
+                f2o(rep.imitation.mean_gap_deg),
+                f2o(rep.imitation.max_gap_deg),
+                f2(rep.fit.hip_rmse_nm),
+                f2(rep.fit.knee_rmse_nm),
+            )
+        } else {
+            ("—".into(), "—".into(), "—".into(), "—".into())
+        };
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {who} | {} | {} | {} | {} | {} | {} | {gm} | {gx} | {fh} | {fk} |",
+            set.set,
+            set.seed,
+            set.swings,
+            f2o(c.mean_deg),
+            f2o(c.max_deg),
+            f2o(c.signed_mean_deg),
+            c.touchdowns,
+            c.timeouts,
+            c.diverged
+        );
+    };
+    let bc = &r.linear_bc;
+    let grp_sets: Vec<Option<&ClosedLoopSet>> = match &r.closed_loop {
+        Some(cl) => vec![cl.validation.as_ref(), Some(&cl.test), cl.extra.as_ref()],
+        None => vec![None, None, None],
+    };
+    let bc_sets = [bc.validation.as_ref(), Some(&bc.test), bc.extra.as_ref()];
+    for (g, b) in grp_sets.into_iter().zip(bc_sets) {
+        if let Some(b) = b {
+            row(b, "target", &b.report.target, false);
+        }
+        if let Some(g) = g {
+            row(g, "GRP", &g.report.learned, true);
+        }
+        if let Some(b) = b {
+            row(b, "linear BC", &b.report.learned, true);
+        }
+    }
+    meaning_section(&mut s, r);
 
     let _ = writeln!(s, "\n## Figures\n");
     let fs = r.data.figure_swing;
@@ -1461,6 +1952,13 @@ pub fn report_markdown(r: &Results) -> String {
             format!(
                 "Analogue of Fig. 6: the generator weights W_ij of the knee-3 model's first responsible layer (largest π at the start of test swing {fs}); \
                  row i is the term of input i (W_ii its linear coefficient), column j the input in its exponent. Weights act on the model's normalised inputs."
+            ),
+        ),
+        (
+            "modularity",
+            format!(
+                "Test swing {fs}: the target controller's phase (1 flex, 2 hold, 3 stop, 4 extend) and, open loop along the same swing, each multi-layer model's arg-max layer (the layer with the largest π^k). \
+                 Modules that were the controller's phases would switch where the phase does."
             ),
         ),
         (
@@ -1538,7 +2036,7 @@ fn torque_panels(study: &Study, plan: &Plan, joint: Joint, swing: usize) -> Vec<
     panels
 }
 
-/// Draws the four figures into `dir` (each as SVG and PNG) and returns the files written.
+/// Draws the five figures into `dir` (each as SVG and PNG) and returns the files written.
 pub fn write_figures(
     dir: &Path,
     plan: &Plan,
@@ -1562,6 +2060,57 @@ pub fn write_figures(
             };
             written.extend(line_figure(&f, &dir.join(stem))?);
         }
+    }
+    // The target's phase and each multi-layer model's arg-max layer on the figure swing.
+    if let Some(sw) = study.test_swings.get(fs) {
+        let mut panels = vec![Panel {
+            title: "target controller: phase (1 flex, 2 hold, 3 stop, 4 extend)".into(),
+            y_label: "phase".into(),
+            series: vec![Series::new(
+                "phase",
+                sw.t_s.clone(),
+                sw.phases.iter().map(|&p| f64::from(p)).collect(),
+            )],
+            y_range: Some((0.5, PHASES as f64 + 0.5)),
+        }];
+        for (i, e) in plan.experiments.iter().enumerate() {
+            let m = e.config.config().layers;
+            if m < 2 {
+                continue;
+            }
+            let series = match study.along[i].get(fs) {
+                Some(along) => vec![Series::new(
+                    "arg-max layer",
+                    sw.t_s.clone(),
+                    argmax_layers(along)
+                        .iter()
+                        .map(|&k| (k + 1) as f64)
+                        .collect(),
+                )],
+                None => Vec::new(),
+            };
+            let nmi = study.results.configurations[i]
+                .modularity
+                .as_ref()
+                .map_or_else(
+                    || "training failed".to_string(),
+                    |md| format!("NMI {}", f3(md.nmi)),
+                );
+            panels.push(Panel {
+                title: format!("{}: arg-max layer ({nmi} over the test swings)", e.name),
+                y_label: "layer".into(),
+                series,
+                y_range: Some((0.5, m as f64 + 0.5)),
+            });
+        }
+        let f = LineFigure {
+            title: format!(
+                "Test swing {fs}: target phase and each model's arg-max layer (open loop)"
+            ),
+            x_label: "time (s)".into(),
+            panels,
+        };
+        written.extend(line_figure(&f, &dir.join("modularity"))?);
     }
     // Fig. 6: the knee-3 model's first responsible layer.
     let knee3 = plan.index(Joint::Knee, CLOSED_LOOP_LAYERS.1);
@@ -1663,4 +2212,99 @@ pub fn write_outputs(dir: &Path, plan: &Plan, study: &Study) -> Result<(), Repro
     write_atomic(&dir.join("report.md"), report_markdown(&back).as_bytes())?;
     write_figures(dir, plan, study)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn values(pi: &[&[f64]]) -> Vec<LayerValues> {
+        pi.iter()
+            .map(|p| {
+                let mut v = LayerValues::new(p.len());
+                v.responsibility = p.to_vec();
+                v
+            })
+            .collect()
+    }
+
+    #[test]
+    fn argmax_takes_the_largest_responsibility_and_the_lower_layer_on_ties() {
+        let v = values(&[
+            &[0.1, 0.7, 0.2],
+            &[0.5, 0.5, 0.0],
+            &[0.0, 0.2, 0.9],
+            &[0.3, 0.3, 0.3],
+        ]);
+        assert_eq!(argmax_layers(&v), vec![1, 0, 2, 0]);
+        assert!(argmax_layers(&[]).is_empty());
+    }
+
+    #[test]
+    fn active_layers_need_the_minimum_time_contiguous_or_not() {
+        // 10 ms at dt = 1 ms is 10 steps; a float tolerance keeps 0.01 / 0.001 at 10.
+        assert_eq!(min_steps(10.0, 1e-3), 10);
+        assert_eq!(min_steps(10.0, 3e-3), 4);
+        assert_eq!(min_steps(0.0, 1e-3), 1);
+        let mut a = vec![0; 6];
+        a.extend([1; 4]);
+        a.extend([0; 4]);
+        a.extend([2; 9]);
+        // layer 1: 10 steps in two runs; layer 2: 4; layer 3: 9.
+        assert_eq!(active_layers(&a, 3, 10), vec![1]);
+        assert_eq!(active_layers(&a, 3, 9), vec![1, 3]);
+        assert_eq!(active_layers(&a, 4, 1), vec![1, 2, 3]);
+    }
+
+    #[test]
+    fn switches_are_where_the_argmax_changes() {
+        let a = [0, 0, 1, 1, 0, 2];
+        let t = [0.0, 0.001, 0.002, 0.003, 0.004, 0.005];
+        assert_eq!(switch_times(&a, &t), vec![0.002, 0.004, 0.005]);
+        assert!(switch_times(&[1, 1, 1], &t[..3]).is_empty());
+        // Matching within a tolerance, counted from the first list's side.
+        assert_eq!(matched_switches(&[0.1, 0.2, 0.5], &[0.105, 0.3], 0.01), 1);
+        assert_eq!(matched_switches(&[0.1, 0.2], &[0.11, 0.19], 0.01), 2);
+        assert_eq!(matched_switches(&[0.1], &[], 0.01), 0);
+    }
+
+    #[test]
+    fn modularity_of_labels_against_phases() {
+        // Two swings; the second labeling is the phases renamed, the third ignores them.
+        let phases = vec![vec![0, 0, 1, 1, 2, 3], vec![0, 1, 1, 2, 2, 3]];
+        let renamed: Vec<Vec<usize>> = phases
+            .iter()
+            .map(|s| s.iter().map(|&p| 3 - p).collect())
+            .collect();
+        let m = modularity_of(&renamed, 4, &phases, 2).unwrap();
+        assert!((m.nmi - 1.0).abs() < 1e-12 && (m.ari - 1.0).abs() < 1e-12);
+        assert_eq!(m.switches_per_swing, vec![3, 3]);
+        assert_eq!(m.active_layers_per_swing, vec![2, 2]);
+        assert_eq!(m.mean_active_layers_per_swing, 2.0);
+        assert_eq!(m.contingency[3][0], 3.0 / 12.0);
+        let one = vec![vec![0; 6], vec![0; 6]];
+        let m = modularity_of(&one, 1, &phases, 2).unwrap();
+        assert_eq!((m.nmi, m.ari), (0.0, 0.0));
+        assert_eq!(m.mean_switches_per_swing, 0.0);
+        assert!(modularity_of(&one[..1], 1, &phases, 2).is_err());
+        assert!(modularity_of(&renamed, 3, &phases, 2).is_err());
+    }
+
+    #[test]
+    fn phases_outside_one_to_four_are_refused() {
+        let sc = swingleg_sim::Scenario::default();
+        let mut sw = Demonstrations::generate(&sc, &sc.test_set()[..1])
+            .unwrap()
+            .swings;
+        let labels = phase_labels(&sw).unwrap();
+        assert_eq!(labels[0][0], 0, "a swing starts in phase 1 (flex)");
+        assert_eq!(
+            *labels[0].last().unwrap(),
+            3,
+            "and ends in phase 4 (extend)"
+        );
+        sw[0].phases[5] = 0;
+        let e = phase_labels(&sw).unwrap_err().to_string();
+        assert!(e.contains("step 5") && e.contains("1..=4"), "{e}");
+    }
 }

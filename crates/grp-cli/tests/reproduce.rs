@@ -13,7 +13,13 @@ use std::process::{Command, Output};
 use serde_json::Value;
 
 const CONFIGS: [&str; 6] = ["hip-1", "hip-3", "knee-1", "knee-3", "knee-5", "knee-7"];
-const FIGURES: [&str; 4] = ["fig4_hip", "fig5_knee", "fig6_weights", "landing_error"];
+const FIGURES: [&str; 5] = [
+    "fig4_hip",
+    "fig5_knee",
+    "fig6_weights",
+    "modularity",
+    "landing_error",
+];
 
 fn grp(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_grp"))
@@ -166,6 +172,10 @@ fn tables(md: &str) -> Vec<Table> {
     out
 }
 
+fn f3(v: &Value) -> String {
+    format!("{:.3}", v.as_f64().unwrap())
+}
+
 fn f2(v: &Value) -> String {
     v.as_f64()
         .map_or_else(|| "—".to_string(), |f| format!("{f:.2}"))
@@ -220,8 +230,8 @@ fn reproduce_writes_a_report_that_shows_the_json_numbers() {
     let tabs = tables(&md);
     assert_eq!(
         tabs.len(),
-        3,
-        "claims, configurations and closed-loop tables"
+        5,
+        "claims, configurations, modularity, contingency and closed-loop tables"
     );
     for t in &tabs {
         for cell in t.header.iter().chain(t.rows.iter().flatten()) {
@@ -260,31 +270,91 @@ fn reproduce_writes_a_report_that_shows_the_json_numbers() {
         assert_eq!(row[rmse_ref], f2(&fit["rmse_reference"]), "{name}");
     }
 
-    // The closed-loop landing errors, 20 test swings and the extra ones.
-    let cl = &json["closed_loop"];
+    // Module–phase agreement: one row per configuration and per reference partition.
     let t = &tabs[2];
-    for (row, set) in [("test", &cl["test"]), ("extra", &cl["extra"])] {
-        let r = t.row(row);
-        let rep = &set["report"];
-        assert_eq!(r[t.column("swings")], set["swings"].to_string());
-        assert_eq!(
-            r[t.column("learned mean (°)")],
-            f2(&rep["learned"]["mean_deg"])
-        );
-        assert_eq!(
-            r[t.column("learned max (°)")],
-            f2(&rep["learned"]["max_deg"])
-        );
-        assert_eq!(
-            r[t.column("target mean (°)")],
-            f2(&rep["target"]["mean_deg"])
-        );
-        assert_eq!(
-            r[t.column("learned touchdowns")],
-            rep["learned"]["touchdowns"].to_string()
+    let (nmi, ari) = (t.column("NMI"), t.column("ARI"));
+    for (name, c) in CONFIGS.iter().zip(cfgs) {
+        let m = &c["modularity"];
+        for k in [
+            "nmi",
+            "ari",
+            "contingency",
+            "switches_per_swing",
+            "active_layers_per_swing",
+        ] {
+            assert!(m.get(k).is_some(), "{name}: modularity has no {k}");
+        }
+        let row = t.row(name);
+        assert_eq!(row[nmi], f3(&m["nmi"]), "{name}");
+        assert_eq!(row[ari], f3(&m["ari"]), "{name}");
+        let cells: f64 = m["contingency"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|r| r.as_array().unwrap())
+            .map(|v| v.as_f64().unwrap())
+            .sum();
+        assert!(
+            (cells - 1.0).abs() < 1e-9,
+            "{name}: contingency sums to {cells}"
         );
     }
-    assert_eq!(cl["extra"]["swings"], 10);
+    let refs = &json["modularity_reference"];
+    assert_eq!(
+        t.row("reference: equal time bins")[nmi],
+        f3(&refs["time_bins"]["nmi"])
+    );
+    assert_eq!(
+        t.row("reference: k-means on the features")[nmi],
+        f3(&refs["kmeans"]["nmi"])
+    );
+
+    // The closed-loop rows: GRP and linear BC on the validation, test and extra swings.
+    let t = &tabs[4];
+    let row = |set: &str, who: &str| -> &[String] {
+        let (cs, cw) = (t.column("set"), t.column("controller"));
+        t.rows
+            .iter()
+            .find(|r| r[cs] == set && r[cw] == who)
+            .unwrap_or_else(|| panic!("no closed-loop row {set} / {who}"))
+    };
+    for (grp, bc) in [(&json["closed_loop"], &json["linear_bc"])] {
+        for set in ["validation", "test", "extra"] {
+            for (who, src) in [("GRP", grp), ("linear BC", bc)] {
+                let s = &src[set];
+                assert_eq!(s["set"], set);
+                let rep = &s["report"];
+                let r = row(set, who);
+                assert_eq!(r[t.column("swings")], s["swings"].to_string());
+                assert_eq!(
+                    r[t.column("mean (°)")],
+                    f2(&rep["learned"]["mean_deg"]),
+                    "{set} {who}"
+                );
+                assert_eq!(r[t.column("max (°)")], f2(&rep["learned"]["max_deg"]));
+                assert_eq!(
+                    r[t.column("touchdowns")],
+                    rep["learned"]["touchdowns"].to_string()
+                );
+                assert_eq!(
+                    r[t.column("gap mean (°)")],
+                    f2(&rep["imitation"]["mean_gap_deg"])
+                );
+                assert_eq!(
+                    r[t.column("fit knee (N·m)")],
+                    f2(&rep["fit"]["knee_rmse_nm"])
+                );
+                let tr = row(set, "target");
+                assert_eq!(tr[t.column("mean (°)")], f2(&rep["target"]["mean_deg"]));
+                assert_eq!(
+                    tr[t.column("signed mean (°)")],
+                    f2(&rep["target"]["signed_mean_deg"])
+                );
+            }
+        }
+    }
+    assert_eq!(json["closed_loop"]["extra"]["swings"], 10);
+    assert_eq!(json["format_version"], 2);
 
     // An existing output is refused (exit 4) without --force.
     let again = grp(&["reproduce", "--out", d, "--quiet", "--episodes", "1"]);

@@ -68,6 +68,7 @@ mod error;
 mod file;
 pub mod gradcheck;
 mod model;
+pub mod modularity;
 pub mod segment;
 mod train;
 mod unit;

@@ -85,6 +85,17 @@ pub enum SimError {
         /// What is wrong and what to do about it.
         reason: String,
     },
+    /// A seed of the configuration collides with another one (e.g. the validation set would
+    /// repeat the training or test set).
+    #[error("invalid seed `{name}` = {value}: {reason}")]
+    InvalidSeed {
+        /// Config name of the seed, e.g. `validation_seed`.
+        name: &'static str,
+        /// The rejected seed.
+        value: u64,
+        /// What is wrong and what to do about it.
+        reason: String,
+    },
     /// A `[low, high]` range in the configuration is empty, non-finite or out of its domain.
     #[error("invalid range `{name}` = [{low}, {high}]: {reason}")]
     InvalidRange {

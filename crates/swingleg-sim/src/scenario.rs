@@ -13,6 +13,10 @@ use crate::rollout::InitialCondition;
 pub const DEFAULT_TRAIN_SEED: u64 = 20_240_001;
 /// Default seed of the test set (20 swings); distinct from [`DEFAULT_TRAIN_SEED`].
 pub const DEFAULT_TEST_SEED: u64 = 20_240_002;
+/// Default seed of the validation set (20 swings), on which hyper-parameters are chosen;
+/// distinct from the training and test seeds (and from `grp reproduce`'s default extra test
+/// seed 20240003).
+pub const DEFAULT_VALIDATION_SEED: u64 = 20_240_004;
 
 /// Everything that defines the benchmark, as plain serde data. Defaults are SPEC §3.
 ///
@@ -50,6 +54,12 @@ pub struct ScenarioConfig {
     pub train_seed: u64,
     /// Seed of the test set. Default [`DEFAULT_TEST_SEED`] = 20240002.
     pub test_seed: u64,
+    /// Number of validation swings: the set hyper-parameters are chosen on, so that the test
+    /// swings only score the choice. Default 20.
+    pub validation_swings: usize,
+    /// Seed of the validation set; must differ from `train_seed` and `test_seed`. Default
+    /// [`DEFAULT_VALIDATION_SEED`] = 20240004.
+    pub validation_seed: u64,
 }
 
 impl Default for ScenarioConfig {
@@ -69,6 +79,8 @@ impl Default for ScenarioConfig {
             test_swings: 20,
             train_seed: DEFAULT_TRAIN_SEED,
             test_seed: DEFAULT_TEST_SEED,
+            validation_swings: 20,
+            validation_seed: DEFAULT_VALIDATION_SEED,
         }
     }
 }
@@ -154,6 +166,21 @@ impl ScenarioConfig {
                          (foot in front of and below the hip); default [50, 85]"
                     .into(),
             });
+        }
+        for (other, seed) in [
+            ("train_seed", self.train_seed),
+            ("test_seed", self.test_seed),
+        ] {
+            if self.validation_seed == seed {
+                return Err(SimError::InvalidSeed {
+                    name: "validation_seed",
+                    value: self.validation_seed,
+                    reason: format!(
+                        "equals {other}; the validation swings must be new swings, so choose \
+                         another seed (default {DEFAULT_VALIDATION_SEED})"
+                    ),
+                });
+            }
         }
         let initial_hip_angle_rad = self.initial_hip_angle_deg.to_radians();
         let initial_knee_angle_rad = self.initial_knee_angle_deg.to_radians();
@@ -270,6 +297,14 @@ impl Scenario {
     /// The test set: `test_swings` conditions from `test_seed`.
     pub fn test_set(&self) -> Vec<InitialCondition> {
         sample_initial_conditions(self, self.config.test_swings, self.config.test_seed)
+    }
+    /// The validation set: `validation_swings` conditions from `validation_seed`.
+    pub fn validation_set(&self) -> Vec<InitialCondition> {
+        sample_initial_conditions(
+            self,
+            self.config.validation_swings,
+            self.config.validation_seed,
+        )
     }
 }
 

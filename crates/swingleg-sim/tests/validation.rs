@@ -210,3 +210,26 @@ fn config_serde_has_defaults_and_denies_unknown_fields() {
         serde_json::from_str(&serde_json::to_string(&ScenarioConfig::default()).unwrap()).unwrap();
     assert_eq!(round, ScenarioConfig::default());
 }
+
+#[test]
+fn validation_seed_must_differ_from_the_training_and_test_seeds() {
+    for clash in ["train_seed", "test_seed"] {
+        let mut cfg = ScenarioConfig::default();
+        match clash {
+            "train_seed" => cfg.validation_seed = cfg.train_seed,
+            _ => cfg.validation_seed = cfg.test_seed,
+        }
+        match cfg.validate() {
+            Err(e @ SimError::InvalidSeed { name, .. }) => {
+                assert_eq!(name, "validation_seed");
+                let msg = e.to_string();
+                assert!(msg.contains(clash) && msg.contains("another seed"), "{msg}");
+            }
+            other => panic!("expected an invalid-seed error, got {other:?}"),
+        }
+    }
+    let sc = ScenarioConfig::default().validate().unwrap();
+    let (v, t) = (sc.validation_set(), sc.test_set());
+    assert_eq!(v.len(), 20);
+    assert_ne!(v[0], t[0]);
+}

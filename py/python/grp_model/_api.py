@@ -263,8 +263,12 @@ def evaluate(
     The learned controller and the target controller run from the same ``swings`` initial
     conditions drawn from ``seed`` (defaults: the model scenario's test set, 20 swings from
     seed 20240002). The result has ``target`` and ``learned`` summaries (``mean_deg``,
-    ``max_deg`` over touchdowns; counts of ``touchdowns``, ``timeouts``, ``diverged``) and the
-    per-swing ``swings``. Runs in parallel with the GIL released.
+    ``max_deg`` over touchdowns; counts of ``touchdowns``, ``timeouts``, ``diverged``), the
+    per-swing ``swings`` (each with ``gap_deg`` = |α_end(learned) − α_end(target)|, None unless
+    both touched down), ``imitation`` (``mean_gap_deg``, ``max_gap_deg``, ``swings`` with both
+    touchdowns) and ``fit`` (``hip_rmse_nm``, ``knee_rmse_nm``: the models' open-loop torque
+    RMSE along the target controller's swings, each swing fed in time order from its start).
+    Runs in parallel with the GIL released.
     """
     result: dict[str, Any] = _native.evaluate(_model_arg(model), swings=swings, seed=seed)
     return result

@@ -322,6 +322,8 @@ class ScenarioConfig(_Config):
         test_swings: int = DEFAULT,
         train_seed: int = DEFAULT,
         test_seed: int = DEFAULT,
+        validation_swings: int = DEFAULT,
+        validation_seed: int = DEFAULT,
     ) -> None:
         fields: dict[str, Any] = dict(
             dt_s=dt_s,
@@ -336,6 +338,8 @@ class ScenarioConfig(_Config):
             test_swings=test_swings,
             train_seed=train_seed,
             test_seed=test_seed,
+            validation_swings=validation_swings,
+            validation_seed=validation_seed,
         )
         fields["plant"] = plant
         fields["gains"] = gains
@@ -410,6 +414,16 @@ class ScenarioConfig(_Config):
     def test_seed(self) -> int:
         """Seed of the test set. Default 20240002."""
         return int(self._get("test_seed"))
+
+    @property
+    def validation_swings(self) -> int:
+        """Number of validation swings (hyper-parameters are chosen on them). Default 20."""
+        return int(self._get("validation_swings"))
+
+    @property
+    def validation_seed(self) -> int:
+        """Seed of the validation set; differs from the training and test seeds. Default 20240004."""
+        return int(self._get("validation_seed"))
 
 
 class GrpConfig(_Config):

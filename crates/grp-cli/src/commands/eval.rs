@@ -94,7 +94,7 @@ fn fmt_opt(v: Option<f64>) -> String {
 /// Prints the per-swing table and the summary on stdout.
 pub fn print_table(report: &EvalReport) {
     crate::outln!(
-        "{:>5} {:>9} {:>9} {:>9} | {:>10} {:>9} | {:>10} {:>9}",
+        "{:>5} {:>9} {:>9} {:>9} | {:>10} {:>9} | {:>10} {:>9} | {:>7}",
         "swing",
         "α_tgt°",
         "Φ̇h0",
@@ -102,11 +102,12 @@ pub fn print_table(report: &EvalReport) {
         "target",
         "err°",
         "learned",
-        "err°"
+        "err°",
+        "gap°"
     );
     for (i, s) in report.swings.iter().enumerate() {
         crate::outln!(
-            "{:>5} {:>9.2} {:>9.3} {:>9.3} | {:>10} {:>9} | {:>10} {:>9}",
+            "{:>5} {:>9.2} {:>9.3} {:>9.3} | {:>10} {:>9} | {:>10} {:>9} | {:>7}",
             i,
             s.alpha_tgt_deg,
             s.hip_velocity,
@@ -115,6 +116,7 @@ pub fn print_table(report: &EvalReport) {
             fmt_opt(s.target.error_deg),
             s.learned.outcome.to_string(),
             fmt_opt(s.learned.error_deg),
+            fmt_opt(s.gap_deg),
         );
     }
     let line = |name: &str, c: &ControllerSummary| {
@@ -130,6 +132,16 @@ pub fn print_table(report: &EvalReport) {
     };
     line("target", &report.target);
     line("learned", &report.learned);
+    let im = &report.imitation;
+    crate::outln!(
+        "imitation: gap |α_end(learned) − α_end(target)| mean {}°, max {}° over {} swings with both touchdowns; \
+         open-loop torque RMSE along the target's swings: hip {} N·m, knee {} N·m",
+        fmt_opt(im.mean_gap_deg),
+        fmt_opt(im.max_gap_deg),
+        im.swings,
+        fmt_opt(Some(report.fit.hip_rmse_nm)),
+        fmt_opt(Some(report.fit.knee_rmse_nm)),
+    );
 }
 
 /// Runs `grp eval`.

@@ -69,9 +69,10 @@ fn summary_line(label: &str, set: &ClosedLoopSet) {
         )
     };
     println!(
-        "closed loop, {label}: learned {} | target {}",
+        "closed loop, {label}: learned {} | target {} | imitation gap mean {}°",
         c(&set.report.learned),
-        c(&set.report.target)
+        c(&set.report.target),
+        fmt(set.report.imitation.mean_gap_deg)
     );
 }
 
@@ -198,6 +199,25 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             );
         }
     }
+    summary_line(
+        &format!("linear BC, {} test swings", r.linear_bc.test.swings),
+        &r.linear_bc.test,
+    );
+    let nmis: Vec<String> = r
+        .configurations
+        .iter()
+        .filter_map(|c| {
+            c.modularity
+                .as_ref()
+                .map(|m| format!("{} {:.3}", c.name, m.nmi))
+        })
+        .collect();
+    println!(
+        "NMI(arg-max layer, target phase), test swings: {} (equal time bins {:.3}, k-means {:.3})",
+        nmis.join(", "),
+        r.modularity_reference.time_bins.nmi,
+        r.modularity_reference.kmeans.nmi
+    );
     let count = |v: Verdict| r.claims.iter().filter(|c| c.verdict == v).count();
     println!(
         "claims of the paper: {} hold, {} partly, {} do not, {} not tested",
