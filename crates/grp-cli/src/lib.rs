@@ -12,4 +12,5 @@ pub mod model_file;
 pub mod output;
 pub mod plot;
 pub mod policy;
+pub mod recipes;
 pub mod reproduce;

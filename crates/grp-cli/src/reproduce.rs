@@ -41,7 +41,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use grp_core::modularity::{self as md, ModularityError};
 use grp_core::{EpisodeMetrics, FitReport, Grp, GrpConfig, GrpError, LayerValues, ValidConfig};
 use serde::{Deserialize, Serialize};
-use swingleg_sim::{FEATURE_NAMES_ASCII, Swing, sample_initial_conditions};
+use swingleg_sim::{FEATURE_NAMES_ASCII, InitialCondition, Swing, sample_initial_conditions};
 
 use crate::baseline::{BaselineError, LinearBc};
 use crate::config::{ConfigError, RunConfig, ValidRun};
@@ -172,6 +172,8 @@ pub struct Plan {
     pub extra_test_swings: usize,
     /// Seed of the extra test swings.
     pub extra_test_seed: u64,
+    /// The recipes compared side by side ([`crate::recipes`]).
+    pub recipes: Vec<crate::recipes::Recipe>,
 }
 
 impl Plan {
@@ -217,12 +219,22 @@ impl Plan {
                 })
             })
             .collect::<Result<Vec<_>, ReproduceError>>()?;
+        let recipes = crate::recipes::recipes(&run.config)?;
         Ok(Plan {
             run,
             experiments,
             extra_test_swings,
             extra_test_seed,
+            recipes,
         })
+    }
+
+    /// Every learner to train: the six configurations, then each recipe's hip and knee.
+    pub fn learners(&self) -> Vec<&Experiment> {
+        self.experiments
+            .iter()
+            .chain(self.recipes.iter().flat_map(|r| &r.learners))
+            .collect()
     }
 
     /// The index of a configuration in [`Plan::experiments`].
@@ -233,19 +245,20 @@ impl Plan {
     }
 }
 
-/// Trains every configuration of the plan in parallel (longest first, one sequential learner
-/// per task) and returns the outcomes in plan order. `observer(i, metrics)` is called after
-/// each episode of configuration `i`, and may stop it. Each outcome comes with the wall time
+/// Trains every learner of the plan ([`Plan::learners`]) in parallel (longest first, one
+/// sequential learner per task) and returns the outcomes in that order. `observer(i, metrics)`
+/// is called after each episode of learner `i`, and may stop it. Each outcome comes with the wall time
 /// its training took, in seconds (for the summary; never part of the results).
 pub fn train_all(
     plan: &Plan,
     demos: &Demonstrations,
     observer: &(dyn Fn(usize, &EpisodeMetrics) -> ControlFlow<()> + Sync),
 ) -> Vec<(Result<grp_core::TrainOutcome, JobError>, f64)> {
-    let n = plan.experiments.len();
+    let learners = plan.learners();
+    let n = learners.len();
     let mut order: Vec<usize> = (0..n).collect();
     // Cost per sample grows with the layer count; a stable sort keeps ties in plan order.
-    order.sort_by_key(|&i| std::cmp::Reverse(plan.experiments[i].config.config().layers));
+    order.sort_by_key(|&i| std::cmp::Reverse(learners[i].config.config().layers));
     let next = AtomicUsize::new(0);
     type Slot = Mutex<Option<(Result<grp_core::TrainOutcome, JobError>, f64)>>;
     let slots: Vec<Slot> = (0..n).map(|_| Mutex::new(None)).collect();
@@ -256,7 +269,7 @@ pub fn train_all(
                 loop {
                     let k = next.fetch_add(1, Ordering::SeqCst);
                     let Some(&i) = order.get(k) else { break };
-                    let e = &plan.experiments[i];
+                    let e = learners[i];
                     let started = std::time::Instant::now();
                     let r = train_joint(&e.config, demos, e.joint, e.seed, &|_, m| observer(i, m));
                     let secs = started.elapsed().as_secs_f64();
@@ -631,6 +644,10 @@ pub struct Results {
     pub modularity_reference: ModularityReference,
     /// The linear behaviour-cloning baseline.
     pub linear_bc: LinearBcResults,
+    /// The paper's recipe, the previous defaults and the defaults side by side
+    /// ([`crate::recipes`]; empty from [`analyse`] alone).
+    #[serde(default)]
+    pub recipes: Vec<crate::recipes::RecipeResult>,
     /// The paper's claims beside ours.
     pub claims: Vec<Claim>,
 }
@@ -855,9 +872,51 @@ pub fn run_study(
         return Err(JobError::Interrupted.into());
     }
     let test = Demonstrations::generate(sc, &sc.test_set())?;
+    let mut outcomes = outcomes;
+    let recipe_outcomes = outcomes.split_off(plan.experiments.len());
     let mut study = analyse(plan, &demos, test.swings, outcomes)?;
     study.train_seconds = train_seconds;
+    let phases = phase_labels(&study.test_swings)?;
+    let cx = crate::recipes::Context {
+        scenario: sc,
+        scenario_config: &plan.run.config.scenario,
+        sets: &closed_loop_sets(plan),
+        test_swings: &study.test_swings,
+        phases: &phases,
+        min_steps: min_steps(study.results.criteria.active_min_ms, sc.dt_s()),
+    };
+    let mut it = recipe_outcomes.into_iter();
+    for recipe in &plan.recipes {
+        let mut next = || match it.next() {
+            Some(Ok(o)) => Ok(o.model),
+            Some(Err(e)) => Err(e.to_string()),
+            None => Err("not trained".to_string()),
+        };
+        let (hip, knee) = (next(), next());
+        let r = crate::recipes::evaluate(recipe, hip, knee, &cx)?;
+        study.results.recipes.push(r);
+    }
     Ok(study)
+}
+
+/// The closed-loop sets of a plan: (name, seed, initial conditions) for the validation swings
+/// (when the scenario has them), the test swings and the extra test swings (when asked for).
+pub fn closed_loop_sets(plan: &Plan) -> Vec<(&'static str, u64, Vec<InitialCondition>)> {
+    let sc = &plan.run.scenario;
+    let mut sets = Vec::new();
+    if sc.config().validation_swings > 0 {
+        sets.push((
+            "validation",
+            sc.config().validation_seed,
+            sc.validation_set(),
+        ));
+    }
+    sets.push(("test", sc.config().test_seed, sc.test_set()));
+    if plan.extra_test_swings > 0 {
+        let ics = sample_initial_conditions(sc, plan.extra_test_swings, plan.extra_test_seed);
+        sets.push(("extra", plan.extra_test_seed, ics));
+    }
+    sets
 }
 
 /// The analyses of [`run_study`] once the models are trained.
@@ -1066,20 +1125,7 @@ pub fn analyse(
         }),
         _ => None,
     };
-    // The closed-loop sets: (name, seed, initial conditions).
-    let mut sets = Vec::new();
-    if sc.config().validation_swings > 0 {
-        sets.push((
-            "validation",
-            sc.config().validation_seed,
-            sc.validation_set(),
-        ));
-    }
-    sets.push(("test", sc.config().test_seed, sc.test_set()));
-    if plan.extra_test_swings > 0 {
-        let ics = sample_initial_conditions(sc, plan.extra_test_swings, plan.extra_test_seed);
-        sets.push(("extra", plan.extra_test_seed, ics));
-    }
+    let sets = closed_loop_sets(plan);
     let set_of = |name: &str, seed: u64, swings: usize, report: EvalReport| ClosedLoopSet {
         set: name.to_string(),
         seed,
@@ -1157,6 +1203,7 @@ pub fn analyse(
         closed_loop,
         modularity_reference,
         linear_bc,
+        recipes: Vec::new(),
         claims: Vec::new(),
     };
     results.claims = claims(&results);

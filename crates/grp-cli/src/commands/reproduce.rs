@@ -104,7 +104,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
 
     let progress = Progress::new(args.quiet);
     let bars: Vec<_> = plan
-        .experiments
+        .learners()
         .iter()
         .map(|e| progress.bar(&e.name, e.config.config().episodes as u64))
         .collect();
