@@ -121,6 +121,18 @@ fn a_log_of_many_chunks_reads_back() {
     }
 }
 
+/// A log spanning minutes (issue 14: `grp eval --swings 200` was refused by `grp inspect`):
+/// the Statistics record's end time is past 2³² ns, whose high bytes a mis-sized fixed part
+/// read as the length of the channel counts.
+#[test]
+fn a_log_spanning_minutes_reads_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("minutes.mcap");
+    write_sample(&path, 500, 2).unwrap();
+    let r = inspect(&path).unwrap();
+    assert_eq!(r.swing_spans.len(), 500);
+}
+
 /// Reads the file with the mcap crate alone and checks every message against its schema.
 #[test]
 fn every_message_matches_its_schema_read_independently() {
