@@ -92,15 +92,17 @@ fn target_msg(swing: u32, t_s: f64, t: &TargetTerms) -> TargetMsg {
     }
 }
 
-/// Writes swings to an MCAP file (atomically), one contiguous time span per swing, with
-/// metadata records `(name, entries)`.
+/// Writes swings to an MCAP file (atomically; an existing file is replaced only if `force`),
+/// one contiguous time span per swing, with metadata records `(name, entries)`.
 pub fn write_swings(
     path: &Path,
     sc: &Scenario,
     swings: &[SwingLog<'_>],
     metadata: &[(&str, BTreeMap<String, String>)],
+    force: bool,
 ) -> Result<(), LogError> {
     let mut log = LogWriter::create_with_clock(path, SwingClock::new(sc.t_max_s())?)?;
+    log.replace_existing(force);
     for (name, entries) in metadata {
         log.metadata(name, entries.clone())?;
     }
@@ -239,16 +241,19 @@ pub fn write_demonstrations(
         &run.scenario,
         &entries,
         &run_metadata(&run.config.to_toml(), Some(models)),
+        false,
     )
 }
 
 /// `eval.mcap`: for each test initial condition, the target controller's swing (even index)
-/// then the learned controller's (odd index), with the layers' values in closed loop.
+/// then the learned controller's (odd index), with the layers' values in closed loop. An
+/// existing file is replaced only if `force`.
 pub fn write_evaluation(
     path: &Path,
     sc: &Scenario,
     models: &ModelPair,
     evaluation: &Evaluation,
+    force: bool,
 ) -> Result<(), LogError> {
     let learned = format!("learned:{}", models.content_hash());
     let mut entries = Vec::with_capacity(evaluation.swings.len() * 2);
@@ -267,5 +272,11 @@ pub fn write_evaluation(
         });
     }
     let config = toml::to_string_pretty(&models.scenario).unwrap_or_default();
-    write_swings(path, sc, &entries, &run_metadata(&config, Some(models)))
+    write_swings(
+        path,
+        sc,
+        &entries,
+        &run_metadata(&config, Some(models)),
+        force,
+    )
 }

@@ -35,9 +35,9 @@
 //!
 //! # Reliability
 //!
-//! [`LogWriter`] writes `<path>.tmp-<pid>` in the same directory and renames it onto `path`
-//! only in [`LogWriter::finish`], after fsync; dropped unfinished, it removes the temporary
-//! file. Non-finite numbers are refused ([`LogError::NonFinite`]) since JSON has none.
+//! [`LogWriter`] writes `<path>.tmp-<pid>` in the same directory and moves it onto `path`
+//! only in [`LogWriter::finish`], after fsync, never replacing an existing file unless told to
+//! ([`LogWriter::replace_existing`]); dropped unfinished, it removes the temporary file. Non-finite numbers are refused ([`LogError::NonFinite`]) since JSON has none.
 //! [`inspect`] reads a whole file and reports any damage as a [`LogError::Damaged`] that says
 //! what is wrong and where; it never panics, whatever the bytes.
 //!
@@ -182,6 +182,9 @@ pub enum LogError {
         #[source]
         source: std::io::Error,
     },
+    /// The complete log could not be moved onto its final path.
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputError),
     /// The MCAP writer failed.
     #[error("writing MCAP {}: {source}", path.display())]
     Mcap {

@@ -1,9 +1,24 @@
-//! Output files and directories that are never seen half-written.
+//! Output files and directories that are never seen half-written, and never replaced without
+//! `--force`.
 //!
-//! A file is written to a temporary file in the same directory, synced, then renamed over its
-//! final name. A result directory is assembled in a staging directory beside it and renamed
-//! into place once complete, so that a failed or interrupted run leaves either the complete
-//! result or nothing (never a mix of old and new files).
+//! A file is written to a temporary file in the same directory, synced, then moved onto its
+//! final name. A result directory is assembled in a staging directory beside it and moved into
+//! place once complete, so that a failed or interrupted run leaves either the complete result
+//! or nothing (never a mix of old and new files).
+//!
+//! The final move ([`publish`]) is where an output could be lost, so:
+//!
+//! - without `--force` it never replaces anything: on Linux it is `renameat2` with
+//!   `RENAME_NOREPLACE` (elsewhere, or on a file system without it, a hard link for a file and
+//!   an exclusive `mkdir` then a rename over that empty directory for a directory). If the
+//!   output appeared while the run was going (another run, the user), the run fails with
+//!   [`OutputError::Appeared`], which names where the staged result was kept
+//!   (`NAME.kept-PID` beside the output);
+//! - with `--force` a file is renamed over the old one (atomic), a directory is swapped with
+//!   the old one by `renameat2(RENAME_EXCHANGE)` (elsewhere: the old one is moved aside, the new
+//!   one moved in, and the old one moved back if that fails) and only then deleted; a target
+//!   that is not a regular file (for a file output) or a directory (for a directory output) —
+//!   a device node, a socket, a FIFO, a symbolic link — is refused, even as root.
 
 use std::fs;
 use std::io::{self, Write};
@@ -15,6 +30,50 @@ pub enum OutputError {
     /// The output exists and `--force` was not given.
     #[error("{0} already exists; choose another --out or pass --force to replace it")]
     Exists(PathBuf),
+    /// The output appeared while the run was writing it; nothing was replaced.
+    #[error(
+        "{} appeared while this run was writing it (another run or a user created it); it was \
+         left untouched and the new result is kept as {}: move it into place yourself, or re-run \
+         with --force to replace the output",
+        target.display(),
+        kept.display()
+    )]
+    Appeared {
+        /// The output that appeared.
+        target: PathBuf,
+        /// Where the staged result is.
+        kept: PathBuf,
+    },
+    /// The output is not something `--force` may replace.
+    #[error(
+        "{} is {what}, not {expected}; refusing to replace it even with --force: choose another \
+         --out",
+        path.display()
+    )]
+    NotReplaceable {
+        /// The output.
+        path: PathBuf,
+        /// What it is ("a socket", "a symbolic link", …).
+        what: &'static str,
+        /// What an output of this kind must be.
+        expected: &'static str,
+    },
+    /// The final move failed; nothing was replaced (with `--force`, the old output is in place
+    /// again) and the staged result is kept.
+    #[error(
+        "cannot move the result onto {}: {source}; nothing was replaced and the new result is \
+         kept as {}",
+        target.display(),
+        kept.display()
+    )]
+    MoveFailed {
+        /// The output.
+        target: PathBuf,
+        /// Where the staged result is.
+        kept: PathBuf,
+        /// Why the move failed.
+        source: io::Error,
+    },
     /// An I/O error on a path.
     #[error("{path}: {source}")]
     Io {
@@ -32,36 +91,295 @@ fn io_err(path: &Path) -> impl FnOnce(io::Error) -> OutputError + '_ {
     }
 }
 
+/// What an output is: a file or a directory (what `--force` may replace).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// A regular file.
+    File,
+    /// A directory.
+    Dir,
+}
+
+impl Kind {
+    fn expected(self) -> &'static str {
+        match self {
+            Kind::File => "a regular file",
+            Kind::Dir => "a directory",
+        }
+    }
+}
+
 /// A temporary path beside `path` (same directory, so that rename is atomic).
 pub fn temp_path(path: &Path) -> PathBuf {
+    beside(path, ".", ".tmp")
+}
+
+/// `<dir>/<prefix><name><suffix>-<pid>`.
+fn beside(path: &Path, prefix: &str, suffix: &str) -> PathBuf {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
-    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+    path.with_file_name(format!("{prefix}{name}{suffix}-{}", std::process::id()))
 }
 
-/// Writes `bytes` to `path` atomically (temporary file, fsync, rename).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
-    let tmp = temp_path(path);
-    let result = (|| {
-        let mut f = fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
+/// What is at `path` (without following a symbolic link), if anything.
+fn what_is(path: &Path) -> io::Result<Option<fs::FileType>> {
+    match fs::symlink_metadata(path) {
+        Ok(m) => Ok(Some(m.file_type())),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(e),
     }
-    result.map_err(io_err(path))
 }
 
-/// Refuses an existing output unless `force`.
-pub fn check_absent(path: &Path, force: bool) -> Result<(), OutputError> {
-    if !force && path.exists() {
+fn describe(t: fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_socket() {
+            return "a socket";
+        }
+        if t.is_fifo() {
+            return "a FIFO";
+        }
+        if t.is_char_device() {
+            return "a character device";
+        }
+        if t.is_block_device() {
+            return "a block device";
+        }
+    }
+    if t.is_symlink() {
+        "a symbolic link"
+    } else if t.is_dir() {
+        "a directory"
+    } else if t.is_file() {
+        "a regular file"
+    } else {
+        "a special file"
+    }
+}
+
+/// Refuses an existing output unless `force`, and with `force` an output that is not of
+/// `kind` (a device node, a socket, a symbolic link, …).
+pub fn check_target(path: &Path, force: bool, kind: Kind) -> Result<(), OutputError> {
+    let Some(t) = what_is(path).map_err(io_err(path))? else {
+        return Ok(());
+    };
+    if !force {
         return Err(OutputError::Exists(path.to_path_buf()));
     }
+    let ok = match kind {
+        Kind::File => t.is_file(),
+        Kind::Dir => t.is_dir(),
+    };
+    if !ok {
+        return Err(OutputError::NotReplaceable {
+            path: path.to_path_buf(),
+            what: describe(t),
+            expected: kind.expected(),
+        });
+    }
     Ok(())
+}
+
+/// Refuses an existing output file unless `force` ([`check_target`] for a file).
+pub fn check_absent(path: &Path, force: bool) -> Result<(), OutputError> {
+    check_target(path, force, Kind::File)
+}
+
+/// Where `path` resolves to: the canonical path when it exists (symbolic links followed),
+/// else its canonical directory joined with its file name; None when not even its directory
+/// exists.
+fn resolve(path: &Path) -> Option<PathBuf> {
+    if let Ok(p) = fs::canonicalize(path) {
+        return Some(p);
+    }
+    let name = path.file_name()?;
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty());
+    let dir = fs::canonicalize(dir.unwrap_or(Path::new("."))).ok()?;
+    Some(dir.join(name))
+}
+
+/// Whether `a` and `b` name the same file: the same resolved path (`x.mcap`, `./x.mcap`, a
+/// symbolic link to it) or, when both exist, the same file (a hard link).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    if let (Ok(ma), Ok(mb)) = (fs::metadata(a), fs::metadata(b)) {
+        use std::os::unix::fs::MetadataExt;
+        if (ma.dev(), ma.ino()) == (mb.dev(), mb.ino()) {
+            return true;
+        }
+    }
+    match (resolve(a), resolve(b)) {
+        (Some(ra), Some(rb)) => ra == rb,
+        _ => a == b,
+    }
+}
+
+/// Moves `staged` (a complete file or directory in `target`'s directory) onto `target`.
+///
+/// Without `force`, nothing is ever replaced: an existing `target` gives
+/// [`OutputError::Appeared`] and the staged result is kept (renamed to `NAME.kept-PID` beside
+/// `target` when possible; the error names where). With `force`, an existing `target` of
+/// `kind` is replaced as a whole (anything else is refused), and a failed move leaves the old
+/// one in place ([`OutputError::MoveFailed`], which also names where the result was kept).
+pub fn publish(staged: &Path, target: &Path, force: bool, kind: Kind) -> Result<(), OutputError> {
+    if !force {
+        return match rename_noreplace(staged, target, kind) {
+            Ok(()) => Ok(()),
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => Err(OutputError::Appeared {
+                target: target.to_path_buf(),
+                kept: keep_aside(staged, target, kind),
+            }),
+            Err(source) => Err(OutputError::MoveFailed {
+                target: target.to_path_buf(),
+                kept: keep_aside(staged, target, kind),
+                source,
+            }),
+        };
+    }
+    check_target(target, true, kind)?;
+    let replaced = match kind {
+        Kind::File => fs::rename(staged, target),
+        Kind::Dir => match what_is(target) {
+            Ok(None) => rename_noreplace(staged, target, kind),
+            Ok(Some(_)) => replace_dir(staged, target),
+            Err(e) => Err(e),
+        },
+    };
+    replaced.map_err(|source| OutputError::MoveFailed {
+        target: target.to_path_buf(),
+        kept: keep_aside(staged, target, kind),
+        source,
+    })
+}
+
+/// Moves a staged result that could not be published to `NAME.kept-PID` beside its target
+/// (never replacing anything) and returns where it is; if even that fails it stays where it
+/// was.
+fn keep_aside(staged: &Path, target: &Path, kind: Kind) -> PathBuf {
+    if what_is(staged).ok().flatten().is_none() {
+        return staged.to_path_buf();
+    }
+    let kept = beside(target, "", ".kept");
+    match rename_noreplace(staged, &kept, kind) {
+        Ok(()) => kept,
+        Err(_) => staged.to_path_buf(),
+    }
+}
+
+/// Whether an error from `renameat2` means "this file system (or kernel) cannot do that".
+#[cfg(target_os = "linux")]
+fn unsupported(e: &rustix::io::Errno) -> bool {
+    use rustix::io::Errno;
+    *e == Errno::INVAL || *e == Errno::NOSYS || *e == Errno::NOTSUP || *e == Errno::OPNOTSUPP
+}
+
+/// Renames `from` onto `to` only if `to` does not exist (`AlreadyExists` otherwise).
+pub fn rename_noreplace(from: &Path, to: &Path, kind: Kind) -> io::Result<()> {
+    #[cfg(target_os = "linux")]
+    {
+        use rustix::fs::{CWD, RenameFlags, renameat_with};
+        match renameat_with(CWD, from, CWD, to, RenameFlags::NOREPLACE) {
+            Ok(()) => return Ok(()),
+            Err(e) if unsupported(&e) => {}
+            Err(e) => return Err(e.into()),
+        }
+    }
+    rename_noreplace_portable(from, to, kind)
+}
+
+/// [`rename_noreplace`] without `renameat2`: a hard link for a file (fails if `to` exists),
+/// an exclusive `mkdir` then a rename over that empty directory for a directory (a rename
+/// replaces only an empty directory, so a directory someone filled meanwhile is kept).
+fn rename_noreplace_portable(from: &Path, to: &Path, kind: Kind) -> io::Result<()> {
+    match kind {
+        Kind::File => {
+            fs::hard_link(from, to)?;
+            fs::remove_file(from)
+        }
+        Kind::Dir => {
+            fs::create_dir(to)?;
+            fs::rename(from, to).inspect_err(|_| {
+                let _ = fs::remove_dir(to);
+            })
+        }
+    }
+}
+
+/// Replaces the directory `target` with `staged` as a whole, then deletes the old one.
+fn replace_dir(staged: &Path, target: &Path) -> io::Result<()> {
+    #[cfg(target_os = "linux")]
+    {
+        use rustix::fs::{CWD, RenameFlags, renameat_with};
+        match renameat_with(CWD, staged, CWD, target, RenameFlags::EXCHANGE) {
+            Ok(()) => {
+                // `staged` now holds the old directory.
+                let _ = fs::remove_dir_all(staged);
+                return Ok(());
+            }
+            Err(e) if unsupported(&e) => {}
+            Err(e) => return Err(e.into()),
+        }
+    }
+    replace_by_moving_aside(staged, target)
+}
+
+/// [`replace_dir`] without `RENAME_EXCHANGE`: the old directory is moved aside, the new one
+/// moved in; if that fails the old one is moved back.
+fn replace_by_moving_aside(staged: &Path, target: &Path) -> io::Result<()> {
+    let old = beside(target, ".", ".old");
+    rename_noreplace(target, &old, Kind::Dir)?;
+    match rename_noreplace(staged, target, Kind::Dir) {
+        Ok(()) => {
+            let _ = fs::remove_dir_all(&old);
+            Ok(())
+        }
+        Err(e) => {
+            // Best effort: if this fails too, the old output is at `old`; say so.
+            rename_noreplace(&old, target, Kind::Dir).map_err(|_| {
+                io::Error::other(format!(
+                    "{e}; the old output could not be moved back and is at {}",
+                    old.display()
+                ))
+            })?;
+            Err(e)
+        }
+    }
+}
+
+/// Writes `bytes` to `path` atomically (temporary file, fsync, rename), replacing an existing
+/// regular file (never anything else): for files whose directory the caller owns (a staging
+/// directory) or that the user asked to replace. [`write_file`] with `force`.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    write_file(path, bytes, true)
+}
+
+/// Writes `bytes` to `path` atomically (temporary file, fsync, [`publish`]): without `force`
+/// an existing `path` is never replaced.
+pub fn write_file(path: &Path, bytes: &[u8], force: bool) -> Result<(), OutputError> {
+    let tmp = temp_path(path);
+    let written = (|| {
+        let mut f = fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()
+    })();
+    if let Err(source) = written {
+        let _ = fs::remove_file(&tmp);
+        return Err(OutputError::Io {
+            path: path.to_path_buf(),
+            source,
+        });
+    }
+    publish(&tmp, path, force, Kind::File).inspect_err(|e| {
+        if matches!(
+            e,
+            OutputError::Io { .. } | OutputError::NotReplaceable { .. }
+        ) {
+            let _ = fs::remove_file(&tmp);
+        }
+    })
 }
 
 /// A result directory under construction; [`StagingDir::commit`] moves it into place.
@@ -70,13 +388,15 @@ pub fn check_absent(path: &Path, force: bool) -> Result<(), OutputError> {
 pub struct StagingDir {
     staging: PathBuf,
     target: PathBuf,
+    force: bool,
     committed: bool,
 }
 
 impl StagingDir {
-    /// Starts a result directory at `target`: refuses an existing one unless `force`.
+    /// Starts a result directory at `target`: refuses an existing one unless `force` (and
+    /// anything but a directory even then).
     pub fn new(target: &Path, force: bool) -> Result<Self, OutputError> {
-        check_absent(target, force)?;
+        check_target(target, force, Kind::Dir)?;
         if let Some(parent) = target.parent().filter(|p| !p.as_os_str().is_empty()) {
             fs::create_dir_all(parent).map_err(io_err(parent))?;
         }
@@ -88,6 +408,7 @@ impl StagingDir {
         Ok(StagingDir {
             staging,
             target: target.to_path_buf(),
+            force,
             committed: false,
         })
     }
@@ -107,29 +428,16 @@ impl StagingDir {
         &self.target
     }
 
-    /// Moves the complete result into place (replacing an existing directory when forced).
+    /// Moves the complete result into place ([`publish`]: replacing an existing directory
+    /// only when forced). When it cannot, the result is kept and the error says where.
     pub fn commit(mut self) -> Result<PathBuf, OutputError> {
-        if self.target.exists() {
-            let old = self.target.with_file_name(format!(
-                ".{}.old-{}",
-                self.target
-                    .file_name()
-                    .unwrap_or_default()
-                    .to_string_lossy(),
-                std::process::id()
-            ));
-            fs::rename(&self.target, &old).map_err(io_err(&self.target))?;
-            fs::rename(&self.staging, &self.target).map_err(io_err(&self.target))?;
-            let _ = if old.is_dir() {
-                fs::remove_dir_all(&old)
-            } else {
-                fs::remove_file(&old)
-            };
-        } else {
-            fs::rename(&self.staging, &self.target).map_err(io_err(&self.target))?;
-        }
-        self.committed = true;
-        Ok(self.target.clone())
+        let published = publish(&self.staging, &self.target, self.force, Kind::Dir);
+        // Published, or kept and named in the error: either way not ours to delete.
+        self.committed = !matches!(
+            published,
+            Err(OutputError::Io { .. } | OutputError::NotReplaceable { .. })
+        );
+        published.map(|()| self.target.clone())
     }
 }
 
@@ -138,5 +446,168 @@ impl Drop for StagingDir {
         if !self.committed {
             let _ = fs::remove_dir_all(&self.staging);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read(p: &Path) -> String {
+        fs::read_to_string(p).unwrap()
+    }
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn a_file_that_appears_is_never_replaced_and_the_result_is_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("eval.json");
+        check_absent(&out, false).unwrap();
+        fs::write(&out, "the user's").unwrap();
+        let e = write_file(&out, b"new", false).unwrap_err();
+        let OutputError::Appeared { kept, .. } = &e else {
+            panic!("{e}")
+        };
+        assert_eq!(read(&out), "the user's");
+        assert_eq!(read(kept), "new");
+        assert!(e.to_string().contains(&kept.display().to_string()), "{e}");
+        assert_eq!(names(dir.path()).len(), 2, "{:?}", names(dir.path()));
+    }
+
+    #[test]
+    fn a_directory_that_appears_is_never_replaced_and_the_result_is_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("run");
+        let staging = StagingDir::new(&out, false).unwrap();
+        fs::write(staging.path("model.json"), "new").unwrap();
+        fs::create_dir(&out).unwrap();
+        fs::write(out.join("mine.txt"), "the user's").unwrap();
+        let e = staging.commit().unwrap_err();
+        let OutputError::Appeared { kept, .. } = &e else {
+            panic!("{e}")
+        };
+        assert_eq!(read(&out.join("mine.txt")), "the user's");
+        assert_eq!(read(&kept.join("model.json")), "new");
+        assert!(!kept.file_name().unwrap().to_string_lossy().starts_with('.'));
+    }
+
+    #[test]
+    fn the_portable_fallbacks_never_replace_either() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+        fs::write(&a, "a").unwrap();
+        fs::write(&b, "b").unwrap();
+        let e = rename_noreplace_portable(&a, &b, Kind::File).unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::AlreadyExists);
+        assert_eq!((read(&a), read(&b)), ("a".into(), "b".into()));
+        let (c, d) = (dir.path().join("c"), dir.path().join("d"));
+        fs::create_dir(&c).unwrap();
+        fs::create_dir(&d).unwrap();
+        fs::write(d.join("x"), "x").unwrap();
+        let e = rename_noreplace_portable(&c, &d, Kind::Dir).unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::AlreadyExists);
+        assert_eq!(read(&d.join("x")), "x");
+        fs::remove_dir_all(&d).unwrap();
+        rename_noreplace_portable(&c, &d, Kind::Dir).unwrap();
+        assert!(d.is_dir() && !c.exists());
+    }
+
+    #[test]
+    fn forced_replaces_a_directory_as_a_whole() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("run");
+        fs::create_dir(&out).unwrap();
+        fs::write(out.join("old.txt"), "old").unwrap();
+        let staging = StagingDir::new(&out, true).unwrap();
+        fs::write(staging.path("new.txt"), "new").unwrap();
+        staging.commit().unwrap();
+        assert_eq!(names(&out), ["new.txt"]);
+        assert_eq!(names(dir.path()), ["run"]);
+    }
+
+    #[test]
+    fn a_failed_forced_move_puts_the_old_directory_back() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("run");
+        fs::create_dir(&out).unwrap();
+        fs::write(out.join("old.txt"), "old").unwrap();
+        // The staged directory is gone: moving it in fails after the old one was moved aside.
+        let e = replace_by_moving_aside(&dir.path().join("missing"), &out).unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::NotFound);
+        assert_eq!(read(&out.join("old.txt")), "old");
+        assert_eq!(names(dir.path()), ["run"]);
+        // Through `publish` the same holds whichever way the directory is replaced.
+        let e = publish(&dir.path().join("missing"), &out, true, Kind::Dir).unwrap_err();
+        assert!(matches!(e, OutputError::MoveFailed { .. }), "{e}");
+        assert_eq!(read(&out.join("old.txt")), "old");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn forced_refuses_a_socket_a_link_or_the_wrong_kind() {
+        let dir = tempfile::tempdir().unwrap();
+        let sock = dir.path().join("s");
+        let _listener = std::os::unix::net::UnixListener::bind(&sock).unwrap();
+        let e = write_file(&sock, b"x", true).unwrap_err();
+        assert!(e.to_string().contains("is a socket"), "{e}");
+        assert!(what_is(&sock).unwrap().is_some());
+        let e = StagingDir::new(&sock, true).unwrap_err();
+        assert!(e.to_string().contains("not a directory"), "{e}");
+        let file = dir.path().join("f");
+        fs::write(&file, "f").unwrap();
+        let link = dir.path().join("l");
+        std::os::unix::fs::symlink(&file, &link).unwrap();
+        let e = check_absent(&link, true).unwrap_err();
+        assert!(e.to_string().contains("symbolic link"), "{e}");
+        let e = StagingDir::new(&file, true).unwrap_err();
+        assert!(
+            e.to_string().contains("a regular file, not a directory"),
+            "{e}"
+        );
+        // What is refused is left alone, and no temporary file stays behind.
+        assert_eq!(read(&file), "f");
+        assert_eq!(names(dir.path()), ["f", "l", "s"]);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn the_same_file_under_different_names_is_recognised() {
+        let dir = tempfile::tempdir().unwrap();
+        let (x, y) = (dir.path().join("x.mcap"), dir.path().join("y.mcap"));
+        let dotted = dir.path().join(".").join("x.mcap");
+        let up = dir.path().join("sub").join("..").join("x.mcap");
+        fs::create_dir(dir.path().join("sub")).unwrap();
+        // Neither exists yet (two outputs), then both (an input and an output).
+        assert!(same_file(&x, &dotted) && same_file(&x, &up));
+        assert!(!same_file(&x, &y));
+        fs::write(&x, "x").unwrap();
+        let link = dir.path().join("l");
+        std::os::unix::fs::symlink(&x, &link).unwrap();
+        fs::hard_link(&x, &y).unwrap();
+        assert!(same_file(&x, &link) && same_file(&x, &y) && same_file(&dotted, &y));
+        assert!(!same_file(&x, &dir.path().join("other")));
+    }
+
+    #[test]
+    fn forced_replaces_a_regular_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("o.csv");
+        fs::write(&out, "old").unwrap();
+        assert!(matches!(
+            write_file(&out, b"new", false),
+            Err(OutputError::Appeared { .. })
+        ));
+        fs::remove_file(beside(&out, "", ".kept")).unwrap();
+        write_file(&out, b"new", true).unwrap();
+        assert_eq!(read(&out), "new");
+        assert_eq!(names(dir.path()), ["o.csv"]);
     }
 }

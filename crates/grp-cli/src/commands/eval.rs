@@ -11,7 +11,7 @@ use grp_cli::{logs, output};
 use swingleg_sim::{InitialCondition, Scenario, sample_initial_conditions};
 
 use super::progress::Progress;
-use super::{Code, Failure, WithCode, interrupt, set_threads, usage};
+use super::{Code, Failure, WithCode, distinct_files, interrupt, set_threads, usage};
 
 /// Options of `grp eval`.
 #[derive(Debug, clap::Args)]
@@ -82,8 +82,9 @@ pub fn evaluate_into(
     bar.set_position(ics.len() as u64);
     bar.finish();
     let json = serde_json::to_string_pretty(&evaluation.report).expect("serialises") + "\n";
-    logs::write_evaluation(&mcap_path, sc, models, &evaluation).code(Code::Output)?;
-    output::write_atomic(&json_path, json.as_bytes()).code(Code::Output)?;
+    let force = force.unwrap_or(false);
+    logs::write_evaluation(&mcap_path, sc, models, &evaluation, force).code(Code::Output)?;
+    output::write_file(&json_path, json.as_bytes(), force).code(Code::Output)?;
     Ok(evaluation.report)
 }
 
@@ -158,6 +159,12 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             .map(Path::to_path_buf)
             .unwrap_or_else(|| PathBuf::from(".")),
     };
+    let (json, mcap) = (dir.join("eval.json"), dir.join("eval.mcap"));
+    distinct_files(&[
+        ("--model", &args.model, false),
+        ("--out", &json, true),
+        ("--out", &mcap, true),
+    ])?;
     // A directory this run creates is removed again if the run fails or is interrupted.
     let created = !dir.exists();
     std::fs::create_dir_all(&dir)

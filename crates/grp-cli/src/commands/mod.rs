@@ -143,6 +143,32 @@ pub fn run(cli: Cli) -> Result<ExitCode, Failure> {
     }
 }
 
+/// Refuses two outputs that are the same file, and an input that is also an output (it would
+/// be overwritten by the result): `paths` are `(flag, path, is_output)`. Exit 2.
+pub fn distinct_files(paths: &[(&str, &Path, bool)]) -> Result<(), Failure> {
+    for (i, (fa, a, out_a)) in paths.iter().enumerate() {
+        for (fb, b, out_b) in &paths[i + 1..] {
+            if !(*out_a || *out_b) || !grp_cli::output::same_file(a, b) {
+                continue;
+            }
+            let (what, fix) = if *out_a && *out_b {
+                ("two outputs", "give each output its own file")
+            } else {
+                (
+                    "an input and an output: the input would be overwritten",
+                    "write the output elsewhere",
+                )
+            };
+            return Err(usage(format!(
+                "{fa} {} and {fb} {} are the same file ({what}); {fix}",
+                a.display(),
+                b.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Configures rayon's global pool (`--threads`; 0 or absent = all cores).
 pub fn set_threads(threads: Option<usize>) -> Result<(), Failure> {
     if let Some(n) = threads {

@@ -12,7 +12,7 @@ use swingleg_sim::{
     FEATURE_NAMES, InitialCondition, ScenarioConfig, Swing, TargetController, rollout,
 };
 
-use super::{Code, Failure, WithCode, eval, eval::load_model, interrupt, usage};
+use super::{Code, Failure, WithCode, distinct_files, eval, eval::load_model, interrupt, usage};
 
 /// Largest initial joint speed accepted, rad/s: far beyond any swing (the training ranges
 /// stop at 7 rad/s), and still resolved by RK4 at the default 1 ms step.
@@ -128,9 +128,18 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             });
         }
     }
-    if args.csv.as_ref() == Some(&args.out) {
-        return Err(usage("--csv and --out must be different files"));
+    let mut files = vec![("--out", args.out.as_path(), true)];
+    if let Some(csv) = &args.csv {
+        files.push(("--csv", csv.as_path(), true));
     }
+    if args.controller != "target" {
+        files.push((
+            "--controller",
+            std::path::Path::new(&args.controller),
+            false,
+        ));
+    }
+    distinct_files(&files)?;
     let models: Option<ModelPair> = match args.controller.as_str() {
         "target" => None,
         path => Some(load_model(std::path::Path::new(path))?),
@@ -204,9 +213,9 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         models: models.as_ref(),
     };
     let metadata = logs::run_metadata(&toml_of(&scenario), models.as_ref());
-    logs::write_swings(&args.out, &sc, &[log], &metadata).code(Code::Output)?;
+    logs::write_swings(&args.out, &sc, &[log], &metadata, args.force).code(Code::Output)?;
     if let Some(csv) = &args.csv {
-        output::write_atomic(csv, to_csv(&swing).as_bytes()).code(Code::Output)?;
+        output::write_file(csv, to_csv(&swing).as_bytes(), args.force).code(Code::Output)?;
     }
     match swing.error_deg() {
         Some(e) => crate::outln!(

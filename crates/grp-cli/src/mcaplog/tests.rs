@@ -474,9 +474,22 @@ fn a_writer_dropped_unfinished_leaves_nothing() {
     assert!(!path.exists());
     assert!(dir_is_empty(dir.path()), "temporary file left behind");
 
-    // A finished writer replaces an existing file, and leaves no temporary file.
+    // A finished writer never replaces a file that appeared meanwhile: it keeps the log
+    // beside it and says where.
     std::fs::write(&path, b"old").unwrap();
     let mut log = LogWriter::create(&path).unwrap();
+    log.state(&state(0, 0.0)).unwrap();
+    let e = log.finish().unwrap_err();
+    let LogError::Output(crate::output::OutputError::Appeared { kept, .. }) = &e else {
+        panic!("{e}")
+    };
+    assert_eq!(std::fs::read(&path).unwrap(), b"old");
+    assert_eq!(inspect(kept).unwrap().message_count, 1);
+    std::fs::remove_file(kept).unwrap();
+
+    // Told to, it replaces the file, and leaves no temporary file.
+    let mut log = LogWriter::create(&path).unwrap();
+    log.replace_existing(true);
     log.state(&state(0, 0.0)).unwrap();
     log.finish().unwrap();
     assert_eq!(inspect(&path).unwrap().message_count, 1);

@@ -119,9 +119,11 @@ type McapFileWriter = mcap::Writer<BufWriter<File>>;
 
 /// Writes one MCAP log. See the [module docs](super) for the content and conventions.
 ///
-/// The file is written to `<path>.tmp-<pid>` beside `path` and renamed onto `path` by
-/// [`finish`](Self::finish); a writer dropped without `finish` (an error, Ctrl-C unwinding)
-/// removes its temporary file and leaves `path` untouched.
+/// The file is written to `<path>.tmp-<pid>` beside `path` and moved onto `path` by
+/// [`finish`](Self::finish) without replacing an existing file unless
+/// [`replace_existing`](Self::replace_existing) said so (`crate::output::publish`); a writer
+/// dropped without `finish` (an error, Ctrl-C unwinding) removes its temporary file and leaves
+/// `path` untouched.
 pub struct LogWriter {
     inner: Option<McapFileWriter>,
     path: PathBuf,
@@ -130,6 +132,7 @@ pub struct LogWriter {
     channels: HashMap<&'static str, u16>,
     sequences: HashMap<u16, u32>,
     last_log_time_ns: u64,
+    replace: bool,
     committed: bool,
 }
 
@@ -273,6 +276,7 @@ impl LogWriter {
             channels: HashMap::new(),
             sequences: HashMap::new(),
             last_log_time_ns: 0,
+            replace: false,
             committed: false,
         };
         let options = WriteOptions::new()
@@ -289,6 +293,12 @@ impl LogWriter {
             .map_err(|e| writer.mcap_err(e))?;
         writer.inner = Some(inner);
         Ok(writer)
+    }
+
+    /// Whether [`finish`](Self::finish) may replace an existing regular file at the final path
+    /// (`--force`); by default it never replaces anything.
+    pub fn replace_existing(&mut self, replace: bool) {
+        self.replace = replace;
     }
 
     /// The final path of the log.
@@ -583,9 +593,10 @@ impl LogWriter {
         self.write_raw(TOPIC_SCENE, t, &c)
     }
 
-    /// Completes the file: writes the summary, fsyncs, and renames the temporary file onto
-    /// the final path (replacing any file there). On error the temporary file is removed and
-    /// the final path is untouched.
+    /// Completes the file: writes the summary, fsyncs, and moves the temporary file onto the
+    /// final path (replacing a file there only after [`replace_existing`](Self::replace_existing)).
+    /// On error the final path is untouched; the temporary file is removed, unless the log is
+    /// complete and was kept because the path appeared meanwhile (the error names where).
     pub fn finish(mut self) -> Result<(), LogError> {
         let mut inner = self.inner.take().ok_or_else(|| LogError::Mcap {
             path: self.path.clone(),
@@ -603,11 +614,19 @@ impl LogWriter {
             source,
         })?;
         drop(file);
-        fs::rename(&self.tmp, &self.path).map_err(|source| LogError::Io {
-            action: "rename the temporary file onto",
-            path: self.path.clone(),
-            source,
-        })?;
+        let published = crate::output::publish(
+            &self.tmp,
+            &self.path,
+            self.replace,
+            crate::output::Kind::File,
+        );
+        // A result that could not be moved into place is kept, and the error says where.
+        self.committed = !matches!(
+            published,
+            Err(crate::output::OutputError::Io { .. }
+                | crate::output::OutputError::NotReplaceable { .. })
+        );
+        published?;
         self.committed = true;
         // Make the rename itself durable. Opening a directory fails on some platforms; the
         // file is complete either way, so that is not an error.
