@@ -206,6 +206,9 @@ def test_callable_exception_propagates_as_itself() -> None:
         (dict(dt_s=-0.001), grp_model.ConfigError),
         (dict(dt_s=0.0), grp_model.ConfigError),
         (dict(dt_s=5.0), grp_model.ConfigError),
+        # Issue 14: these aborted the interpreter on a 32 GB allocation.
+        (dict(dt_s=1e-9), grp_model.ConfigError),
+        (dict(scenario={"t_max_s": 1e6}), grp_model.ConfigError),
         (dict(dt_s=float("nan")), grp_model.NonFiniteError),
         (dict(controller=42), TypeError),
         (dict(scenario={"dt_s": -1}), grp_model.ConfigError),

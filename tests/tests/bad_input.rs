@@ -79,7 +79,11 @@ fn bad_simulate_flags_are_usage_errors_that_name_the_flag() {
         ("--dt-s", "-0.001", &["dt_s", "strictly positive"]),
         ("--dt-s", "NaN", &["dt_s"]),
         ("--dt-s", "5", &["dt_s", "t_max_s"]),
-        ("--dt-s", "1e-9", &["--dt-s", "too large"]),
+        (
+            "--dt-s",
+            "1e-9",
+            &["dt_s", "exceeds the bound of 1000000", "dt_s ≥ 1e-6"],
+        ),
         ("--alpha-tgt-deg", "sixty", &["--alpha-tgt-deg", "invalid"]),
     ];
     for (flag, value, parts) in cases {
@@ -88,7 +92,7 @@ fn bad_simulate_flags_are_usage_errors_that_name_the_flag() {
     }
     // --csv onto the MCAP itself, an output in a missing directory.
     let args = with_flag(base.clone(), "--csv", s(&out));
-    fails(tmp.path(), &args, USAGE, &["--csv"]);
+    fails(tmp.path(), &args, USAGE, &["--csv", "the same file"]);
     let deep = tmp.path().join("missing/dir/s.mcap");
     let args = simulate_args(&[], s(&deep));
     fails(
@@ -122,7 +126,13 @@ fn bad_train_and_eval_flags_are_usage_errors() {
     let model = small_model(tmp.path(), "m").join("model.json");
     let ev = tmp.path().join("ev");
     for (extra, parts) in [
-        (["--swings", "0"], ["--swings", "at least 1"]),
+        (["--swings", "0"], ["--swings", "1..=100000"]),
+        // Issue 14: these aborted (an allocation of 24 TB) and panicked (capacity overflow).
+        (["--swings", "1000000000000"], ["--swings", "1..=100000"]),
+        (
+            ["--swings", "18446744073709551615"],
+            ["--swings", "1..=100000"],
+        ),
         (["--threads", "0"], ["--threads", "at least 1"]),
         (["--swings", "many"], ["--swings", "invalid"]),
     ] {
@@ -196,6 +206,22 @@ fn broken_configs_name_the_key_and_the_valid_ones() {
             &["alpha_tgt_range_deg", "(0, 180)"],
         ),
         ("episodes", "[hip]\nepisodes = 0\n", &["hip.episodes"]),
+        // Issue 14: each of these passed validation and aborted on a 32 GB allocation.
+        (
+            "tiny_dt",
+            "[scenario]\ndt_s = 1e-9\n",
+            &["`dt_s`", "exceeds the bound of 1000000"],
+        ),
+        (
+            "huge_t_max",
+            "[scenario]\nt_max_s = 1e6\n",
+            &["`t_max_s`", "exceeds the bound of 1000000"],
+        ),
+        (
+            "training_set",
+            "[scenario]\ntrain_swings = 100000\n",
+            &["scenario.train_swings", "10000000"],
+        ),
     ];
     for (name, text, parts) in cases {
         let cfg = tmp.path().join(format!("{name}.toml"));

@@ -25,6 +25,10 @@ pub const MAX_EPISODES: usize = 1_000_000;
 /// Most training or test swings of a scenario (the paper: 40 and 20); every demonstration is
 /// kept in memory and logged to `train.mcap`.
 pub const MAX_SWINGS: usize = 100_000;
+/// Most steps the training set may hold, `train_swings × t_max_s / dt_s` (default
+/// 40 × 1000 = 4·10⁴): every demonstration is kept, about 200 bytes a step with the learners'
+/// copy of its samples, so about 2 GB at this bound if every swing ran to `t_max_s`.
+pub const MAX_TRAINING_STEPS: usize = 10_000_000;
 
 /// Everything a training run depends on.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -181,7 +185,8 @@ impl RunConfig {
 
     /// Validates every section once: the scenario and the learners on their own, then what a
     /// swing-leg run needs of them together (8 inputs, at least one swing and one episode, and
-    /// sizes that fit in memory: [`MAX_LAYERS`], [`MAX_EPISODES`], [`MAX_SWINGS`]).
+    /// sizes that fit in memory: [`MAX_LAYERS`], [`MAX_EPISODES`], [`MAX_SWINGS`],
+    /// [`MAX_TRAINING_STEPS`] and `swingleg_sim::MAX_STEPS_PER_SWING`).
     pub fn validate(&self) -> Result<ValidRun, ConfigError> {
         let scenario = self.scenario.validate().map_err(Box::new)?;
         for (field, n) in [
@@ -197,6 +202,23 @@ impl RunConfig {
                     ),
                 ));
             }
+        }
+        let training_steps = self
+            .scenario
+            .train_swings
+            .saturating_mul(scenario.max_steps());
+        if training_steps > MAX_TRAINING_STEPS {
+            return Err(run_err(
+                "scenario.train_swings",
+                self.scenario.train_swings,
+                format!(
+                    "{} swings of up to {} steps (t_max_s / dt_s) each is {training_steps} steps, \
+                     more than the {MAX_TRAINING_STEPS} a training set may hold: use fewer \
+                     swings, a larger dt_s or a shorter t_max_s",
+                    self.scenario.train_swings,
+                    scenario.max_steps()
+                ),
+            ));
         }
         for (section, c) in [("hip", &self.hip), ("knee", &self.knee)] {
             if c.inputs != swingleg_sim::N_FEATURES {

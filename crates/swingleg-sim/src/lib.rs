@@ -154,5 +154,6 @@ pub use rollout::{
     TouchdownDetector, rollout, rollout_batch,
 };
 pub use scenario::{
-    DEFAULT_TEST_SEED, DEFAULT_TRAIN_SEED, Scenario, ScenarioConfig, sample_initial_conditions,
+    DEFAULT_TEST_SEED, DEFAULT_TRAIN_SEED, MAX_STEPS_PER_SWING, Scenario, ScenarioConfig,
+    sample_initial_conditions,
 };

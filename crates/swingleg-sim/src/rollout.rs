@@ -207,6 +207,9 @@ fn absurd(s: &State) -> bool {
         || s.knee_velocity_rad_s.abs() > DIVERGENCE_VELOCITY_RAD_S
 }
 
+/// Steps reserved up front in a swing's record (a default swing has at most 1000).
+const PREALLOCATED_STEPS: usize = 4096;
+
 /// Runs one swing of `sc` from `ic` with `ctrl` in the loop.
 ///
 /// Per step i (t = i · dt): kinematics and features of the current state → `ctrl.control`
@@ -266,11 +269,14 @@ fn rollout_loop<C: Controller + ?Sized>(
     let n_max = sc.max_steps();
     let mut detector = TouchdownDetector::for_scenario(sc);
 
-    let mut t_s = Vec::with_capacity(n_max);
-    let mut states = Vec::with_capacity(n_max);
-    let mut torques = Vec::with_capacity(n_max);
-    let mut phases = Vec::with_capacity(n_max);
-    let mut feats = Vec::with_capacity(n_max);
+    // The record grows with the steps done, not with the bound (a swing usually touches down
+    // long before `t_max_s`); a default swing fits in the first reservation.
+    let reserve = n_max.min(PREALLOCATED_STEPS);
+    let mut t_s = Vec::with_capacity(reserve);
+    let mut states = Vec::with_capacity(reserve);
+    let mut torques = Vec::with_capacity(reserve);
+    let mut phases = Vec::with_capacity(reserve);
+    let mut feats = Vec::with_capacity(reserve);
 
     ctrl.reset(ic);
     // sin/cos of the current state, shared by its kinematics and its RK4 step.

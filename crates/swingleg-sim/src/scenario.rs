@@ -14,6 +14,11 @@ pub const DEFAULT_TRAIN_SEED: u64 = 20_240_001;
 /// Default seed of the test set (20 swings); distinct from [`DEFAULT_TRAIN_SEED`].
 pub const DEFAULT_TEST_SEED: u64 = 20_240_002;
 
+/// Most steps of one swing, `t_max_s / dt_s` (the default is 1000). A swing records about
+/// 121 bytes per step (time, state, torque, phase, 8 features), so one that runs to `t_max_s`
+/// at this bound holds about 121 MB.
+pub const MAX_STEPS_PER_SWING: usize = 1_000_000;
+
 /// Everything that defines the benchmark, as plain serde data. Defaults are SPEC §3.
 ///
 /// Degrees appear only in the fields whose names end in `_deg`; [`ScenarioConfig::validate`]
@@ -102,12 +107,24 @@ impl ScenarioConfig {
             });
         }
         let steps = (self.t_max_s / self.dt_s - 1e-9).ceil();
-        if steps > 1e9 {
+        if steps > MAX_STEPS_PER_SWING as f64 {
+            // Blame the one that is off: a step finer than the default, else the duration.
+            let (name, value) = if self.dt_s < Self::default().dt_s {
+                ("dt_s", self.dt_s)
+            } else {
+                ("t_max_s", self.t_max_s)
+            };
             return Err(SimError::InvalidParameter {
-                name: "dt_s",
-                value: self.dt_s,
+                name,
+                value,
                 reason: format!(
-                    "t_max_s / dt_s = {steps:e} steps per swing is too many; use a larger dt_s"
+                    "t_max_s / dt_s = {} s / {} s = {steps:e} steps per swing exceeds the bound \
+                     of {MAX_STEPS_PER_SWING} (a swing's record grows with its steps): use \
+                     dt_s ≥ {:e} s, or t_max_s ≤ {:e} s",
+                    self.t_max_s,
+                    self.dt_s,
+                    self.t_max_s / MAX_STEPS_PER_SWING as f64,
+                    self.dt_s * MAX_STEPS_PER_SWING as f64
                 ),
             });
         }

@@ -37,6 +37,63 @@ fn non_positive_or_nan_dt_is_invalid_parameter_dt_s() {
     }
 }
 
+/// Issue 14: `dt_s = 1e-9` or `t_max_s = 1e6` passed validation, then the rollout reserved
+/// `t_max_s / dt_s` steps at once (`memory allocation of 32000000000 bytes failed`, abort).
+#[test]
+fn steps_per_swing_are_bounded_naming_the_field_off() {
+    for (dt_s, t_max_s, name) in [
+        (1e-9, 1.0, "dt_s"),
+        (5e-324, 1.0, "dt_s"),
+        (1e-3, 1e6, "t_max_s"),
+        (1e-3, 1000.001, "t_max_s"),
+    ] {
+        let cfg = ScenarioConfig {
+            dt_s,
+            t_max_s,
+            ..ScenarioConfig::default()
+        };
+        let e = cfg.clone().validate().unwrap_err().to_string();
+        assert!(e.contains("exceeds the bound of 1000000"), "{e}");
+        assert_eq!(invalid_name(cfg), name, "{e}");
+    }
+    // At the bound exactly.
+    for (dt_s, t_max_s) in [(1e-6, 1.0), (1e-3, 1000.0)] {
+        let cfg = ScenarioConfig {
+            dt_s,
+            t_max_s,
+            ..ScenarioConfig::default()
+        };
+        assert_eq!(
+            cfg.validate().unwrap().max_steps(),
+            swingleg_sim::MAX_STEPS_PER_SWING
+        );
+    }
+}
+
+/// A swing's record grows with the steps it takes, not with the bound `t_max_s / dt_s`.
+#[test]
+fn a_swing_reserves_for_the_steps_it_takes() {
+    let sc = ScenarioConfig {
+        t_max_s: 1000.0,
+        ..ScenarioConfig::default()
+    }
+    .validate()
+    .unwrap();
+    let ic = InitialCondition {
+        alpha_tgt_rad: 70f64.to_radians(),
+        hip_velocity_rad_s: -2.0,
+        knee_velocity_rad_s: -4.0,
+    };
+    let swing = rollout(&sc, &ic, &mut TargetController::new(&sc)).unwrap();
+    assert!(swing.len() < 2000, "{} steps", swing.len());
+    assert!(
+        swing.states.capacity() < 10_000,
+        "{}",
+        swing.states.capacity()
+    );
+    assert!(swing.features.capacity() < 10_000);
+}
+
 #[test]
 fn negative_or_zero_masses_and_lengths_are_invalid() {
     let base = PlantParams::default();

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
+use grp_cli::config::MAX_SWINGS;
 use grp_cli::jobs::{ControllerSummary, EvalReport, evaluate};
 use grp_cli::model_file::ModelPair;
 use grp_cli::{logs, output};
@@ -135,8 +136,10 @@ pub fn print_table(report: &EvalReport) {
 
 /// Runs `grp eval`.
 pub fn run(args: Args) -> Result<ExitCode, Failure> {
-    if args.swings == Some(0) {
-        return Err(usage("--swings must be at least 1"));
+    if let Some(n) = args.swings.filter(|n| !(1..=MAX_SWINGS).contains(n)) {
+        return Err(usage(format!(
+            "--swings must be in 1..={MAX_SWINGS}, got {n}"
+        )));
     }
     if args.threads == Some(0) {
         return Err(usage("--threads must be at least 1"));

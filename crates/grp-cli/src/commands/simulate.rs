@@ -18,9 +18,6 @@ use super::{Code, Failure, WithCode, distinct_files, eval, eval::load_model, int
 /// stop at 7 rad/s), and still resolved by RK4 at the default 1 ms step.
 pub const MAX_SPEED_RAD_S: f64 = 100.0;
 
-/// Most steps of one simulated swing (t_max / dt): each step is logged, about 1 kB of MCAP.
-pub const MAX_STEPS: usize = 1_000_000;
-
 /// Options of `grp simulate`.
 #[derive(Debug, clap::Args)]
 #[command(
@@ -151,17 +148,14 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     if let Some(dt) = args.dt_s {
         scenario.dt_s = dt;
     }
-    let sc = scenario.validate().code(Code::Usage)?;
-    if sc.max_steps() > MAX_STEPS {
-        return Err(usage(format!(
-            "--dt-s {} gives {} steps for a swing of up to {} s; the log would be too large: \
-             use --dt-s ≥ {:e}",
-            sc.dt_s(),
-            sc.max_steps(),
-            scenario.t_max_s,
-            scenario.t_max_s / MAX_STEPS as f64
-        )));
-    }
+    // Bounds the steps per swing (`swingleg_sim::MAX_STEPS_PER_SWING`; each step is logged,
+    // about 1 kB of MCAP) before anything is allocated.
+    let from = if args.dt_s.is_some() || models.is_none() {
+        Code::Usage
+    } else {
+        Code::BadInput
+    };
+    let sc = scenario.validate().code(from)?;
     if models.is_some() {
         let [h0, h1] = scenario.hip_velocity_range_rad_s;
         let [k0, k1] = scenario.knee_velocity_range_rad_s;
