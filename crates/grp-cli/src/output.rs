@@ -19,6 +19,9 @@
 //!   one moved in, and the old one moved back if that fails) and only then deleted; a target
 //!   that is not a regular file (for a file output) or a directory (for a directory output) —
 //!   a device node, a socket, a FIFO, a symbolic link — is refused, even as root.
+//!
+//! Staging entries that a killed run (SIGKILL, a power cut) could not remove are removed by
+//! the next run writing the same output ([`clean_stale`]).
 
 use std::fs;
 use std::io::{self, Write};
@@ -183,9 +186,74 @@ pub fn check_target(path: &Path, force: bool, kind: Kind) -> Result<(), OutputEr
     Ok(())
 }
 
-/// Refuses an existing output file unless `force` ([`check_target`] for a file).
+/// Refuses an existing output file unless `force` ([`check_target`] for a file), then removes
+/// the stale temporary files of `path` ([`clean_stale`]).
 pub fn check_absent(path: &Path, force: bool) -> Result<(), OutputError> {
-    check_target(path, force, Kind::File)
+    check_target(path, force, Kind::File)?;
+    clean_stale(path);
+    Ok(())
+}
+
+/// Whether process `pid` may still be running (a process we cannot signal counts as alive).
+fn alive(pid: u32) -> bool {
+    #[cfg(unix)]
+    {
+        let Some(pid) = i32::try_from(pid)
+            .ok()
+            .and_then(rustix::process::Pid::from_raw)
+        else {
+            return false;
+        };
+        rustix::process::test_kill_process(pid) != Err(rustix::io::Errno::SRCH)
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = pid;
+        true
+    }
+}
+
+/// Removes what runs that no longer exist (killed by SIGKILL, a power cut) left beside `path`:
+/// its staging directory or temporary file `.NAME.tmp-PID` and an MCAP's `NAME.tmp-PID`, for
+/// each PID other than this process's with no live process. Kept results (`NAME.kept-PID`)
+/// and anything else are left alone. Returns what was removed.
+pub fn clean_stale(path: &Path) -> Vec<PathBuf> {
+    let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
+        return Vec::new();
+    };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let Ok(entries) = fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let prefixes = [format!(".{name}.tmp-"), format!("{name}.tmp-")];
+    let mut removed = Vec::new();
+    for entry in entries.flatten() {
+        let file_name = entry.file_name();
+        let Some(entry_name) = file_name.to_str() else {
+            continue;
+        };
+        let pid = prefixes
+            .iter()
+            .find_map(|p| entry_name.strip_prefix(p.as_str()))
+            .filter(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+            .and_then(|d| d.parse::<u32>().ok());
+        if !pid.is_some_and(|p| p != std::process::id() && !alive(p)) {
+            continue;
+        }
+        let p = entry.path();
+        let gone = match what_is(&p) {
+            Ok(Some(t)) if t.is_dir() => fs::remove_dir_all(&p),
+            Ok(Some(_)) => fs::remove_file(&p),
+            _ => continue,
+        };
+        if gone.is_ok() {
+            removed.push(p);
+        }
+    }
+    removed
 }
 
 /// Where `path` resolves to: the canonical path when it exists (symbolic links followed),
@@ -400,6 +468,7 @@ impl StagingDir {
         if let Some(parent) = target.parent().filter(|p| !p.as_os_str().is_empty()) {
             fs::create_dir_all(parent).map_err(io_err(parent))?;
         }
+        clean_stale(target);
         let staging = temp_path(target);
         if staging.exists() {
             fs::remove_dir_all(&staging).map_err(io_err(&staging))?;
@@ -594,6 +663,42 @@ mod tests {
         fs::hard_link(&x, &y).unwrap();
         assert!(same_file(&x, &link) && same_file(&x, &y) && same_file(&dotted, &y));
         assert!(!same_file(&x, &dir.path().join("other")));
+    }
+
+    #[test]
+    fn stale_staging_of_dead_runs_is_removed_and_nothing_else() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("run");
+        // PIDs above Linux's maximum (2²²) never belong to a live process.
+        let dead = 999_999_999u32;
+        let me = std::process::id();
+        fs::create_dir(dir.path().join(format!(".run.tmp-{dead}"))).unwrap();
+        fs::write(dir.path().join(format!(".run.tmp-{dead}/model.json")), "x").unwrap();
+        fs::write(dir.path().join(format!("run.tmp-{dead}")), "x").unwrap();
+        for keep in [
+            format!(".run.tmp-{me}"),
+            format!("run.kept-{dead}"),
+            format!(".run.old-{dead}"),
+            format!(".runs.tmp-{dead}"),
+            ".run.tmp-12x".to_string(),
+            "run".to_string(),
+        ] {
+            fs::write(dir.path().join(keep), "keep").unwrap();
+        }
+        let removed = clean_stale(&out);
+        assert_eq!(removed.len(), 2, "{removed:?}");
+        assert_eq!(
+            names(dir.path()),
+            [
+                format!(".run.old-{dead}"),
+                ".run.tmp-12x".to_string(),
+                format!(".run.tmp-{me}"),
+                format!(".runs.tmp-{dead}"),
+                "run".to_string(),
+                format!("run.kept-{dead}"),
+            ]
+        );
+        assert!(alive(me));
     }
 
     #[test]

@@ -133,14 +133,18 @@ pub enum Command {
 
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<ExitCode, Failure> {
-    match cli.command {
+    let result = match cli.command {
         Command::Train(a) => train::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Inspect(a) => inspect::run(a),
         Command::Reproduce(a) => reproduce::run(a),
         Command::Bench(a) => bench::run(a),
-    }
+    };
+    // A signal handler that is removing the staging files (and then exits with 130) may have
+    // made the job fail; its exit, not that error, is the outcome.
+    interrupt::wait_if_exiting();
+    result
 }
 
 /// Refuses two outputs that are the same file, and an input that is also an output (it would
