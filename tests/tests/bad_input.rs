@@ -512,3 +512,29 @@ fn existing_outputs_are_refused_without_force_and_replaced_with_it() {
     grp(&args).expect_code(0);
     grp(&["inspect", s(&sim)]).expect_code(0);
 }
+
+/// Issue 14, defect 8: a missing file given to `inspect` is not "damaged"; an output name too
+/// long for its temporary file is refused before any work, naming the output.
+#[test]
+fn messages_name_the_real_cause() {
+    let tmp = tempfile::tempdir().unwrap();
+    let missing = tmp.path().join("missing.mcap");
+    let r = fails(
+        tmp.path(),
+        &["inspect", s(&missing)],
+        BAD_INPUT,
+        &[s(&missing), "cannot read", "No such file"],
+    );
+    assert!(!r.stderr.contains("damaged"), "{}", r.stderr);
+    let long = tmp.path().join(format!("{}.mcap", "a".repeat(240)));
+    let args = simulate_args(&[], s(&long));
+    let r = fails(
+        tmp.path(),
+        &args,
+        OUTPUT,
+        &[s(&long), "245 bytes", "at most 238 bytes"],
+    );
+    assert!(!r.stderr.contains(".tmp-"), "{}", r.stderr);
+    let args = ["train", "--out", s(&long), "--episodes", "1"];
+    fails(tmp.path(), &args, OUTPUT, &["245 bytes"]);
+}

@@ -163,9 +163,36 @@ fn describe(t: fs::FileType) -> &'static str {
     }
 }
 
+/// Longest file name most file systems take (Linux `NAME_MAX`), bytes.
+const NAME_MAX: usize = 255;
+/// What the temporary and kept names add to an output's name at most: `.` and `.tmp-` or
+/// `.kept-`, then a PID of up to 10 digits.
+const NAME_EXTRA: usize = 1 + 6 + 10;
+
+/// Refuses a file name too long for its temporary file (`.NAME.tmp-PID`) before any work, so
+/// that the error names the output, not a temporary file the user never asked for.
+fn check_name_length(path: &Path) -> Result<(), OutputError> {
+    let len = path.file_name().map_or(0, |n| n.as_encoded_bytes().len());
+    if len + NAME_EXTRA > NAME_MAX {
+        return Err(OutputError::Io {
+            path: path.to_path_buf(),
+            source: io::Error::new(
+                io::ErrorKind::InvalidFilename,
+                format!(
+                    "the file name is {len} bytes; outputs are written to a temporary file beside \
+                     them first, so their names may have at most {} bytes: choose a shorter name",
+                    NAME_MAX - NAME_EXTRA
+                ),
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// Refuses an existing output unless `force`, and with `force` an output that is not of
 /// `kind` (a device node, a socket, a symbolic link, …).
 pub fn check_target(path: &Path, force: bool, kind: Kind) -> Result<(), OutputError> {
+    check_name_length(path)?;
     let Some(t) = what_is(path).map_err(io_err(path))? else {
         return Ok(());
     };

@@ -18,9 +18,16 @@ pub struct Args {
 
 /// Runs `grp inspect`.
 pub fn run(args: Args) -> Result<ExitCode, Failure> {
-    let report = mcaplog::inspect(&args.file)
-        .with_context(|| format!("{} is damaged or not a grp log", args.file.display()))
-        .code(Code::BadInput)?;
+    let report = match mcaplog::inspect(&args.file) {
+        Ok(r) => r,
+        // A file that cannot be read (missing, a directory, no permission) says so itself.
+        Err(e @ mcaplog::LogError::Io { .. }) => return Err(e).code(Code::BadInput),
+        Err(e) => {
+            return Err(e)
+                .with_context(|| format!("{} is damaged or not a grp log", args.file.display()))
+                .code(Code::BadInput);
+        }
+    };
     crate::out!("{report}");
     Ok(ExitCode::SUCCESS)
 }

@@ -1256,7 +1256,13 @@ impl<'a> Checker<'a> {
         }
 
         let Some(stats) = stats else {
-            return Err(idx("the summary has no Statistics record".into()));
+            return Err(self.err(
+                Damage::Index,
+                "no Statistics record in the summary: optional in MCAP, but every grp log has \
+                 one, so this file was not written by grp (or a tool rewrote it without it); \
+                 grp inspect checks grp logs only — read other MCAP files with the mcap CLI or \
+                 Foxglove",
+            ));
         };
         let counts = [
             ("messages", stats.message_count, self.message_count),

@@ -706,6 +706,12 @@ fn content_that_breaks_the_conventions_is_named() {
     );
     let e = damaged(&b);
     assert_eq!(e.damage(), Some(Damage::Index), "{e}");
+    // A valid MCAP, only not grp's: not "re-run the command that produced it" (issue 14).
+    let msg = e.to_string();
+    assert!(
+        msg.contains("not written by grp") && !msg.contains("re-run"),
+        "{msg}"
+    );
 
     let b = raw(
         "json",
