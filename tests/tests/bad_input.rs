@@ -220,7 +220,7 @@ fn broken_configs_name_the_key_and_the_valid_ones() {
         (
             "training_set",
             "[scenario]\ntrain_swings = 100000\n",
-            &["scenario.train_swings", "10000000"],
+            &["scenario.train_swings", "5000000"],
         ),
     ];
     for (name, text, parts) in cases {

@@ -26,9 +26,11 @@ pub const MAX_EPISODES: usize = 1_000_000;
 /// kept in memory and logged to `train.mcap`.
 pub const MAX_SWINGS: usize = 100_000;
 /// Most steps the training set may hold, `train_swings × t_max_s / dt_s` (default
-/// 40 × 1000 = 4·10⁴): every demonstration is kept, about 200 bytes a step with the learners'
-/// copy of its samples, so about 2 GB at this bound if every swing ran to `t_max_s`.
-pub const MAX_TRAINING_STEPS: usize = 10_000_000;
+/// 40 × 1000 = 4·10⁴). Every demonstration is kept while the learners train: by the sizes of
+/// what is held (computed, not measured) about 410 bytes a step — the swing's record (121),
+/// each joint's samples (72) and each trainer's copy of them (72) — so about 2 GB at this bound
+/// if every swing ran to `t_max_s`.
+pub const MAX_TRAINING_STEPS: usize = 5_000_000;
 
 /// Everything a training run depends on.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -48,7 +48,7 @@ pub enum Code {
     BadInput = 3,
     /// 4: an output could not be written or already exists.
     Output = 4,
-    /// 130: interrupted by Ctrl-C; what was kept is reported.
+    /// 130: interrupted by Ctrl-C (or SIGTERM / SIGHUP); what was kept is reported.
     Interrupted = 130,
 }
 
@@ -97,7 +97,7 @@ Exit codes:
   2    bad usage or flag values
   3    an input file is invalid (config, model, MCAP)
   4    an output exists (use --force) or could not be written
-  130  interrupted (Ctrl-C); what was kept is reported
+  130  interrupted (Ctrl-C, SIGTERM, SIGHUP); what was kept is reported
 
 Examples:
   grp train --out runs/default
