@@ -154,6 +154,7 @@ pub use rollout::{
     TouchdownDetector, rollout, rollout_batch,
 };
 pub use scenario::{
-    DEFAULT_TEST_SEED, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED, Scenario, ScenarioConfig,
+    DEFAULT_TEST_SEED, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED, MAX_STEPS_PER_SWING, Scenario,
+    ScenarioConfig,
     sample_initial_conditions,
 };

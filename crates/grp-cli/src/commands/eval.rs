@@ -5,13 +5,14 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
+use grp_cli::config::MAX_SWINGS;
 use grp_cli::jobs::{ControllerSummary, EvalReport, evaluate};
 use grp_cli::model_file::ModelPair;
 use grp_cli::{logs, output};
 use swingleg_sim::{InitialCondition, Scenario, sample_initial_conditions};
 
 use super::progress::Progress;
-use super::{Code, Failure, WithCode, interrupt, set_threads, usage};
+use super::{Code, Failure, WithCode, distinct_files, interrupt, set_threads, usage};
 
 /// Options of `grp eval`.
 #[derive(Debug, clap::Args)]
@@ -82,8 +83,9 @@ pub fn evaluate_into(
     bar.set_position(ics.len() as u64);
     bar.finish();
     let json = serde_json::to_string_pretty(&evaluation.report).expect("serialises") + "\n";
-    logs::write_evaluation(&mcap_path, sc, models, &evaluation).code(Code::Output)?;
-    output::write_atomic(&json_path, json.as_bytes()).code(Code::Output)?;
+    let force = force.unwrap_or(false);
+    logs::write_evaluation(&mcap_path, sc, models, &evaluation, force).code(Code::Output)?;
+    output::write_file(&json_path, json.as_bytes(), force).code(Code::Output)?;
     Ok(evaluation.report)
 }
 
@@ -146,8 +148,10 @@ pub fn print_table(report: &EvalReport) {
 
 /// Runs `grp eval`.
 pub fn run(args: Args) -> Result<ExitCode, Failure> {
-    if args.swings == Some(0) {
-        return Err(usage("--swings must be at least 1"));
+    if let Some(n) = args.swings.filter(|n| !(1..=MAX_SWINGS).contains(n)) {
+        return Err(usage(format!(
+            "--swings must be in 1..={MAX_SWINGS}, got {n}"
+        )));
     }
     if args.threads == Some(0) {
         return Err(usage("--threads must be at least 1"));
@@ -170,6 +174,12 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             .map(Path::to_path_buf)
             .unwrap_or_else(|| PathBuf::from(".")),
     };
+    let (json, mcap) = (dir.join("eval.json"), dir.join("eval.mcap"));
+    distinct_files(&[
+        ("--model", &args.model, false),
+        ("--out", &json, true),
+        ("--out", &mcap, true),
+    ])?;
     // A directory this run creates is removed again if the run fails or is interrupted.
     let created = !dir.exists();
     std::fs::create_dir_all(&dir)

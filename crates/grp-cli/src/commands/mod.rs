@@ -48,7 +48,7 @@ pub enum Code {
     BadInput = 3,
     /// 4: an output could not be written or already exists.
     Output = 4,
-    /// 130: interrupted by Ctrl-C; what was kept is reported.
+    /// 130: interrupted by Ctrl-C (or SIGTERM / SIGHUP); what was kept is reported.
     Interrupted = 130,
 }
 
@@ -97,7 +97,7 @@ Exit codes:
   2    bad usage or flag values
   3    an input file is invalid (config, model, MCAP)
   4    an output exists (use --force) or could not be written
-  130  interrupted (Ctrl-C); what was kept is reported
+  130  interrupted (Ctrl-C, SIGTERM, SIGHUP); what was kept is reported
 
 Examples:
   grp train --out runs/default
@@ -133,14 +133,44 @@ pub enum Command {
 
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<ExitCode, Failure> {
-    match cli.command {
+    let result = match cli.command {
         Command::Train(a) => train::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Inspect(a) => inspect::run(a),
         Command::Reproduce(a) => reproduce::run(a),
         Command::Bench(a) => bench::run(a),
+    };
+    // A signal handler that is removing the staging files (and then exits with 130) may have
+    // made the job fail; its exit, not that error, is the outcome.
+    interrupt::wait_if_exiting();
+    result
+}
+
+/// Refuses two outputs that are the same file, and an input that is also an output (it would
+/// be overwritten by the result): `paths` are `(flag, path, is_output)`. Exit 2.
+pub fn distinct_files(paths: &[(&str, &Path, bool)]) -> Result<(), Failure> {
+    for (i, (fa, a, out_a)) in paths.iter().enumerate() {
+        for (fb, b, out_b) in &paths[i + 1..] {
+            if !(*out_a || *out_b) || !grp_cli::output::same_file(a, b) {
+                continue;
+            }
+            let (what, fix) = if *out_a && *out_b {
+                ("two outputs", "give each output its own file")
+            } else {
+                (
+                    "an input and an output: the input would be overwritten",
+                    "write the output elsewhere",
+                )
+            };
+            return Err(usage(format!(
+                "{fa} {} and {fb} {} are the same file ({what}); {fix}",
+                a.display(),
+                b.display()
+            )));
+        }
     }
+    Ok(())
 }
 
 /// Configures rayon's global pool (`--threads`; 0 or absent = all cores).

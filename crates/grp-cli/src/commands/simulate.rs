@@ -12,14 +12,11 @@ use swingleg_sim::{
     FEATURE_NAMES, InitialCondition, ScenarioConfig, Swing, TargetController, rollout,
 };
 
-use super::{Code, Failure, WithCode, eval, eval::load_model, interrupt, usage};
+use super::{Code, Failure, WithCode, distinct_files, eval, eval::load_model, interrupt, usage};
 
 /// Largest initial joint speed accepted, rad/s: far beyond any swing (the training ranges
 /// stop at 7 rad/s), and still resolved by RK4 at the default 1 ms step.
 pub const MAX_SPEED_RAD_S: f64 = 100.0;
-
-/// Most steps of one simulated swing (t_max / dt): each step is logged, about 1 kB of MCAP.
-pub const MAX_STEPS: usize = 1_000_000;
 
 /// Options of `grp simulate`.
 #[derive(Debug, clap::Args)]
@@ -128,9 +125,18 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             });
         }
     }
-    if args.csv.as_ref() == Some(&args.out) {
-        return Err(usage("--csv and --out must be different files"));
+    let mut files = vec![("--out", args.out.as_path(), true)];
+    if let Some(csv) = &args.csv {
+        files.push(("--csv", csv.as_path(), true));
     }
+    if args.controller != "target" {
+        files.push((
+            "--controller",
+            std::path::Path::new(&args.controller),
+            false,
+        ));
+    }
+    distinct_files(&files)?;
     let models: Option<ModelPair> = match args.controller.as_str() {
         "target" => None,
         path => Some(load_model(std::path::Path::new(path))?),
@@ -142,17 +148,14 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     if let Some(dt) = args.dt_s {
         scenario.dt_s = dt;
     }
-    let sc = scenario.validate().code(Code::Usage)?;
-    if sc.max_steps() > MAX_STEPS {
-        return Err(usage(format!(
-            "--dt-s {} gives {} steps for a swing of up to {} s; the log would be too large: \
-             use --dt-s ≥ {:e}",
-            sc.dt_s(),
-            sc.max_steps(),
-            scenario.t_max_s,
-            scenario.t_max_s / MAX_STEPS as f64
-        )));
-    }
+    // Bounds the steps per swing (`swingleg_sim::MAX_STEPS_PER_SWING`; each step is logged,
+    // about 1 kB of MCAP) before anything is allocated.
+    let from = if args.dt_s.is_some() || models.is_none() {
+        Code::Usage
+    } else {
+        Code::BadInput
+    };
+    let sc = scenario.validate().code(from)?;
     if models.is_some() {
         let [h0, h1] = scenario.hip_velocity_range_rad_s;
         let [k0, k1] = scenario.knee_velocity_range_rad_s;
@@ -204,9 +207,9 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         models: models.as_ref(),
     };
     let metadata = logs::run_metadata(&toml_of(&scenario), models.as_ref());
-    logs::write_swings(&args.out, &sc, &[log], &metadata).code(Code::Output)?;
+    logs::write_swings(&args.out, &sc, &[log], &metadata, args.force).code(Code::Output)?;
     if let Some(csv) = &args.csv {
-        output::write_atomic(csv, to_csv(&swing).as_bytes()).code(Code::Output)?;
+        output::write_file(csv, to_csv(&swing).as_bytes(), args.force).code(Code::Output)?;
     }
     match swing.error_deg() {
         Some(e) => crate::outln!(

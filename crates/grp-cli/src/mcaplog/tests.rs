@@ -121,6 +121,18 @@ fn a_log_of_many_chunks_reads_back() {
     }
 }
 
+/// A log spanning minutes (issue 14: `grp eval --swings 200` was refused by `grp inspect`):
+/// the Statistics record's end time is past 2³² ns, whose high bytes a mis-sized fixed part
+/// read as the length of the channel counts.
+#[test]
+fn a_log_spanning_minutes_reads_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("minutes.mcap");
+    write_sample(&path, 500, 2).unwrap();
+    let r = inspect(&path).unwrap();
+    assert_eq!(r.swing_spans.len(), 500);
+}
+
 /// Reads the file with the mcap crate alone and checks every message against its schema.
 #[test]
 fn every_message_matches_its_schema_read_independently() {
@@ -462,9 +474,22 @@ fn a_writer_dropped_unfinished_leaves_nothing() {
     assert!(!path.exists());
     assert!(dir_is_empty(dir.path()), "temporary file left behind");
 
-    // A finished writer replaces an existing file, and leaves no temporary file.
+    // A finished writer never replaces a file that appeared meanwhile: it keeps the log
+    // beside it and says where.
     std::fs::write(&path, b"old").unwrap();
     let mut log = LogWriter::create(&path).unwrap();
+    log.state(&state(0, 0.0)).unwrap();
+    let e = log.finish().unwrap_err();
+    let LogError::Output(crate::output::OutputError::Appeared { kept, .. }) = &e else {
+        panic!("{e}")
+    };
+    assert_eq!(std::fs::read(&path).unwrap(), b"old");
+    assert_eq!(inspect(kept).unwrap().message_count, 1);
+    std::fs::remove_file(kept).unwrap();
+
+    // Told to, it replaces the file, and leaves no temporary file.
+    let mut log = LogWriter::create(&path).unwrap();
+    log.replace_existing(true);
     log.state(&state(0, 0.0)).unwrap();
     log.finish().unwrap();
     assert_eq!(inspect(&path).unwrap().message_count, 1);
@@ -681,6 +706,12 @@ fn content_that_breaks_the_conventions_is_named() {
     );
     let e = damaged(&b);
     assert_eq!(e.damage(), Some(Damage::Index), "{e}");
+    // A valid MCAP, only not grp's: not "re-run the command that produced it" (issue 14).
+    let msg = e.to_string();
+    assert!(
+        msg.contains("not written by grp") && !msg.contains("re-run"),
+        "{msg}"
+    );
 
     let b = raw(
         "json",
