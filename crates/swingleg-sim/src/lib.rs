@@ -155,6 +155,5 @@ pub use rollout::{
 };
 pub use scenario::{
     DEFAULT_TEST_SEED, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED, MAX_STEPS_PER_SWING, Scenario,
-    ScenarioConfig,
-    sample_initial_conditions,
+    ScenarioConfig, sample_initial_conditions,
 };
