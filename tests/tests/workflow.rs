@@ -50,7 +50,9 @@ fn default_train_then_eval_simulate_inspect() {
     r.expect_code(0);
     assert!(
         r.stdout
-            .contains("trained hip (1 layer(s)) and knee (3 layer(s)) on 40 swings")
+            .contains("trained hip (6 layer(s)) and knee (6 layer(s)) on 40 swings"),
+        "{}",
+        r.stdout
     );
     assert!(
         r.stdout.contains("mean error"),
