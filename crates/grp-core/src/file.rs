@@ -28,8 +28,8 @@ pub const FORMAT: &str = "grp-model";
 /// The newest model file version this build writes; it reads every version from 1 to this one.
 ///
 /// - 1: per-step reference responsibilities only (grp 0.1).
-/// - 2: adds `config.reference`, `switch_penalty`, `segment_every`, `segment_rounds` and the
-///   `latched` responsibility rule.
+/// - 2: adds `config.reference`, `switch_penalty`, `segment_every`, `segment_rounds`, the
+///   `latched` responsibility rule and each layer's `rp_bias`.
 ///
 /// A model that uses nothing of version 2 is written as version 1, byte for byte as grp 0.1
 /// wrote it (same content hash), so older builds still read it.

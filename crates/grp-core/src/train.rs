@@ -98,6 +98,8 @@ struct Scratch {
     next_gen: Vec<f64>,
     next_rp: Vec<f64>,
     next_bias: Vec<f64>,
+    /// Per RP, the factor of its normalised step (latched rule).
+    rp_step: Vec<f64>,
     /// The diagonals of the model's matrices (m·n each), kept in step with them so that the
     /// kernel reads them as vectors, and their spare buffers.
     gdiag: Vec<f64>,
@@ -236,6 +238,7 @@ impl Trainer {
             next_gen: vec![0.0; m * nn],
             next_rp: vec![0.0; m * nn],
             next_bias: vec![0.0; m],
+            rp_step: vec![1.0; m],
             gdiag: vec![0.0; m * n],
             rdiag: vec![0.0; m * n],
             next_gdiag: vec![0.0; m * n],
@@ -662,10 +665,30 @@ fn step<S: pulp::Simd>(
     }
     let latched = cfg.responsibility == ResponsibilityRule::Latched;
     let label = label.unwrap_or(0);
-    // A switch detector k learns only from the segments on either side of its switch.
+    // A switch detector k learns only from the segments on either side of its switch, with a
+    // normalised step: its rate is divided by the norm of the gradient of its activation,
+    // ‖∂(b^k, c^k)/∂(R^k, c^k)‖ when above 1. The unit's gradient grows like exp(s_i), so a
+    // misclassified sample where the exponents are already large would otherwise take a step
+    // that pushes them past the overflow guard (a logistic classifier on nearly separable
+    // data keeps growing its weights). The direction is the exact gradient.
+    if latched {
+        let x2: f64 = x.iter().map(|v| v * v).sum();
+        for (k, sc) in s.rp_step.iter_mut().enumerate() {
+            let (d, e) = (&s.rdiag[k * n..(k + 1) * n], &s.rexp[k * n..(k + 1) * n]);
+            let mut g2 = 1.0; // the intercept's
+            for i in 0..n {
+                let xe = x[i] * e[i];
+                let ti = d[i] * xe;
+                g2 += xe * xe + ti * ti * (x2 - x[i] * x[i]);
+            }
+            *sc = 1.0 / g2.sqrt().max(1.0);
+        }
+    }
     let rp_rate = |k: usize| {
-        if !latched || (k >= 1 && (label == k - 1 || label == k)) {
+        if !latched {
             cfg.mu_rp
+        } else if k >= 1 && (label == k - 1 || label == k) {
+            cfg.mu_rp * s.rp_step[k]
         } else {
             0.0
         }

@@ -217,10 +217,10 @@ fn a_segment_model_file_round_trips_as_version_2_and_a_per_step_one_stays_versio
     assert!(e.to_string().contains("config.reference"), "{e}");
 }
 
-/// The switch detectors' intercepts learn by the cross-entropy gradient `r − σ`, and only for
-/// the detectors next to the sample's segment.
+/// The switch detectors' intercepts learn by the cross-entropy gradient `r − σ`, only for the
+/// detectors next to the sample's segment, with the normalised step (rate / max(1, ‖∇‖)).
 #[test]
-fn the_detector_intercepts_descend_the_cross_entropy() {
+fn the_detector_intercepts_descend_the_normalised_cross_entropy() {
     let (data, _) = rise_and_fall(1, 10);
     let c = common::cfg(GrpConfig {
         layers: 3,
@@ -232,19 +232,41 @@ fn the_detector_intercepts_descend_the_cross_entropy() {
     let mut v = LayerValues::for_model(&before);
     before.forward(x, &mut v).unwrap();
     tr.update_labelled(x, 1.0, 1).unwrap();
+    let xn: Vec<f64> = x
+        .iter()
+        .zip(before.input_scale())
+        .map(|(x, s)| x / s)
+        .collect();
+    // ‖∂(b, c)/∂(R, c)‖ of detector k at xn, from the unit's definition.
+    let norm = |k: usize| {
+        let r = before.rp_weights(k);
+        let n = xn.len();
+        let mut g2 = 1.0;
+        for i in 0..n {
+            let s: f64 = (0..n)
+                .filter(|&j| j != i)
+                .map(|j| r[i * n + j] * xn[j])
+                .sum();
+            let e = s.exp();
+            g2 += (xn[i] * e).powi(2); // ∂b/∂R_ii
+            let t = r[i * n + i] * xn[i] * e;
+            g2 += (0..n)
+                .filter(|&j| j != i)
+                .map(|j| (t * xn[j]).powi(2))
+                .sum::<f64>();
+        }
+        g2.sqrt().max(1.0)
+    };
     let sigma = |k: usize| 1.0 / (1.0 + (-(v.rp_activation[k] + before.rp_bias(k))).exp());
     let after = tr.model();
     assert_eq!(after.rp_bias(0), 0.0);
-    let want1 = c.mu_rp * (1.0 - sigma(1)); // segment 1: its detector says "switched"
-    let want2 = c.mu_rp * (0.0 - sigma(2)); // segment 1 is before detector 2's switch
     assert!(
-        (after.rp_bias(1) - want1).abs() < 1e-15,
-        "{} vs {want1}",
-        after.rp_bias(1)
+        norm(1) > 1.0 && norm(2) > 1.0,
+        "the test must exercise the normalisation"
     );
-    assert!(
-        (after.rp_bias(2) - want2).abs() < 1e-15,
-        "{} vs {want2}",
-        after.rp_bias(2)
-    );
+    let want1 = c.mu_rp * (1.0 - sigma(1)) / norm(1); // segment 1: detector 1 has switched
+    let want2 = c.mu_rp * (0.0 - sigma(2)) / norm(2); // before detector 2's switch
+    for (got, want) in [(after.rp_bias(1), want1), (after.rp_bias(2), want2)] {
+        assert!((got - want).abs() <= 1e-12 * want.abs(), "{got} vs {want}");
+    }
 }
