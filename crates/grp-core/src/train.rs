@@ -531,7 +531,10 @@ impl Trainer {
         let metrics = self.finish_episode()?;
         let c = &self.model.config;
         let done = self.model.episodes_trained;
-        if segments && done % c.segment_every == 0 && done / c.segment_every <= c.segment_rounds {
+        if segments
+            && done.is_multiple_of(c.segment_every)
+            && done / c.segment_every <= c.segment_rounds
+        {
             self.resegment()?;
         }
         Ok(metrics)
@@ -918,8 +921,8 @@ pub fn fit_report(model: &Grp, data: &[Sequence]) -> Result<FitReport, GrpError>
         for x in seq.inputs.chunks_exact(n) {
             model.forward(x, &mut v)?;
             gens.extend_from_slice(&v.generator);
-            for k in 0..m {
-                acc_pi[k] += v.responsibility[k];
+            for (a, p) in acc_pi.iter_mut().zip(&v.responsibility) {
+                *a += p;
             }
             totals.push(v.total);
         }
