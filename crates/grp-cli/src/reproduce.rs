@@ -896,6 +896,7 @@ pub fn run_study(
         let r = crate::recipes::evaluate(recipe, hip, knee, &cx)?;
         study.results.recipes.push(r);
     }
+    study.results.claims = claims(&study.results);
     Ok(study)
 }
 
@@ -1316,7 +1317,12 @@ fn fit_text(r: &Results, t: &Trained, joint: Joint) -> String {
     )
 }
 
-fn closed_claims(r: &Results, set: &ClosedLoopSet, id: usize, label: &str) -> Vec<Claim> {
+fn closed_claims(
+    r: &Results,
+    set: &ClosedLoopSet,
+    id: usize,
+    (pair, label): (&str, &str),
+) -> Vec<Claim> {
     let p = &r.paper;
     let (l, t) = (&set.report.learned, &set.report.target);
     let all = all_touchdown(l);
@@ -1346,9 +1352,7 @@ fn closed_claims(r: &Results, set: &ClosedLoopSet, id: usize, label: &str) -> Ve
         Claim {
             id: format!("C{id}"),
             paper: format!(
-                "Closed loop, hip {} layer + knee {} layers, {label}: mean landing error {}°, max {}°, every swing lands",
-                CLOSED_LOOP_LAYERS.0,
-                CLOSED_LOOP_LAYERS.1,
+                "Closed loop, {pair}, {label}: mean landing error {}°, max {}°, every swing lands",
                 f2(p.learned_mean_deg),
                 f2(p.learned_max_deg)
             ),
@@ -1572,12 +1576,16 @@ pub fn claims(r: &Results) -> Vec<Claim> {
             }
         }
         Some(cl) => {
+            let pair = format!(
+                "hip {} layer + knee {} layers",
+                CLOSED_LOOP_LAYERS.0, CLOSED_LOOP_LAYERS.1
+            );
             let first = out.len() + 1;
             out.extend(closed_claims(
                 r,
                 &cl.test,
                 first,
-                &format!("{} test swings", cl.test.swings),
+                (&pair, &format!("{} test swings", cl.test.swings)),
             ));
             if let Some(extra) = &cl.extra {
                 let first = out.len() + 1;
@@ -1585,9 +1593,26 @@ pub fn claims(r: &Results) -> Vec<Claim> {
                     r,
                     extra,
                     first,
-                    &format!("{} extra test swings (seed {})", extra.swings, extra.seed),
+                    (
+                        &pair,
+                        &format!("{} extra test swings (seed {})", extra.swings, extra.seed),
+                    ),
                 ));
             }
+        }
+    }
+    // The same claims for the default recipe's pair (the model of `grp train`), when the
+    // recipes were compared.
+    let defaults = r.recipes.iter().find(|x| x.name == "defaults");
+    if let Some(d) = defaults {
+        let pair = format!(
+            "the default recipe's pair (hip {} + knee {} layers, `grp train`'s model)",
+            d.hip_layers, d.knee_layers
+        );
+        if let Some(set) = d.sets.iter().find(|s| s.set == "test") {
+            let first = out.len() + 1;
+            let label = format!("{} test swings", set.swings);
+            out.extend(closed_claims(r, set, first, (&pair, &label)));
         }
     }
     out
@@ -1977,6 +2002,8 @@ pub fn report_markdown(r: &Results) -> String {
         }
     }
     meaning_section(&mut s, r);
+    s.push('\n');
+    crate::recipes::report_section(&mut s, &r.recipes);
 
     let _ = writeln!(s, "\n## Figures\n");
     let fs = r.data.figure_swing;

@@ -230,9 +230,30 @@ fn reproduce_writes_a_report_that_shows_the_json_numbers() {
     let tabs = tables(&md);
     assert_eq!(
         tabs.len(),
-        5,
-        "claims, configurations, modularity, contingency and closed-loop tables"
+        6,
+        "claims, configurations, modularity, contingency, closed-loop and recipes tables"
     );
+    // The recipes side by side; the defaults' pair is the model `grp train` writes.
+    let recipes = json["recipes"].as_array().expect("recipes");
+    let names: Vec<&str> = recipes
+        .iter()
+        .map(|r| r["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["paper", "per_step", "defaults"]);
+    let train_dir = tmp.path().join("train");
+    run_ok(&[
+        "train",
+        "--out",
+        train_dir.to_str().unwrap(),
+        "--episodes",
+        "10",
+        "--quiet",
+    ]);
+    let pair: Value =
+        serde_json::from_str(&std::fs::read_to_string(train_dir.join("model.json")).unwrap())
+            .unwrap();
+    assert_eq!(recipes[2]["model_hash"], pair["content_hash"]);
+    assert!(md.contains("## Recipes side by side"));
     for t in &tabs {
         for cell in t.header.iter().chain(t.rows.iter().flatten()) {
             for n in numbers_in(cell) {
