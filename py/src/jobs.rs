@@ -121,3 +121,43 @@ pub fn evaluate<'py>(
     .map_err(|e| job_err(py, &e))?;
     ser_to_py(py, &evaluation.report)
 }
+
+/// How per-swing labels (e.g. a model's arg-max layer along the target's swings) agree with
+/// the target controller's phases (1–4, as `Swing.phase`): the `modularity` of `grp reproduce`.
+#[pyfunction]
+#[pyo3(signature = (labels, phases, *, layers=None, min_steps=10))]
+pub fn modularity<'py>(
+    py: Python<'py>,
+    labels: Vec<Vec<i64>>,
+    phases: Vec<Vec<i64>>,
+    layers: Option<usize>,
+    min_steps: usize,
+) -> PyResult<Bound<'py, PyAny>> {
+    let shape = |msg: String| raise(py, "ShapeError", msg);
+    let as_index = |v: i64, what: &str, hi: usize| {
+        usize::try_from(v)
+            .ok()
+            .filter(|&u| u < hi)
+            .ok_or_else(|| shape(format!("{what} {v} is out of range 0..{hi}")))
+    };
+    let n_labels = match layers {
+        Some(m) if m >= 1 => m,
+        Some(_) => return Err(shape("layers must be at least 1".into())),
+        None => labels.iter().flatten().map(|&l| l.max(0) as usize + 1).max().unwrap_or(1),
+    };
+    let labels = labels
+        .iter()
+        .map(|s| s.iter().map(|&l| as_index(l, "label", n_labels)).collect())
+        .collect::<PyResult<Vec<Vec<usize>>>>()?;
+    let phases = phases
+        .iter()
+        .map(|s| {
+            s.iter()
+                .map(|&p| as_index(p - 1, "phase - 1", grp_cli::reproduce::PHASES))
+                .collect()
+        })
+        .collect::<PyResult<Vec<Vec<usize>>>>()?;
+    let m = grp_cli::reproduce::modularity_of(&labels, n_labels, &phases, min_steps)
+        .map_err(|e| shape(e.to_string()))?;
+    ser_to_py(py, &m)
+}

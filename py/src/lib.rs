@@ -24,6 +24,7 @@ fn _grp_model(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(config::run_config_from_toml, m)?)?;
     m.add_function(wrap_pyfunction!(config::run_config_to_toml, m)?)?;
     m.add_function(wrap_pyfunction!(model::gradient_check, m)?)?;
+    m.add_function(wrap_pyfunction!(jobs::modularity, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::sample_initial_conditions_py, m)?)?;
     m.add_function(wrap_pyfunction!(sim::demonstrations, m)?)?;

@@ -54,3 +54,18 @@ def test_each_call_is_a_new_swing(latched: grp_model.Model) -> None:
     # Calls do not leak state into each other.
     whole = latched.knee.predict(sw.features)
     np.testing.assert_array_equal(latched.knee.predict(sw.features), whole)
+
+
+def test_modularity_agrees_with_scikit_learn(latched: grp_model.Model) -> None:
+    from sklearn.metrics import adjusted_rand_score, normalized_mutual_info_score
+
+    swings = [grp_model.simulate(**IC), grp_model.simulate(**dict(IC, alpha_tgt_deg=60.0))]
+    labels = [np.argmax(latched.knee.predict_layers(s.features)["responsibility"], 1) for s in swings]
+    m = grp_model.modularity(labels, [s.phase for s in swings], layers=3)
+    pooled_l, pooled_p = np.concatenate(labels), np.concatenate([s.phase for s in swings])
+    assert m["nmi"] == pytest.approx(normalized_mutual_info_score(pooled_p, pooled_l), abs=1e-12)
+    assert m["ari"] == pytest.approx(adjusted_rand_score(pooled_p, pooled_l), abs=1e-12)
+    assert len(m["contingency"]) == 3 and len(m["contingency"][0]) == 4
+    assert m["switches_per_swing"] == [int(np.count_nonzero(np.diff(l))) for l in labels]
+    with pytest.raises(grp_model.ShapeError, match="phase"):
+        grp_model.modularity(labels, [s.phase * 0 for s in swings])

@@ -274,6 +274,33 @@ def evaluate(
     return result
 
 
+def modularity(
+    labels: list[ArrayLike],
+    phases: list[ArrayLike],
+    *,
+    layers: int | None = None,
+    min_steps: int = 10,
+) -> dict[str, Any]:
+    """How per-swing labels agree with the target controller's phases, as ``grp reproduce``'s
+    ``configurations[*].modularity``.
+
+    ``labels``: per swing, the 0-based label of each step (e.g. a model's arg-max layer along
+    the target's swing, ``np.argmax(grp.predict_layers(s.features)["responsibility"], 1)``);
+    ``phases``: per swing, the target's phase 1–4 of each step (``Swing.phase``); ``layers``:
+    the number of labels (default: the largest label + 1); ``min_steps``: steps a label must
+    hold to be active on a swing (10 = 10 ms at the default time step). Returns ``nmi``
+    (arithmetic-mean normalisation, as scikit-learn's default), ``ari``, ``contingency``
+    (fraction of all steps, label × phase), ``switches_per_swing``, ``active_layers_per_swing``
+    and their means. Raises :class:`~grp_model.ShapeError` on a label or phase out of range or
+    lengths that differ.
+    """
+    as_lists = lambda v: [np.asarray(a, dtype=np.int64).ravel().tolist() for a in v]  # noqa: E731
+    result: dict[str, Any] = _native.modularity(
+        as_lists(labels), as_lists(phases), layers=layers, min_steps=min_steps
+    )
+    return result
+
+
 def gradient_check(
     model: Grp,
     x: ArrayLike,
