@@ -187,7 +187,9 @@ impl Grp {
     }
 
     /// The output Σ_k G^k π^k (physical units, e.g. N·m) for inputs x of shape (n,) (returns a
-    /// float) or (N, n) (returns an array of shape (N,)).
+    /// float) or (N, n) (returns an array of shape (N,)). The rows of one call are one swing in
+    /// time order from its start: a model with latched responsibilities carries the layer in
+    /// charge from row to row, and each call starts a new swing.
     fn predict<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         let n = self.inner.inputs();
         let (rows, data, batch) = rows_of(py, x, n)?;
@@ -211,7 +213,8 @@ impl Grp {
 
     /// Per-layer values for inputs x of shape (n,) or (N, n): a dict with `generator` (G^k,
     /// physical units), `rp_activation` (b^k), `responsibility` (π^k, as it weights the output),
-    /// each of shape (m,) or (N, m), and `total` (Σ G^k π^k; a float or shape (N,)).
+    /// each of shape (m,) or (N, m), and `total` (Σ G^k π^k; a float or shape (N,)). The rows
+    /// of one call are one swing in time order from its start, as in `predict`.
     fn predict_layers<'py>(
         &self,
         py: Python<'py>,
@@ -538,6 +541,7 @@ impl Model {
     }
 
     /// Torques for features x of shape (8,) or (N, 8): shape (2,) or (N, 2), [τ_h, τ_k] in N·m.
+    /// The rows of one call are one swing in time order from its start.
     fn predict<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         let (rows, data, batch) = rows_of(py, x, N_FEATURES)?;
         let pair = &self.pair;
