@@ -143,7 +143,12 @@ pub fn modularity<'py>(
     let n_labels = match layers {
         Some(m) if m >= 1 => m,
         Some(_) => return Err(shape("layers must be at least 1".into())),
-        None => labels.iter().flatten().map(|&l| l.max(0) as usize + 1).max().unwrap_or(1),
+        None => labels
+            .iter()
+            .flatten()
+            .map(|&l| l.max(0) as usize + 1)
+            .max()
+            .unwrap_or(1),
     };
     let labels = labels
         .iter()

@@ -34,10 +34,15 @@ fn bench(c: &mut Criterion) {
         .unwrap();
         let mut tr = Trainer::new(&cfg, &data, 1).unwrap();
         let mut t = 0usize;
+        // The default (segment) recipe: each sample labelled with its equal time bin.
         g.bench_with_input(BenchmarkId::new("trainer_update", m), &m, |b, _| {
             b.iter(|| {
                 t = (t + 1) % xs.len();
-                black_box(tr.update(black_box(&xs[t]), black_box(3.0)).unwrap())
+                let label = t * m / xs.len();
+                black_box(
+                    tr.update_labelled(black_box(&xs[t]), black_box(3.0), label)
+                        .unwrap(),
+                )
             })
         });
         let model: Grp = Grp::new(&cfg, 1);

@@ -676,7 +676,9 @@ fn step<S: pulp::Simd>(
     // data keeps growing its weights). The direction is the exact gradient.
     if latched {
         let x2: f64 = x.iter().map(|v| v * v).sum();
-        for (k, sc) in s.rp_step.iter_mut().enumerate() {
+        // Only the detectors on either side of the sample's segment learn from it.
+        for k in label.max(1)..(label + 2).min(s.rp_step.len()) {
+            let sc = &mut s.rp_step[k];
             let (d, e) = (&s.rdiag[k * n..(k + 1) * n], &s.rexp[k * n..(k + 1) * n]);
             let mut g2 = 1.0; // the intercept's
             for i in 0..n {
