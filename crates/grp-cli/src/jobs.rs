@@ -548,45 +548,21 @@ pub fn evaluate(
     knee: &Grp,
     ics: &[InitialCondition],
 ) -> Result<Evaluation, JobError> {
-    let runs = ics
-        .par_iter()
-        .enumerate()
-        .map(|(i, ic)| {
-            let sim_err = |who: &'static str| {
-                move |source| JobError::Sim {
-                    stage: format!("evaluation swing {i} ({who} controller)"),
-                    source: Box::new(source),
-                }
-            };
-            let target =
-                rollout(sc, ic, &mut TargetController::new(sc)).map_err(sim_err("target"))?;
-            let open_loop = torques_along(hip, knee, &target).map_err(|e| match e {
-                JobError::Model { stage, source } => JobError::Model {
-                    stage: format!("evaluation swing {i}: {stage}"),
-                    source,
-                },
-                e => e,
-            })?;
-            let mut ctrl = LearnedController::recording(hip, knee);
-            let learned = rollout(sc, ic, &mut ctrl).map_err(sim_err("learned"))?;
-            Ok((
-                EvalSwing {
-                    target,
-                    learned,
-                    policy: ctrl.take_record(),
-                },
-                open_loop,
-            ))
+    let runs = run_pairs(
+        sc,
+        ics,
+        || LearnedController::recording(hip, knee),
+        |s| torques_along(hip, knee, s),
+    )?;
+    let report = report_of(&runs);
+    let swings = runs
+        .into_iter()
+        .map(|(target, learned, mut ctrl, _)| EvalSwing {
+            target,
+            learned,
+            policy: ctrl.take_record(),
         })
-        .collect::<Result<Vec<_>, JobError>>()?;
-    let (swings, open_loop): (Vec<EvalSwing>, Vec<Vec<Torque>>) = runs.into_iter().unzip();
-    let fit = TorqueFit::of(
-        swings
-            .iter()
-            .zip(&open_loop)
-            .map(|(s, p)| (&s.target, p.as_slice())),
-    );
-    let report = EvalReport::of(swings.iter().map(|s| (&s.target, &s.learned)), fit);
+        .collect();
     Ok(Evaluation { swings, report })
 }
 
@@ -602,12 +578,32 @@ pub fn evaluate_with<C, F, G>(
     open_loop: G,
 ) -> Result<(Vec<(Swing, Swing)>, EvalReport), JobError>
 where
-    C: swingleg_sim::Controller,
+    C: swingleg_sim::Controller + Send,
     F: Fn() -> C + Sync,
     G: Fn(&Swing) -> Result<Vec<Torque>, JobError> + Sync,
 {
-    let runs = ics
-        .par_iter()
+    let runs = run_pairs(sc, ics, make, open_loop)?;
+    let report = report_of(&runs);
+    Ok((runs.into_iter().map(|(t, l, ..)| (t, l)).collect(), report))
+}
+
+/// One run of [`evaluate_with`]: the target's swing, the controller's swing, the controller
+/// after it, and the controller's open-loop torques along the target's swing.
+type PairRun<C> = (Swing, Swing, C, Vec<Torque>);
+
+/// The work of [`evaluate`] and [`evaluate_with`], in input order.
+fn run_pairs<C, F, G>(
+    sc: &Scenario,
+    ics: &[InitialCondition],
+    make: F,
+    open_loop: G,
+) -> Result<Vec<PairRun<C>>, JobError>
+where
+    C: swingleg_sim::Controller + Send,
+    F: Fn() -> C + Sync,
+    G: Fn(&Swing) -> Result<Vec<Torque>, JobError> + Sync,
+{
+    ics.par_iter()
         .enumerate()
         .map(|(i, ic)| {
             let sim_err = |who: &'static str| {
@@ -618,14 +614,24 @@ where
             };
             let target =
                 rollout(sc, ic, &mut TargetController::new(sc)).map_err(sim_err("target"))?;
-            let torques = open_loop(&target)?;
-            let learned = rollout(sc, ic, &mut make()).map_err(sim_err("learned"))?;
-            Ok(((target, learned), torques))
+            let torques = open_loop(&target).map_err(|e| match e {
+                JobError::Model { stage, source } => JobError::Model {
+                    stage: format!("evaluation swing {i}: {stage}"),
+                    source,
+                },
+                e => e,
+            })?;
+            let mut ctrl = make();
+            let learned = rollout(sc, ic, &mut ctrl).map_err(sim_err("learned"))?;
+            Ok((target, learned, ctrl, torques))
         })
-        .collect::<Result<Vec<_>, JobError>>()?;
-    let fit = TorqueFit::of(runs.iter().map(|((t, _), p)| (t, p.as_slice())));
-    let report = EvalReport::of(runs.iter().map(|((t, l), _)| (t, l)), fit);
-    Ok((runs.into_iter().map(|(p, _)| p).collect(), report))
+        .collect()
+}
+
+/// The report of a set of runs: landing, imitation and the open-loop fit.
+fn report_of<C>(runs: &[PairRun<C>]) -> EvalReport {
+    let fit = TorqueFit::of(runs.iter().map(|(t, _, _, p)| (t, p.as_slice())));
+    EvalReport::of(runs.iter().map(|(t, l, ..)| (t, l)), fit)
 }
 
 /// Whether every swing of a summary ended in touchdown.
