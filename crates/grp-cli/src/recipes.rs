@@ -118,8 +118,6 @@ impl RecipeResult {
 pub struct Context<'a> {
     /// The scenario of the run.
     pub scenario: &'a swingleg_sim::Scenario,
-    /// The run's scenario config (written into the pair).
-    pub scenario_config: &'a swingleg_sim::ScenarioConfig,
     /// The closed-loop sets: (name, seed, initial conditions).
     pub sets: &'a [(&'static str, u64, Vec<swingleg_sim::InitialCondition>)],
     /// The target controller's test swings.
@@ -165,13 +163,17 @@ pub fn evaluate(
         let labels = cx
             .test_swings
             .iter()
-            .map(|s| values_along(model, s).map(|v| argmax_layers(&v)))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(|source| ReproduceError::Model {
-                name: recipe.name.to_string(),
-                swing: 0,
-                source: Box::new(source),
-            })?;
+            .enumerate()
+            .map(|(swing, s)| {
+                values_along(model, s)
+                    .map(|v| argmax_layers(&v))
+                    .map_err(|source| ReproduceError::Model {
+                        name: recipe.name.to_string(),
+                        swing,
+                        source: Box::new(source),
+                    })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(modularity_of(
             &labels,
             model.layers(),
@@ -192,7 +194,7 @@ pub fn evaluate(
     }
     out.model_hash = Some(
         ModelPair {
-            scenario: cx.scenario_config.clone(),
+            scenario: cx.scenario.config().clone(),
             hip,
             knee,
         }

@@ -879,7 +879,6 @@ pub fn run_study(
     let phases = phase_labels(&study.test_swings)?;
     let cx = crate::recipes::Context {
         scenario: sc,
-        scenario_config: &plan.run.config.scenario,
         sets: &closed_loop_sets(plan),
         test_swings: &study.test_swings,
         phases: &phases,
