@@ -270,3 +270,39 @@ fn the_detector_intercepts_descend_the_normalised_cross_entropy() {
         assert!((got - want).abs() <= 1e-12 * want.abs(), "{got} vs {want}");
     }
 }
+
+/// Single updates are steps of one sequence: the latch advances across them and
+/// `start_sequence` sends it back to the first layer.
+#[test]
+fn start_sequence_resets_the_latch_of_single_updates() {
+    let (data, regime) = rise_and_fall(4, 100);
+    let c = common::cfg(cfg(ReferenceRule::Segments, ResponsibilityRule::Latched));
+    let mut tr = Trainer::new(&c, &data, 3).unwrap();
+    for _ in 0..c.episodes {
+        tr.run_episode().unwrap();
+    }
+    let in_charge = |tr: &Trainer| tr.last_responsibility().iter().position(|&p| p == 1.0);
+    tr.start_sequence();
+    for (x, (&t, &r)) in data[0]
+        .inputs
+        .chunks_exact(4)
+        .zip(data[0].targets.iter().zip(&regime[0]))
+    {
+        tr.update_labelled(x, t, usize::from(r)).unwrap();
+    }
+    assert_eq!(
+        in_charge(&tr),
+        Some(1),
+        "the latch follows the sequence to its second layer"
+    );
+    let (x, t) = (&data[0].inputs[..4], data[0].targets[0]);
+    tr.update_labelled(x, t, 0).unwrap();
+    assert_eq!(
+        in_charge(&tr),
+        Some(1),
+        "without a new sequence the latch never goes back"
+    );
+    tr.start_sequence();
+    tr.update_labelled(x, t, 0).unwrap();
+    assert_eq!(in_charge(&tr), Some(0));
+}
