@@ -93,7 +93,7 @@ pub enum InputNormalisation {
 /// references with latched responsibilities, input normalisation `maxabs`, μ = 3e-3,
 /// μ_RP = 1e-2, the rest as in the SPEC's prototype. [`GrpConfig::per_step`] is the previous
 /// recipe (per-step references, a softmax over the RP outputs, μ = 3e-4, μ_RP = 1e-3) and
-/// [`GrpConfig::paper`] the paper's (sigmoid RPs, raw inputs, the SPEC §5 prototype's rates),
+/// [`GrpConfig::paper`] the paper's (sigmoid RPs, raw inputs, μ = 1e-5, μ_RP = 1e-2),
 /// both kept selectable for comparison.
 #[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
 #[serde(deny_unknown_fields, default)]
