@@ -714,17 +714,17 @@ mod tests {
         }
         let removed = clean_stale(&out);
         assert_eq!(removed.len(), 2, "{removed:?}");
-        assert_eq!(
-            names(dir.path()),
-            [
-                format!(".run.old-{dead}"),
-                ".run.tmp-12x".to_string(),
-                format!(".run.tmp-{me}"),
-                format!(".runs.tmp-{dead}"),
-                "run".to_string(),
-                format!("run.kept-{dead}"),
-            ]
-        );
+        let mut kept = vec![
+            format!(".run.old-{dead}"),
+            ".run.tmp-12x".to_string(),
+            format!(".run.tmp-{me}"),
+            format!(".runs.tmp-{dead}"),
+            "run".to_string(),
+            format!("run.kept-{dead}"),
+        ];
+        // Sorted like `names`: where this process's PID falls depends on its digits.
+        kept.sort();
+        assert_eq!(names(dir.path()), kept);
         assert!(alive(me));
     }
 
