@@ -149,6 +149,15 @@ pub struct GrpConfig {
     /// How many times the segments are re-decided (`segments` only); after the last round they
     /// stay fixed. Default 8.
     pub segment_rounds: usize,
+    /// At the end of training, put each switch detector's boundary where the latched
+    /// controller's torque error on the training sequences is least, along its trained
+    /// direction or a single input (`latched` rule only; the generators stay as trained; see
+    /// [`Trainer::calibrate_switches`]). Default true. Written to files only when false, so a
+    /// model file of grp 0.2 (which lacks the key) keeps its content hash.
+    ///
+    /// [`Trainer::calibrate_switches`]: crate::Trainer::calibrate_switches
+    #[serde(skip_serializing_if = "is_true")]
+    pub calibrate_switches: bool,
 }
 
 impl Default for GrpConfig {
@@ -174,6 +183,7 @@ impl Default for GrpConfig {
             switch_penalty: 0.01,
             segment_every: 50,
             segment_rounds: 8,
+            calibrate_switches: true,
         }
     }
 }
@@ -213,6 +223,10 @@ impl GrpConfig {
             ..Self::default()
         }
     }
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 /// A [`GrpConfig`] that passed [`GrpConfig::validate`]. The only way to build a model or trainer.

@@ -28,19 +28,22 @@ pub const FORMAT: &str = "grp-model";
 /// The newest model file version this build writes; it reads every version from 1 to this one.
 ///
 /// - 1: per-step reference responsibilities only (grp 0.1).
-/// - 2: adds `config.reference`, `switch_penalty`, `segment_every`, `segment_rounds`, the
-///   `latched` responsibility rule and each layer's `rp_bias`.
+/// - 2: adds `config.reference`, `switch_penalty`, `segment_every`, `segment_rounds`,
+///   `calibrate_switches` (written only when false; absent, as in files of grp 0.2, it is
+///   true), the `latched` responsibility rule
+///   and each layer's `rp_bias`.
 ///
 /// A model that uses nothing of version 2 is written as version 1, byte for byte as grp 0.1
 /// wrote it (same content hash), so older builds still read it.
 pub const FORMAT_VERSION: u32 = 2;
 
 /// The config keys that version 1 files do not have.
-const V2_KEYS: [&str; 4] = [
+const V2_KEYS: [&str; 5] = [
     "reference",
     "switch_penalty",
     "segment_every",
     "segment_rounds",
+    "calibrate_switches",
 ];
 
 /// The version a model's file has: the oldest that can say everything about it.
@@ -56,7 +59,11 @@ mod tests {
     /// field added to `GrpConfig` must be added to `ConfigV1` or to `V2_KEYS`.
     #[test]
     fn the_v1_view_is_the_config_without_the_v2_keys() {
-        let c = GrpConfig::per_step();
+        // Calibration off, so that every field is written.
+        let c = GrpConfig {
+            calibrate_switches: false,
+            ..GrpConfig::per_step()
+        };
         let full = serde_json::to_string(&c).unwrap();
         let mut want: serde_json::Map<String, serde_json::Value> =
             serde_json::from_str(&full).unwrap();

@@ -70,6 +70,7 @@ pub mod gradcheck;
 mod model;
 pub mod modularity;
 pub mod segment;
+mod switches;
 mod train;
 mod unit;
 

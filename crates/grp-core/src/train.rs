@@ -331,6 +331,34 @@ impl Trainer {
         Ok(counts)
     }
 
+    /// Calibrates every switch detector on the training sequences: its boundary goes where the
+    /// latched controller's torque error over them is least, along the trained direction or,
+    /// when that does strictly better, along a single input (exact coordinate descent; the
+    /// generators unchanged; see `calibrate_switches` in [`GrpConfig`]). [`train`] calls it
+    /// after the last episode when the configuration asks for it. Returns how many detectors
+    /// changed; nothing happens under the other rules.
+    ///
+    /// Errors: [`GrpError::Overflow`] if a forward pass overflows (not for a model that trained).
+    ///
+    /// [`GrpConfig`]: crate::GrpConfig
+    pub fn calibrate_switches(&mut self) -> Result<usize, GrpError> {
+        if self.model.config.responsibility != ResponsibilityRule::Latched {
+            return Ok(0);
+        }
+        let changed =
+            crate::switches::calibrate(&mut self.model, &self.data_x, &self.data_t, &self.offsets)?;
+        let (n, nn) = (self.model.inputs(), self.model.inputs().pow(2));
+        for (w, d) in self
+            .model
+            .rp_w
+            .chunks_exact(nn)
+            .zip(self.s.rdiag.chunks_exact_mut(n))
+        {
+            unit::diagonal(w, d);
+        }
+        Ok(changed)
+    }
+
     /// Starts a new sequence for [`Trainer::update`]: the latched rule's layer in charge goes
     /// back to the first.
     pub fn start_sequence(&mut self) {
@@ -870,6 +898,9 @@ pub fn train(
             stopped_early = history.len() < cfg.episodes;
             break;
         }
+    }
+    if cfg.calibrate_switches {
+        trainer.calibrate_switches()?;
     }
     Ok(TrainOutcome {
         model: trainer.into_model(),

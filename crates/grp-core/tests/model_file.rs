@@ -212,3 +212,27 @@ fn a_huge_claimed_input_width_is_a_shape_error_not_an_allocation() {
         other => panic!("expected a shape mismatch, got {other:?}"),
     }
 }
+
+/// `calibrate_switches` is written only when false: a default model's file has exactly the
+/// keys a grp 0.2 file had (so such files keep loading with their hash, the key read as true),
+/// and a model that turned calibration off says so and round-trips.
+#[test]
+fn calibrate_switches_is_written_only_when_false() {
+    let data = common::random_sequences(3, 30, 8, 4);
+    for on in [true, false] {
+        let cfg = common::cfg(GrpConfig {
+            layers: 2,
+            episodes: 2,
+            calibrate_switches: on,
+            ..GrpConfig::default()
+        });
+        let m = grp_core::train(&cfg, &data, 1, &mut |_| std::ops::ControlFlow::Continue(()))
+            .unwrap()
+            .model;
+        let v: Value = serde_json::from_str(&m.to_json()).unwrap();
+        assert_eq!(v["config"].get("calibrate_switches").is_some(), !on, "{on}");
+        let back = Grp::from_json(&m.to_json()).unwrap();
+        assert_eq!(back.config().calibrate_switches, on);
+        assert_eq!(back.content_hash(), m.content_hash());
+    }
+}

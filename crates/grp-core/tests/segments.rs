@@ -306,3 +306,37 @@ fn start_sequence_resets_the_latch_of_single_updates() {
     tr.update_labelled(x, t, 0).unwrap();
     assert_eq!(in_charge(&tr), Some(0));
 }
+
+/// Calibrating the switch detectors after training never makes the latched model's fit on its
+/// training sequences worse (exact coordinate descent), `train` applies it when the config
+/// asks for it, and the calibrated model is what `train` returns.
+#[test]
+fn calibration_never_worsens_the_training_fit_and_train_applies_it() {
+    let (data, _) = rise_and_fall(4, 100);
+    let plain = GrpConfig {
+        calibrate_switches: false,
+        episodes: 40,
+        ..cfg(ReferenceRule::Segments, ResponsibilityRule::Latched)
+    };
+    let c = common::cfg(plain.clone());
+    let mut tr = Trainer::new(&c, &data, 3).unwrap();
+    for _ in 0..c.episodes {
+        tr.run_episode().unwrap();
+    }
+    let before = rmse(tr.model(), &data);
+    assert_eq!(trained(plain.clone(), &data), *tr.model());
+    tr.calibrate_switches().unwrap();
+    let after = rmse(tr.model(), &data);
+    assert!(after <= before, "{after} > {before}");
+    let calibrated = trained(
+        GrpConfig {
+            calibrate_switches: true,
+            ..plain
+        },
+        &data,
+    );
+    assert_eq!(calibrated.generator_weights(0), tr.model().generator_weights(0));
+    assert_eq!(calibrated.rp_bias(1), tr.model().rp_bias(1));
+    // Training on from the calibrated model keeps the detectors' caches in step.
+    tr.run_episode().unwrap();
+}

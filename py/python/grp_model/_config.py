@@ -465,6 +465,7 @@ class GrpConfig(_Config):
         switch_penalty: float = DEFAULT,
         segment_every: int = DEFAULT,
         segment_rounds: int = DEFAULT,
+        calibrate_switches: bool = DEFAULT,
         **extra: Any,
     ) -> None:
         fields: dict[str, Any] = dict(
@@ -487,6 +488,7 @@ class GrpConfig(_Config):
             switch_penalty=switch_penalty,
             segment_every=segment_every,
             segment_rounds=segment_rounds,
+            calibrate_switches=calibrate_switches,
         )
         # `lambda` is a Python keyword: accept `lambda_=` (or `**{"lambda": ...}`).
         fields["lambda"] = lambda_
@@ -596,6 +598,12 @@ class GrpConfig(_Config):
     def segment_rounds(self) -> int:
         """How many times the segments are re-decided (segments only). Default 8."""
         return int(self._get("segment_rounds"))
+
+    @property
+    def calibrate_switches(self) -> bool:
+        """After training, put each switch detector's boundary where the latched controller's
+        torque error on the training swings is least (latched only). Default True."""
+        return bool(self._get("calibrate_switches"))
 
     @classmethod
     def per_step(cls, **overrides: Any) -> GrpConfig:

@@ -1,0 +1,330 @@
+//! Calibrating the switch detectors (latched rule, `calibrate_switches`).
+//!
+//! A switch detector `σ(w b^k + c^k)` is trained by gradient on the samples of the segments on
+//! either side of its switch, so its decision boundary sits where the cross-entropy puts it, not
+//! where the latched controller needs it: when the torque jumps at a switch (the knee's flex →
+//! hold change is ~100 N·m), one step early or late costs that jump on that step. Calibration
+//! chooses each detector's boundary to minimise what the latched controller itself does wrong
+//! on the training sequences,
+//!
+//! `C = Σ_sequences Σ_t (r_t − G^{l_t}_t)²` (scaled units),
+//!
+//! `l_t` the layer in charge under the latched rule. For one detector k, the others fixed, a
+//! sequence's cost depends on the detector only through the step at which it first fires after
+//! the latch reached layer k − 1, and for a direction `z_t` (the detector's value without its
+//! intercept) that step is the first *record high* of `z` above the threshold `−c^k`. So `C` is
+//! piecewise constant in `c^k` with its breaks at the record highs, and a sweep over them finds
+//! its exact minimum; the threshold is put in the middle of the best interval.
+//!
+//! The directions tried for each detector are the trained one (`w b^k`) and each single input,
+//! rising or falling (`±x_i`, a unit whose only weight is the diagonal `R_ii = ±1/w`); the
+//! detector keeps the trained weights unless a single input does strictly better. The
+//! generators are not touched. Detectors are calibrated in order, twice over (coordinate
+//! descent: `C` never increases). Deterministic.
+
+use crate::error::GrpError;
+use crate::model::Grp;
+use crate::unit::sigmoid;
+
+/// The narrowest interval between two record highs a threshold is put in (relative to the
+/// values, at least 1): far above the rounding of `w b + c`, far below a step's change.
+const MIN_GAP: f64 = 1e-9;
+
+/// How one detector decides: its direction and the cost-minimising threshold.
+struct Choice {
+    /// `None`: the trained unit; `Some((i, s))`: the single input i with sign s (±1).
+    stump: Option<(usize, f64)>,
+    /// The detector fires when its direction exceeds this (the intercept is `−theta`).
+    theta: f64,
+    cost: f64,
+}
+
+/// Finds the best threshold of one direction `z` (one value per sample) for detector k.
+/// `seqs` holds per sequence `(from, hi, head, held, tail)`: the first step it is consulted, the
+/// end, the cost before `from`, the prefix sums of layer k − 1's cost from `from`, and
+/// `tail[t − from]`, the cost from step t on when the detector fires at t.
+fn best_threshold(z: &[f64], seqs: &[Consulted], base: f64) -> Option<(f64, f64)> {
+    // (value, sequence, record) of every record high; per sequence the cost of firing at each
+    // record high, the last entry the cost of never firing.
+    let mut breaks: Vec<(f64, usize, usize)> = Vec::new();
+    let mut costs: Vec<Vec<f64>> = Vec::with_capacity(seqs.len());
+    for (q, s) in seqs.iter().enumerate() {
+        let mut c = Vec::new();
+        let mut best = f64::NEG_INFINITY;
+        for (i, &v) in z[s.from..s.hi].iter().enumerate() {
+            if v > best {
+                best = v;
+                breaks.push((v, q, c.len()));
+                c.push(s.head + s.held[i] + s.tail[i]);
+            }
+        }
+        c.push(s.head + s.held[s.hi - s.from]);
+        costs.push(c);
+    }
+    if breaks.is_empty() {
+        return None;
+    }
+    // Sweep θ upwards: below every break each sequence fires at its first record high; passing
+    // a break moves that sequence on to its next one.
+    breaks.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut total = base + costs.iter().map(|c| c[0]).sum::<f64>();
+    let (mut best_total, mut best_at) = (total, None::<usize>);
+    for i in 0..breaks.len() {
+        let (_, q, r) = breaks[i];
+        total += costs[q][r + 1] - costs[q][r];
+        // θ in [breaks[i], breaks[i + 1]): a candidate only where that interval is wide enough
+        // for its midpoint to decide the same way in the model's sigmoid, whatever the rounding.
+        let v = breaks[i].0;
+        let open = breaks
+            .get(i + 1)
+            .is_none_or(|next| next.0 - v > MIN_GAP * v.abs().max(1.0));
+        if open && total < best_total {
+            (best_total, best_at) = (total, Some(i));
+        }
+    }
+    let (first, last) = (breaks[0].0, breaks[breaks.len() - 1].0);
+    let theta = match best_at {
+        None => first - first.abs().max(1.0),
+        Some(i) if i + 1 == breaks.len() => last + last.abs().max(1.0),
+        Some(i) => 0.5 * (breaks[i].0 + breaks[i + 1].0),
+    };
+    theta.is_finite().then_some((theta, best_total))
+}
+
+/// One sequence as detector k sees it (see [`best_threshold`]).
+struct Consulted {
+    from: usize,
+    hi: usize,
+    head: f64,
+    held: Vec<f64>,
+    tail: Vec<f64>,
+}
+
+/// Calibrates the switch detectors of `model` on normalised inputs `x` (n per sample) and
+/// scaled targets `t`, sequences at `offsets` (see the module doc). Returns how many detectors
+/// changed. A model of one layer has nothing to calibrate.
+pub(crate) fn calibrate(
+    model: &mut Grp,
+    x: &[f64],
+    t: &[f64],
+    offsets: &[usize],
+) -> Result<usize, GrpError> {
+    let (m, n) = (model.layers(), model.inputs());
+    if m < 2 {
+        return Ok(0);
+    }
+    let slope = model.config.rp_slope;
+    let samples = t.len();
+    // Per layer: the detector's direction (w b^k, or a single input) and every generator's
+    // squared error, sample-major.
+    let mut trained = vec![0.0; samples * m];
+    let mut e = vec![0.0; samples * m];
+    let (mut g, mut b, mut sig, mut pi) = (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+    let mut exps = vec![0.0; 2 * n];
+    for (idx, (xs, &ti)) in x.chunks_exact(n).zip(t).enumerate() {
+        model.forward_scaled(xs, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
+        for k in 0..m {
+            trained[idx * m + k] = slope * b[k];
+            e[idx * m + k] = (ti - g[k]) * (ti - g[k]);
+        }
+    }
+    // z[k][idx]: detector k's current direction at each sample.
+    let mut z: Vec<Vec<f64>> = (0..m)
+        .map(|k| (0..samples).map(|idx| trained[idx * m + k]).collect())
+        .collect();
+    let mut bias = model.rp_bias.clone();
+    let mut choice: Vec<Option<Choice>> = (0..m).map(|_| None).collect();
+    // Exactly the latched rule's test (`unit::responsibilities`).
+    let fires = |z: &[Vec<f64>], bias: &[f64], l: usize, idx: usize| {
+        l + 1 < m && sigmoid(z[l + 1][idx] + bias[l + 1]) > 0.5
+    };
+    let mut column = vec![0.0; samples];
+    for _pass in 0..2 {
+        for k in 1..m {
+            let mut seqs = Vec::new();
+            let mut base = 0.0; // sequences whose latch never reaches layer k − 1
+            for w in offsets.windows(2) {
+                let (lo, hi) = (w[0], w[1]);
+                // The latch from layer 0 until it holds k − 1.
+                let (mut l, mut head, mut at) = (0, 0.0, None);
+                for idx in lo..hi {
+                    if k == 1 {
+                        at = Some(lo);
+                        break;
+                    }
+                    if fires(&z, &bias, l, idx) {
+                        l += 1;
+                    }
+                    head += e[idx * m + l];
+                    if l == k - 1 {
+                        at = Some(idx + 1);
+                        break;
+                    }
+                }
+                let Some(from) = at else {
+                    base += head;
+                    continue;
+                };
+                // Cost from step t on with layer j in charge at t (already switched), for the
+                // layers after k − 1, backwards: f[j][t − from].
+                let len = hi - from;
+                let mut f = vec![vec![0.0; len + 1]; m];
+                for j in (k..m).rev() {
+                    let mut after = 0.0; // cost from t + 1 on, layer j in charge before it
+                    for i in (0..len).rev() {
+                        let idx = from + i;
+                        f[j][i] = e[idx * m + j] + after;
+                        after = if fires(&z, &bias, j, idx) {
+                            f[j + 1][i]
+                        } else {
+                            f[j][i]
+                        };
+                    }
+                }
+                let mut held = Vec::with_capacity(len + 1);
+                let mut acc = 0.0;
+                for idx in from..hi {
+                    held.push(acc);
+                    acc += e[idx * m + k - 1];
+                }
+                held.push(acc);
+                seqs.push(Consulted {
+                    from,
+                    hi,
+                    head,
+                    held,
+                    tail: std::mem::take(&mut f[k]),
+                });
+            }
+            let tried = [None]
+                .into_iter()
+                .chain((0..n).flat_map(|i| [Some((i, 1.0)), Some((i, -1.0))]));
+            let mut best: Option<Choice> = None;
+            for stump in tried {
+                let dir: &[f64] = match stump {
+                    None => {
+                        for (c, idx) in column.iter_mut().zip(0..) {
+                            *c = trained[idx * m + k];
+                        }
+                        &column
+                    }
+                    Some((i, s)) => {
+                        for (c, xs) in column.iter_mut().zip(x.chunks_exact(n)) {
+                            *c = s * xs[i];
+                        }
+                        &column
+                    }
+                };
+                let Some((theta, cost)) = best_threshold(dir, &seqs, base) else {
+                    continue;
+                };
+                if best.as_ref().is_none_or(|b| cost < b.cost) {
+                    best = Some(Choice { stump, theta, cost });
+                }
+            }
+            let Some(c) = best else { continue };
+            match c.stump {
+                None => z[k].copy_from_slice(&column_of(&trained, m, k)),
+                Some((i, s)) => {
+                    // What the model computes for a unit whose only weight is R_ii = s / w.
+                    let r = s / slope;
+                    for (v, xs) in z[k].iter_mut().zip(x.chunks_exact(n)) {
+                        *v = slope * (r * xs[i]);
+                    }
+                }
+            }
+            bias[k] = -c.theta;
+            choice[k] = Some(c);
+        }
+    }
+    let mut changed = 0;
+    for (k, c) in choice.iter().enumerate() {
+        let Some(c) = c else { continue };
+        if let Some((i, s)) = c.stump {
+            let nn = n * n;
+            let r = &mut model.rp_w[k * nn..(k + 1) * nn];
+            r.fill(0.0);
+            r[i * n + i] = s / slope;
+        }
+        if c.stump.is_some() || bias[k].to_bits() != model.rp_bias[k].to_bits() {
+            changed += 1;
+        }
+        model.rp_bias[k] = bias[k];
+    }
+    Ok(changed)
+}
+
+fn column_of(tab: &[f64], m: usize, k: usize) -> Vec<f64> {
+    tab.chunks_exact(m).map(|r| r[k]).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{GrpConfig, InputNormalisation, ResponsibilityRule};
+    use crate::model::LayerValues;
+
+    /// Two generators `G⁰ = x₀`, `G¹ = −x₀` and sequences that switch from the first to the
+    /// second law when the ramp `x₁` passes 0.5 (each sequence at its own speed), while the
+    /// trained detector looks only at `x₀`: calibration finds the single input that decides
+    /// and a threshold between the last sample before and the first after every switch, so the
+    /// latched model reproduces the targets exactly.
+    #[test]
+    fn a_useless_detector_becomes_the_input_that_decides() {
+        let cfg = GrpConfig {
+            layers: 3,
+            inputs: 2,
+            responsibility: ResponsibilityRule::Latched,
+            input_normalisation: InputNormalisation::None,
+            target_scale: 1.0,
+            ..GrpConfig::default()
+        }
+        .validate()
+        .unwrap();
+        let mut model = Grp::new(&cfg, 1);
+        model.set_generator_weights(0, &[1.0, 0.0, 0.0, 0.0]).unwrap();
+        model.set_generator_weights(1, &[-1.0, 0.0, 0.0, 0.0]).unwrap();
+        model.set_generator_weights(2, &[5.0, 0.0, 0.0, 0.0]).unwrap();
+        model.set_rp_weights(1, &[1.0, 0.0, 0.0, 0.0]).unwrap(); // reads x₀ only
+        model.set_rp_weights(2, &[0.0, 0.0, 0.0, 0.0]).unwrap(); // never fires at c = 0
+        model.rp_bias = vec![0.0, 0.3, -1.0];
+        let (mut x, mut t, mut offsets) = (Vec::new(), Vec::new(), vec![0]);
+        for q in 0..5 {
+            let steps = 40 + 7 * q;
+            for i in 0..steps {
+                let x0 = 0.5 + 0.4 * ((i as f64) * 0.3 + q as f64).sin();
+                let x1 = i as f64 / steps as f64;
+                x.extend([x0, x1]);
+                t.push(if x1 > 0.5 { -x0 } else { x0 });
+            }
+            offsets.push(t.len());
+        }
+        let before = latched_sq_error(&model, &x, &t, &offsets);
+        assert!(before > 1.0, "{before}");
+        assert!(calibrate(&mut model, &x, &t, &offsets).unwrap() >= 1);
+        assert_eq!(latched_sq_error(&model, &x, &t, &offsets), 0.0);
+        let r = model.rp_weights(1);
+        assert_eq!(r.iter().filter(|w| **w != 0.0).count(), 1, "{r:?}");
+        assert!(r[3] > 0.0, "the diagonal weight of x₁, rising: {r:?}");
+        // The last layer would only make things worse: it stays out of charge.
+        assert!(model.rp_bias[2] < -1.0 || model.rp_weights(2).iter().all(|w| *w == 0.0));
+        // A second calibration finds nothing to improve.
+        let again = model.clone();
+        calibrate(&mut model, &x, &t, &offsets).unwrap();
+        assert_eq!(latched_sq_error(&model, &x, &t, &offsets), 0.0);
+        assert_eq!(model.rp_weights(1), again.rp_weights(1));
+    }
+
+    fn latched_sq_error(model: &Grp, x: &[f64], t: &[f64], offsets: &[usize]) -> f64 {
+        let mut v = LayerValues::for_model(model);
+        let mut sq = 0.0;
+        for w in offsets.windows(2) {
+            v.reset();
+            for idx in w[0]..w[1] {
+                model.forward(&x[idx * 2..idx * 2 + 2], &mut v).unwrap();
+                sq += (v.total - t[idx]).powi(2);
+            }
+        }
+        sq
+    }
+}
