@@ -6,9 +6,9 @@ exact gradients, no numba or C. It is the reference that ``benches/compare.py`` 
 the Rust crates, and it checks itself against Rust results on the same inputs: a JSON file
 written by ``grp bench --dump-reference FILE.json`` (see ``grp_cli::bench::reference_dump``).
 
-Conventions follow ``crates/swingleg-sim`` (SPEC §1-§4): state q = [Φ_h, Φ_k, Φ̇_h, Φ̇_k] in
-rad and rad/s, Φ_h = π thigh straight down, Φ_k = π straight knee; torques [τ_h, τ_k] in N·m,
-held over a step. The learner follows ``crates/grp-core`` (SPEC §5).
+Conventions follow ``crates/swingleg-sim`` (docs/spec.md#plant to docs/spec.md#features): state q =
+[Φ_h, Φ_k, Φ̇_h, Φ̇_k] in rad and rad/s, Φ_h = π thigh straight down, Φ_k = π straight knee; torques
+[τ_h, τ_k] in N·m, held over a step. The learner follows ``crates/grp-core`` (docs/spec.md#learner).
 
 Usage:  python benches/numpy_ref.py DUMP.json    (checks agreement, prints numpy timings)
 """
@@ -81,7 +81,10 @@ class Plant:
 
 
 def features(q: np.ndarray, alpha_tgt: float, kin: dict) -> np.ndarray:
-    """SPEC §4: [(α−α_tgt)⁺, (α−α_tgt)⁻, Φ_h, Φ̇_h⁺, Φ̇_h⁻, Φ_k, Φ̇_k⁺, Φ̇_k⁻]."""
+    """The features (docs/spec.md#features).
+
+    [(α−α_tgt)⁺, (α−α_tgt)⁻, Φ_h, Φ̇_h⁺, Φ̇_h⁻, Φ_k, Φ̇_k⁺, Φ̇_k⁻].
+    """
     da = kin["alpha"] - alpha_tgt
     ph, pk, dh, dk = q
     two_pi = 2 * np.pi
@@ -97,7 +100,7 @@ def features(q: np.ndarray, alpha_tgt: float, kin: dict) -> np.ndarray:
 
 
 class TargetController:
-    """The latched four-phase controller of SPEC §2 (Table I gains)."""
+    """The latched four-phase controller of docs/spec.md#target-controller (Table I gains)."""
 
     def __init__(self, gains: dict, full_length_m: float):
         self.k = gains

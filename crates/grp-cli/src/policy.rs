@@ -1,4 +1,4 @@
-//! A trained hip model and knee model as a swing-leg controller (SPEC §5, evaluation): the
+//! A trained hip model and knee model as a swing-leg controller (`docs/spec.md#evaluation`): the
 //! references are removed and τ_out = Σ_k G^k π^k of each model drives its joint.
 
 use grp_core::{Grp, GrpError, LayerValues};

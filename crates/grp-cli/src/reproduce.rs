@@ -1,5 +1,6 @@
 //! `grp reproduce`: every experiment of the paper on one run configuration, the numbers in
-//! `results.json`, a report of the paper's claims (SPEC §6) beside ours, and figures.
+//! `results.json`, a report of the paper's claims (`docs/spec.md#claims`) beside ours, and
+//! figures.
 //!
 //! The experiments:
 //! - six learners trained on the same demonstrations (the run configuration's scenario and
@@ -25,9 +26,10 @@
 //! - every closed-loop evaluation on the validation swings (where hyper-parameters are chosen),
 //!   the test swings (which only score) and the extra test swings, each labelled with its set.
 //!
-//! A layer is *active* on a swing when it has the largest π^k for at least 10 ms of it (SPEC
-//! §6), counted over the whole swing (the steps need not be contiguous). A *switch* is a step
-//! at which the arg-max layer differs from the previous step's. Layers are numbered 1..m in
+//! A layer is *active* on a swing when it has the largest π^k for at least 10 ms of it
+//! (`docs/spec.md#active-layers-and-switches`), counted over the whole swing (the steps need
+//! not be contiguous). A *switch* is a step at which the arg-max layer differs from the
+//! previous step's. Layers are numbered 1..m in
 //! `results.json` and the report, as G^1..G^m in the paper.
 //!
 //! The six trainings run in parallel, longest first (so the 7-layer knee does not start last),
@@ -321,7 +323,7 @@ impl Default for Criteria {
     }
 }
 
-/// The paper's numbers (SPEC §6).
+/// The paper's numbers (`docs/spec.md#claims`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Paper {
     /// Active layers of the 3-layer hip on a test swing.
@@ -1372,7 +1374,8 @@ fn closed_claims(
     ]
 }
 
-/// The paper's claims (SPEC §6) beside our result, with verdicts under [`Results::criteria`].
+/// The paper's claims (`docs/spec.md#claims`) beside our result, with verdicts under
+/// [`Results::criteria`].
 pub fn claims(r: &Results) -> Vec<Claim> {
     let c = &r.criteria;
     let p = &r.paper;
@@ -1845,7 +1848,7 @@ pub fn report_markdown(r: &Results) -> String {
         }
         s.push('\n');
     }
-    let _ = writeln!(s, "## Claims (SPEC §6)\n");
+    let _ = writeln!(s, "## Claims (as docs/spec.md#claims states them)\n");
     let _ = writeln!(s, "| # | Claim (paper) | Our result | Holds |");
     let _ = writeln!(s, "| --- | --- | --- | --- |");
     for c in &r.claims {

@@ -91,8 +91,9 @@ pub enum InputNormalisation {
 ///
 /// Defaults are the best recipe of the project's study (`docs/reproduction.md`): segment
 /// references with latched responsibilities, input normalisation `maxabs`, μ = 3e-3,
-/// μ_RP = 1e-2, the rest as in the SPEC's prototype. [`GrpConfig::per_step`] is the previous
-/// recipe (per-step references, a softmax over the RP outputs, μ = 3e-4, μ_RP = 1e-3) and
+/// μ_RP = 1e-2, the rest as in the paper recipe (`docs/spec.md#paper-recipe`).
+/// [`GrpConfig::per_step`] is the previous recipe (per-step references, a softmax over the RP
+/// outputs, μ = 3e-4, μ_RP = 1e-3) and
 /// [`GrpConfig::paper`] the paper's (sigmoid RPs, raw inputs, μ = 1e-5, μ_RP = 1e-2),
 /// both kept selectable for comparison.
 #[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
@@ -100,7 +101,7 @@ pub enum InputNormalisation {
 pub struct GrpConfig {
     /// Number of layers m (generator + RP pairs), ≥ 1. Default 1.
     pub layers: usize,
-    /// Input width n, ≥ 1. Default 8 (the SPEC §4 features).
+    /// Input width n, ≥ 1. Default 8 (the features of `docs/spec.md#features`).
     pub inputs: usize,
     /// Generator learning rate μ (dimensionless, per sample); layer k steps with `r_RP^k μ`.
     /// Default 3e-3 (the per-step recipe: 3e-4; the paper's: 1e-5).
@@ -200,9 +201,9 @@ impl GrpConfig {
     }
 
     /// The paper's recipe, as far as the paper gives one: independent sigmoid RPs, raw inputs,
-    /// and the rates of the SPEC §5 prototype (μ = 1e-5, μ_RP = 1e-2, λ = 1e-7, γ_0 = 1,
-    /// β = 1.01, weights N(0, 0.1²), target scale 100 N·m, 1000 episodes), exact gradients.
-    /// Set `gradient = GradientRule::Paper` on top of it for the printed formulas.
+    /// and the rates of `docs/spec.md#paper-recipe` (μ = 1e-5, μ_RP = 1e-2, λ = 1e-7,
+    /// γ_0 = 1, β = 1.01, weights N(0, 0.1²), target scale 100 N·m, 1000 episodes), exact
+    /// gradients. Set `gradient = GradientRule::Paper` on top of it for the printed formulas.
     pub fn paper() -> Self {
         Self {
             mu: 1e-5,

@@ -583,7 +583,7 @@ impl pulp::WithSimd for Step<'_> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, simd: S) -> Self::Output {
-        // The SPEC's width gets a copy of the kernel with n constant (unrolled loops).
+        // The features' width (8) gets a copy of the kernel with n constant (unrolled loops).
         let x = if self.x.len() == 8 {
             &self.x[..8]
         } else {
@@ -973,7 +973,7 @@ mod tests {
     use crate::config::GrpConfig;
 
     /// Training with the portable code and with the detected instruction set gives the same
-    /// bits (weights and every prediction), for the SPEC's n = 8 and for a width with a tail.
+    /// bits (weights and every prediction), for the features' n = 8 and for a width with a tail.
     #[test]
     fn every_instruction_set_trains_the_same_bits() {
         for n in [8usize, 5] {

@@ -137,7 +137,7 @@ pub(crate) fn exponents<S: Simd>(
     x: &[f64],
     s: &mut [f64],
 ) -> Result<(), f64> {
-    // The SPEC's width gets a kernel specialised for it (constant trip counts, unrolled).
+    // The features' width (8) gets a kernel specialised for it (constant trip counts, unrolled).
     if x.len() == 8 {
         exponents_n(simd, &wt[..64], &diag[..8], &x[..8], &mut s[..8])
     } else {

@@ -1,7 +1,8 @@
 //! Pins that a one-layer model learns a target it can represent exactly: the PD part of the hip
 //! controller, `kp (α_tgt − α) − kd α̇` (kp = 110 N·m/rad, kd = 8.5 N·m·s/rad,
-//! α̇ = Φ̇_h − Φ̇_k/2), which in the eight SPEC §4 features is the diagonal-only unit
-//! `−kp x₀ + kp x₁ − kd x₃ + kd x₄ + (kd/2) x₆ − (kd/2) x₇` (all off-diagonal weights zero).
+//! α̇ = Φ̇_h − Φ̇_k/2), which in the eight features (`docs/spec.md#features`) is the
+//! diagonal-only unit `−kp x₀ + kp x₁ − kd x₃ + kd x₄ + (kd/2) x₆ − (kd/2) x₇` (all
+//! off-diagonal weights zero).
 //! Training on synthetic swing-like trajectories of the five variables must bring the RMSE on
 //! held-out sequences well below the target's own spread, and the learned diagonal close to the
 //! true gains; with one layer the responsibility must not spoil the output.

@@ -1,5 +1,5 @@
-//! The target swing-leg controller ("the brain", SPEC §2): a latched four-phase machine and
-//! the torque terms it switches on.
+//! The target swing-leg controller ("the brain", `docs/spec.md#target-controller`): a latched
+//! four-phase machine and the torque terms it switches on.
 
 use serde::{Deserialize, Serialize};
 
@@ -72,7 +72,8 @@ impl ControllerGains {
                 return Err(SimError::InvalidParameter {
                     name,
                     value,
-                    reason: "must be finite and >= 0 (see SPEC §2 / Table I for the defaults)"
+                    reason: "must be finite and >= 0 (defaults: the paper's Table I, in \
+                             docs/spec.md#target-controller)"
                         .into(),
                 });
             }
@@ -132,7 +133,7 @@ impl std::fmt::Display for Phase {
     }
 }
 
-/// The latched phase machine of SPEC §2.
+/// The latched phase machine (`docs/spec.md#target-controller`).
 ///
 /// Transitions are checked in order within one [`update`](Self::update), so a state that
 /// satisfies several conditions at once passes through several phases in one step:
@@ -242,7 +243,8 @@ impl Default for TargetTerms {
     }
 }
 
-/// The target controller's torque terms in a given phase (pure; SPEC §2).
+/// The target controller's torque terms in a given phase (pure;
+/// `docs/spec.md#target-controller`).
 ///
 /// With α, α̇, l from `kin` and α_thr = α_tgt + Δα_thr:
 /// - τ_flex = k1 min(α̇, 0) in Phase 1;

@@ -1,4 +1,4 @@
-//! Sensory input (SPEC §4): five variables split into eight non-negative features.
+//! Sensory input (`docs/spec.md#features`): five variables split into eight non-negative features.
 
 use crate::plant::{Kinematics, State};
 

@@ -4,7 +4,7 @@
 //! places its foot at a target leg angle, and the benchmark scenario that scores any
 //! controller by its landing error. This crate does no I/O: it takes and returns values.
 //!
-//! ## Plant (SPEC §1)
+//! ## Plant (`docs/spec.md#plant`)
 //!
 //! Axes x forward, y up, hip at the origin, gravity g along −y. The thigh (length l_t) and
 //! shank (l_s) are massless rods with point masses m_t, m_s at their midpoints; no rod
@@ -29,15 +29,15 @@
 //! h2  = −g m_s (l_s/2) sin(Φ_h − Φ_k) − (c/2) Φ̇_h²
 //! ```
 //!
-//! (This is the SPEC's list; it was re-derived here: T = ½ q̇ᵀM q̇ from the mass velocities,
-//! V = g Σ m y, h = Ċ q̇-terms from the Christoffel symbols of M plus ∂V/∂q.) The torques
-//! ([`Torque`]) are conjugate to Φ_h and Φ_k, so their power is τ_h Φ̇_h + τ_k Φ̇_k and the
-//! work they do equals the change of [`mechanical_energy_j`], which is computed from the
-//! Cartesian mass velocities, independently of M (the tests check both). The integrator is
-//! classic RK4 with the torque held over the step ([`rk4_step`]); the 2×2 system is solved
-//! by hand (det M = m_t m_s l_t² l_s²/16 + m_s² l_t² l_s² sin²Φ_k/4 > 0).
+//! (This is the list of `docs/spec.md#plant`; it was re-derived here: T = ½ q̇ᵀM q̇ from the mass
+//! velocities, V = g Σ m y, h = Ċ q̇-terms from the Christoffel symbols of M plus ∂V/∂q.) The
+//! torques ([`Torque`]) are conjugate to Φ_h and Φ_k, so their power is τ_h Φ̇_h + τ_k Φ̇_k and the
+//! work they do equals the change of [`mechanical_energy_j`], which is computed from the Cartesian
+//! mass velocities, independently of M (the tests check both). The integrator is classic RK4 with
+//! the torque held over the step ([`rk4_step`]); the 2×2 system is solved by hand (det M = m_t m_s
+//! l_t² l_s²/16 + m_s² l_t² l_s² sin²Φ_k/4 > 0).
 //!
-//! ## Target controller (SPEC §2)
+//! ## Target controller (`docs/spec.md#target-controller`)
 //!
 //! A latched phase machine ([`PhaseMachine`]): Phase 1 (flex) at the start; 1→2 when
 //! l < l0 − l_clr; 2→3 when α < α_thr = α_tgt + Δα_thr; 3→4 at the first α̇ ≥ 0. Knee torque
@@ -58,7 +58,7 @@
 //! α̇_max = 10 rad/s, k_ext = 200, Δα_thr = 8°, l_clr = 0.05 m. [`TargetController`] wraps it
 //! as a [`Controller`].
 //!
-//! ## Scenario, touchdown, error (SPEC §3)
+//! ## Scenario, touchdown, error (`docs/spec.md#scenario`)
 //!
 //! Swings start at Φ_h0 = 220°, Φ_k0 = 175° (α0 = 132.5°) with Φ̇_h0 ~ U[−4, 0] rad/s,
 //! Φ̇_k0 ~ U[−7, −1] rad/s and α_tgt ~ U[50°, 85°] ([`sample_initial_conditions`]; 40
@@ -71,12 +71,12 @@
 //! and max over touchdowns and counts the other outcomes. All of it is one serde config,
 //! [`ScenarioConfig`], validated once into a [`Scenario`].
 //!
-//! ## Features (SPEC §4)
+//! ## Features (`docs/spec.md#features`)
 //!
 //! x = [(α−α_tgt)⁺, (α−α_tgt)⁻, Φ_h, Φ̇_h⁺, Φ̇_h⁻, Φ_k, Φ̇_k⁺, Φ̇_k⁻] ([`features()`]),
 //! x⁺ = max(x, 0), x⁻ = max(−x, 0), unnormalised (radians, rad/s).
 //!
-//! ## Modelling choices (where SPEC and paper are silent)
+//! ## Modelling choices (where `docs/spec.md` and the paper are silent)
 //!
 //! - **Step order.** At step i the controller sees the state at t = i·dt (with its kinematics
 //!   and features), returns one torque held over [t, t + dt]; RK4 advances; the post-step
@@ -96,8 +96,8 @@
 //! - **Features**: Φ_h and Φ_k are reduced to [0, 2π) so that all features are non-negative
 //!   for every finite state; in a swing this changes nothing.
 //! - **Leg geometry for unequal segments**: l from the law of cosines and α from the hip's
-//!   triangle angle; they equal the SPEC formulas for l_t = l_s (the default, where the
-//!   SPEC's α = Φ_h − Φ_k/2 is used verbatim).
+//!   triangle angle; they equal the formulas of `docs/spec.md#plant` for l_t = l_s (the
+//!   default, where α = Φ_h − Φ_k/2 is used verbatim).
 //! - **Sampling**: ChaCha8 seeded by `seed_from_u64`, uniforms made from 53 raw bits (no
 //!   dependence on `rand`'s distribution code), order α_tgt, Φ̇_h0, Φ̇_k0 per swing; α_tgt is
 //!   uniform in degrees. Default seeds 20240001 (train) and 20240002 (test).

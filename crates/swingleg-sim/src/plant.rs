@@ -350,8 +350,8 @@ pub struct Kinematics {
 ///
 /// Positions: knee = l_t (sin Φ_h, cos Φ_h), foot = knee − l_s (sin(Φ_h − Φ_k), cos(Φ_h − Φ_k)).
 /// Leg length l = √(l_t² + l_s² − 2 l_t l_s cos Φ_k). For equal segments (the default) the
-/// leg angle is the SPEC's α = Φ_h − Φ_k/2, unwrapped, and α̇ = Φ̇_h − Φ̇_k/2. For unequal
-/// segments α = Φ_h − π/2 + β with β = atan2(l_s sin Φ_k, l_t − l_s cos Φ_k) the triangle's
+/// leg angle is α = Φ_h − Φ_k/2 (`docs/spec.md#plant`), unwrapped, and α̇ = Φ̇_h − Φ̇_k/2. For
+/// unequal segments α = Φ_h − π/2 + β with β = atan2(l_s sin Φ_k, l_t − l_s cos Φ_k) the triangle's
 /// angle at the hip, and α̇ = Φ̇_h + Φ̇_k l_s (l_t cos Φ_k − l_s) / l²; both reduce to the
 /// equal-segment formulas when l_t = l_s and 0 < Φ_k < 2π.
 #[inline]

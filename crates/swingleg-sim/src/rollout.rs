@@ -38,7 +38,7 @@ pub struct Observation<'a> {
     pub kinematics: Kinematics,
     /// The swing's target leg angle, rad.
     pub alpha_tgt_rad: f64,
-    /// SPEC §4 features of `state` (see [`features`](crate::features())).
+    /// The features of `state` (`docs/spec.md#features`) (see [`features`](crate::features())).
     pub features: [f64; N_FEATURES],
     /// The scenario being run.
     pub scenario: &'a Scenario,
@@ -99,7 +99,7 @@ impl std::fmt::Display for Outcome {
     }
 }
 
-/// The controller-independent touchdown rule of SPEC §3.
+/// The controller-independent touchdown rule (`docs/spec.md#touchdown`).
 ///
 /// Armed at the first checked state with the foot in front of the hip (x_foot > 0) and the
 /// leg no longer swinging forward (α̇ ≥ 0). Once armed (possibly in the same call),

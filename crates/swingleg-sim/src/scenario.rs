@@ -1,4 +1,5 @@
-//! The benchmark scenario (SPEC §3): configuration, validation and seeded initial conditions.
+//! The benchmark scenario (`docs/spec.md#scenario`): configuration, validation and seeded
+//! initial conditions.
 
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -23,7 +24,7 @@ pub const DEFAULT_VALIDATION_SEED: u64 = 20_240_004;
 /// at this bound holds about 121 MB.
 pub const MAX_STEPS_PER_SWING: usize = 1_000_000;
 
-/// Everything that defines the benchmark, as plain serde data. Defaults are SPEC §3.
+/// Everything that defines the benchmark, as plain serde data. Defaults: `docs/spec.md#scenario`.
 ///
 /// Degrees appear only in the fields whose names end in `_deg`; [`ScenarioConfig::validate`]
 /// turns the config into a [`Scenario`] in radians.
@@ -234,7 +235,7 @@ pub struct Scenario {
 }
 
 impl Default for Scenario {
-    /// The default benchmark (SPEC §3).
+    /// The default benchmark (`docs/spec.md#scenario`).
     fn default() -> Self {
         ScenarioConfig::default()
             .validate()

@@ -1,7 +1,7 @@
-//! The target controller's terms and phase machine (SPEC §2), checked branch by branch on
-//! hand-made states: flex only in Phase 1; the hold term's three branches (including the
-//! corrected "Φ̇_k > 0" condition of the second one and its clamp at 0); the stop term's
-//! window α < α_thr, α̇ < α̇_max; extension only in Phase 4; the hip's PD law and its
+//! The target controller's terms and phase machine (`docs/spec.md#target-controller`), checked
+//! branch by branch on hand-made states: flex only in Phase 1; the hold term's three branches
+//! (including the corrected "Φ̇_k > 0" condition of the second one and its clamp at 0); the
+//! stop term's window α < α_thr, α̇ < α̇_max; extension only in Phase 4; the hip's PD law and its
 //! −2 (τ_stop + τ_ext) compensation; sums; and the phase machine's latching and order.
 
 use approx::assert_relative_eq;

@@ -1,6 +1,6 @@
-//! Sensory input (SPEC §4): the five variables [α − α_tgt, Φ_h, Φ̇_h, Φ_k, Φ̇_k] become eight
-//! non-negative inputs in the fixed order [(α−α_tgt)⁺, (α−α_tgt)⁻, Φ_h, Φ̇_h⁺, Φ̇_h⁻, Φ_k,
-//! Φ̇_k⁺, Φ̇_k⁻]. The split parts reconstruct the signed value (x = x⁺ − x⁻, at most one
+//! Sensory input (`docs/spec.md#features`): the five variables [α − α_tgt, Φ_h, Φ̇_h, Φ_k, Φ̇_k]
+//! become eight non-negative inputs in the fixed order [(α−α_tgt)⁺, (α−α_tgt)⁻, Φ_h, Φ̇_h⁺, Φ̇_h⁻,
+//! Φ_k, Φ̇_k⁺, Φ̇_k⁻]. The split parts reconstruct the signed value (x = x⁺ − x⁻, at most one
 //! non-zero), and every feature is finite and ≥ 0 for every finite state (property test).
 
 use proptest::prelude::*;

@@ -28,9 +28,9 @@ __all__ = [
     "kinematics",
 ]
 
-#: A Python controller: ``f(state, features) -> (tau_h, tau_k)``; ``state`` is
-#: [Φ_h, Φ_k, Φ̇_h, Φ̇_k] (rad, rad/s, shape (4,)), ``features`` the 8 SPEC §4 features
-#: (shape (8,)); it returns the hip and knee torques in N·m, held over the step.
+#: A Python controller: ``f(state, features) -> (tau_h, tau_k)``; ``state`` is [Φ_h, Φ_k, Φ̇_h,
+#: Φ̇_k] (rad, rad/s, shape (4,)), ``features`` the 8 features (docs/spec.md#features, shape (8,));
+#: it returns the hip and knee torques in N·m, held over the step.
 ControllerFn = Callable[[NDArray[np.float64], NDArray[np.float64]], Any]
 Controller = Union[None, str, "os.PathLike[str]", Model, ControllerFn]
 

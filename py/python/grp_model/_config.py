@@ -293,7 +293,7 @@ class ControllerGains(_Config):
 
 
 class ScenarioConfig(_Config):
-    """The benchmark (swingleg-sim ``ScenarioConfig``; SPEC §3 defaults).
+    """The benchmark (swingleg-sim ``ScenarioConfig``; defaults: docs/spec.md#scenario).
 
     Degrees appear only in fields whose names end in ``_deg``.
     """

@@ -5,11 +5,13 @@ use grp_core::{Grp, GrpConfig, Sequence, ValidConfig};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// Gains of the hip PD term (SPEC §2): kp in N·m/rad, kd in N·m·s/rad.
+/// Gains of the hip PD term (`docs/spec.md#target-controller`): kp in N·m/rad, kd in
+/// N·m·s/rad.
 pub const KP: f64 = 110.0;
 pub const KD: f64 = 8.5;
 
-/// Splits the five variables [α − α_tgt, Φ_h, Φ̇_h, Φ_k, Φ̇_k] into the eight SPEC §4 features.
+/// Splits the five variables [α − α_tgt, Φ_h, Φ̇_h, Φ_k, Φ̇_k] into the eight features
+/// (`docs/spec.md#features`).
 pub fn features(v: [f64; 5]) -> [f64; 8] {
     let p = |x: f64| x.max(0.0);
     let m = |x: f64| (-x).max(0.0);
