@@ -38,7 +38,7 @@ pub struct Observation<'a> {
     pub kinematics: Kinematics,
     /// The swing's target leg angle, rad.
     pub alpha_tgt_rad: f64,
-    /// The features of `state` (`docs/spec.md#features`) (see [`features`](crate::features())).
+    /// The features of `state` (`docs/spec.md#features`; see [`features`](crate::features())).
     pub features: [f64; N_FEATURES],
     /// The scenario being run.
     pub scenario: &'a Scenario,
