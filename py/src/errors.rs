@@ -323,3 +323,12 @@ pub fn ser_to_py<'py, T: serde::Serialize>(py: Python<'py>, v: &T) -> PyResult<B
         .map_err(|e| raise(py, "GrpError", format!("cannot convert to Python: {e}")))?;
     to_py(py, &value)
 }
+
+/// An input file that could not be read (`OSError`, as Python's own `open` would raise) or
+/// that is past its size cap or not text (`class`, e.g. `ModelFileError`).
+pub fn input_err(py: Python<'_>, class: &str, e: grp_cli::input::InputError) -> PyErr {
+    match e {
+        grp_cli::input::InputError::Io { source, .. } => PyErr::from(source),
+        e => raise(py, class, e.to_string()),
+    }
+}

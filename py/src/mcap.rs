@@ -9,7 +9,7 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-use crate::errors::{log_err, mcap_err, no_panic};
+use crate::errors::{input_err, log_err, mcap_err, no_panic};
 
 /// Per topic: the log times (ns) and the messages as the text of one JSON array.
 type Topics = BTreeMap<String, (Vec<u64>, String)>;
@@ -54,7 +54,8 @@ pub fn read_mcap_raw<'py>(
     path: PathBuf,
     topics: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let bytes = std::fs::read(&path)?;
+    let bytes = grp_cli::input::read_capped(&path, grp_cli::input::Kind::Mcap, Some(mcap::MAGIC))
+        .map_err(|e| input_err(py, "McapError", e))?;
     no_panic(py, "read_mcap", || {
         py.detach(|| inspect_bytes(&path, &bytes).map(|_| ()))
             .map_err(|e| log_err(py, &e))

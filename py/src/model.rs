@@ -39,8 +39,11 @@ pub fn config_object<'py>(py: Python<'py>, class: &str, json: &str) -> PyResult<
         .call_method1("from_json", (json,))
 }
 
-fn read_text(path: &PathBuf) -> PyResult<String> {
-    Ok(std::fs::read_to_string(path)?)
+/// A model file's text, through the CLI's size cap (`grp_cli::input::MAX_MODEL_FILE_BYTES`):
+/// `OSError` if it cannot be read, `ModelFileError` if it is too large or not text.
+fn read_text(py: Python<'_>, path: &std::path::Path) -> PyResult<String> {
+    grp_cli::input::read_text(path, grp_cli::input::Kind::Model)
+        .map_err(|e| crate::errors::input_err(py, "ModelFileError", e))
 }
 
 fn write_text(py: Python<'_>, path: &std::path::Path, text: &str) -> PyResult<()> {
@@ -162,7 +165,7 @@ impl Grp {
     /// Reads a grp-core model file (JSON). Raises `ModelFileError` if it is damaged.
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> PyResult<Grp> {
-        let text = read_text(&path)?;
+        let text = read_text(py, &path)?;
         grp_core::Grp::from_json(&text)
             .map(|inner| Grp { inner })
             .map_err(|e| grp_err(py, &format!("{}", path.display()), &e))
@@ -510,7 +513,7 @@ impl Model {
     /// (naming the file and what is wrong) if it is damaged.
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> PyResult<Model> {
-        let text = read_text(&path)?;
+        let text = read_text(py, &path)?;
         ModelPair::from_json(&text)
             .map(|pair| Model { pair })
             .map_err(|e| {

@@ -389,19 +389,41 @@ impl TorqueFit {
     /// The RMSE of each prediction against its target swing's torques, pooled over all
     /// steps. Each prediction must have one torque per step of its swing.
     pub fn of<'a>(pairs: impl IntoIterator<Item = (&'a Swing, &'a [Torque])>) -> Self {
-        let (mut hip, mut knee, mut n) = (0.0, 0.0, 0usize);
+        let mut acc = TorqueFitSums::default();
         for (s, p) in pairs {
-            assert_eq!(s.torques.len(), p.len(), "one torque per step");
-            for (t, q) in s.torques.iter().zip(p) {
-                hip += (q.hip_nm - t.hip_nm).powi(2);
-                knee += (q.knee_nm - t.knee_nm).powi(2);
-                n += 1;
-            }
+            acc.add(s, p);
         }
+        acc.fit()
+    }
+}
+
+/// The running sums of a [`TorqueFit`], added to swing by swing in order, so that a streamed
+/// evaluation gives bit for bit the fit of [`TorqueFit::of`] over all its swings.
+#[derive(Clone, Debug, Default)]
+pub struct TorqueFitSums {
+    hip: f64,
+    knee: f64,
+    n: usize,
+}
+
+impl TorqueFitSums {
+    /// Adds one target swing and the prediction along it (one torque per step).
+    pub fn add(&mut self, s: &Swing, p: &[Torque]) {
+        assert_eq!(s.torques.len(), p.len(), "one torque per step");
+        for (t, q) in s.torques.iter().zip(p) {
+            self.hip += (q.hip_nm - t.hip_nm).powi(2);
+            self.knee += (q.knee_nm - t.knee_nm).powi(2);
+            self.n += 1;
+        }
+    }
+
+    /// The RMSE of everything added so far.
+    pub fn fit(&self) -> TorqueFit {
+        let n = self.n;
         let rmse = |sq: f64| if n == 0 { 0.0 } else { (sq / n as f64).sqrt() };
         TorqueFit {
-            hip_rmse_nm: rmse(hip),
-            knee_rmse_nm: rmse(knee),
+            hip_rmse_nm: rmse(self.hip),
+            knee_rmse_nm: rmse(self.knee),
         }
     }
 }
@@ -496,26 +518,36 @@ impl EvalReport {
     /// The report of a set of (target, learned) swing pairs from the same initial conditions,
     /// with `fit` computed along the target swings.
     pub fn of<'a>(pairs: impl IntoIterator<Item = (&'a Swing, &'a Swing)>, fit: TorqueFit) -> Self {
-        let results: Vec<EvalSwingResult> = pairs
+        let results = pairs
             .into_iter()
-            .map(|(t, l)| {
-                let (target, learned) = (SwingResult::of(t), SwingResult::of(l));
-                EvalSwingResult {
-                    alpha_tgt_deg: t.initial.alpha_tgt_rad.to_degrees(),
-                    hip_velocity: t.initial.hip_velocity_rad_s,
-                    knee_velocity: t.initial.knee_velocity_rad_s,
-                    gap_deg: gap_deg(&target, &learned),
-                    target,
-                    learned,
-                }
-            })
+            .map(|(t, l)| EvalSwingResult::of(t, l))
             .collect();
+        Self::of_results(results, fit)
+    }
+
+    /// The report of per-swing results (in order) and a fit.
+    pub fn of_results(results: Vec<EvalSwingResult>, fit: TorqueFit) -> Self {
         EvalReport {
             target: ControllerSummary::of(results.iter().map(|r| (&r.target, r.alpha_tgt_deg))),
             learned: ControllerSummary::of(results.iter().map(|r| (&r.learned, r.alpha_tgt_deg))),
             imitation: Imitation::of(results.iter().map(|r| r.gap_deg)),
             fit,
             swings: results,
+        }
+    }
+}
+
+impl EvalSwingResult {
+    /// The result of a (target, learned) swing pair from the same initial condition.
+    pub fn of(t: &Swing, l: &Swing) -> Self {
+        let (target, learned) = (SwingResult::of(t), SwingResult::of(l));
+        EvalSwingResult {
+            alpha_tgt_deg: t.initial.alpha_tgt_rad.to_degrees(),
+            hip_velocity: t.initial.hip_velocity_rad_s,
+            knee_velocity: t.initial.knee_velocity_rad_s,
+            gap_deg: gap_deg(&target, &learned),
+            target,
+            learned,
         }
     }
 }
@@ -549,6 +581,7 @@ pub fn evaluate(
     ics: &[InitialCondition],
 ) -> Result<Evaluation, JobError> {
     let runs = run_pairs(
+        0,
         sc,
         ics,
         || LearnedController::recording(hip, knee),
@@ -564,6 +597,77 @@ pub fn evaluate(
         })
         .collect();
     Ok(Evaluation { swings, report })
+}
+
+/// Swings per chunk of [`evaluate_streaming`]: each chunk is simulated in parallel, then handed
+/// on in order and dropped, so at most this many [`EvalSwing`]s (about 0.5 MB each with their
+/// per-layer record) and their prepared outputs are held at once, whatever the swing count.
+pub const EVAL_CHUNK: usize = 64;
+
+/// An error of [`evaluate_streaming`]: of the evaluation, or of its consumer.
+#[derive(Debug, thiserror::Error)]
+pub enum StreamError<E> {
+    /// The evaluation failed.
+    #[error(transparent)]
+    Job(#[from] JobError),
+    /// The consumer failed (e.g. writing the log).
+    #[error(transparent)]
+    Sink(E),
+}
+
+/// [`evaluate`] in bounded memory: the initial conditions are taken [`EVAL_CHUNK`] at a time;
+/// each chunk is simulated in parallel and `prepare(index, swing)` runs on each of its swings
+/// in parallel too (e.g. to encode log messages), then `consume(index, swing, prepared)` is
+/// called in input order, and the chunk is dropped. Only the per-swing summaries are kept.
+/// Without `record`, the learned controller keeps no per-step record (`EvalSwing::policy` is
+/// empty). The report is bit-identical to [`evaluate`]'s for any thread count and chunk size:
+/// every swing is computed independently and all sums are taken in input order.
+pub fn evaluate_streaming<P, E>(
+    sc: &Scenario,
+    hip: &Grp,
+    knee: &Grp,
+    ics: &[InitialCondition],
+    record: bool,
+    prepare: impl Fn(usize, &EvalSwing) -> Result<P, E> + Sync,
+    mut consume: impl FnMut(usize, EvalSwing, P) -> Result<(), E>,
+) -> Result<EvalReport, StreamError<E>>
+where
+    P: Send,
+    E: Send,
+{
+    let mut results = Vec::with_capacity(ics.len());
+    let mut fit = TorqueFitSums::default();
+    let make = || {
+        if record {
+            LearnedController::recording(hip, knee)
+        } else {
+            LearnedController::new(hip, knee)
+        }
+    };
+    for (c, chunk) in ics.chunks(EVAL_CHUNK).enumerate() {
+        let base = c * EVAL_CHUNK;
+        let runs = run_pairs(base, sc, chunk, make, |s| torques_along(hip, knee, s))?;
+        let prepared: Vec<(EvalSwing, Vec<Torque>, Result<P, E>)> = runs
+            .into_par_iter()
+            .enumerate()
+            .map(|(i, (target, learned, mut ctrl, torques))| {
+                let swing = EvalSwing {
+                    target,
+                    learned,
+                    policy: ctrl.take_record(),
+                };
+                let p = prepare(base + i, &swing);
+                (swing, torques, p)
+            })
+            .collect();
+        for (i, (swing, torques, p)) in prepared.into_iter().enumerate() {
+            fit.add(&swing.target, &torques);
+            results.push(EvalSwingResult::of(&swing.target, &swing.learned));
+            let p = p.map_err(StreamError::Sink)?;
+            consume(base + i, swing, p).map_err(StreamError::Sink)?;
+        }
+    }
+    Ok(EvalReport::of_results(results, fit.fit()))
 }
 
 /// The closed-loop evaluation of any controller against the target controller: from each
@@ -582,7 +686,7 @@ where
     F: Fn() -> C + Sync,
     G: Fn(&Swing) -> Result<Vec<Torque>, JobError> + Sync,
 {
-    let runs = run_pairs(sc, ics, make, open_loop)?;
+    let runs = run_pairs(0, sc, ics, make, open_loop)?;
     let report = report_of(&runs);
     Ok((runs.into_iter().map(|(t, l, ..)| (t, l)).collect(), report))
 }
@@ -591,8 +695,10 @@ where
 /// after it, and the controller's open-loop torques along the target's swing.
 type PairRun<C> = (Swing, Swing, C, Vec<Torque>);
 
-/// The work of [`evaluate`] and [`evaluate_with`], in input order.
+/// The work of [`evaluate`], [`evaluate_with`] and [`evaluate_streaming`], in input order;
+/// `ics[0]` is swing `base` of the evaluation (for messages).
 fn run_pairs<C, F, G>(
+    base: usize,
     sc: &Scenario,
     ics: &[InitialCondition],
     make: F,
@@ -606,6 +712,7 @@ where
     ics.par_iter()
         .enumerate()
         .map(|(i, ic)| {
+            let i = base + i;
             let sim_err = |who: &'static str| {
                 move |source| JobError::Sim {
                     stage: format!("evaluation swing {i} ({who} controller)"),
@@ -705,6 +812,55 @@ mod tests {
         assert!((r.fit.hip_rmse_nm - hip).abs() < 1e-9 * (1.0 + hip));
         assert!((r.fit.knee_rmse_nm - knee).abs() < 1e-9 * (1.0 + knee));
         assert!(r.fit.knee_rmse_nm > 0.0);
+    }
+
+    /// Streaming in chunks gives the report of the whole evaluation bit for bit, hands the
+    /// swings on in order, and records the layers only when asked.
+    #[test]
+    fn a_streamed_evaluation_is_the_evaluation() {
+        let (sc, pair) = small_pair();
+        let n = EVAL_CHUNK + 7;
+        let ics = sample_initial_conditions(&sc, n, 5);
+        let whole = evaluate(&sc, &pair.hip, &pair.knee, &ics).unwrap();
+        for record in [true, false] {
+            let mut seen = Vec::new();
+            let report = evaluate_streaming(
+                &sc,
+                &pair.hip,
+                &pair.knee,
+                &ics,
+                record,
+                |i, s| Ok::<_, ()>((i, s.policy.len())),
+                |i, s, (j, steps)| {
+                    assert_eq!(i, j);
+                    assert_eq!(steps, if record { s.learned.len() } else { 0 });
+                    assert_eq!(s.target, whole.swings[i].target);
+                    assert_eq!(s.learned, whole.swings[i].learned);
+                    seen.push(i);
+                    Ok(())
+                },
+            )
+            .unwrap();
+            assert_eq!(seen, (0..n).collect::<Vec<_>>());
+            assert_eq!(report, whole.report);
+            assert_eq!(
+                serde_json::to_string(&report).unwrap(),
+                serde_json::to_string(&whole.report).unwrap()
+            );
+        }
+        // A consumer's error stops the evaluation and is returned as such.
+        let r = evaluate_streaming(
+            &sc,
+            &pair.hip,
+            &pair.knee,
+            &ics,
+            false,
+            |_, _| Ok(()),
+            |i, _, ()| {
+                if i == 3 { Err("disk full") } else { Ok(()) }
+            },
+        );
+        assert!(matches!(r, Err(StreamError::Sink("disk full"))));
     }
 
     #[test]

@@ -5,6 +5,7 @@
 pub mod baseline;
 pub mod bench;
 pub mod config;
+pub mod input;
 pub mod jobs;
 pub mod logs;
 pub mod mcaplog;

@@ -9,13 +9,14 @@ use grp_core::{Grp, LayerValues, reference_responsibility};
 use swingleg_sim::{Scenario, Swing, TargetTerms, kinematics};
 
 use crate::config::ValidRun;
-use crate::jobs::{Demonstrations, Evaluation, reference_terms};
+use crate::jobs::{Demonstrations, EvalSwing, Evaluation, reference_terms};
 use crate::mcaplog::{
     GrpMsg, Joint, LayerMsg, LegPose, LogError, LogWriter, Outcome, Point2, StateMsg, SwingClock,
-    SwingMsg, TargetMsg,
+    SwingEncoder, SwingMsg, TargetMsg,
 };
 use crate::model_file::ModelPair;
 use crate::policy::PolicyStep;
+use rayon::prelude::*;
 
 /// One swing to log.
 #[derive(Clone, Copy, Debug)]
@@ -87,32 +88,42 @@ fn target_msg(swing: u32, t_s: f64, t: &TargetTerms) -> TargetMsg {
     }
 }
 
-/// Writes swings to an MCAP file (atomically; an existing file is replaced only if `force`),
-/// one contiguous time span per swing, with metadata records `(name, entries)`.
-pub fn write_swings(
-    path: &Path,
+/// How much of a swing goes into a log (`grp eval --log`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum LogMode {
+    /// Every step: states, the target controller's terms, each layer's values, the leg's pose
+    /// (about 0.3 MB of message data per swing at the default 1 ms step).
+    #[default]
+    Full,
+    /// One `/swingleg/swing` message per swing: initial condition, outcome, landing error.
+    Summary,
+    /// No log file.
+    None,
+}
+
+/// Swings encoded per parallel batch by [`write_swings`] (bounds the encoded bytes held).
+const ENCODE_BATCH: usize = 64;
+
+/// Encodes one swing (index `k`) into `enc`: with [`LogMode::Full`] every step's messages,
+/// then (in every mode) its `/swingleg/swing` summary.
+pub fn encode_swing(
+    enc: &mut SwingEncoder,
     sc: &Scenario,
-    swings: &[SwingLog<'_>],
-    metadata: &[(&str, BTreeMap<String, String>)],
-    force: bool,
+    k: u32,
+    entry: &SwingLog<'_>,
+    mode: LogMode,
 ) -> Result<(), LogError> {
-    let mut log = LogWriter::create_with_clock(path, SwingClock::new(sc.t_max_s())?)?;
-    log.replace_existing(force);
-    for (name, entries) in metadata {
-        log.metadata(name, entries.clone())?;
-    }
-    let plant = sc.plant();
-    let ground_y = |alpha_tgt: f64| -sc.touchdown_length_m() * alpha_tgt.sin();
-    for (k, entry) in swings.iter().enumerate() {
-        let k = k as u32;
-        let swing = entry.swing;
+    let swing = entry.swing;
+    if mode == LogMode::Full {
+        let plant = sc.plant();
+        let ground_y = -sc.touchdown_length_m() * swing.initial.alpha_tgt_rad.sin();
         let reference = reference_terms(sc, swing);
         let mut r_hip = vec![0.0; entry.models.map_or(0, |m| m.hip.layers())];
         let mut r_knee = vec![0.0; entry.models.map_or(0, |m| m.knee.layers())];
         for i in 0..swing.len() {
             let (t_s, x, tau) = (swing.t_s[i], &swing.states[i], &swing.torques[i]);
             let kin = kinematics(plant, x);
-            log.state(&StateMsg {
+            enc.state(&StateMsg {
                 swing: k,
                 t_s,
                 hip_angle_rad: x.hip_angle_rad,
@@ -128,14 +139,14 @@ pub fn write_swings(
                 knee_torque_nm: tau.knee_nm,
             })?;
             let terms = &reference[i];
-            log.target(&target_msg(k, t_s, terms))?;
+            enc.target(&target_msg(k, t_s, terms))?;
             if let (Some(policy), Some(models)) = (entry.policy, entry.models) {
                 let p = &policy[i];
-                log.grp(
+                enc.grp(
                     Joint::Hip,
                     &grp_msg(k, t_s, &models.hip, &p.hip, terms.hip_nm, &mut r_hip),
                 )?;
-                log.grp(
+                enc.grp(
                     Joint::Knee,
                     &grp_msg(k, t_s, &models.knee, &p.knee, terms.knee_nm, &mut r_knee),
                 )?;
@@ -147,7 +158,7 @@ pub fn write_swings(
                 (kin.knee_x_m, kin.knee_y_m),
                 (kin.foot_x_m, kin.foot_y_m),
             );
-            log.leg(
+            enc.leg(
                 k,
                 t_s,
                 &LegPose {
@@ -156,27 +167,69 @@ pub fn write_swings(
                     foot: Point2::new(foot.0, foot.1),
                     thigh_mass: mid(hip, knee),
                     shank_mass: mid(knee, foot),
-                    ground_y: ground_y(swing.initial.alpha_tgt_rad),
+                    ground_y,
                 },
             )?;
         }
-        let touchdown = swing.outcome == Outcome::Touchdown;
-        log.swing(&SwingMsg {
-            swing: k,
-            alpha_tgt_deg: swing.initial.alpha_tgt_rad.to_degrees(),
-            hip_velocity_rad_s: swing.initial.hip_velocity_rad_s,
-            knee_velocity_rad_s: swing.initial.knee_velocity_rad_s,
-            controller: entry.controller.to_string(),
-            outcome: swing.outcome,
-            alpha_end_deg: swing
-                .alpha_end_rad
-                .filter(|_| touchdown)
-                .map(f64::to_degrees),
-            error_deg: swing.error_deg().filter(|_| touchdown),
-            duration_s: swing.t_end_s,
-        })?;
+    }
+    let touchdown = swing.outcome == Outcome::Touchdown;
+    enc.swing(&SwingMsg {
+        swing: k,
+        alpha_tgt_deg: swing.initial.alpha_tgt_rad.to_degrees(),
+        hip_velocity_rad_s: swing.initial.hip_velocity_rad_s,
+        knee_velocity_rad_s: swing.initial.knee_velocity_rad_s,
+        controller: entry.controller.to_string(),
+        outcome: swing.outcome,
+        alpha_end_deg: swing
+            .alpha_end_rad
+            .filter(|_| touchdown)
+            .map(f64::to_degrees),
+        error_deg: swing.error_deg().filter(|_| touchdown),
+        duration_s: swing.t_end_s,
+    })
+}
+
+/// Writes swings to an MCAP file (atomically; an existing file is replaced only if `force`),
+/// one contiguous time span per swing, with metadata records `(name, entries)`. The swings
+/// are encoded in parallel, a batch at a time, and written in order.
+pub fn write_swings(
+    path: &Path,
+    sc: &Scenario,
+    swings: &[SwingLog<'_>],
+    metadata: &[(&str, BTreeMap<String, String>)],
+    force: bool,
+) -> Result<(), LogError> {
+    let mut log = create_log(path, sc, metadata, force)?;
+    for (b, batch) in swings.chunks(ENCODE_BATCH).enumerate() {
+        let clock = log.clock();
+        let encoded: Vec<Result<SwingEncoder, LogError>> = batch
+            .par_iter()
+            .enumerate()
+            .map(|(i, entry)| {
+                let mut enc = SwingEncoder::new(clock);
+                let k = (b * ENCODE_BATCH + i) as u32;
+                encode_swing(&mut enc, sc, k, entry, LogMode::Full).map(|()| enc)
+            })
+            .collect();
+        for enc in encoded {
+            log.write_encoded(&enc?)?;
+        }
     }
     log.finish()
+}
+
+fn create_log(
+    path: &Path,
+    sc: &Scenario,
+    metadata: &[(&str, BTreeMap<String, String>)],
+    force: bool,
+) -> Result<LogWriter, LogError> {
+    let mut log = LogWriter::create_with_clock(path, SwingClock::new(sc.t_max_s())?)?;
+    log.replace_existing(force);
+    for (name, entries) in metadata {
+        log.metadata(name, entries.clone())?;
+    }
+    Ok(log)
 }
 
 /// The metadata records of a run's logs: the resolved config and the model hashes.
@@ -238,6 +291,101 @@ pub fn write_demonstrations(
         &run_metadata(&run.config.to_toml(), Some(models)),
         false,
     )
+}
+
+/// `eval.mcap` written while the evaluation runs ([`crate::jobs::evaluate_streaming`]): for
+/// each test initial condition, the target controller's swing (even index) then the learned
+/// controller's (odd index), with the layers' values in closed loop in [`LogMode::Full`].
+/// Its [`EvalEncoder`] encodes swings on any thread; [`EvalLog::write`] takes them in order.
+pub struct EvalLog<'a> {
+    log: LogWriter,
+    encoder: EvalEncoder<'a>,
+    bytes: u64,
+}
+
+/// Encodes evaluation swings for an [`EvalLog`] (`Sync`: use it from any thread).
+#[derive(Clone, Debug)]
+pub struct EvalEncoder<'a> {
+    clock: SwingClock,
+    sc: &'a Scenario,
+    models: &'a ModelPair,
+    learned: String,
+    mode: LogMode,
+}
+
+impl<'a> EvalLog<'a> {
+    /// Creates the log (the temporary file; see [`LogWriter`]) with the run's metadata. An
+    /// existing file is replaced at [`finish`](Self::finish) only if `force`. With
+    /// [`LogMode::None`] write no log at all instead; given here it logs like `Summary`.
+    pub fn create(
+        path: &Path,
+        sc: &'a Scenario,
+        models: &'a ModelPair,
+        mode: LogMode,
+        force: bool,
+    ) -> Result<Self, LogError> {
+        let config = toml::to_string_pretty(&models.scenario).unwrap_or_default();
+        let log = create_log(path, sc, &run_metadata(&config, Some(models)), force)?;
+        let encoder = EvalEncoder {
+            clock: log.clock(),
+            sc,
+            models,
+            learned: format!("learned:{}", models.content_hash()),
+            mode,
+        };
+        Ok(EvalLog {
+            log,
+            encoder,
+            bytes: 0,
+        })
+    }
+
+    /// The encoder of this log's swings.
+    pub fn encoder(&self) -> EvalEncoder<'a> {
+        self.encoder.clone()
+    }
+
+    /// Writes an encoded pair (in the order of the swings).
+    pub fn write(&mut self, enc: &SwingEncoder) -> Result<(), LogError> {
+        self.bytes += enc.bytes() as u64;
+        self.log.write_encoded(enc)
+    }
+
+    /// Message bytes written so far.
+    pub fn bytes(&self) -> u64 {
+        self.bytes
+    }
+
+    /// Completes the file and moves it into place.
+    pub fn finish(self) -> Result<(), LogError> {
+        self.log.finish()
+    }
+}
+
+impl EvalEncoder<'_> {
+    /// Encodes evaluation swing `i` (log swings `2i` and `2i + 1`).
+    pub fn encode(&self, i: usize, s: &EvalSwing) -> Result<SwingEncoder, LogError> {
+        let mut enc = SwingEncoder::new(self.clock);
+        let k = u32::try_from(2 * i + 1).map_err(|_| LogError::Invalid {
+            channel: "(all)",
+            problem: format!("swing {i}: too many swings for one log"),
+        })? - 1;
+        let target = SwingLog {
+            swing: &s.target,
+            controller: "target",
+            policy: None,
+            models: None,
+        };
+        encode_swing(&mut enc, self.sc, k, &target, self.mode)?;
+        let learned = SwingLog {
+            swing: &s.learned,
+            controller: &self.learned,
+            policy: (!s.policy.is_empty()).then_some(s.policy.as_slice()),
+            models: Some(self.models),
+        };
+        encode_swing(&mut enc, self.sc, k + 1, &learned, self.mode)?;
+        Ok(enc)
+    }
 }
 
 /// `eval.mcap`: for each test initial condition, the target controller's swing (even index)

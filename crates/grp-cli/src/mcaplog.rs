@@ -70,7 +70,7 @@ mod tests;
 pub use inspect::{InspectReport, SwingSpan, TopicStats, inspect, inspect_bytes};
 pub use messages::*;
 pub use sample::{SAMPLE_DT_S, sample_pose, write_sample};
-pub use writer::{LogWriter, SwingClock};
+pub use writer::{LogWriter, SwingClock, SwingEncoder};
 
 /// Topic of [`StateMsg`].
 pub const TOPIC_STATE: &str = "/swingleg/state";
@@ -182,6 +182,9 @@ pub enum LogError {
         #[source]
         source: std::io::Error,
     },
+    /// The file to inspect could not be read, or is past its size cap.
+    #[error(transparent)]
+    Input(#[from] crate::input::InputError),
     /// The complete log could not be moved onto its final path.
     #[error(transparent)]
     Output(#[from] crate::output::OutputError),

@@ -56,9 +56,7 @@ impl<'m> LearnedController<'m> {
 
     /// The recorded steps since the last reset (empty when not recording).
     pub fn take_record(&mut self) -> Vec<PolicyStep> {
-        let mut r = self.record.as_mut().map(std::mem::take).unwrap_or_default();
-        r.shrink_to_fit(); // the reserve of `control` was for the longest possible swing
-        r
+        self.record.as_mut().map(std::mem::take).unwrap_or_default()
     }
 }
 
@@ -80,14 +78,44 @@ impl Controller for LearnedController<'_> {
             .forward(&obs.features, &mut self.current.knee)
             .map_err(|e| control_error("knee", e))?;
         if let Some(r) = self.record.as_mut() {
-            if r.is_empty() {
-                r.reserve(obs.scenario.max_steps()); // a swing's worth, once
-            }
             r.push(self.current.clone());
         }
         Ok(Torque {
             hip_nm: self.current.hip.total,
             knee_nm: self.current.knee.total,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use swingleg_sim::{ScenarioConfig, rollout, sample_initial_conditions};
+
+    /// The record grows with the steps run: a swing that ends early in a scenario allowing
+    /// 10⁵ steps must not hold 10⁵ steps' worth of per-layer values (issue 14: the first step
+    /// reserved `max_steps` records, about 0.2 MB per thousand steps).
+    #[test]
+    fn the_record_grows_with_the_swing_not_with_its_limit() {
+        let sc = ScenarioConfig {
+            t_max_s: 100.0,
+            ..ScenarioConfig::default()
+        }
+        .validate()
+        .unwrap();
+        assert_eq!(sc.max_steps(), 100_000);
+        let cfg = grp_core::GrpConfig::default().validate().unwrap();
+        let (hip, knee) = (Grp::new(&cfg, 1), Grp::new(&cfg, 2));
+        let mut ctrl = LearnedController::recording(&hip, &knee);
+        let ic = sample_initial_conditions(&sc, 1, 3)[0];
+        let swing = rollout(&sc, &ic, &mut ctrl).unwrap();
+        assert!(swing.len() < 10_000, "the swing ran {} steps", swing.len());
+        let cap = ctrl.record.as_ref().unwrap().capacity();
+        assert!(
+            cap <= 2 * swing.len().max(4),
+            "capacity {cap} for {} steps",
+            swing.len()
+        );
+        assert_eq!(ctrl.take_record().len(), swing.len());
     }
 }

@@ -6,9 +6,10 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use grp_cli::config::MAX_SWINGS;
-use grp_cli::jobs::{ControllerSummary, EvalReport, evaluate};
+use grp_cli::jobs::{ControllerSummary, EvalReport, StreamError, evaluate_streaming};
+use grp_cli::logs::{EvalLog, LogMode};
 use grp_cli::model_file::ModelPair;
-use grp_cli::{logs, output};
+use grp_cli::output;
 use swingleg_sim::{InitialCondition, Scenario, sample_initial_conditions};
 
 use super::progress::Progress;
@@ -38,6 +39,10 @@ pub struct Args {
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
+    /// How much goes into eval.mcap: `full` (every step of every swing, about 0.6 MB per
+    /// swing), `summary` (one message per swing) or `none` (no eval.mcap).
+    #[arg(long, value_enum, value_name = "MODE", default_value = "full")]
+    pub log: LogMode,
     /// No progress bars.
     #[arg(long, short)]
     pub quiet: bool,
@@ -53,15 +58,15 @@ pub fn mcap_temp_path(path: &Path) -> PathBuf {
 
 /// Reads and validates a model file.
 pub fn load_model(path: &Path) -> Result<ModelPair, Failure> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read model {}", path.display()))
-        .code(Code::BadInput)?;
+    let text = grp_cli::input::read_text(path, grp_cli::input::Kind::Model).code(Code::BadInput)?;
     ModelPair::from_json(&text)
         .with_context(|| format!("invalid model file {}", path.display()))
         .code(Code::BadInput)
 }
 
-/// Runs the evaluation and writes `eval.json` and `eval.mcap` into `dir`.
+/// Runs the evaluation and writes `eval.json` and (unless `log` is [`LogMode::None`])
+/// `eval.mcap` into `dir`. The swings are logged as they are produced, in order, and dropped
+/// ([`evaluate_streaming`]): memory does not grow with the swing count beyond the summaries.
 pub fn evaluate_into(
     dir: &Path,
     sc: &Scenario,
@@ -69,24 +74,59 @@ pub fn evaluate_into(
     ics: &[InitialCondition],
     progress: &Progress,
     force: Option<bool>,
+    log: LogMode,
 ) -> Result<EvalReport, Failure> {
     let (json_path, mcap_path) = (dir.join("eval.json"), dir.join("eval.mcap"));
     if let Some(force) = force {
         output::check_absent(&json_path, force).code(Code::Output)?;
-        output::check_absent(&mcap_path, force).code(Code::Output)?;
+        if log != LogMode::None {
+            output::check_absent(&mcap_path, force).code(Code::Output)?;
+        }
     }
     for p in [output::temp_path(&json_path), mcap_temp_path(&mcap_path)] {
         interrupt::remove_on_exit(&p);
     }
-    let bar = progress.bar("evaluation", ics.len() as u64);
-    let evaluation = evaluate(sc, &models.hip, &models.knee, ics).code(Code::Failed)?;
-    bar.set_position(ics.len() as u64);
-    bar.finish();
-    let json = serde_json::to_string_pretty(&evaluation.report).expect("serialises") + "\n";
     let force = force.unwrap_or(false);
-    logs::write_evaluation(&mcap_path, sc, models, &evaluation, force).code(Code::Output)?;
+    let mut writer = match log {
+        LogMode::None => None,
+        mode => Some(EvalLog::create(&mcap_path, sc, models, mode, force).code(Code::Output)?),
+    };
+    let encoder = writer.as_ref().map(EvalLog::encoder);
+    let bar = progress.bar("evaluation", ics.len() as u64);
+    let record = log == LogMode::Full;
+    let report = evaluate_streaming(
+        sc,
+        &models.hip,
+        &models.knee,
+        ics,
+        record,
+        |i, s| encoder.as_ref().map(|e| e.encode(i, s)).transpose(),
+        |_, _, enc| {
+            if let (Some(w), Some(enc)) = (writer.as_mut(), enc) {
+                w.write(&enc)?;
+                bar.set_message(format!("{} MB logged", w.bytes() / 1_000_000));
+            }
+            bar.inc(1);
+            Ok(())
+        },
+    )
+    .map_err(|e| match e {
+        StreamError::Job(e) => Failure {
+            code: Code::Failed,
+            error: e.into(),
+        },
+        StreamError::Sink(e) => Failure {
+            code: Code::Output,
+            error: e.into(),
+        },
+    })?;
+    bar.finish();
+    if let Some(w) = writer {
+        w.finish().code(Code::Output)?;
+    }
+    let json = serde_json::to_string_pretty(&report).expect("serialises") + "\n";
     output::write_file(&json_path, json.as_bytes(), force).code(Code::Output)?;
-    Ok(evaluation.report)
+    Ok(report)
 }
 
 fn fmt_opt(v: Option<f64>) -> String {
@@ -190,7 +230,15 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     }
     interrupt::install_immediate();
     let progress = Progress::new(args.quiet);
-    let report = match evaluate_into(&dir, &sc, &models, &ics, &progress, Some(args.force)) {
+    let report = match evaluate_into(
+        &dir,
+        &sc,
+        &models,
+        &ics,
+        &progress,
+        Some(args.force),
+        args.log,
+    ) {
         Ok(r) => r,
         Err(e) => {
             if created {
@@ -201,10 +249,9 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     };
     interrupt::keep(&dir);
     print_table(&report);
-    crate::outln!(
-        "wrote {} and {}",
-        dir.join("eval.json").display(),
-        dir.join("eval.mcap").display()
-    );
+    match args.log {
+        LogMode::None => crate::outln!("wrote {}", json.display()),
+        _ => crate::outln!("wrote {} and {}", json.display(), mcap.display()),
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -21,7 +21,9 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     let report = match mcaplog::inspect(&args.file) {
         Ok(r) => r,
         // A file that cannot be read (missing, a directory, no permission) says so itself.
-        Err(e @ mcaplog::LogError::Io { .. }) => return Err(e).code(Code::BadInput),
+        Err(e @ (mcaplog::LogError::Io { .. } | mcaplog::LogError::Input(_))) => {
+            return Err(e).code(Code::BadInput);
+        }
         Err(e) => {
             return Err(e)
                 .with_context(|| format!("{} is damaged or not a grp log", args.file.display()))

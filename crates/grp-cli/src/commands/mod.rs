@@ -194,8 +194,7 @@ pub fn run_config(
     let mut cfg = match path {
         None => RunConfig::default(),
         Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read config {}", path.display()))
+            let text = grp_cli::input::read_text(path, grp_cli::input::Kind::Config)
                 .code(Code::BadInput)?;
             RunConfig::from_toml(&text)
                 .with_context(|| format!("invalid config {}", path.display()))

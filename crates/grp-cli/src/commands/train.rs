@@ -180,7 +180,15 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     }
     if !args.no_eval {
         let ics = sc.test_set();
-        let report = eval::evaluate_into(out.dir(), &run.scenario, models, &ics, &progress, None)?;
+        let report = eval::evaluate_into(
+            out.dir(),
+            &run.scenario,
+            models,
+            &ics,
+            &progress,
+            None,
+            grp_cli::logs::LogMode::Full,
+        )?;
         eval::print_table(&report);
     }
     let staging = out.dir().to_path_buf();

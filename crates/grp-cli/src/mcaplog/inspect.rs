@@ -232,11 +232,7 @@ impl fmt::Display for InspectReport {
 
 /// Reads and checks the MCAP log at `path`; see [`inspect_bytes`].
 pub fn inspect(path: &Path) -> Result<InspectReport, LogError> {
-    let bytes = std::fs::read(path).map_err(|source| LogError::Io {
-        action: "read",
-        path: path.to_owned(),
-        source,
-    })?;
+    let bytes = crate::input::read_capped(path, crate::input::Kind::Mcap, Some(MAGIC))?;
     inspect_bytes(path, &bytes)
 }
 

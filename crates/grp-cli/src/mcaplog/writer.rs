@@ -78,6 +78,15 @@ impl SwingClock {
     }
 }
 
+impl SwingClock {
+    /// The (swing, time in the swing in s) of a log time of this clock, for messages.
+    pub fn split(&self, log_time_ns: u64) -> (u32, f64) {
+        let since = log_time_ns.saturating_sub(Self::BASE_NS);
+        let swing = u32::try_from(since / self.span_ns.max(1)).unwrap_or(u32::MAX);
+        (swing, (since % self.span_ns.max(1)) as f64 * 1e-9)
+    }
+}
+
 impl Default for SwingClock {
     /// The simulator's default `t_max = 1 s`.
     fn default() -> Self {
@@ -194,20 +203,36 @@ fn find_null(v: &Value, path: &mut String) -> bool {
     }
 }
 
-/// JSON bytes of `msg`, refusing non-finite numbers (which serde_json would write as `null`).
-fn to_json<T: Serialize>(channel: &'static str, msg: &T) -> Result<Vec<u8>, LogError> {
-    let value = serde_json::to_value(msg).map_err(|e| LogError::NonFinite {
+/// Appends the JSON of `msg` to `out` (serialised straight from the struct, field order kept),
+/// refusing non-finite numbers: serde_json writes them as `null`, and no message of ours has a
+/// `null` of its own (optional fields are left out), so any `null` written is one; the message
+/// is then serialised again through a `Value` only to name the field. On error `out` is left
+/// as it was.
+fn append_json<T: Serialize>(
+    channel: &'static str,
+    msg: &T,
+    out: &mut Vec<u8>,
+) -> Result<(), LogError> {
+    let start = out.len();
+    let failed = |e: serde_json::Error| LogError::NonFinite {
         channel,
         field: format!("(serialization failed: {e})"),
-    })?;
+    };
+    if let Err(e) = serde_json::to_writer(&mut *out, msg) {
+        out.truncate(start);
+        return Err(failed(e));
+    }
+    if !out[start..].windows(4).any(|w| w == b"null") {
+        return Ok(());
+    }
+    out.truncate(start);
+    let value = serde_json::to_value(msg).map_err(failed)?;
     let mut field = String::new();
     if find_null(&value, &mut field) {
         return Err(LogError::NonFinite { channel, field });
     }
-    serde_json::to_vec(&value).map_err(|e| LogError::NonFinite {
-        channel,
-        field: format!("(serialization failed: {e})"),
-    })
+    // A `null` inside a string, not a value: the bytes are right after all.
+    serde_json::to_writer(&mut *out, msg).map_err(failed)
 }
 
 /// Sim `(x forward, y up)` ↦ Foxglove `(x, 0, z up)`.
@@ -342,26 +367,13 @@ impl LogWriter {
         res.map_err(|e| self.mcap_err(e))
     }
 
-    /// The log time of (`swing`, `t_s`) on `channel`, refusing times outside the swing's span
-    /// and times before the previous message.
-    fn stamp(&mut self, channel: &'static str, swing: u32, t_s: f64) -> Result<u64, LogError> {
-        if !t_s.is_finite() {
-            return Err(LogError::NonFinite {
-                channel,
-                field: "t_s".into(),
-            });
-        }
-        let t = self
-            .clock
-            .log_time_ns(swing, t_s)
-            .ok_or_else(|| LogError::Time {
-                channel,
-                problem: format!(
-                    "swing {swing}: t_s = {t_s} s is outside [0, t_max_s = {} s]; create the \
-                     writer with a SwingClock whose t_max_s covers the longest swing",
-                    self.clock.t_max_s()
-                ),
-            })?;
+    fn check_order(
+        &self,
+        channel: &'static str,
+        swing: u32,
+        t_s: f64,
+        t: u64,
+    ) -> Result<(), LogError> {
         if t < self.last_log_time_ns {
             return Err(LogError::Time {
                 channel,
@@ -373,7 +385,62 @@ impl LogWriter {
                 ),
             });
         }
-        Ok(t)
+        Ok(())
+    }
+
+    /// An empty [`SwingEncoder`] with this writer's clock: messages encoded by it, on any
+    /// thread, are written by [`write_encoded`](Self::write_encoded).
+    pub fn encoder(&self) -> SwingEncoder {
+        SwingEncoder::new(self.clock)
+    }
+
+    /// Writes the messages of an encoder, in the order they were encoded; each must come no
+    /// earlier than the message before it.
+    pub fn write_encoded(&mut self, enc: &SwingEncoder) -> Result<(), LogError> {
+        let mut start = 0;
+        for &(topic, t, end) in &enc.messages {
+            if t < self.last_log_time_ns {
+                let (swing, t_s) = self.clock.split(t);
+                self.check_order(topic, swing, t_s, t)?;
+            }
+            self.write_raw(topic, t, &enc.data[start..end])?;
+            start = end;
+        }
+        Ok(())
+    }
+
+    fn encode_one(
+        &mut self,
+        f: impl FnOnce(&mut SwingEncoder) -> Result<(), LogError>,
+    ) -> Result<(), LogError> {
+        let mut enc = self.encoder();
+        f(&mut enc)?;
+        self.write_encoded(&enc)
+    }
+
+    /// Logs one step's state on `/swingleg/state`.
+    pub fn state(&mut self, msg: &StateMsg) -> Result<(), LogError> {
+        self.encode_one(|e| e.state(msg))
+    }
+
+    /// Logs one step of the target controller on `/swingleg/target`.
+    pub fn target(&mut self, msg: &TargetMsg) -> Result<(), LogError> {
+        self.encode_one(|e| e.target(msg))
+    }
+
+    /// Logs one step of a joint's GRP output on `/grp/hip` or `/grp/knee`.
+    pub fn grp(&mut self, joint: Joint, msg: &GrpMsg) -> Result<(), LogError> {
+        self.encode_one(|e| e.grp(joint, msg))
+    }
+
+    /// Logs a swing's summary on `/swingleg/swing`; see [`SwingEncoder::swing`].
+    pub fn swing(&mut self, msg: &SwingMsg) -> Result<(), LogError> {
+        self.encode_one(|e| e.swing(msg))
+    }
+
+    /// Logs the leg's pose on `/tf` and `/swingleg/scene`; see [`SwingEncoder::leg`].
+    pub fn leg(&mut self, swing: u32, t_s: f64, pose: &LegPose) -> Result<(), LogError> {
+        self.encode_one(|e| e.leg(swing, t_s, pose))
     }
 
     fn channel_id(&mut self, topic: &'static str) -> Result<u16, LogError> {
@@ -415,6 +482,129 @@ impl LogWriter {
         Ok(())
     }
 
+    /// Completes the file: writes the summary, fsyncs, and moves the temporary file onto the
+    /// final path (replacing a file there only after [`replace_existing`](Self::replace_existing)).
+    /// On error the final path is untouched; the temporary file is removed, unless the log is
+    /// complete and was kept because the path appeared meanwhile (the error names where).
+    pub fn finish(mut self) -> Result<(), LogError> {
+        let mut inner = self.inner.take().ok_or_else(|| LogError::Mcap {
+            path: self.path.clone(),
+            source: mcap::McapError::AttemptedWriteAfterFailure,
+        })?;
+        inner.finish().map_err(|e| self.mcap_err(e))?;
+        let file = inner.into_inner().into_inner().map_err(|e| LogError::Io {
+            action: "write",
+            path: self.tmp.clone(),
+            source: e.into_error(),
+        })?;
+        file.sync_all().map_err(|source| LogError::Io {
+            action: "sync",
+            path: self.tmp.clone(),
+            source,
+        })?;
+        drop(file);
+        let published = crate::output::publish(
+            &self.tmp,
+            &self.path,
+            self.replace,
+            crate::output::Kind::File,
+        );
+        // A result that could not be moved into place is kept, and the error says where.
+        self.committed = !matches!(
+            published,
+            Err(crate::output::OutputError::Io { .. }
+                | crate::output::OutputError::NotReplaceable { .. })
+        );
+        published?;
+        self.committed = true;
+        // Make the rename itself durable. Opening a directory fails on some platforms; the
+        // file is complete either way, so that is not an error.
+        if let Some(dir) = self.path.parent() {
+            let dir = if dir.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                dir
+            };
+            if let Ok(d) = File::open(dir) {
+                let _ = d.sync_all();
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Drop for LogWriter {
+    fn drop(&mut self) {
+        if let Some(inner) = self.inner.take() {
+            // `into_inner` skips mcap's finish-on-drop: no point completing a file we delete.
+            drop(inner.into_inner());
+        }
+        if !self.committed {
+            let _ = fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// Messages serialised ahead of writing, by any thread (serialising is most of the cost of a
+/// log; [`crate::logs`] encodes swings in parallel and writes them in order). The message
+/// methods check what [`LogWriter`]'s do except the order, which
+/// [`LogWriter::write_encoded`] checks.
+#[derive(Debug, Clone)]
+pub struct SwingEncoder {
+    clock: SwingClock,
+    data: Vec<u8>,
+    /// (topic, log time, end of its bytes in `data`), in order.
+    messages: Vec<(&'static str, u64, usize)>,
+}
+
+impl SwingEncoder {
+    /// An empty encoder placing messages with `clock`.
+    pub fn new(clock: SwingClock) -> Self {
+        SwingEncoder {
+            clock,
+            data: Vec::new(),
+            messages: Vec::new(),
+        }
+    }
+
+    /// Bytes of message data encoded so far.
+    pub fn bytes(&self) -> usize {
+        self.data.len()
+    }
+
+    /// Messages encoded so far.
+    pub fn len(&self) -> usize {
+        self.messages.len()
+    }
+
+    /// Whether no message was encoded.
+    pub fn is_empty(&self) -> bool {
+        self.messages.is_empty()
+    }
+
+    /// The log time of (`swing`, `t_s`) on `channel`, refusing times outside the swing's span
+    /// (the order of messages is checked when they are written).
+    fn stamp(&self, channel: &'static str, swing: u32, t_s: f64) -> Result<u64, LogError> {
+        if !t_s.is_finite() {
+            return Err(LogError::NonFinite {
+                channel,
+                field: "t_s".into(),
+            });
+        }
+        let t = self
+            .clock
+            .log_time_ns(swing, t_s)
+            .ok_or_else(|| LogError::Time {
+                channel,
+                problem: format!(
+                    "swing {swing}: t_s = {t_s} s is outside [0, t_max_s = {} s]; create the \
+                     writer with a SwingClock whose t_max_s covers the longest swing",
+                    self.clock.t_max_s()
+                ),
+            })?;
+        Ok(t)
+    }
+
     fn write_msg<T: Serialize>(
         &mut self,
         topic: &'static str,
@@ -422,9 +612,19 @@ impl LogWriter {
         t_s: f64,
         msg: &T,
     ) -> Result<(), LogError> {
-        let data = to_json(topic, msg)?;
         let t = self.stamp(topic, swing, t_s)?;
-        self.write_raw(topic, t, &data)
+        self.push(topic, t, msg)
+    }
+
+    fn push<T: Serialize>(
+        &mut self,
+        topic: &'static str,
+        log_time: u64,
+        msg: &T,
+    ) -> Result<(), LogError> {
+        append_json(topic, msg, &mut self.data)?;
+        self.messages.push((topic, log_time, self.data.len()));
+        Ok(())
     }
 
     /// Logs one step's state on `/swingleg/state`.
@@ -585,73 +785,15 @@ impl LogWriter {
                 models: Vec::new(),
             }],
         };
-        let a = to_json(TOPIC_TF, &world_thigh)?;
-        let b = to_json(TOPIC_TF, &thigh_shank)?;
-        let c = to_json(TOPIC_SCENE, &scene)?;
-        self.write_raw(TOPIC_TF, t, &a)?;
-        self.write_raw(TOPIC_TF, t, &b)?;
-        self.write_raw(TOPIC_SCENE, t, &c)
-    }
-
-    /// Completes the file: writes the summary, fsyncs, and moves the temporary file onto the
-    /// final path (replacing a file there only after [`replace_existing`](Self::replace_existing)).
-    /// On error the final path is untouched; the temporary file is removed, unless the log is
-    /// complete and was kept because the path appeared meanwhile (the error names where).
-    pub fn finish(mut self) -> Result<(), LogError> {
-        let mut inner = self.inner.take().ok_or_else(|| LogError::Mcap {
-            path: self.path.clone(),
-            source: mcap::McapError::AttemptedWriteAfterFailure,
-        })?;
-        inner.finish().map_err(|e| self.mcap_err(e))?;
-        let file = inner.into_inner().into_inner().map_err(|e| LogError::Io {
-            action: "write",
-            path: self.tmp.clone(),
-            source: e.into_error(),
-        })?;
-        file.sync_all().map_err(|source| LogError::Io {
-            action: "sync",
-            path: self.tmp.clone(),
-            source,
-        })?;
-        drop(file);
-        let published = crate::output::publish(
-            &self.tmp,
-            &self.path,
-            self.replace,
-            crate::output::Kind::File,
-        );
-        // A result that could not be moved into place is kept, and the error says where.
-        self.committed = !matches!(
-            published,
-            Err(crate::output::OutputError::Io { .. }
-                | crate::output::OutputError::NotReplaceable { .. })
-        );
-        published?;
-        self.committed = true;
-        // Make the rename itself durable. Opening a directory fails on some platforms; the
-        // file is complete either way, so that is not an error.
-        if let Some(dir) = self.path.parent() {
-            let dir = if dir.as_os_str().is_empty() {
-                Path::new(".")
-            } else {
-                dir
-            };
-            if let Ok(d) = File::open(dir) {
-                let _ = d.sync_all();
-            }
+        let undo = (self.data.len(), self.messages.len());
+        let pushed = self
+            .push(TOPIC_TF, t, &world_thigh)
+            .and_then(|()| self.push(TOPIC_TF, t, &thigh_shank))
+            .and_then(|()| self.push(TOPIC_SCENE, t, &scene));
+        if pushed.is_err() {
+            self.data.truncate(undo.0);
+            self.messages.truncate(undo.1);
         }
-        Ok(())
-    }
-}
-
-impl Drop for LogWriter {
-    fn drop(&mut self) {
-        if let Some(inner) = self.inner.take() {
-            // `into_inner` skips mcap's finish-on-drop: no point completing a file we delete.
-            drop(inner.into_inner());
-        }
-        if !self.committed {
-            let _ = fs::remove_file(&self.tmp);
-        }
+        pushed
     }
 }
