@@ -84,6 +84,7 @@ pub fn job_err(py: Python<'_>, e: &JobError) -> PyErr {
         JobError::Learn { source, .. } | JobError::Model { source, .. } => {
             raise(py, grp_class(source), e.to_string())
         }
+        JobError::Demonstrations { .. } => raise(py, "SimulationError", e.to_string()),
         JobError::Interrupted => raise(py, "GrpError", e.to_string()),
     }
 }

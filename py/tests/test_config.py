@@ -93,6 +93,13 @@ def test_unknown_keys_name_the_key_and_the_valid_ones() -> None:
         (lambda: ScenarioConfig(plant={"thigh_mass_kg": 0.0}), "thigh_mass_kg"),
         (lambda: ScenarioConfig(plant=3), "plant"),
         (lambda: PlantParams(gravity_m_s2=True), "gravity_m_s2"),
+        # Issue 14: physically meaningless values, refused by name.
+        (lambda: PlantParams(gravity_m_s2=1e30), "gravity_m_s2"),
+        (lambda: ControllerGains(kp=1e300), "kp"),
+        (
+            lambda: ScenarioConfig(hip_velocity_range_rad_s=(-1e300, 1e300)),
+            "hip_velocity_range_rad_s",
+        ),
         (lambda: ControllerGains(kp=-1.0), "kp"),
         (lambda: ScenarioConfig(gains={"clearance_m": 2.0}), "clearance_m"),
         (lambda: GrpConfig(layers=0), "layers"),

@@ -80,3 +80,15 @@ def test_exception_hierarchy() -> None:
         grp_model.TrainingError, grp_model.McapError,
     ):
         assert issubclass(cls, grp_model.GrpError)
+
+
+def test_oversized_files_are_refused_naming_the_cap(tmp_path: Any) -> None:
+    """Issue 14: a huge junk file is refused from its size (sparse here: no disk, no memory)."""
+    big = tmp_path / "big.json"
+    with open(big, "wb") as f:
+        f.truncate(32 * 1024 * 1024 + 1)
+    for load in (grp_model.Model.load, grp_model.Grp.load):
+        with pytest.raises(grp_model.ModelFileError, match="MAX_MODEL_FILE_BYTES"):
+            load(str(big))
+    with pytest.raises(FileNotFoundError):
+        grp_model.Model.load(str(tmp_path / "missing.json"))

@@ -538,3 +538,88 @@ fn messages_name_the_real_cause() {
     let args = ["train", "--out", s(&long), "--episodes", "1"];
     fails(tmp.path(), &args, OUTPUT, &["245 bytes"]);
 }
+
+/// Issue 14, defects 4 and 8: a wrong value in a model file names its field; NaN, Infinity
+/// and a byte order mark are told apart from a truncated file; input files past their size
+/// cap are refused from their size, naming the cap (sparse files: no disk, no memory).
+#[test]
+fn model_messages_name_the_field_and_oversized_inputs_are_refused_naming_the_cap() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (good, v) = model_json(tmp.path());
+    let text = std::fs::read_to_string(&good).unwrap();
+    let bad = tmp.path().join("bad.json");
+    let out = tmp.path().join("e");
+    let eval = |content: &[u8], parts: &[&str]| {
+        std::fs::write(&bad, content).unwrap();
+        let r = fails(
+            tmp.path(),
+            &["eval", "--model", s(&bad), "--out", s(&out)],
+            BAD_INPUT,
+            parts,
+        );
+        assert!(!r.stderr.contains("truncated"), "{}", r.stderr);
+    };
+    let mut neg = v.clone();
+    neg["hip"]["config"]["layers"] = Value::from(-5);
+    eval(
+        neg.to_string().as_bytes(),
+        &["`hip`", "config.layers", "-5"],
+    );
+    let mut neg = v.clone();
+    neg["scenario"]["train_swings"] = Value::from(-3);
+    eval(neg.to_string().as_bytes(), &["scenario.train_swings", "-3"]);
+    let dt = "\"dt_s\": ";
+    assert!(text.contains(dt));
+    for token in ["NaN", "Infinity", "-Infinity"] {
+        let at = text.find(dt).unwrap() + dt.len();
+        let end = at + text[at..].find([',', '\n']).unwrap();
+        let edited = format!("{}{token}{}", &text[..at], &text[end..]);
+        eval(
+            edited.as_bytes(),
+            &["is not a JSON number", "`dt_s`", "NaN or infinity"],
+        );
+    }
+    eval(format!("\u{feff}{text}").as_bytes(), &["byte order mark"]);
+    eval(b"{\"format\": \xff}", &["not UTF-8", "offset 11"]);
+
+    // Caps: a model file, a config, an MCAP log past theirs.
+    let big = tmp.path().join("big.json");
+    std::fs::File::create(&big)
+        .unwrap()
+        .set_len(32 * 1024 * 1024 + 1)
+        .unwrap();
+    fails(
+        tmp.path(),
+        &["eval", "--model", s(&big), "--out", s(&out)],
+        BAD_INPUT,
+        &[s(&big), "33554433 bytes", "32 MiB", "MAX_MODEL_FILE_BYTES"],
+    );
+    let toml = tmp.path().join("big.toml");
+    std::fs::File::create(&toml)
+        .unwrap()
+        .set_len(1024 * 1024 + 1)
+        .unwrap();
+    fails(
+        tmp.path(),
+        &["train", "--config", s(&toml), "--out", s(&out)],
+        BAD_INPUT,
+        &[s(&toml), "1 MiB", "MAX_CONFIG_FILE_BYTES"],
+    );
+    let mcap = tmp.path().join("big.mcap");
+    std::fs::write(&mcap, b"\x89MCAP0\r\n").unwrap();
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(&mcap)
+        .unwrap()
+        .set_len((4u64 << 30) + 1)
+        .unwrap();
+    fails(
+        tmp.path(),
+        &["inspect", s(&mcap)],
+        BAD_INPUT,
+        &[s(&mcap), "4 GiB", "MAX_MCAP_FILE_BYTES"],
+    );
+    for f in [big, toml, mcap] {
+        std::fs::remove_file(f).unwrap();
+    }
+}

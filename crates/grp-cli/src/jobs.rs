@@ -79,6 +79,24 @@ pub enum JobError {
         /// The model's error.
         source: Box<GrpError>,
     },
+    /// The target controller's demonstrations failed: some diverged, or none touched down.
+    /// Training on them would give a model of nothing (issue 14: a scenario whose every
+    /// demonstration diverged still wrote a model and exited 0).
+    #[error(
+        "the target controller's demonstrations failed: {diverged} of {total} swings diverged \
+         and {timeouts} timed out without touchdown (first failed: swing {first}); no model can \
+         be learned from them: check the scenario's plant and gains (the defaults work)"
+    )]
+    Demonstrations {
+        /// Swings in the set.
+        total: usize,
+        /// Swings whose state stopped being finite.
+        diverged: usize,
+        /// Swings that reached `t_max_s` without touchdown.
+        timeouts: usize,
+        /// Index of the first failed swing.
+        first: usize,
+    },
     /// The run was interrupted before anything was finished.
     #[error("interrupted")]
     Interrupted,
@@ -92,7 +110,9 @@ pub struct Demonstrations {
 }
 
 impl Demonstrations {
-    /// Runs the target controller from each initial condition (in parallel).
+    /// Runs the target controller from each initial condition (in parallel). A set where any
+    /// swing diverged, or none touched down, is an error ([`JobError::Demonstrations`]):
+    /// nothing can be learned from it.
     pub fn generate(sc: &Scenario, ics: &[InitialCondition]) -> Result<Self, JobError> {
         let swings = rollout_batch(sc, ics, |_| TargetController::new(sc))
             .into_iter()
@@ -104,6 +124,19 @@ impl Demonstrations {
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
+        let count = |o: Outcome| swings.iter().filter(|s| s.outcome == o).count();
+        let (diverged, timeouts) = (count(Outcome::Diverged), count(Outcome::Timeout));
+        if diverged > 0 || (!swings.is_empty() && timeouts == swings.len()) {
+            return Err(JobError::Demonstrations {
+                total: swings.len(),
+                diverged,
+                timeouts,
+                first: swings
+                    .iter()
+                    .position(|s| s.outcome != Outcome::Touchdown)
+                    .unwrap_or(0),
+            });
+        }
         Ok(Demonstrations { swings })
     }
 
@@ -861,6 +894,27 @@ mod tests {
             },
         );
         assert!(matches!(r, Err(StreamError::Sink("disk full"))));
+    }
+
+    /// Issue 14: a scenario where the target controller cannot land is an error, not a
+    /// training set.
+    #[test]
+    fn failed_demonstrations_are_an_error() {
+        let mut cfg = swingleg_sim::ScenarioConfig::default();
+        cfg.gains.kp = 0.0;
+        cfg.gains.kd = 0.0;
+        cfg.gains.k_ext = 0.0;
+        cfg.gains.k_stp = 0.0;
+        let sc = cfg.validate().unwrap();
+        let ics = sample_initial_conditions(&sc, 4, 1);
+        let e = Demonstrations::generate(&sc, &ics).unwrap_err();
+        assert!(
+            matches!(e, JobError::Demonstrations { total: 4, .. }),
+            "{e}"
+        );
+        assert!(e.to_string().contains("demonstrations failed"), "{e}");
+        let sc = swingleg_sim::ScenarioConfig::default().validate().unwrap();
+        assert!(Demonstrations::generate(&sc, &sample_initial_conditions(&sc, 4, 1)).is_ok());
     }
 
     #[test]

@@ -12,6 +12,7 @@
 //! can be extracted and loaded on its own.
 
 use grp_core::Grp;
+use grp_core::json_errors::{json_syntax_cause, locate_bad_field};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use sha2::{Digest, Sha256};
@@ -36,10 +37,8 @@ pub struct ModelPair {
 /// Why a model file could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum ModelFileError {
-    /// Not JSON, or truncated.
-    #[error(
-        "not a valid model file (JSON error: {0}); was it truncated? Re-run `grp train` to write a new one"
-    )]
+    /// Not JSON: the cause (truncated, a byte order mark, NaN, a syntax error) and where.
+    #[error("not a valid model file: {0}; re-run `grp train` to write a new one")]
     Json(String),
     /// Valid JSON, but not a model pair file.
     #[error("not a grp model file: {0}")]
@@ -148,8 +147,8 @@ impl ModelPair {
 
     /// Reads and validates a model pair file's content.
     pub fn from_json(text: &str) -> Result<ModelPair, ModelFileError> {
-        let value: Value =
-            serde_json::from_str(text).map_err(|e| ModelFileError::Json(e.to_string()))?;
+        let value: Value = serde_json::from_str(text)
+            .map_err(|e| ModelFileError::Json(json_syntax_cause(text, &e)))?;
         match value.get("format").and_then(Value::as_str) {
             Some(FORMAT) => {}
             Some(other) => {
@@ -178,8 +177,25 @@ impl ModelPair {
                 )));
             }
         }
-        let raw: Raw =
-            serde_json::from_value(value).map_err(|e| ModelFileError::Format(e.to_string()))?;
+        let raw: Raw = match serde_json::from_value(value.clone()) {
+            Ok(raw) => raw,
+            Err(e) => {
+                // Name the field: every other value from a file of the default scenario.
+                let base = serde_json::to_value(Raw {
+                    format: FORMAT.to_string(),
+                    format_version: u64::from(FORMAT_VERSION),
+                    scenario: ScenarioConfig::default(),
+                    hip: Value::Null,
+                    knee: Value::Null,
+                    content_hash: String::new(),
+                })
+                .expect("serialises");
+                let at = locate_bad_field::<Raw>(&value, &base)
+                    .map(|f| format!("field `{f}`: "))
+                    .unwrap_or_default();
+                return Err(ModelFileError::Format(format!("{at}{e}")));
+            }
+        };
         let load = |joint: &'static str, v: &Value| {
             Grp::from_json(&v.to_string()).map_err(|source| ModelFileError::Model {
                 joint,

@@ -257,8 +257,8 @@ impl Grp {
     /// types, the config ([`GrpError::InvalidConfig`]), shapes ([`GrpError::ShapeMismatch`]),
     /// finiteness ([`GrpError::NonFinite`]), consistency, and the hash ([`GrpError::HashMismatch`]).
     pub fn from_json(s: &str) -> Result<Grp, GrpError> {
-        let v: serde_json::Value =
-            serde_json::from_str(s).map_err(|e| file_err(format!("not valid JSON: {e}")))?;
+        let v: serde_json::Value = serde_json::from_str(s)
+            .map_err(|e| file_err(crate::json_errors::json_syntax_cause(s, &e)))?;
         Self::from_value(v)
     }
 
@@ -307,8 +307,21 @@ impl Grp {
                 )));
             }
         }
-        let raw: RawFile =
-            serde_json::from_value(v).map_err(|e| file_err(format!("bad field: {e}")))?;
+        let raw: RawFile = match serde_json::from_value(v.clone()) {
+            Ok(raw) => raw,
+            Err(e) => {
+                // Name the field: a fresh model's file is the value every other field comes from.
+                let base = GrpConfig::default()
+                    .validate()
+                    .ok()
+                    .and_then(|cfg| serde_json::from_str(&Grp::new(&cfg, 0).to_json()).ok());
+                let at = base
+                    .and_then(|b| crate::json_errors::locate_bad_field::<RawFile>(&v, &b))
+                    .map(|f| format!("field `{f}`: "))
+                    .unwrap_or_else(|| "bad field: ".to_string());
+                return Err(file_err(format!("{at}{e}")));
+            }
+        };
         let mut config = raw.config;
         if version == 1 {
             // What version 1 meant by a config without these keys.

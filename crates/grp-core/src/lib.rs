@@ -67,6 +67,7 @@ mod config;
 mod error;
 mod file;
 pub mod gradcheck;
+pub mod json_errors;
 mod model;
 pub mod modularity;
 pub mod segment;

@@ -49,6 +49,14 @@ impl Default for ControllerGains {
     }
 }
 
+/// Largest gain accepted (`kp`, `kd`, `k1`, `k2`, `k_stp`, `k_ext`, each in its own unit):
+/// 10⁵, 400 times the largest default (250). Issue 14: `kp = 1e300` passed and ended in a
+/// divergence with a hint about the learner.
+pub const MAX_GAIN: f64 = 1e5;
+/// Largest angular rate accepted (velocity ranges, `alpha_rate_max_rad_s`), rad/s: the bound
+/// of `grp simulate`'s velocity flags.
+pub const MAX_RATE_RAD_S: f64 = 100.0;
+
 impl ControllerGains {
     /// Δα_thr in radians.
     #[inline]
@@ -77,10 +85,37 @@ impl ControllerGains {
                 });
             }
         }
+        for (name, value, default) in [
+            ("gains.kp", self.kp, 110.0),
+            ("gains.kd", self.kd, 8.5),
+            ("gains.k1", self.k1, 23.0),
+            ("gains.k2", self.k2, 4.0),
+            ("gains.k_stp", self.k_stp, 250.0),
+            ("gains.k_ext", self.k_ext, 200.0),
+        ] {
+            crate::plant::at_most(
+                name,
+                value,
+                MAX_GAIN,
+                &format!("in its unit (default {default}; Table I)"),
+            )?;
+        }
+        crate::plant::at_most(
+            "gains.delta_alpha_thr_deg",
+            self.delta_alpha_thr_deg,
+            90.0,
+            "degrees (default 8)",
+        )?;
         crate::plant::positive(
             "gains.alpha_rate_max_rad_s",
             self.alpha_rate_max_rad_s,
             "an angular rate in rad/s (it divides α̇ in the stop term)",
+        )?;
+        crate::plant::at_most(
+            "gains.alpha_rate_max_rad_s",
+            self.alpha_rate_max_rad_s,
+            MAX_RATE_RAD_S,
+            "rad/s (default 10)",
         )?;
         if !self.clearance_m.is_finite()
             || self.clearance_m < 0.0

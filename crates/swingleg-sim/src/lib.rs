@@ -141,13 +141,14 @@ mod rollout;
 mod scenario;
 
 pub use controller::{
-    ControllerGains, Phase, PhaseMachine, TargetController, TargetTerms, target_terms,
+    ControllerGains, MAX_GAIN, MAX_RATE_RAD_S, Phase, PhaseMachine, TargetController, TargetTerms,
+    target_terms,
 };
 pub use error::{ControlError, SimError};
 pub use features::{FEATURE_NAMES, FEATURE_NAMES_ASCII, FEATURE_UNITS, N_FEATURES, features};
 pub use plant::{
-    Kinematics, PlantParams, State, Torque, accelerations, kinematics, mechanical_energy_j,
-    rk4_step,
+    Kinematics, MAX_GRAVITY_M_S2, MAX_LENGTH_M, MAX_MASS_KG, PlantParams, State, Torque,
+    accelerations, kinematics, mechanical_energy_j, rk4_step,
 };
 pub use rollout::{
     Controller, DIVERGENCE_VELOCITY_RAD_S, InitialCondition, Observation, Outcome, Summary, Swing,

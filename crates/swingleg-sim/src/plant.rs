@@ -43,6 +43,10 @@ impl PlantParams {
 
     /// Checks that masses and lengths are finite and strictly positive (a zero shank mass
     /// makes the mass matrix singular) and gravity finite and non-negative.
+    ///
+    /// Values that pass those checks but mean nothing physical (issue 14: `gravity_m_s2 =
+    /// 1e30` made every demonstration diverge) are refused too: masses at most
+    /// [`MAX_MASS_KG`], lengths at most [`MAX_LENGTH_M`], gravity at most [`MAX_GRAVITY_M_S2`].
     pub fn validate(&self) -> Result<(), SimError> {
         positive("plant.thigh_mass_kg", self.thigh_mass_kg, "a mass in kg")?;
         positive("plant.shank_mass_kg", self.shank_mass_kg, "a mass in kg")?;
@@ -57,8 +61,63 @@ impl PlantParams {
                     .into(),
             });
         }
-        Ok(())
+        at_most(
+            "plant.thigh_mass_kg",
+            self.thigh_mass_kg,
+            MAX_MASS_KG,
+            "kg (default 7.3)",
+        )?;
+        at_most(
+            "plant.shank_mass_kg",
+            self.shank_mass_kg,
+            MAX_MASS_KG,
+            "kg (default 4.3)",
+        )?;
+        at_most(
+            "plant.thigh_length_m",
+            self.thigh_length_m,
+            MAX_LENGTH_M,
+            "m (default 0.5)",
+        )?;
+        at_most(
+            "plant.shank_length_m",
+            self.shank_length_m,
+            MAX_LENGTH_M,
+            "m (default 0.5)",
+        )?;
+        at_most(
+            "plant.gravity_m_s2",
+            g,
+            MAX_GRAVITY_M_S2,
+            "m/s² (9.81 on Earth, 24.8 on Jupiter)",
+        )
     }
+}
+
+/// Largest segment mass accepted, kg (the defaults are 7.3 and 4.3).
+pub const MAX_MASS_KG: f64 = 1000.0;
+/// Largest segment length accepted, m (the defaults are 0.5).
+pub const MAX_LENGTH_M: f64 = 10.0;
+/// Largest gravity accepted, m/s² (about 10 g; 9.81 on Earth).
+pub const MAX_GRAVITY_M_S2: f64 = 100.0;
+
+/// Refuses a value above a physical bound, naming the field, the bound and the unit.
+pub(crate) fn at_most(
+    name: &'static str,
+    value: f64,
+    max: f64,
+    unit: &str,
+) -> Result<(), SimError> {
+    if value.abs() <= max {
+        return Ok(());
+    }
+    Err(SimError::InvalidParameter {
+        name,
+        value,
+        reason: format!(
+            "is physically meaningless here: its magnitude must be at most {max} {unit}"
+        ),
+    })
 }
 
 pub(crate) fn positive(name: &'static str, value: f64, what: &str) -> Result<(), SimError> {

@@ -1,5 +1,6 @@
 //! The benchmark scenario (SPEC §3): configuration, validation and seeded initial conditions.
 
+use crate::controller::MAX_RATE_RAD_S;
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -103,6 +104,25 @@ fn check_range(name: &'static str, r: [f64; 2], unit: &str) -> Result<(), SimErr
     Ok(())
 }
 
+/// A velocity range within ±[`MAX_RATE_RAD_S`] (issue 14: `[-1e300, 1e300]` was reported
+/// as a non-finite initial state).
+fn check_velocity_range(name: &'static str, r: [f64; 2], default: &str) -> Result<(), SimError> {
+    check_range(name, r, "rad/s")?;
+    let [low, high] = r;
+    if low.abs() > MAX_RATE_RAD_S || high.abs() > MAX_RATE_RAD_S {
+        return Err(SimError::InvalidRange {
+            name,
+            low,
+            high,
+            reason: format!(
+                "initial joint velocities are physically meaningless past ±{MAX_RATE_RAD_S} rad/s; \
+                 default {default}"
+            ),
+        });
+    }
+    Ok(())
+}
+
 impl ScenarioConfig {
     /// Validates every field and returns the scenario in radians.
     pub fn validate(&self) -> Result<Scenario, SimError> {
@@ -161,16 +181,17 @@ impl ScenarioConfig {
                     reason: "must be a finite angle in degrees".into(),
                 });
             }
+            crate::plant::at_most(name, v, 720.0, "degrees (defaults 220 and 175)")?;
         }
-        check_range(
+        check_velocity_range(
             "hip_velocity_range_rad_s",
             self.hip_velocity_range_rad_s,
-            "rad/s",
+            "[-4, 0]",
         )?;
-        check_range(
+        check_velocity_range(
             "knee_velocity_range_rad_s",
             self.knee_velocity_range_rad_s,
-            "rad/s",
+            "[-7, -1]",
         )?;
         check_range("alpha_tgt_range_deg", self.alpha_tgt_range_deg, "degrees")?;
         let [alo, ahi] = self.alpha_tgt_range_deg;
@@ -359,4 +380,47 @@ pub fn sample_initial_conditions(sc: &Scenario, n: usize, seed: u64) -> Vec<Init
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod physical_bounds {
+    use super::*;
+
+    /// Issue 14: values that passed validation but could not work are refused by name.
+    #[test]
+    fn meaningless_values_are_refused_by_name() {
+        let check = |edit: &dyn Fn(&mut ScenarioConfig), name: &str| {
+            let mut c = ScenarioConfig::default();
+            edit(&mut c);
+            let e = c.validate().unwrap_err().to_string();
+            assert!(
+                e.contains(name) && e.contains("physically meaningless"),
+                "{e}"
+            );
+        };
+        check(&|c| c.plant.gravity_m_s2 = 1e30, "plant.gravity_m_s2");
+        check(&|c| c.plant.thigh_mass_kg = 1e9, "plant.thigh_mass_kg");
+        check(&|c| c.plant.shank_length_m = 1e4, "plant.shank_length_m");
+        check(&|c| c.gains.kp = 1e300, "gains.kp");
+        check(&|c| c.gains.k_ext = 1e6, "gains.k_ext");
+        check(
+            &|c| c.gains.alpha_rate_max_rad_s = 1e9,
+            "gains.alpha_rate_max_rad_s",
+        );
+        check(
+            &|c| c.hip_velocity_range_rad_s = [-1e300, 1e300],
+            "hip_velocity_range_rad_s",
+        );
+        check(
+            &|c| c.knee_velocity_range_rad_s = [-101.0, -1.0],
+            "knee_velocity_range_rad_s",
+        );
+        check(&|c| c.initial_hip_angle_deg = 1e6, "initial_hip_angle_deg");
+        // At the bounds they are accepted.
+        let mut c = ScenarioConfig::default();
+        c.plant.gravity_m_s2 = crate::MAX_GRAVITY_M_S2;
+        c.gains.kp = crate::MAX_GAIN;
+        c.hip_velocity_range_rad_s = [-crate::MAX_RATE_RAD_S, crate::MAX_RATE_RAD_S];
+        c.validate().unwrap();
+    }
 }
