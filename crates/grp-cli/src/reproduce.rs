@@ -104,6 +104,15 @@ pub enum ReproduceError {
     /// A job (simulation, evaluation) failed, or the run was interrupted.
     #[error(transparent)]
     Job(#[from] JobError),
+    /// Training was stopped (Ctrl-C) before every learner finished: the ones that did, by
+    /// name, in plan order ([`Plan::learners`]), to keep.
+    #[error("interrupted after {} of the learners finished", finished.len())]
+    Stopped {
+        /// (name, model) of each learner that trained all its episodes.
+        finished: Vec<(String, Grp)>,
+        /// The names of the learners that were stopped.
+        stopped: Vec<String>,
+    },
     /// A model failed while its responsibilities were computed along a swing.
     #[error("{name} along test swing {swing}: {source}")]
     Model {
@@ -857,7 +866,8 @@ fn rms(data: &[grp_core::Sequence]) -> f64 {
 
 /// Runs every experiment: demonstrations, the six trainings, the analyses and the closed-loop
 /// evaluations. `observer(i, metrics)` follows training configuration `i` and may stop it, in
-/// which case the whole study stops with [`JobError::Interrupted`].
+/// which case the whole study stops with [`ReproduceError::Stopped`], which holds the models
+/// of the learners that finished.
 pub fn run_study(
     plan: &Plan,
     observer: &(dyn Fn(usize, &EpisodeMetrics) -> ControlFlow<()> + Sync),
@@ -869,7 +879,14 @@ pub fn run_study(
     if outcomes.iter().any(|o| {
         o.as_ref().is_ok_and(|o| o.stopped_early) || matches!(o, Err(JobError::Interrupted))
     }) {
-        return Err(JobError::Interrupted.into());
+        let (mut finished, mut stopped) = (Vec::new(), Vec::new());
+        for (e, o) in plan.learners().iter().zip(outcomes) {
+            match o {
+                Ok(o) if !o.stopped_early => finished.push((e.name.clone(), o.model)),
+                _ => stopped.push(e.name.clone()),
+            }
+        }
+        return Err(ReproduceError::Stopped { finished, stopped });
     }
     let test = Demonstrations::generate(sc, &sc.test_set())?;
     let mut outcomes = outcomes;
@@ -2290,6 +2307,40 @@ pub fn write_outputs(dir: &Path, plan: &Plan, study: &Study) -> Result<(), Repro
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Issue 14: a stop (Ctrl-C) keeps the learners that had finished, by name.
+    #[test]
+    fn a_stopped_study_returns_the_learners_that_finished() {
+        let mut cfg = crate::config::RunConfig::default();
+        cfg.scenario.train_swings = 4;
+        cfg.hip.episodes = 2;
+        cfg.knee.episodes = 2;
+        let plan = Plan::new(cfg, 0, DEFAULT_EXTRA_TEST_SEED).unwrap();
+        let names: Vec<String> = plan.learners().iter().map(|e| e.name.clone()).collect();
+        let keep = plan
+            .learners()
+            .iter()
+            .position(|e| e.name == "hip-1")
+            .unwrap();
+        let observer = |i: usize, _: &EpisodeMetrics| {
+            if i == keep {
+                ControlFlow::Continue(())
+            } else {
+                ControlFlow::Break(())
+            }
+        };
+        match run_study(&plan, &observer) {
+            Err(ReproduceError::Stopped { finished, stopped }) => {
+                let kept: Vec<&str> = finished.iter().map(|(n, _)| n.as_str()).collect();
+                assert_eq!(kept, ["hip-1"]);
+                assert_eq!(finished[0].1.episodes_trained(), 2);
+                assert_eq!(stopped.len(), names.len() - 1);
+                assert!(!stopped.contains(&"hip-1".to_string()));
+            }
+            Err(e) => panic!("{e}"),
+            Ok(_) => panic!("not stopped"),
+        }
+    }
 
     fn values(pi: &[&[f64]]) -> Vec<LayerValues> {
         pi.iter()

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
+use anyhow::Context;
 use grp_cli::jobs::{ControllerSummary, JobError};
 use grp_cli::output;
 use grp_cli::reproduce::{
@@ -76,6 +77,71 @@ fn summary_line(label: &str, set: &ClosedLoopSet) {
     );
 }
 
+/// After a stop (Ctrl-C) during training: writes the models of the configurations that
+/// finished (`models/NAME.json`, a `/` in a recipe's name written as `-`), `config.toml` and
+/// `interrupted.json` (which finished, which were stopped) into the output directory, or
+/// nothing if none finished. Exit 130.
+fn keep_finished(
+    out: output::StagingDir,
+    args: &Args,
+    plan: &Plan,
+    finished: &[(String, grp_core::Grp)],
+    stopped: &[String],
+) -> Result<ExitCode, Failure> {
+    if finished.is_empty() {
+        eprintln!(
+            "interrupted: no configuration had finished training, so no result was written ({} \
+             is left as it was)",
+            args.out.display()
+        );
+        return Ok(Code::Interrupted.into());
+    }
+    let files: Vec<String> = finished
+        .iter()
+        .map(|(name, _)| format!("models/{}.json", name.replace('/', "-")))
+        .collect();
+    let write = || -> Result<(), grp_cli::output::OutputError> {
+        let models = out.dir().join("models");
+        std::fs::create_dir_all(&models).map_err(|source| output::OutputError::Io {
+            path: models.clone(),
+            source,
+        })?;
+        for ((_, model), file) in finished.iter().zip(&files) {
+            output::write_atomic(&out.dir().join(file), model.to_json().as_bytes())?;
+        }
+        output::write_atomic(
+            &out.dir().join("config.toml"),
+            plan.run.config.to_toml().as_bytes(),
+        )?;
+        let note = serde_json::json!({
+            "interrupted": true,
+            "finished": finished.iter().zip(&files).map(|((name, _), file)| {
+                serde_json::json!({"name": name, "model": file})
+            }).collect::<Vec<_>>(),
+            "stopped": stopped,
+        });
+        let text = serde_json::to_string_pretty(&note).expect("serialises") + "\n";
+        output::write_atomic(&out.dir().join("interrupted.json"), text.as_bytes())
+    };
+    write()
+        .with_context(|| format!("writing into {}", out.dir().display()))
+        .code(Code::Output)?;
+    let staging = out.dir().to_path_buf();
+    let dir = out.commit().code(Code::Output)?;
+    interrupt::keep(&staging);
+    let names: Vec<&str> = finished.iter().map(|(n, _)| n.as_str()).collect();
+    eprintln!(
+        "interrupted: kept the {} configuration(s) that finished training ({}) in {}/models, \
+         with interrupted.json listing the {} stopped; no report was written: re-run grp \
+         reproduce for it",
+        finished.len(),
+        names.join(", "),
+        dir.display(),
+        stopped.len()
+    );
+    Ok(Code::Interrupted.into())
+}
+
 /// Runs `grp reproduce`.
 pub fn run(args: Args) -> Result<ExitCode, Failure> {
     if args.threads == Some(0) {
@@ -118,14 +184,15 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         }
     };
     let study = match run_study(&plan, &observer) {
-        Ok(_) if interrupt::requested() => {
-            eprintln!(
-                "interrupted: no result was written ({} is left as it was)",
-                args.out.display()
-            );
-            return Ok(Code::Interrupted.into());
-        }
+        // A signal after the last episode: the study is complete; it is written (below) and
+        // the exit code says it was interrupted.
         Ok(s) => s,
+        Err(ReproduceError::Stopped { finished, stopped }) => {
+            for b in &bars {
+                b.abandon();
+            }
+            return keep_finished(out, &args, &plan, &finished, &stopped);
+        }
         Err(ReproduceError::Job(JobError::Interrupted)) => {
             for b in &bars {
                 b.abandon();
@@ -227,6 +294,13 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         count(Verdict::NotTested)
     );
     println!("report: {}", dir.join("report.md").display());
+    if interrupt::requested() {
+        eprintln!(
+            "interrupted after every configuration had finished: the complete result is in {}",
+            dir.display()
+        );
+        return Ok(Code::Interrupted.into());
+    }
     let failed = r.failed();
     if !failed.is_empty() {
         eprintln!(
