@@ -103,6 +103,40 @@ fn default_train_then_eval_simulate_inspect() {
     assert_eq!(listing(&ev), ["eval.json", "eval.mcap"]);
     assert_summary(&json(&ev.join("eval.json")), 3);
 
+    // --log summary: the same eval.json, a log of one message per swing that inspect reads;
+    // --log none: no log at all.
+    for (mode, files) in [
+        ("summary", &["eval.json", "eval.mcap"][..]),
+        ("none", &["eval.json"][..]),
+    ] {
+        let dir = tmp.path().join(format!("eval-{mode}"));
+        let args = [
+            "eval",
+            "--model",
+            s(&model_path),
+            "--swings",
+            "3",
+            "--seed",
+            "9",
+        ];
+        grp(&[&args[..], &["--out", s(&dir), "--quiet", "--log", mode]].concat()).expect_code(0);
+        assert_eq!(listing(&dir), files, "--log {mode}");
+        assert_eq!(
+            std::fs::read(dir.join("eval.json")).unwrap(),
+            std::fs::read(ev.join("eval.json")).unwrap(),
+            "--log {mode}"
+        );
+        if mode == "summary" {
+            let log = dir.join("eval.mcap");
+            let full = std::fs::metadata(ev.join("eval.mcap")).unwrap().len();
+            assert!(std::fs::metadata(&log).unwrap().len() * 20 < full);
+            let r = grp(&["inspect", s(&log)]);
+            r.expect_code(0);
+            assert!(r.stdout.contains("/swingleg/swing"), "{}", r.stdout);
+            assert!(!r.stdout.contains("/swingleg/state"), "{}", r.stdout);
+        }
+    }
+
     // grp simulate, with the target controller and with the model, MCAP and CSV.
     let sim_t = tmp.path().join("target.mcap");
     let csv = tmp.path().join("target.csv");

@@ -900,11 +900,11 @@ mod tests {
     /// training set.
     #[test]
     fn failed_demonstrations_are_an_error() {
-        let mut cfg = swingleg_sim::ScenarioConfig::default();
-        cfg.gains.kp = 0.0;
-        cfg.gains.kd = 0.0;
-        cfg.gains.k_ext = 0.0;
-        cfg.gains.k_stp = 0.0;
+        // 10 ms swings: the foot cannot reach the ground, every demonstration times out.
+        let cfg = swingleg_sim::ScenarioConfig {
+            t_max_s: 0.01,
+            ..Default::default()
+        };
         let sc = cfg.validate().unwrap();
         let ics = sample_initial_conditions(&sc, 4, 1);
         let e = Demonstrations::generate(&sc, &ics).unwrap_err();
