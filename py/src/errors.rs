@@ -84,6 +84,7 @@ pub fn job_err(py: Python<'_>, e: &JobError) -> PyErr {
         JobError::Learn { source, .. } | JobError::Model { source, .. } => {
             raise(py, grp_class(source), e.to_string())
         }
+        JobError::Demonstrations { .. } => raise(py, "SimulationError", e.to_string()),
         JobError::Interrupted => raise(py, "GrpError", e.to_string()),
     }
 }
@@ -322,4 +323,13 @@ pub fn ser_to_py<'py, T: serde::Serialize>(py: Python<'py>, v: &T) -> PyResult<B
     let value = serde_json::to_value(v)
         .map_err(|e| raise(py, "GrpError", format!("cannot convert to Python: {e}")))?;
     to_py(py, &value)
+}
+
+/// An input file that could not be read (`OSError`, as Python's own `open` would raise) or
+/// that is past its size cap or not text (`class`, e.g. `ModelFileError`).
+pub fn input_err(py: Python<'_>, class: &str, e: grp_cli::input::InputError) -> PyErr {
+    match e {
+        grp_cli::input::InputError::Io { source, .. } => PyErr::from(source),
+        e => raise(py, class, e.to_string()),
+    }
 }
