@@ -106,6 +106,9 @@
 //!   the angle increment (|δ| ≤ 0.1 rad, error below one ulp; larger increments use direct
 //!   evaluation); a rollout shares them with the kinematics of the same state. The result
 //!   matches a naive RK4 to ~1e-12 (tested). The 2×2 solve is hand-written (no nalgebra).
+//! - **Stepping from outside**: [`Leg`] is one swing advanced one step per call with a torque
+//!   the caller gives (an RL environment, a controller in another language); driven with a
+//!   controller's torques it goes through the rollout's states bit for bit.
 //! - **Records**: [`Swing`] also carries `t_end_s`, the time of `final_state`. [`Summary`]'s
 //!   `mean_deg`/`max_deg` are `Option`s: `None` when there is no touchdown, never NaN.
 //! - **Controller errors** are a boxed-error newtype, [`ControlError`], so any policy (a
@@ -139,6 +142,7 @@ mod features;
 mod plant;
 mod rollout;
 mod scenario;
+mod step;
 
 pub use controller::{
     ControllerGains, Phase, PhaseMachine, TargetController, TargetTerms, target_terms,
@@ -157,3 +161,4 @@ pub use scenario::{
     DEFAULT_TEST_SEED, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED, MAX_STEPS_PER_SWING, Scenario,
     ScenarioConfig, sample_initial_conditions,
 };
+pub use step::Leg;

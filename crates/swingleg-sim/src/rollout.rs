@@ -201,7 +201,7 @@ impl Swing {
     }
 }
 
-fn absurd(s: &State) -> bool {
+pub(crate) fn absurd(s: &State) -> bool {
     !s.is_finite()
         || s.hip_velocity_rad_s.abs() > DIVERGENCE_VELOCITY_RAD_S
         || s.knee_velocity_rad_s.abs() > DIVERGENCE_VELOCITY_RAD_S
