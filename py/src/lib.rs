@@ -7,6 +7,7 @@
 //! classes of `grp_model._errors`; long Rust-only work runs with the GIL released.
 
 mod config;
+mod env;
 mod errors;
 mod jobs;
 mod mcap;
@@ -20,6 +21,7 @@ use pyo3::prelude::*;
 fn _grp_model(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::Grp>()?;
     m.add_class::<model::Model>()?;
+    m.add_class::<env::LegBatch>()?;
     m.add_function(wrap_pyfunction!(config::config_resolve, m)?)?;
     m.add_function(wrap_pyfunction!(config::run_config_from_toml, m)?)?;
     m.add_function(wrap_pyfunction!(config::run_config_to_toml, m)?)?;
@@ -32,7 +34,7 @@ fn _grp_model(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::kinematics_py, m)?)?;
     m.add_function(wrap_pyfunction!(jobs::train_run, m)?)?;
     m.add_function(wrap_pyfunction!(jobs::evaluate, m)?)?;
-    m.add_function(wrap_pyfunction!(mcap::read_mcap_raw, m)?)?;
+    m.add_function(wrap_pyfunction!(mcap::read_mcap_columns, m)?)?;
     m.add("FEATURE_NAMES", swingleg_sim::FEATURE_NAMES_ASCII.to_vec())?;
     m.add("FEATURE_LABELS", swingleg_sim::FEATURE_NAMES.to_vec())?;
     m.add("FEATURE_UNITS", swingleg_sim::FEATURE_UNITS.to_vec())?;

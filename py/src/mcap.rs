@@ -1,22 +1,229 @@
-//! Reading the CLI's MCAP logs: validated by `grp inspect`'s checker, then the JSON messages of
-//! each topic are handed to Python (which flattens them into numpy arrays).
+//! Reading the CLI's MCAP logs: validated by `grp inspect`'s checker, then every topic's JSON
+//! messages are decoded here into columns (one numpy array per field), with no Python object
+//! per message.
+//!
+//! The flattening rules (the docstring of `grp_model.read_mcap`): nested objects become dotted
+//! names; a non-empty list of flat objects becomes one column per field, named by the field
+//! alone at the top level when that name is free (the union of the topic's top-level keys),
+//! else `list.field`; every other value is a leaf. A column's type comes from all its values:
+//! bool (all present and bool), int64 (all present and integers), float64 (numbers, absent =
+//! NaN), str (all present and strings), 2-D float64 (lists of numbers, NaN-padded), else an
+//! object array of Python values.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
 
 use grp_cli::mcaplog::inspect_bytes;
-use numpy::PyArray1;
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::{PyDict, PyList};
+use rayon::prelude::*;
+use serde_json::Value;
 
 use crate::errors::{log_err, mcap_err, no_panic};
 
-/// Per topic: the log times (ns) and the messages as the text of one JSON array.
-type Topics = BTreeMap<String, (Vec<u64>, String)>;
+/// One value of one column in one message.
+#[derive(Debug)]
+enum Cell {
+    /// Absent, or JSON `null`.
+    Missing,
+    Bool(bool),
+    Int(i64),
+    Float(f64),
+    Str(String),
+    /// A list of numbers (and nulls): a candidate row of a 2-D column.
+    Numbers(Vec<Option<f64>>),
+    /// Anything else (a deeper list, an integer outside i64), kept as its JSON text: an
+    /// object column is built by one `json.loads` of all its cells, far lighter than a tree
+    /// of Rust values kept until the end.
+    Raw(String),
+}
 
-fn messages(bytes: &[u8], topics: Option<&[String]>) -> Result<Topics, String> {
+impl Cell {
+    fn of(v: Value) -> Cell {
+        match v {
+            Value::Null => Cell::Missing,
+            Value::Bool(b) => Cell::Bool(b),
+            Value::Number(n) => {
+                if n.is_f64() {
+                    Cell::Float(n.as_f64().unwrap_or(f64::NAN))
+                } else if let Some(i) = n.as_i64() {
+                    Cell::Int(i)
+                } else {
+                    Cell::Raw(n.to_string())
+                }
+            }
+            Value::String(s) => Cell::Str(s),
+            Value::Array(a) if a.iter().all(|x| number(x).is_some()) => {
+                Cell::Numbers(a.iter().filter_map(number).collect())
+            }
+            other => Cell::Raw(other.to_string()),
+        }
+    }
+
+    /// The cell as JSON text (for an object column).
+    fn push_json(&self, out: &mut String) {
+        match self {
+            Cell::Missing => out.push_str("null"),
+            Cell::Bool(b) => out.push_str(if *b { "true" } else { "false" }),
+            Cell::Int(i) => out.push_str(&i.to_string()),
+            Cell::Float(x) => out.push_str(&Value::from(*x).to_string()),
+            Cell::Str(s) => out.push_str(&Value::from(s.as_str()).to_string()),
+            Cell::Numbers(v) => {
+                out.push('[');
+                for (i, x) in v.iter().enumerate() {
+                    if i > 0 {
+                        out.push(',');
+                    }
+                    match x {
+                        Some(x) => out.push_str(&Value::from(*x).to_string()),
+                        None => out.push_str("null"),
+                    }
+                }
+                out.push(']');
+            }
+            Cell::Raw(r) => out.push_str(r),
+        }
+    }
+}
+
+/// Where a column's name comes from: a path, or a field of a top-level list of flat objects
+/// (named by the field alone when no top-level key has that name).
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+enum Key {
+    Path(String),
+    TopListField { list: String, field: String },
+}
+
+/// The columns of one topic while its messages are read.
+#[derive(Default)]
+struct TopicCols {
+    times: Vec<u64>,
+    top: std::collections::BTreeSet<String>,
+    index: HashMap<Key, usize>,
+    /// In order of first appearance.
+    cols: Vec<(Key, Vec<Cell>)>,
+}
+
+fn is_scalar(v: &Value) -> bool {
+    !matches!(v, Value::Array(_) | Value::Object(_))
+}
+
+fn is_flat_object(v: &Value) -> bool {
+    matches!(v, Value::Object(o) if o.values().all(is_scalar))
+}
+
+impl TopicCols {
+    fn set(&mut self, key: Key, cell: Cell) {
+        let row = self.times.len() - 1;
+        let i = match self.index.get(&key) {
+            Some(&i) => i,
+            None => {
+                let i = self.cols.len();
+                self.index.insert(key.clone(), i);
+                self.cols.push((key, Vec::new()));
+                i
+            }
+        };
+        let col = &mut self.cols[i].1;
+        while col.len() < row {
+            col.push(Cell::Missing);
+        }
+        if col.len() == row {
+            col.push(cell);
+        } else {
+            // The same name twice in one message (a later value wins, as in a dict).
+            col[row] = cell;
+        }
+    }
+
+    fn walk(&mut self, obj: serde_json::Map<String, Value>, prefix: &str) {
+        for (k, v) in obj {
+            let name = format!("{prefix}{k}");
+            match v {
+                Value::Object(o) => self.walk(o, &format!("{name}.")),
+                Value::Array(a) if !a.is_empty() && a.iter().all(is_flat_object) => {
+                    let mut fields: Vec<String> = Vec::new();
+                    for e in &a {
+                        if let Value::Object(o) = e {
+                            for f in o.keys() {
+                                if !fields.iter().any(|x| x == f) {
+                                    fields.push(f.clone());
+                                }
+                            }
+                        }
+                    }
+                    for f in fields {
+                        let list: Vec<Value> = a
+                            .iter()
+                            .map(|e| e.get(&f).cloned().unwrap_or(Value::Null))
+                            .collect();
+                        let key = if prefix.is_empty() {
+                            Key::TopListField {
+                                list: name.clone(),
+                                field: f,
+                            }
+                        } else {
+                            Key::Path(format!("{name}.{f}"))
+                        };
+                        self.set(key, Cell::of(Value::Array(list)));
+                    }
+                }
+                other => self.set(Key::Path(name), Cell::of(other)),
+            }
+        }
+    }
+
+    fn push(&mut self, time: u64, msg: Value) -> Result<(), &'static str> {
+        let Value::Object(obj) = msg else {
+            return Err("a message is not a JSON object");
+        };
+        self.times.push(time);
+        self.top.extend(obj.keys().cloned());
+        self.walk(obj, "");
+        Ok(())
+    }
+
+    /// The columns by final name, in order of first appearance.
+    fn finish(self) -> (Vec<u64>, Vec<(String, Vec<Cell>)>) {
+        let n = self.times.len();
+        let mut out: Vec<(String, Vec<Cell>)> = Vec::new();
+        for (key, mut cells) in self.cols {
+            cells.resize_with(n, || Cell::Missing);
+            let name = match key {
+                Key::Path(p) => p,
+                Key::TopListField { list, field } => {
+                    if self.top.contains(&field) {
+                        format!("{list}.{field}")
+                    } else {
+                        field
+                    }
+                }
+            };
+            match out.iter_mut().find(|(n, _)| *n == name) {
+                Some((_, prev)) => {
+                    for (p, c) in prev.iter_mut().zip(cells) {
+                        if !matches!(c, Cell::Missing) {
+                            *p = c;
+                        }
+                    }
+                }
+                None => out.push((name, cells)),
+            }
+        }
+        (self.times, out)
+    }
+}
+
+type Decoded = BTreeMap<String, (Vec<u64>, Vec<(String, Vec<Cell>)>)>;
+
+/// Decodes the messages: one sequential pass over the file (decompressing its chunks) groups
+/// them by topic; the topics are then parsed into columns in parallel (rayon), each in log
+/// order, so the result does not depend on the thread count.
+fn decode(bytes: &[u8], topics: Option<&[String]>) -> Result<Decoded, String> {
     let stream = mcap::MessageStream::new(bytes).map_err(|e| format!("cannot read: {e}"))?;
-    let mut out = Topics::new();
+    type Raw<'a> = Vec<(usize, u64, std::borrow::Cow<'a, [u8]>)>;
+    let mut by_topic: BTreeMap<String, Raw<'_>> = BTreeMap::new();
     for (i, msg) in stream.enumerate() {
         let msg = msg.map_err(|e| format!("message {i}: {e}"))?;
         let topic = &msg.channel.topic;
@@ -25,31 +232,124 @@ fn messages(bytes: &[u8], topics: Option<&[String]>) -> Result<Topics, String> {
         {
             continue;
         }
-        let text = std::str::from_utf8(&msg.data)
-            .map_err(|e| format!("message {i} on {topic}: not UTF-8 JSON: {e}"))?;
-        let entry = out
-            .entry(topic.clone())
-            .or_insert_with(|| (Vec::new(), String::from("[")));
-        if !entry.0.is_empty() {
-            entry.1.push(',');
-        }
-        entry.0.push(msg.log_time);
-        entry.1.push_str(text);
+        let list = match by_topic.get_mut(topic.as_str()) {
+            Some(l) => l,
+            None => by_topic.entry(topic.clone()).or_default(),
+        };
+        list.push((i, msg.log_time, msg.data));
     }
-    for v in out.values_mut() {
-        v.1.push(']');
-    }
-    Ok(out)
+    by_topic
+        .into_par_iter()
+        .map(|(topic, msgs)| {
+            let mut cols = TopicCols::default();
+            for (i, time, data) in msgs {
+                let value: Value = serde_json::from_slice(&data)
+                    .map_err(|e| format!("{topic}: message {i} is not JSON: {e}"))?;
+                cols.push(time, value)
+                    .map_err(|e| format!("{topic}: message {i}: {e}"))?;
+            }
+            Ok((topic, cols.finish()))
+        })
+        .collect()
 }
 
-/// `read_mcap_raw(path, topics=None)` → {topic: (log_time_ns array, JSON text of the list of
-/// messages)}. The file first passes `grp inspect`'s checks (magic, CRCs, indexes, bounded
-/// chunk sizes, schemas, every message); damage raises `McapError` with `kind`. The check is
-/// not optional: the mcap crate's reader trusts the sizes written in the file, and a damaged
-/// size makes it try to allocate without bound (an abort, not a panic).
+fn number(v: &Value) -> Option<Option<f64>> {
+    match v {
+        Value::Null => Some(None),
+        Value::Number(n) => Some(Some(n.as_f64().unwrap_or(f64::NAN))),
+        _ => None,
+    }
+}
+
+/// One column as a numpy array (see the module doc for the types).
+fn column<'py>(
+    py: Python<'py>,
+    np: &Bound<'py, PyModule>,
+    cells: Vec<Cell>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let n = cells.len();
+    let present = || cells.iter().filter(|c| !matches!(c, Cell::Missing));
+    let complete = present().count() == n;
+    if complete && n > 0 && present().all(|c| matches!(c, Cell::Bool(_))) {
+        let v: Vec<bool> = cells
+            .iter()
+            .map(|c| matches!(c, Cell::Bool(true)))
+            .collect();
+        return Ok(PyArray1::from_vec(py, v).into_any());
+    }
+    if present().all(|c| matches!(c, Cell::Int(_) | Cell::Float(_))) {
+        if complete && present().all(|c| matches!(c, Cell::Int(_))) {
+            let v: Vec<i64> = cells
+                .iter()
+                .map(|c| if let Cell::Int(i) = c { *i } else { 0 })
+                .collect();
+            return Ok(PyArray1::from_vec(py, v).into_any());
+        }
+        let v: Vec<f64> = cells
+            .iter()
+            .map(|c| match c {
+                Cell::Int(i) => *i as f64,
+                Cell::Float(x) => *x,
+                _ => f64::NAN,
+            })
+            .collect();
+        return Ok(PyArray1::from_vec(py, v).into_any());
+    }
+    if complete && present().all(|c| matches!(c, Cell::Str(_))) {
+        let list = PyList::new(
+            py,
+            cells
+                .iter()
+                .map(|c| if let Cell::Str(s) = c { s.as_str() } else { "" }),
+        )?;
+        let kw = PyDict::new(py);
+        kw.set_item("dtype", "str")?;
+        return np.getattr("array")?.call((list,), Some(&kw));
+    }
+    if present().all(|c| matches!(c, Cell::Numbers(_))) {
+        let width = present()
+            .map(|c| if let Cell::Numbers(a) = c { a.len() } else { 0 })
+            .max()
+            .unwrap_or(0);
+        let mut v = vec![f64::NAN; n * width];
+        for (row, c) in cells.iter().enumerate() {
+            if let Cell::Numbers(a) = c {
+                for (j, x) in a.iter().enumerate() {
+                    if let Some(x) = x {
+                        v[row * width + j] = *x;
+                    }
+                }
+            }
+        }
+        return Ok(PyArray1::from_vec(py, v).reshape([n, width])?.into_any());
+    }
+    // An object column: the cells as one JSON array, decoded by Python's json module.
+    let mut text = String::from("[");
+    for (i, c) in cells.iter().enumerate() {
+        if i > 0 {
+            text.push(',');
+        }
+        c.push_json(&mut text);
+    }
+    text.push(']');
+    drop(cells);
+    let list = py.import("json")?.getattr("loads")?.call1((text,))?;
+    let objs = list
+        .try_iter()?
+        .map(|o| o.map(Bound::unbind))
+        .collect::<PyResult<Vec<Py<PyAny>>>>()?;
+    Ok(PyArray1::from_vec(py, objs).into_any())
+}
+
+/// `read_mcap_columns(path, topics=None)` → {topic: {"log_time_ns": uint64 array, field:
+/// array, ...}}, the columns of `grp_model.read_mcap`. The file first passes `grp inspect`'s
+/// checks (magic, CRCs, indexes, bounded chunk sizes, schemas, every message); damage raises
+/// `McapError` with `kind`. The check is not optional: the mcap crate's reader trusts the
+/// sizes written in the file, and a damaged size makes it try to allocate without bound (an
+/// abort, not a panic).
 #[pyfunction]
 #[pyo3(signature = (path, topics=None))]
-pub fn read_mcap_raw<'py>(
+pub fn read_mcap_columns<'py>(
     py: Python<'py>,
     path: PathBuf,
     topics: Option<Vec<String>>,
@@ -60,19 +360,22 @@ pub fn read_mcap_raw<'py>(
             .map_err(|e| log_err(py, &e))
     })?;
     let found = no_panic(py, "read_mcap", || {
-        py.detach(|| messages(&bytes, topics.as_deref()))
+        py.detach(|| decode(&bytes, topics.as_deref()))
             .map_err(|e| mcap_err(py, None, format!("{}: {e}", path.display())))
     })?;
+    drop(bytes);
+    let np = py.import("numpy")?;
     let d = PyDict::new(py);
-    for (topic, (times, text)) in found {
-        let t = PyTuple::new(
-            py,
-            [
-                PyArray1::from_vec(py, times).into_any(),
-                text.into_pyobject(py)?.into_any(),
-            ],
-        )?;
-        d.set_item(topic, t)?;
-    }
+    no_panic(py, "read_mcap", || {
+        for (topic, (times, cols)) in found {
+            let t = PyDict::new(py);
+            t.set_item("log_time_ns", PyArray1::from_vec(py, times))?;
+            for (name, cells) in cols {
+                t.set_item(name, column(py, &np, cells)?)?;
+            }
+            d.set_item(topic, t)?;
+        }
+        Ok(())
+    })?;
     Ok(d)
 }

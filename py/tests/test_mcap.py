@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -114,3 +116,164 @@ def test_random_damage_never_crashes(logs: Path, tmp_path: Path) -> None:
 def test_missing_file(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError):
         grp_model.read_mcap(tmp_path / "none.mcap")
+
+
+# ---- The columns against an independent decode: the Python `mcap` reader + json + the
+# flattening rules of `read_mcap`'s docstring written out in Python (the reader of 0.1.0). ----
+
+_Scalar = (int, float, str, bool, type(None))
+
+
+def _walk(obj: dict[str, Any], prefix: str, out: dict[str, Any], top: set[str]) -> None:
+    for key, value in obj.items():
+        name = prefix + key
+        if isinstance(value, dict):
+            _walk(value, name + ".", out, top)
+        elif (
+            isinstance(value, list)
+            and value
+            and all(isinstance(e, dict) and all(isinstance(v, _Scalar) for v in e.values()) for e in value)
+        ):
+            keys: dict[str, None] = {}
+            for e in value:
+                keys.update(dict.fromkeys(e))
+            for k in keys:
+                col = k if (prefix == "" and k not in top) else f"{name}.{k}"
+                out[col] = [e.get(k) for e in value]
+        else:
+            out[name] = value
+
+
+def _column(values: list[Any]) -> np.ndarray[Any, Any]:
+    present = [v for v in values if v is not None]
+    if all(isinstance(v, bool) for v in present) and len(present) == len(values) and present:
+        return np.array(values, dtype=bool)
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in present):
+        if len(present) == len(values) and all(isinstance(v, int) for v in present):
+            return np.array(values, dtype=np.int64)
+        return np.array([np.nan if v is None else v for v in values], dtype=np.float64)
+    if all(isinstance(v, str) for v in present) and len(present) == len(values):
+        return np.array(values, dtype=str)
+    if all(
+        isinstance(v, list)
+        and all(isinstance(e, (int, float, type(None))) and not isinstance(e, bool) for e in v)
+        for v in present
+    ):
+        width = max((len(v) for v in present), default=0)
+        out = np.full((len(values), width), np.nan)
+        for i, v in enumerate(values):
+            if v:
+                out[i, : len(v)] = [np.nan if e is None else e for e in v]
+        return out
+    col = np.empty(len(values), dtype=object)
+    for i, v in enumerate(values):
+        col[i] = v
+    return col
+
+
+def _reference_decode(path: Path) -> dict[str, dict[str, np.ndarray[Any, Any]]]:
+    from mcap.reader import make_reader
+
+    msgs: dict[str, list[tuple[int, dict[str, Any]]]] = {}
+    with open(path, "rb") as f:
+        for _, channel, message in make_reader(f, validate_crcs=True).iter_messages(
+            log_time_order=False
+        ):
+            msgs.setdefault(channel.topic, []).append((message.log_time, json.loads(message.data)))
+    out: dict[str, dict[str, np.ndarray[Any, Any]]] = {}
+    for topic, items in msgs.items():
+        n = len(items)
+        top: set[str] = set()
+        for _, m in items:
+            top.update(m)
+        cols: dict[str, list[Any]] = {}
+        for i, (_, m) in enumerate(items):
+            flat: dict[str, Any] = {}
+            _walk(m, "", flat, top)
+            for k, v in flat.items():
+                cols.setdefault(k, [None] * n)[i] = v
+        res = {"log_time_ns": np.array([t for t, _ in items], dtype=np.uint64)}
+        res.update({k: _column(v) for k, v in cols.items()})
+        out[topic] = res
+    return out
+
+
+@pytest.mark.parametrize("name", ["target.mcap", "learned.mcap"])
+def test_columns_equal_the_python_mcap_readers_decode(logs: Path, name: str) -> None:
+    pytest.importorskip("mcap.reader")
+    got = grp_model.read_mcap(logs / name)
+    want = _reference_decode(logs / name)
+    assert sorted(got) == sorted(want)
+    for topic, cols in want.items():
+        assert sorted(got[topic]) == sorted(cols), topic
+        for field, w in cols.items():
+            g = got[topic][field]
+            assert g.dtype == w.dtype and g.shape == w.shape, (topic, field, g.dtype, w.dtype)
+            if w.dtype == object:
+                assert g.tolist() == w.tolist(), (topic, field)
+            else:
+                # Bit for bit, NaN where absent.
+                np.testing.assert_array_equal(g, w, err_msg=f"{topic} {field}", strict=True)
+    # The scene's entities stay Python objects; a layer field is 2-D; strings are str.
+    assert got["/swingleg/scene"]["entities"].dtype == object
+    assert got["/tf"]["child_frame_id"].dtype.kind == "U"
+    if name == "learned.mcap":
+        assert got["/grp/knee"]["reference_responsibility"].ndim == 2
+
+
+def test_topics_are_data_frames(logs: Path) -> None:
+    pd = pytest.importorskip("pandas")
+    log = grp_model.read_mcap(logs / "learned.mcap")
+    assert isinstance(log, grp_model.McapLog) and isinstance(log, dict)
+    st = log["/swingleg/state"].to_pandas()
+    assert isinstance(st, pd.DataFrame) and len(st) == len(log["/swingleg/state"]["t_s"])
+    np.testing.assert_array_equal(st["hip_angle_rad"].to_numpy(), log["/swingleg/state"]["hip_angle_rad"])
+    knee = log.to_pandas("/grp/knee")
+    g = log["/grp/knee"]["generator_nm"]
+    for k in range(g.shape[1]):
+        np.testing.assert_array_equal(knee[f"generator_nm[{k}]"].to_numpy(), g[:, k])
+    frames = log.frame()
+    assert set(frames) == set(log) and all(isinstance(f, pd.DataFrame) for f in frames.values())
+    with pytest.raises(KeyError, match="no topic"):
+        log.to_pandas("/nope")
+
+
+def test_topics_as_polars(logs: Path) -> None:
+    pl = pytest.importorskip("polars")
+    log = grp_model.read_mcap(logs / "learned.mcap")
+    df = log["/grp/hip"].to_polars()
+    assert isinstance(df, pl.DataFrame) and df.height == len(log["/grp/hip"]["t_s"])
+    np.testing.assert_array_equal(df["total_nm"].to_numpy(), log["/grp/hip"]["total_nm"])
+    scene = log["/swingleg/scene"].to_polars()
+    assert scene.height == len(log["/swingleg/scene"]["log_time_ns"])
+
+
+def _foreign(path: Path, encoding: str, schema: bytes, data: bytes) -> None:
+    from mcap.writer import Writer
+
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start(profile="", library="someone else")
+        sid = w.register_schema(name="other.Thing", encoding=encoding, data=schema)
+        enc = "json" if encoding == "jsonschema" else encoding
+        cid = w.register_channel(topic="/other", message_encoding=enc, schema_id=sid)
+        w.add_message(channel_id=cid, log_time=1, publish_time=1, data=data)
+        w.finish()
+
+
+def test_foreign_mcap_files(tmp_path: Path) -> None:
+    pytest.importorskip("mcap.writer")
+    p = tmp_path / "foreign.mcap"
+    # Another encoding than JSON: refused, saying which.
+    _foreign(p, "protobuf", b"\x0a\x00", b"\x08\x96\x01")
+    with pytest.raises(grp_model.McapError, match="protobuf") as e:
+        grp_model.read_mcap(p)
+    assert e.value.kind == "content" and str(p) in str(e.value)
+    # JSON that does not match its own schema: refused, naming the message.
+    _foreign(p, "jsonschema", b'{"type": "object"}', b"[1, 2]")
+    with pytest.raises(grp_model.McapError, match="does not match its schema"):
+        grp_model.read_mcap(p)
+    # A sound JSON log of another program is read like a grp log.
+    _foreign(p, "jsonschema", b'{"type": "object"}', b'{"a": 1, "b": {"c": "x"}}')
+    log = grp_model.read_mcap(p)
+    assert log["/other"]["a"].tolist() == [1] and log["/other"]["b.c"].tolist() == ["x"]

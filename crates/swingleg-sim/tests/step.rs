@@ -27,7 +27,11 @@ fn replay(sc: &swingleg_sim::Scenario, ic: &InitialCondition, sw: &Swing) {
         }
         assert_eq!(leg.t_s().to_bits(), sw.t_s[i].to_bits());
         let out = leg.step(*tau).unwrap();
-        assert_eq!(out.is_some(), i + 1 == sw.torques.len(), "ended at step {i}");
+        assert_eq!(
+            out.is_some(),
+            i + 1 == sw.torques.len(),
+            "ended at step {i}"
+        );
     }
     assert_eq!(leg.outcome(), Some(sw.outcome));
     assert_eq!(bits(&leg.state()), bits(&sw.final_state));
@@ -118,7 +122,10 @@ fn bad_torques_and_conditions_are_errors() {
             knee_nm: 0.0,
         })
         .unwrap_err();
-    assert!(matches!(err, SimError::NonFiniteTorque { step: 0, .. }), "{err}");
+    assert!(
+        matches!(err, SimError::NonFiniteTorque { step: 0, .. }),
+        "{err}"
+    );
     assert_eq!(bits(&leg.state()), bits(&s0));
     assert_eq!(leg.outcome(), None);
     let bad = InitialCondition {

@@ -9,7 +9,10 @@ The wheel exposes the project's Rust crates (``swingleg-sim``, ``grp-core`` and 
 - :class:`Grp` (one GRP model: train, predict per sample and per layer, save/load the model
   file) and :class:`Model` (the hip + knee pair of model.json);
 - :func:`train` and :func:`evaluate`, doing what ``grp train`` and ``grp eval`` do;
-- :func:`read_mcap` for the CLI's logs; :func:`gradient_check`;
+- :func:`read_mcap` for the CLI's logs (numpy columns, DataFrames with pandas or polars);
+  :func:`gradient_check`;
+- ``grp_model.envs`` (with gymnasium installed): the Gymnasium environment
+  ``grp_model/SwingLeg-v0`` and its vectorised version;
 - the config types :class:`ScenarioConfig`, :class:`PlantParams`, :class:`ControllerGains`,
   :class:`GrpConfig`, :class:`RunConfig`;
 - one base exception, :class:`GrpError`, with subclasses.
@@ -63,7 +66,7 @@ from ._api import (
     simulate,
     train,
 )
-from ._mcap import read_mcap
+from ._mcap import McapLog, McapTopic, read_mcap
 
 __all__ = [
     "ConfigError",
@@ -80,6 +83,8 @@ __all__ = [
     "InitialCondition",
     "InputError",
     "McapError",
+    "McapLog",
+    "McapTopic",
     "Model",
     "ModelFileError",
     "N_FEATURES",
