@@ -8,7 +8,7 @@
 //! else `list.field`; every other value is a leaf. A column's type comes from all its values:
 //! bool (all present and bool), int64 (all present and integers), float64 (numbers, absent =
 //! NaN), str (all present and strings), 2-D float64 (lists of numbers, NaN-padded), else an
-//! object array of Python values.
+//! object array holding each row's value as JSON text (`None` where absent).
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
@@ -33,9 +33,8 @@ enum Cell {
     Str(String),
     /// A list of numbers (and nulls): a candidate row of a 2-D column.
     Numbers(Vec<Option<f64>>),
-    /// Anything else (a deeper list, an integer outside i64), kept as its JSON text: an
-    /// object column is built by one `json.loads` of all its cells, far lighter than a tree
-    /// of Rust values kept until the end.
+    /// Anything else (a deeper list, an integer outside i64), kept as its JSON text (what an
+    /// object column holds, and far lighter than a tree of values kept until the end).
     Raw(String),
 }
 
@@ -323,21 +322,20 @@ fn column<'py>(
         }
         return Ok(PyArray1::from_vec(py, v).reshape([n, width])?.into_any());
     }
-    // An object column: the cells as one JSON array, decoded by Python's json module.
-    let mut text = String::from("[");
-    for (i, c) in cells.iter().enumerate() {
-        if i > 0 {
-            text.push(',');
-        }
-        c.push_json(&mut text);
-    }
-    text.push(']');
-    drop(cells);
-    let list = py.import("json")?.getattr("loads")?.call1((text,))?;
-    let objs = list
-        .try_iter()?
-        .map(|o| o.map(Bound::unbind))
-        .collect::<PyResult<Vec<Py<PyAny>>>>()?;
+    // Anything else (the scene's entities): each row's value as its JSON text (None where
+    // absent), so that no Python object tree is built per message; `McapTopic.objects`
+    // decodes a column on demand.
+    let objs = cells
+        .iter()
+        .map(|c| {
+            if matches!(c, Cell::Missing) {
+                return py.None();
+            }
+            let mut text = String::new();
+            c.push_json(&mut text);
+            pyo3::types::PyString::new(py, &text).into_any().unbind()
+        })
+        .collect::<Vec<Py<PyAny>>>();
     Ok(PyArray1::from_vec(py, objs).into_any())
 }
 

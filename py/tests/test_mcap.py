@@ -210,12 +210,18 @@ def test_columns_equal_the_python_mcap_readers_decode(logs: Path, name: str) -> 
             g = got[topic][field]
             assert g.dtype == w.dtype and g.shape == w.shape, (topic, field, g.dtype, w.dtype)
             if w.dtype == object:
-                assert g.tolist() == w.tolist(), (topic, field)
+                # Nested values are kept as their JSON text; decoded they are the same.
+                assert all(isinstance(x, str) or x is None for x in g), (topic, field)
+                assert got[topic].objects(field).tolist() == w.tolist(), (topic, field)
             else:
                 # Bit for bit, NaN where absent.
                 np.testing.assert_array_equal(g, w, err_msg=f"{topic} {field}", strict=True)
-    # The scene's entities stay Python objects; a layer field is 2-D; strings are str.
+    # The scene's entities are JSON text; a layer field is 2-D; strings are str.
     assert got["/swingleg/scene"]["entities"].dtype == object
+    ents = got["/swingleg/scene"].objects("entities")
+    assert ents[0][0]["id"] == "leg" and isinstance(ents[0][0]["lines"], list)
+    with pytest.raises(TypeError, match="not a column of JSON text"):
+        got["/swingleg/state"].objects("t_s")
     assert got["/tf"]["child_frame_id"].dtype.kind == "U"
     if name == "learned.mcap":
         assert got["/grp/knee"]["reference_responsibility"].ndim == 2

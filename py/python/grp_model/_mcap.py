@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import json
 import os
 from collections.abc import Iterable
 from typing import Any
@@ -34,8 +35,20 @@ class McapTopic(dict[str, "np.ndarray[Any, Any]"]):
     column (a GRP layer field of shape (N, m)) split into ``name[0]`` … ``name[m-1]``.
     """
 
+    def objects(self, field: str) -> np.ndarray[Any, Any]:
+        """A column of JSON text (a nested field such as the scene's ``entities``) decoded
+        into Python values (``json.loads`` per row; ``None`` stays ``None``), as an object
+        array."""
+        col = self[field]
+        if col.dtype != object:
+            raise TypeError(f"{field!r} is a {col.dtype} column, not a column of JSON text")
+        out = np.empty(len(col), dtype=object)
+        for i, text in enumerate(col):
+            out[i] = None if text is None else json.loads(text)
+        return out
+
     def to_pandas(self) -> Any:
-        """The columns as a ``pandas.DataFrame`` (needs pandas; object columns stay object)."""
+        """The columns as a ``pandas.DataFrame`` (needs pandas; JSON-text columns stay object)."""
         try:
             pd = importlib.import_module("pandas")
         except ImportError:
@@ -121,7 +134,10 @@ def read_mcap(
     dotted names (``translation.x``); a list of flat objects becomes one 2-D column per field,
     named by the field (``/grp/knee``'s ``layers[k].generator_nm`` → ``generator_nm`` of shape
     (N, m), ``responsibility`` (N, m)); optional fields that are absent are NaN. Anything
-    deeper (the scene's entities) stays as Python objects (an object array).
+    deeper (the scene's entities) is an object array of each row's JSON text (``None`` where
+    absent): ``log[topic].objects("entities")`` decodes it into Python values. (Until 0.1.0
+    such columns held the decoded values; decoding them for every message cost most of the
+    reading time.)
 
     The messages are decoded into columns in Rust (no Python object per message). For a
     DataFrame, ``read_mcap(path)["/swingleg/state"].to_pandas()`` (or ``.to_polars()``, or
