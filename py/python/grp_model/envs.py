@@ -84,6 +84,7 @@ TIMEOUT_PENALTY_DEG = 90.0
 _DIVERGENCE_RAD_S = 1e6
 
 _OUTCOMES = {1: "touchdown", 2: "timeout", 3: "diverged"}
+_OUTCOME_NAMES = np.array(["", "touchdown", "timeout", "diverged"])
 _Obs = NDArray[np.float64]
 
 
@@ -422,7 +423,7 @@ class SwingLegVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
         truncated = status == 2
         self._autoreset = terminated | truncated
         ended = self._autoreset
-        outcome = np.array([_OUTCOMES.get(int(s), "") for s in status]) if ended.any() else np.full(self.num_envs, "")
+        outcome = _OUTCOME_NAMES[np.minimum(status, 3)]
         infos = {
             "t_s": self._batch.t_s(),
             "_t_s": np.ones(self.num_envs, dtype=bool),
