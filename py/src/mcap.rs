@@ -1,6 +1,6 @@
-//! Reading the CLI's MCAP logs: validated by `grp inspect`'s checker, then every topic's JSON
-//! messages are decoded here into columns (one numpy array per field), with no Python object
-//! per message.
+//! Reading the CLI's MCAP logs: `grp inspect`'s checker validates the file and hands over every
+//! message it parsed, which is decoded here into its topic's columns (one numpy array per
+//! field), with no Python object per message and no second parse of the file.
 //!
 //! The flattening rules (the docstring of `grp_model.read_mcap`): nested objects become dotted
 //! names; a non-empty list of flat objects becomes one column per field, named by the field
@@ -13,11 +13,10 @@
 use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
 
-use grp_cli::mcaplog::inspect_bytes;
+use grp_cli::mcaplog::{LogError, inspect_bytes_with};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use rayon::prelude::*;
 use serde_json::Value;
 
 use crate::errors::{log_err, mcap_err, no_panic};
@@ -216,40 +215,33 @@ impl TopicCols {
 
 type Decoded = BTreeMap<String, (Vec<u64>, Vec<(String, Vec<Cell>)>)>;
 
-/// Decodes the messages: one sequential pass over the file (decompressing its chunks) groups
-/// them by topic; the topics are then parsed into columns in parallel (rayon), each in log
-/// order, so the result does not depend on the thread count.
-fn decode(bytes: &[u8], topics: Option<&[String]>) -> Result<Decoded, String> {
-    let stream = mcap::MessageStream::new(bytes).map_err(|e| format!("cannot read: {e}"))?;
-    type Raw<'a> = Vec<(usize, u64, std::borrow::Cow<'a, [u8]>)>;
-    let mut by_topic: BTreeMap<String, Raw<'_>> = BTreeMap::new();
-    for (i, msg) in stream.enumerate() {
-        let msg = msg.map_err(|e| format!("message {i}: {e}"))?;
-        let topic = &msg.channel.topic;
-        if let Some(t) = topics
-            && !t.iter().any(|t| t == topic)
-        {
-            continue;
+/// Checks the file with `grp inspect`'s checker and decodes every message it hands over
+/// (parsed once, in log order) into its topic's columns. Damage is a `LogError`; a message
+/// that is not a JSON object is the `Err(String)`.
+fn decode(
+    path: &std::path::Path,
+    bytes: &[u8],
+    topics: Option<&[String]>,
+) -> Result<Result<Decoded, String>, LogError> {
+    let mut acc: BTreeMap<String, TopicCols> = BTreeMap::new();
+    let mut bad: Option<String> = None;
+    let mut sink = |topic: &str, time: u64, value: Value| {
+        if bad.is_some() || topics.is_some_and(|t| !t.iter().any(|t| t == topic)) {
+            return;
         }
-        let list = match by_topic.get_mut(topic.as_str()) {
-            Some(l) => l,
-            None => by_topic.entry(topic.clone()).or_default(),
+        let cols = match acc.get_mut(topic) {
+            Some(c) => c,
+            None => acc.entry(topic.to_owned()).or_default(),
         };
-        list.push((i, msg.log_time, msg.data));
+        if let Err(e) = cols.push(time, value) {
+            bad = Some(format!("{topic}: message {}: {e}", cols.times.len() + 1));
+        }
+    };
+    inspect_bytes_with(path, bytes, &mut sink)?;
+    if let Some(e) = bad {
+        return Ok(Err(e));
     }
-    by_topic
-        .into_par_iter()
-        .map(|(topic, msgs)| {
-            let mut cols = TopicCols::default();
-            for (i, time, data) in msgs {
-                let value: Value = serde_json::from_slice(&data)
-                    .map_err(|e| format!("{topic}: message {i} is not JSON: {e}"))?;
-                cols.push(time, value)
-                    .map_err(|e| format!("{topic}: message {i}: {e}"))?;
-            }
-            Ok((topic, cols.finish()))
-        })
-        .collect()
+    Ok(Ok(acc.into_iter().map(|(t, c)| (t, c.finish())).collect()))
 }
 
 fn number(v: &Value) -> Option<Option<f64>> {
@@ -342,9 +334,8 @@ fn column<'py>(
 /// `read_mcap_columns(path, topics=None)` → {topic: {"log_time_ns": uint64 array, field:
 /// array, ...}}, the columns of `grp_model.read_mcap`. The file first passes `grp inspect`'s
 /// checks (magic, CRCs, indexes, bounded chunk sizes, schemas, every message); damage raises
-/// `McapError` with `kind`. The check is not optional: the mcap crate's reader trusts the
-/// sizes written in the file, and a damaged size makes it try to allocate without bound (an
-/// abort, not a panic).
+/// `McapError` with `kind`. The messages are the checker's own (bounded) parse: the mcap
+/// crate's reader, which trusts the sizes written in the file, is not used.
 #[pyfunction]
 #[pyo3(signature = (path, topics=None))]
 pub fn read_mcap_columns<'py>(
@@ -353,13 +344,12 @@ pub fn read_mcap_columns<'py>(
     topics: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let bytes = std::fs::read(&path)?;
-    no_panic(py, "read_mcap", || {
-        py.detach(|| inspect_bytes(&path, &bytes).map(|_| ()))
-            .map_err(|e| log_err(py, &e))
-    })?;
     let found = no_panic(py, "read_mcap", || {
-        py.detach(|| decode(&bytes, topics.as_deref()))
-            .map_err(|e| mcap_err(py, None, format!("{}: {e}", path.display())))
+        match py.detach(|| decode(&path, &bytes, topics.as_deref())) {
+            Err(e) => Err(log_err(py, &e)),
+            Ok(Err(e)) => Err(mcap_err(py, None, format!("{}: {e}", path.display()))),
+            Ok(Ok(found)) => Ok(found),
+        }
     })?;
     drop(bytes);
     let np = py.import("numpy")?;

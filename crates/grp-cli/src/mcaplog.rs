@@ -67,7 +67,9 @@ mod writer;
 #[cfg(test)]
 mod tests;
 
-pub use inspect::{InspectReport, SwingSpan, TopicStats, inspect, inspect_bytes};
+pub use inspect::{
+    InspectReport, MessageSink, SwingSpan, TopicStats, inspect, inspect_bytes, inspect_bytes_with,
+};
 pub use messages::*;
 pub use sample::{SAMPLE_DT_S, sample_pose, write_sample};
 pub use writer::{LogWriter, SwingClock};

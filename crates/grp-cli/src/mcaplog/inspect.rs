@@ -249,6 +249,25 @@ pub fn inspect_bytes(path: &Path, bytes: &[u8]) -> Result<InspectReport, LogErro
     Ok(c.report())
 }
 
+/// What [`inspect_bytes_with`] calls for every message once it has passed its checks: the
+/// topic, the log time (ns) and the parsed JSON body.
+pub type MessageSink<'s> = dyn FnMut(&str, u64, Value) + 's;
+
+/// [`inspect_bytes`], handing every message to `sink` (in file order, which the check makes
+/// time order) once it has passed its own checks, so that a reader need not parse the file a
+/// second time. A later part of the file may still fail: discard what the sink got when this
+/// returns an error.
+pub fn inspect_bytes_with<'a>(
+    path: &'a Path,
+    bytes: &'a [u8],
+    sink: &'a mut MessageSink<'a>,
+) -> Result<InspectReport, LogError> {
+    let mut c = Checker::new(path, bytes);
+    c.sink = Some(sink);
+    c.run()?;
+    Ok(c.report())
+}
+
 fn op_name(opcode: u8) -> String {
     match opcode {
         op::HEADER => "Header".into(),
@@ -339,6 +358,7 @@ struct Checker<'a> {
     last_log_time: Option<u64>,
     swings: Vec<SwingMsg>,
     spans: BTreeMap<u32, SwingSpan>,
+    sink: Option<&'a mut MessageSink<'a>>,
 }
 
 impl<'a> Checker<'a> {
@@ -363,6 +383,7 @@ impl<'a> Checker<'a> {
             last_log_time: None,
             swings: Vec::new(),
             spans: BTreeMap::new(),
+            sink: None,
         }
     }
 
@@ -927,7 +948,7 @@ impl<'a> Checker<'a> {
             span.message_count += 1;
         }
         if topic == TOPIC_SWING {
-            let msg: SwingMsg = serde_json::from_value(value).map_err(|e| {
+            let msg: SwingMsg = serde_json::from_value(value.clone()).map_err(|e| {
                 self.err(
                     Damage::Content,
                     format!("{}: not a swing summary: {e}", here()),
@@ -941,6 +962,9 @@ impl<'a> Checker<'a> {
         acc.last = Some(t);
         self.message_count += 1;
         self.last_log_time = Some(t);
+        if let Some(sink) = self.sink.as_mut() {
+            sink(&topic, t, value);
+        }
         Ok(())
     }
 

@@ -732,3 +732,31 @@ fn write_sample_for_python_when_asked() {
         inspect(Path::new(&path)).unwrap();
     }
 }
+
+#[test]
+fn the_checker_hands_every_message_over_in_file_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = sample(dir.path(), 2);
+    let bytes = std::fs::read(&path).unwrap();
+    let mut got: Vec<(String, u64, Value)> = Vec::new();
+    let report = inspect_bytes_with(&path, &bytes, &mut |topic, t, v| {
+        got.push((topic.to_owned(), t, v))
+    })
+    .unwrap();
+    assert_eq!(got.len() as u64, report.message_count);
+    // The same messages, bodies and times as the mcap crate's own reader, in the same order.
+    let stream: Vec<_> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .collect();
+    assert_eq!(stream.len(), got.len());
+    for (m, (topic, t, v)) in stream.iter().zip(&got) {
+        assert_eq!(&m.channel.topic, topic);
+        assert_eq!(m.log_time, *t);
+        assert_eq!(&serde_json::from_slice::<Value>(&m.data).unwrap(), v);
+    }
+    // A damaged file is still an error (what the sink got before it is to be discarded).
+    let cut = &bytes[..bytes.len() / 2];
+    let e = inspect_bytes_with(&path, cut, &mut |_, _, _| {}).unwrap_err();
+    assert_eq!(e.damage(), Some(Damage::Truncated), "{e}");
+}
