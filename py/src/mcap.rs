@@ -343,8 +343,12 @@ pub fn read_mcap_columns<'py>(
     path: PathBuf,
     topics: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let bytes = grp_cli::input::read_capped(&path, grp_cli::input::Kind::Mcap, Some(mcap::MAGIC))
-        .map_err(|e| input_err(py, "McapError", e))?;
+    let bytes = grp_cli::input::read_capped(
+        &path,
+        grp_cli::input::Kind::Mcap,
+        Some(grp_cli::mcaplog::MAGIC),
+    )
+    .map_err(|e| input_err(py, "McapError", e))?;
     let found = no_panic(py, "read_mcap", || {
         match py.detach(|| decode(&path, &bytes, topics.as_deref())) {
             Err(e) => Err(log_err(py, &e)),

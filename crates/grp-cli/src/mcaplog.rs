@@ -68,7 +68,8 @@ mod writer;
 mod tests;
 
 pub use inspect::{
-    InspectReport, MessageSink, SwingSpan, TopicStats, inspect, inspect_bytes, inspect_bytes_with,
+    InspectReport, MAGIC, MessageSink, SwingSpan, TopicStats, inspect, inspect_bytes,
+    inspect_bytes_with,
 };
 pub use messages::*;
 pub use sample::{SAMPLE_DT_S, sample_pose, write_sample};

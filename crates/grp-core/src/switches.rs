@@ -282,9 +282,15 @@ mod tests {
         .validate()
         .unwrap();
         let mut model = Grp::new(&cfg, 1);
-        model.set_generator_weights(0, &[1.0, 0.0, 0.0, 0.0]).unwrap();
-        model.set_generator_weights(1, &[-1.0, 0.0, 0.0, 0.0]).unwrap();
-        model.set_generator_weights(2, &[5.0, 0.0, 0.0, 0.0]).unwrap();
+        model
+            .set_generator_weights(0, &[1.0, 0.0, 0.0, 0.0])
+            .unwrap();
+        model
+            .set_generator_weights(1, &[-1.0, 0.0, 0.0, 0.0])
+            .unwrap();
+        model
+            .set_generator_weights(2, &[5.0, 0.0, 0.0, 0.0])
+            .unwrap();
         model.set_rp_weights(1, &[1.0, 0.0, 0.0, 0.0]).unwrap(); // reads x₀ only
         model.set_rp_weights(2, &[0.0, 0.0, 0.0, 0.0]).unwrap(); // never fires at c = 0
         model.rp_bias = vec![0.0, 0.3, -1.0];

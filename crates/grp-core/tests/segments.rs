@@ -335,7 +335,10 @@ fn calibration_never_worsens_the_training_fit_and_train_applies_it() {
         },
         &data,
     );
-    assert_eq!(calibrated.generator_weights(0), tr.model().generator_weights(0));
+    assert_eq!(
+        calibrated.generator_weights(0),
+        tr.model().generator_weights(0)
+    );
     assert_eq!(calibrated.rp_bias(1), tr.model().rp_bias(1));
     // Training on from the calibrated model keeps the detectors' caches in step.
     tr.run_episode().unwrap();

@@ -33,7 +33,8 @@ const MAX_CHUNK_BYTES: u64 = 256 << 20;
 const MAX_COMPRESSION_RATIO: u64 = 4096;
 const OPCODE_LEN: usize = 9;
 const FOOTER_LEN: usize = OPCODE_LEN + 20;
-const MAGIC: &[u8] = mcap::MAGIC;
+/// The MCAP magic bytes every log starts (and ends) with.
+pub const MAGIC: &[u8] = mcap::MAGIC;
 
 /// Messages of one topic.
 #[derive(Debug, Clone, PartialEq, Eq)]
