@@ -67,7 +67,10 @@ mod writer;
 #[cfg(test)]
 mod tests;
 
-pub use inspect::{InspectReport, SwingSpan, TopicStats, inspect, inspect_bytes};
+pub use inspect::{
+    InspectReport, SHORT_HASH_DIGITS, SwingSpan, TopicStats, inspect, inspect_bytes,
+    short_controller,
+};
 pub use messages::*;
 pub use sample::{SAMPLE_DT_S, sample_pose, write_sample};
 pub use writer::{LogWriter, SwingClock};

@@ -152,6 +152,14 @@ impl ModelPair {
             serde_json::from_str(text).map_err(|e| ModelFileError::Json(e.to_string()))?;
         match value.get("format").and_then(Value::as_str) {
             Some(FORMAT) => {}
+            Some(grp_core::FORMAT) => {
+                return Err(ModelFileError::Format(format!(
+                    "`format` is {:?}, expected {FORMAT:?}: this is the model of one joint (as \
+                     in the models/ of `grp reproduce`); give it with `--hip FILE --knee FILE` \
+                     instead",
+                    grp_core::FORMAT
+                )));
+            }
             Some(other) => {
                 return Err(ModelFileError::Format(format!(
                     "`format` is {other:?}, expected {FORMAT:?}"

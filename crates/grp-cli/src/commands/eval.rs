@@ -12,25 +12,37 @@ use grp_cli::{logs, output};
 use swingleg_sim::{InitialCondition, Scenario, sample_initial_conditions};
 
 use super::progress::Progress;
-use super::{Code, Failure, WithCode, distinct_files, interrupt, set_threads, usage};
+use super::{Code, Failure, WithCode, distinct_files, interrupt, models, set_threads, usage};
 
 /// Options of `grp eval`.
 #[derive(Debug, clap::Args)]
 #[command(
-    after_help = "Example:\n  grp eval --model runs/default/model.json --swings 200 --seed 7 --out runs/eval200"
+    after_help = "Examples:\n  grp eval --model runs/default/model.json --swings 200 --seed 7 --out runs/eval200\n  grp eval --hip runs/reproduce/models/hip-3.json --knee runs/reproduce/models/knee-5.json --config runs/reproduce/config.toml --out runs/eval-h3k5"
 )]
 pub struct Args {
-    /// The model file written by `grp train`.
-    #[arg(long, value_name = "FILE")]
-    pub model: PathBuf,
-    /// Number of test swings (default: the scenario's test set size, 20).
-    #[arg(long, value_name = "N")]
+    /// The model pair file written by `grp train` (or models/closed_loop.json of `grp
+    /// reproduce`).
+    #[arg(
+        long,
+        visible_alias = "controller",
+        value_name = "FILE",
+        required_unless_present = "hip",
+        conflicts_with_all = ["hip", "knee", "config"]
+    )]
+    pub model: Option<PathBuf>,
+    #[arg(long, value_name = "FILE", requires = "knee", help = models::HIP_HELP)]
+    pub hip: Option<PathBuf>,
+    #[arg(long, value_name = "FILE", requires = "hip", help = models::KNEE_HELP)]
+    pub knee: Option<PathBuf>,
+    #[arg(long, value_name = "FILE.toml", requires = "hip", help = models::CONFIG_HELP)]
+    pub config: Option<PathBuf>,
+    #[arg(long, value_name = "N", help = swings_help())]
     pub swings: Option<usize>,
-    /// Seed of the test initial conditions (default: the scenario's test seed).
-    #[arg(long)]
+    #[arg(long, help = test_seed_help())]
     pub seed: Option<u64>,
-    /// Output directory for eval.json and eval.mcap (default: the model's directory).
-    #[arg(long, value_name = "DIR")]
+    /// Output directory for eval.json and eval.mcap (default: the directory of --model;
+    /// required with --hip/--knee).
+    #[arg(long, value_name = "DIR", required_unless_present = "model")]
     pub out: Option<PathBuf>,
     /// Replace existing eval.json / eval.mcap.
     #[arg(long)]
@@ -41,6 +53,26 @@ pub struct Args {
     /// No progress bars.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Print the summary as one JSON object on stdout instead of the table (keys in the
+    /// README, "Output for scripts").
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn swings_help() -> String {
+    format!(
+        "Number of test swings [default: the scenario's test set size, {} in the built-in \
+         scenario]",
+        swingleg_sim::ScenarioConfig::default().test_swings
+    )
+}
+
+fn test_seed_help() -> String {
+    format!(
+        "Seed of the test initial conditions [default: the scenario's test seed, {} in the \
+         built-in scenario]",
+        swingleg_sim::ScenarioConfig::default().test_seed
+    )
 }
 
 /// The temporary file [`grp_cli::mcaplog::LogWriter`] writes before renaming it onto `path`
@@ -156,30 +188,51 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     if args.threads == Some(0) {
         return Err(usage("--threads must be at least 1"));
     }
-    let models = load_model(&args.model)?;
+    let models = models::load(
+        args.model.as_deref(),
+        args.hip.as_deref(),
+        args.knee.as_deref(),
+        args.config.as_deref(),
+    )?
+    .expect("clap requires --model or --hip/--knee");
+    let scenario_from = match (&args.model, &args.config) {
+        (Some(m), _) => m.display().to_string(),
+        (None, Some(c)) => c.display().to_string(),
+        (None, None) => "the built-in defaults".to_string(),
+    };
     let sc = models
         .scenario
         .validate()
-        .with_context(|| format!("invalid scenario in {}", args.model.display()))
+        .with_context(|| format!("invalid scenario in {scenario_from}"))
         .code(Code::BadInput)?;
     set_threads(args.threads)?;
     let n = args.swings.unwrap_or(models.scenario.test_swings);
     let seed = args.seed.unwrap_or(models.scenario.test_seed);
     let ics = sample_initial_conditions(&sc, n, seed);
-    let dir = match &args.out {
-        Some(d) => d.clone(),
-        None => args
-            .model
+    let dir = match (&args.out, &args.model) {
+        (Some(d), _) => d.clone(),
+        (None, Some(model)) => model
             .parent()
             .map(Path::to_path_buf)
             .unwrap_or_else(|| PathBuf::from(".")),
+        (None, None) => unreachable!("clap requires --out without --model"),
     };
     let (json, mcap) = (dir.join("eval.json"), dir.join("eval.mcap"));
-    distinct_files(&[
-        ("--model", &args.model, false),
-        ("--out", &json, true),
-        ("--out", &mcap, true),
-    ])?;
+    let mut files = vec![
+        ("--out", json.as_path(), true),
+        ("--out", mcap.as_path(), true),
+    ];
+    for (flag, path) in [
+        ("--model", &args.model),
+        ("--hip", &args.hip),
+        ("--knee", &args.knee),
+        ("--config", &args.config),
+    ] {
+        if let Some(p) = path {
+            files.push((flag, p.as_path(), false));
+        }
+    }
+    distinct_files(&files)?;
     // A directory this run creates is removed again if the run fails or is interrupted.
     let created = !dir.exists();
     std::fs::create_dir_all(&dir)
@@ -200,11 +253,22 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         }
     };
     interrupt::keep(&dir);
+    if args.json {
+        let summary = serde_json::json!({
+            "swings": report.swings.len(),
+            "seed": seed,
+            "target": report.target,
+            "learned": report.learned,
+            "imitation": report.imitation,
+            "fit": report.fit,
+            "model_hash": models.content_hash(),
+            "eval_json": json,
+            "eval_mcap": mcap,
+        });
+        crate::outln!("{summary}");
+        return Ok(ExitCode::SUCCESS);
+    }
     print_table(&report);
-    crate::outln!(
-        "wrote {} and {}",
-        dir.join("eval.json").display(),
-        dir.join("eval.mcap").display()
-    );
+    crate::outln!("wrote {} and {}", json.display(), mcap.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -4,8 +4,10 @@ pub mod bench;
 pub mod eval;
 pub mod inspect;
 pub mod interrupt;
+pub mod models;
 mod progress;
 pub mod reproduce;
+pub mod shell;
 pub mod simulate;
 pub mod train;
 
@@ -102,8 +104,9 @@ Exit codes:
 Examples:
   grp train --out runs/default
   grp eval --model runs/default/model.json --swings 200 --seed 7 --out runs/eval200
-  grp simulate --alpha-tgt-deg 70 --hip-velocity -2 --knee-velocity -4 --out swing.mcap
-  grp inspect runs/default/train.mcap";
+  grp simulate --alpha-tgt-deg 70 --hip-velocity-rad-s -2 --knee-velocity-rad-s -4 --out swing.mcap
+  grp inspect runs/default/train.mcap
+  grp completions bash > ~/.local/share/bash-completion/completions/grp";
 
 /// Train, evaluate, simulate and inspect GRP swing-leg controllers.
 #[derive(Debug, Parser)]
@@ -129,6 +132,10 @@ pub enum Command {
     Reproduce(reproduce::Args),
     /// Measure the speed of the kernels on this machine.
     Bench(bench::Args),
+    /// Print a shell completion script (bash, zsh, fish, powershell or elvish).
+    Completions(shell::CompletionsArgs),
+    /// Print the manual page (roff) of grp or of one subcommand.
+    Man(shell::ManArgs),
 }
 
 /// Runs a parsed command line.
@@ -140,6 +147,8 @@ pub fn run(cli: Cli) -> Result<ExitCode, Failure> {
         Command::Inspect(a) => inspect::run(a),
         Command::Reproduce(a) => reproduce::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Completions(a) => shell::completions(a),
+        Command::Man(a) => shell::man(a),
     };
     // A signal handler that is removing the staging files (and then exits with 130) may have
     // made the job fail; its exit, not that error, is the outcome.
@@ -171,6 +180,23 @@ pub fn distinct_files(paths: &[(&str, &Path, bool)]) -> Result<(), Failure> {
         }
     }
     Ok(())
+}
+
+/// Help of `--seed` of the training commands, with the built-in default.
+pub fn seed_help() -> String {
+    format!(
+        "Master seed of the learners (initial weights, episode order) [default: the config's; \
+         {} without --config]",
+        grp_cli::config::DEFAULT_SEED
+    )
+}
+
+/// Help of `--episodes` of the training commands, with the built-in default.
+pub fn episodes_help(whose: &str) -> String {
+    format!(
+        "Training episodes of {whose} [default: the config's; {} without --config]",
+        RunConfig::default().hip.episodes
+    )
 }
 
 /// Configures rayon's global pool (`--threads`; 0 or absent = all cores).

@@ -14,7 +14,9 @@ use grp_cli::reproduce::{
 };
 
 use super::progress::Progress;
-use super::{Code, Failure, WithCode, interrupt, run_config, set_threads, usage};
+use super::{
+    Code, Failure, WithCode, episodes_help, interrupt, run_config, seed_help, set_threads, usage,
+};
 
 /// Options of `grp reproduce`.
 #[derive(Debug, clap::Args)]
@@ -37,14 +39,12 @@ pub struct Args {
     /// Replace an existing output directory.
     #[arg(long)]
     pub force: bool,
-    /// Master seed of the learners (initial weights, episode order).
-    #[arg(long)]
+    #[arg(long, help = seed_help())]
     pub seed: Option<u64>,
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
-    /// Training episodes of every learner (default: the configuration's).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", help = episodes_help("every learner"))]
     pub episodes: Option<usize>,
     /// Extra closed-loop test swings from another seed (0: none).
     #[arg(long, value_name = "N", default_value_t = DEFAULT_EXTRA_TEST_SWINGS)]

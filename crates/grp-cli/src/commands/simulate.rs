@@ -1,7 +1,7 @@
 //! `grp simulate`: one swing, logged to MCAP (and optionally CSV).
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use grp_cli::logs::{self, SwingLog};
@@ -12,7 +12,7 @@ use swingleg_sim::{
     FEATURE_NAMES, InitialCondition, ScenarioConfig, Swing, TargetController, rollout,
 };
 
-use super::{Code, Failure, WithCode, distinct_files, eval, eval::load_model, interrupt, usage};
+use super::{Code, Failure, WithCode, distinct_files, eval, interrupt, models, usage};
 
 /// Largest initial joint speed accepted, rad/s: far beyond any swing (the training ranges
 /// stop at 7 rad/s), and still resolved by RK4 at the default 1 ms step.
@@ -21,21 +21,43 @@ pub const MAX_SPEED_RAD_S: f64 = 100.0;
 /// Options of `grp simulate`.
 #[derive(Debug, clap::Args)]
 #[command(
-    after_help = "Examples:\n  grp simulate --alpha-tgt-deg 70 --hip-velocity -2 --knee-velocity -4 --out swing.mcap\n  grp simulate --alpha-tgt-deg 60 --hip-velocity -1 --knee-velocity -3 --controller runs/default/model.json --out learned.mcap --csv learned.csv"
+    after_help = "Examples:\n  grp simulate --alpha-tgt-deg 70 --hip-velocity-rad-s -2 --knee-velocity-rad-s -4 --out swing.mcap\n  grp simulate --alpha-tgt-deg 60 --hip-velocity-rad-s -1 --knee-velocity-rad-s -3 --model runs/default/model.json --out learned.mcap --csv learned.csv\n  grp simulate --alpha-tgt-deg 60 --hip-velocity-rad-s -1 --knee-velocity-rad-s -3 --hip runs/reproduce/models/hip-1.json --knee runs/reproduce/models/knee-7.json --config runs/reproduce/config.toml --out h1k7.mcap"
 )]
 pub struct Args {
     /// Target leg angle α_tgt, degrees (the training range is 50–85).
     #[arg(long, value_name = "A", allow_negative_numbers = true)]
     pub alpha_tgt_deg: f64,
     /// Initial hip velocity Φ̇_h0, rad/s (training range −4 to 0).
-    #[arg(long, value_name = "V", allow_negative_numbers = true)]
-    pub hip_velocity: f64,
+    #[arg(
+        long,
+        value_name = "V",
+        allow_negative_numbers = true,
+        visible_alias = "hip-velocity"
+    )]
+    pub hip_velocity_rad_s: f64,
     /// Initial knee velocity Φ̇_k0, rad/s (training range −7 to −1).
-    #[arg(long, value_name = "W", allow_negative_numbers = true)]
-    pub knee_velocity: f64,
-    /// `target` (the brain's controller) or a model file written by `grp train`.
-    #[arg(long, value_name = "target|MODEL.json", default_value = "target")]
-    pub controller: String,
+    #[arg(
+        long,
+        value_name = "W",
+        allow_negative_numbers = true,
+        visible_alias = "knee-velocity"
+    )]
+    pub knee_velocity_rad_s: f64,
+    /// `target` (the brain's controller) or a model pair file written by `grp train`.
+    #[arg(
+        long,
+        visible_alias = "controller",
+        value_name = "target|MODEL.json",
+        default_value = "target",
+        conflicts_with_all = ["hip", "knee", "config"]
+    )]
+    pub model: String,
+    #[arg(long, value_name = "FILE", requires = "knee", help = models::HIP_HELP)]
+    pub hip: Option<PathBuf>,
+    #[arg(long, value_name = "FILE", requires = "hip", help = models::KNEE_HELP)]
+    pub knee: Option<PathBuf>,
+    #[arg(long, value_name = "FILE.toml", requires = "hip", help = models::CONFIG_HELP)]
+    pub config: Option<PathBuf>,
     /// Integration step, seconds (default: the scenario's, 0.001).
     #[arg(long, value_name = "DT", allow_negative_numbers = true)]
     pub dt_s: Option<f64>,
@@ -48,6 +70,13 @@ pub struct Args {
     /// Replace existing output files.
     #[arg(long)]
     pub force: bool,
+    /// Print nothing on stdout (errors and warnings still go to stderr).
+    #[arg(long, short, conflicts_with = "json")]
+    pub quiet: bool,
+    /// Print the outcome as one JSON object on stdout (keys in the README, "Output for
+    /// scripts").
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// The per-step record as CSV (header + one row per step; the state at the start of each step).
@@ -86,8 +115,8 @@ pub fn to_csv(swing: &Swing) -> String {
 pub fn run(args: Args) -> Result<ExitCode, Failure> {
     for (name, v) in [
         ("--alpha-tgt-deg", args.alpha_tgt_deg),
-        ("--hip-velocity", args.hip_velocity),
-        ("--knee-velocity", args.knee_velocity),
+        ("--hip-velocity-rad-s", args.hip_velocity_rad_s),
+        ("--knee-velocity-rad-s", args.knee_velocity_rad_s),
     ] {
         if !v.is_finite() {
             return Err(usage(format!("{name} must be a finite number, got {v}")));
@@ -101,8 +130,8 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         )));
     }
     for (name, v) in [
-        ("--hip-velocity", args.hip_velocity),
-        ("--knee-velocity", args.knee_velocity),
+        ("--hip-velocity-rad-s", args.hip_velocity_rad_s),
+        ("--knee-velocity-rad-s", args.knee_velocity_rad_s),
     ] {
         if v.abs() > MAX_SPEED_RAD_S {
             return Err(usage(format!(
@@ -129,18 +158,24 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     if let Some(csv) = &args.csv {
         files.push(("--csv", csv.as_path(), true));
     }
-    if args.controller != "target" {
-        files.push((
-            "--controller",
-            std::path::Path::new(&args.controller),
-            false,
-        ));
+    let model = (args.model != "target").then(|| Path::new(&args.model));
+    for (flag, path) in [
+        ("--model", model),
+        ("--hip", args.hip.as_deref()),
+        ("--knee", args.knee.as_deref()),
+        ("--config", args.config.as_deref()),
+    ] {
+        if let Some(p) = path {
+            files.push((flag, p, false));
+        }
     }
     distinct_files(&files)?;
-    let models: Option<ModelPair> = match args.controller.as_str() {
-        "target" => None,
-        path => Some(load_model(std::path::Path::new(path))?),
-    };
+    let models: Option<ModelPair> = models::load(
+        model,
+        args.hip.as_deref(),
+        args.knee.as_deref(),
+        args.config.as_deref(),
+    )?;
     let mut scenario: ScenarioConfig = models
         .as_ref()
         .map(|m| m.scenario.clone())
@@ -160,8 +195,8 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         let [h0, h1] = scenario.hip_velocity_range_rad_s;
         let [k0, k1] = scenario.knee_velocity_range_rad_s;
         let [a0, a1] = scenario.alpha_tgt_range_deg;
-        if !(h0..=h1).contains(&args.hip_velocity)
-            || !(k0..=k1).contains(&args.knee_velocity)
+        if !(h0..=h1).contains(&args.hip_velocity_rad_s)
+            || !(k0..=k1).contains(&args.knee_velocity_rad_s)
             || !(a0..=a1).contains(&args.alpha_tgt_deg)
         {
             eprintln!(
@@ -182,8 +217,8 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     interrupt::install_immediate();
     let ic = InitialCondition {
         alpha_tgt_rad: args.alpha_tgt_deg.to_radians(),
-        hip_velocity_rad_s: args.hip_velocity,
-        knee_velocity_rad_s: args.knee_velocity,
+        hip_velocity_rad_s: args.hip_velocity_rad_s,
+        knee_velocity_rad_s: args.knee_velocity_rad_s,
     };
     let (swing, policy, controller) = match &models {
         None => {
@@ -210,6 +245,25 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     logs::write_swings(&args.out, &sc, &[log], &metadata, args.force).code(Code::Output)?;
     if let Some(csv) = &args.csv {
         output::write_file(csv, to_csv(&swing).as_bytes(), args.force).code(Code::Output)?;
+    }
+    let duration_s = swing.len() as f64 * sc.dt_s();
+    if args.json {
+        let summary = serde_json::json!({
+            "controller": controller,
+            "outcome": swing.outcome.as_str(),
+            "duration_s": duration_s,
+            "steps": swing.len(),
+            "alpha_tgt_deg": args.alpha_tgt_deg,
+            "alpha_end_deg": swing.alpha_end_rad.map(f64::to_degrees),
+            "error_deg": swing.error_deg(),
+            "mcap": args.out,
+            "csv": args.csv,
+        });
+        crate::outln!("{summary}");
+        return Ok(ExitCode::SUCCESS);
+    }
+    if args.quiet {
+        return Ok(ExitCode::SUCCESS);
     }
     match swing.error_deg() {
         Some(e) => crate::outln!(

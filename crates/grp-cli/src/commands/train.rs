@@ -11,7 +11,10 @@ use grp_cli::jobs::{Demonstrations, Joint, train_pair};
 use grp_cli::{logs, output};
 
 use super::progress::Progress;
-use super::{Code, Failure, WithCode, eval, interrupt, run_config, set_threads, usage};
+use super::{
+    Code, Failure, WithCode, episodes_help, eval, interrupt, run_config, seed_help, set_threads,
+    usage,
+};
 
 /// Options of `grp train`.
 #[derive(Debug, clap::Args)]
@@ -27,8 +30,7 @@ pub struct Args {
     /// Replace an existing output directory.
     #[arg(long)]
     pub force: bool,
-    /// Master seed of the learners (initial weights, episode order).
-    #[arg(long)]
+    #[arg(long, help = seed_help())]
     pub seed: Option<u64>,
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long, value_name = "N")]
@@ -39,8 +41,7 @@ pub struct Args {
     /// Layers of the knee model (paper: 1, 3, 5 or 7).
     #[arg(long, value_name = "M")]
     pub knee_layers: Option<usize>,
-    /// Training episodes of both learners.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", help = episodes_help("both learners"))]
     pub episodes: Option<usize>,
     /// No progress bars.
     #[arg(long, short)]
@@ -113,7 +114,9 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             Joint::Knee => &knee_bar,
         };
         bar.set_position(m.episode as u64 + 1);
-        bar.set_message(format!("RMSE {:.2} N·m, γ {:.3e}", m.rmse, m.gamma));
+        // The RMSE of this episode's online predictions (each made before its update), not
+        // the final models' fit that the summary line gives.
+        bar.set_message(format!("online RMSE {:.2} N·m, γ {:.3e}", m.rmse, m.gamma));
         // Stop at the end of this episode on Ctrl-C (`train_pair` also stops a learner when the
         // other one has failed).
         if interrupt::requested() {
@@ -130,8 +133,9 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             )
         })
         .code(Code::Failed)?;
-    hip_bar.finish();
-    knee_bar.finish();
+    // Each bar stays where its learner stopped (all episodes, or where Ctrl-C stopped it).
+    hip_bar.abandon();
+    knee_bar.abandon();
     // Ctrl-C after the last episode: keep the finished models, skip the evaluation.
     let interrupted = trained.stopped_early || interrupt::requested();
 
@@ -148,18 +152,19 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     .code(Code::Output)?;
     logs::write_demonstrations(&out.path("train.mcap"), &run, models, &demos).code(Code::Output)?;
 
-    crate::outln!(
+    progress.println(format_args!(
         "trained hip ({} layer(s)) and knee ({} layer(s)) on {} swings in {:.1} s",
         models.hip.layers(),
         models.knee.layers(),
         demos.swings.len(),
         started.elapsed().as_secs_f64()
-    );
-    crate::outln!(
-        "torque fit over the training swings: hip RMSE {:.2} N·m, knee RMSE {:.2} N·m",
-        report.hip.fit.rmse,
-        report.knee.fit.rmse
-    );
+    ));
+    progress.println(format_args!(
+        "torque fit of the final models over the training swings: hip RMSE {:.2} N·m, knee RMSE \
+         {:.2} N·m (not the online RMSE of the episodes, which the progress bars and train.json \
+         show)",
+        report.hip.fit.rmse, report.knee.fit.rmse
+    ));
 
     if interrupted {
         let staging = out.dir().to_path_buf();
@@ -186,7 +191,11 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     let staging = out.dir().to_path_buf();
     let dir = out.commit().code(Code::Output)?;
     interrupt::keep(&staging);
-    crate::outln!("wrote {}", dir.display());
+    let mut files = vec!["model.json", "config.toml", "train.json", "train.mcap"];
+    if !args.no_eval {
+        files.extend(["eval.json", "eval.mcap"]);
+    }
+    crate::outln!("wrote {} into {}", files.join(", "), dir.display());
     if interrupt::requested() {
         // Ctrl-C during the evaluation, which runs to its end (a few seconds): all is kept.
         eprintln!(

@@ -119,6 +119,22 @@ fn one_line(s: &str, max: usize) -> String {
     out
 }
 
+/// Hex digits of a controller's hash kept in the swings table (the full hash is in the
+/// metadata and in `grp inspect --json`).
+pub const SHORT_HASH_DIGITS: usize = 12;
+
+/// `learned:<64 hex>` shortened to `learned:<12 hex>…` for the table; other names as they are.
+pub fn short_controller(name: &str) -> String {
+    match name.split_once(':') {
+        Some((kind, hash))
+            if hash.len() > SHORT_HASH_DIGITS && hash.chars().all(|c| c.is_ascii_hexdigit()) =>
+        {
+            format!("{kind}:{}…", &hash[..SHORT_HASH_DIGITS])
+        }
+        _ => name.to_string(),
+    }
+}
+
 fn opt(v: Option<f64>, prec: usize) -> String {
     v.map_or_else(|| "-".into(), |v| format!("{v:.prec$}"))
 }
@@ -193,7 +209,7 @@ impl fmt::Display for InspectReport {
             let cw = self
                 .swings
                 .iter()
-                .map(|s| s.controller.len())
+                .map(|s| short_controller(&s.controller).chars().count())
                 .chain([10])
                 .max()
                 .unwrap_or(10);
@@ -215,7 +231,7 @@ impl fmt::Display for InspectReport {
                     f,
                     "{:>5}  {:<cw$}  {:<9}  {:>9.3}  {:>9}  {:>9}  {:>8.3}  {:>8.3}  {:>10.4}",
                     s.swing,
-                    s.controller,
+                    short_controller(&s.controller),
                     s.outcome.as_str(),
                     s.alpha_tgt_deg,
                     opt(s.alpha_end_deg, 3),
@@ -1523,5 +1539,25 @@ impl<'a> Checker<'a> {
             swings: self.swings.clone(),
             swing_spans: self.spans.values().cloned().collect(),
         }
+    }
+}
+
+#[cfg(test)]
+mod short_name_tests {
+    use super::short_controller;
+
+    #[test]
+    fn a_learned_hash_is_shortened_and_other_names_are_kept() {
+        let hash = "0123456789abcdef".repeat(4);
+        assert_eq!(
+            short_controller(&format!("learned:{hash}")),
+            "learned:0123456789ab…"
+        );
+        assert_eq!(short_controller("target"), "target");
+        assert_eq!(short_controller("learned:abc"), "learned:abc");
+        assert_eq!(
+            short_controller("hip-1:not hex at all"),
+            "hip-1:not hex at all"
+        );
     }
 }
