@@ -93,12 +93,12 @@ pub fn install() {
                         remove_while_written(p);
                     }
                 }
-                eprintln!("\ninterrupted: exiting now; no output was written");
+                super::progress::eprintln_above("interrupted: exiting now; no output was written");
                 std::process::exit(130);
             }
-            eprintln!(
-                "\ninterrupt: stopping after the current episode (press Ctrl-C again, or send \
-                 another SIGTERM, to quit now)"
+            super::progress::eprintln_above(
+                "interrupt: stopping after the current episode (press Ctrl-C again, or send \
+                 another SIGTERM, to quit now)",
             );
         });
     });

@@ -20,6 +20,7 @@ use std::sync::Mutex;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressFinish, ProgressStyle};
 
 /// The bars of one block and the block's handle.
+#[derive(Clone)]
 struct Block {
     multi: MultiProgress,
     bars: Vec<ProgressBar>,
@@ -28,6 +29,20 @@ struct Block {
 impl Block {
     fn running(&self) -> bool {
         self.bars.iter().any(|b| !b.is_finished())
+    }
+}
+
+/// The block of the last bar made, for [`eprintln_above`] (the signal handler has no
+/// [`Progress`] to hand).
+static CURRENT: Mutex<Option<Block>> = Mutex::new(None);
+
+/// Prints `msg` on stderr above the bars that still run (which are redrawn below it), or
+/// directly when none runs; `msg` starts on a new line when no bar runs (after a `^C` echo).
+pub fn eprintln_above(msg: &str) {
+    let current = CURRENT.lock().unwrap_or_else(|e| e.into_inner());
+    match current.as_ref().filter(|b| b.running()) {
+        Some(b) => b.multi.suspend(|| eprintln!("{msg}")),
+        None => eprintln!("\n{msg}"),
     }
 }
 
@@ -77,6 +92,7 @@ impl Progress {
                 .with_prefix(prefix.to_string()),
         );
         block.bars.push(bar.clone());
+        *CURRENT.lock().unwrap_or_else(|e| e.into_inner()) = Some(block.clone());
         bar
     }
 
