@@ -1568,51 +1568,89 @@ pub fn claims(r: &Results) -> Vec<Claim> {
             )
         }),
     );
+    // The closed-loop claims have fixed ids whatever ran: C12–C13 the hip-1 + knee-3 pair on
+    // the test swings, C14–C15 on the extra test swings, C16–C17 the default recipe's pair on
+    // the test swings; a pair or set that is missing gives its two rows as not tested.
+    debug_assert_eq!(out.len(), 11, "C1–C11 are always present");
+    let pair = format!(
+        "hip {} layer + knee {} layers",
+        CLOSED_LOOP_LAYERS.0, CLOSED_LOOP_LAYERS.1
+    );
+    let untested = |out: &mut Vec<Claim>, id: usize, what: &str, why: &str| {
+        for (i, claim) in [
+            "landing error as the paper's",
+            "learned close to the target",
+        ]
+        .iter()
+        .enumerate()
+        {
+            out.push(Claim {
+                id: format!("C{}", id + i),
+                paper: format!("Closed loop, {what}: {claim}"),
+                ours: why.to_string(),
+                verdict: Verdict::NotTested,
+            });
+        }
+    };
     match &r.closed_loop {
         None => {
-            for label in ["test swings", "extra test swings"] {
-                push(format!("Closed loop, hip-1 + knee-3, {label}"), None);
+            for (id, label) in [(12, "test swings"), (14, "extra test swings")] {
+                untested(
+                    &mut out,
+                    id,
+                    &format!("{pair}, {label}"),
+                    "hip-1 or knee-3 failed to train",
+                );
             }
         }
         Some(cl) => {
-            let pair = format!(
-                "hip {} layer + knee {} layers",
-                CLOSED_LOOP_LAYERS.0, CLOSED_LOOP_LAYERS.1
-            );
-            let first = out.len() + 1;
             out.extend(closed_claims(
                 r,
                 &cl.test,
-                first,
+                12,
                 (&pair, &format!("{} test swings", cl.test.swings)),
             ));
-            if let Some(extra) = &cl.extra {
-                let first = out.len() + 1;
-                out.extend(closed_claims(
+            match &cl.extra {
+                Some(extra) => out.extend(closed_claims(
                     r,
                     extra,
-                    first,
+                    14,
                     (
                         &pair,
                         &format!("{} extra test swings (seed {})", extra.swings, extra.seed),
                     ),
-                ));
+                )),
+                None => untested(
+                    &mut out,
+                    14,
+                    &format!("{pair}, extra test swings"),
+                    "no extra test swings were asked for (--extra-test-swings 0)",
+                ),
             }
         }
     }
-    // The same claims for the default recipe's pair (the model of `grp train`), when the
-    // recipes were compared.
+    // The same claims for the default recipe's pair (the model of `grp train`).
     let defaults = r.recipes.iter().find(|x| x.name == "defaults");
-    if let Some(d) = defaults {
-        let pair = format!(
-            "the default recipe's pair (hip {} + knee {} layers, `grp train`'s model)",
-            d.hip_layers, d.knee_layers
-        );
-        if let Some(set) = d.sets.iter().find(|s| s.set == "test") {
-            let first = out.len() + 1;
+    let what = "the default recipe's pair";
+    match defaults.and_then(|d| d.sets.iter().find(|s| s.set == "test").map(|set| (d, set))) {
+        Some((d, set)) => {
+            let pair = format!(
+                "{what} (hip {} + knee {} layers, `grp train`'s model)",
+                d.hip_layers, d.knee_layers
+            );
             let label = format!("{} test swings", set.swings);
-            out.extend(closed_claims(r, set, first, (&pair, &label)));
+            out.extend(closed_claims(r, set, 16, (&pair, &label)));
         }
+        None => untested(
+            &mut out,
+            16,
+            &format!("{what}, test swings"),
+            if defaults.is_some() {
+                "the default recipe failed to train"
+            } else {
+                "the recipes were not compared"
+            },
+        ),
     }
     out
 }

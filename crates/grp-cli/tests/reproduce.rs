@@ -192,6 +192,61 @@ fn check_figure(dir: &Path, stem: &str) {
     );
 }
 
+/// The claims get the ids C1–C17, in order, whatever trained or was evaluated: the run's own
+/// results, then the same results with parts missing (no extra test swings, no recipes, a
+/// failed configuration, every configuration failed), the claims computed again.
+fn claim_ids_do_not_depend_on_what_ran(dir: &Path) {
+    use grp_cli::reproduce::{Claim, Results, Verdict, claims};
+    let text = std::fs::read_to_string(dir.join("results.json")).unwrap();
+    let full = Results::from_json(&text).unwrap();
+    let want: Vec<String> = (1..=17).map(|i| format!("C{i}")).collect();
+    let ids = |cs: &[Claim]| cs.iter().map(|c| c.id.clone()).collect::<Vec<_>>();
+    assert_eq!(ids(&full.claims), want);
+    assert_eq!(claims(&full), full.claims);
+    let mut no_extra = full.clone();
+    no_extra.closed_loop.as_mut().unwrap().extra = None;
+    let mut no_recipes = full.clone();
+    no_recipes.recipes.clear();
+    let mut knee5_failed = full.clone();
+    let k5 = knee5_failed
+        .configurations
+        .iter_mut()
+        .find(|c| c.name == "knee-5")
+        .unwrap();
+    k5.trained = None;
+    k5.error = Some("diverged".into());
+    knee5_failed.switching = None;
+    let mut all_failed = full.clone();
+    for c in &mut all_failed.configurations {
+        c.trained = None;
+        c.error = Some("diverged".into());
+    }
+    all_failed.switching = None;
+    all_failed.closed_loop = None;
+    all_failed.recipes.clear();
+    for (what, r, untested) in [
+        ("no extra test swings", &no_extra, &["C14", "C15"][..]),
+        ("no recipes", &no_recipes, &["C16", "C17"][..]),
+        ("knee-5 failed", &knee5_failed, &["C8", "C9", "C11"][..]),
+        (
+            "every configuration failed",
+            &all_failed,
+            &want.iter().map(String::as_str).collect::<Vec<_>>()[..],
+        ),
+    ] {
+        let got = claims(r);
+        assert_eq!(ids(&got), want, "{what}");
+        for (c, f) in got.iter().zip(&full.claims) {
+            if untested.contains(&c.id.as_str()) {
+                assert_eq!(c.verdict, Verdict::NotTested, "{what}: {c:?}");
+            } else {
+                // A claim that could be tested is the same claim as in the full run.
+                assert_eq!(c, f, "{what}");
+            }
+        }
+    }
+}
+
 #[test]
 fn reproduce_writes_a_report_that_shows_the_json_numbers() {
     let tmp = tempfile::tempdir().unwrap();
@@ -275,6 +330,8 @@ fn reproduce_writes_a_report_that_shows_the_json_numbers() {
         let verdict = c["verdict"].as_str().unwrap().replace('_', " ");
         assert_eq!(row[3], verdict);
     }
+
+    claim_ids_do_not_depend_on_what_ran(&dir);
 
     // Each configuration's torque fit.
     let cfgs = json["configurations"].as_array().unwrap();
