@@ -72,13 +72,40 @@ fn single_joint_files_drive_eval_and_simulate_like_their_pair_file() {
     // grp eval: the pair file, and the two files in the pair's scenario, give the same report.
     let (ev1, ev2) = (tmp.path().join("ev1"), tmp.path().join("ev2"));
     let a = json_of(&grp(&[
-        "eval", "--model", s(&model), "--swings", "3", "--out", s(&ev1), "--json", "--quiet",
+        "eval",
+        "--model",
+        s(&model),
+        "--swings",
+        "3",
+        "--out",
+        s(&ev1),
+        "--json",
+        "--quiet",
     ]));
     let b = json_of(&grp(&[
-        "eval", "--hip", s(&hip), "--knee", s(&knee), "--config", s(&config), "--swings", "3",
-        "--out", s(&ev2), "--json", "--quiet",
+        "eval",
+        "--hip",
+        s(&hip),
+        "--knee",
+        s(&knee),
+        "--config",
+        s(&config),
+        "--swings",
+        "3",
+        "--out",
+        s(&ev2),
+        "--json",
+        "--quiet",
     ]));
-    for k in ["swings", "seed", "target", "learned", "imitation", "fit", "model_hash"] {
+    for k in [
+        "swings",
+        "seed",
+        "target",
+        "learned",
+        "imitation",
+        "fit",
+        "model_hash",
+    ] {
         assert_eq!(a[k], b[k], "eval --json {k}");
     }
     assert_eq!(a["swings"], 3);
@@ -86,7 +113,10 @@ fn single_joint_files_drive_eval_and_simulate_like_their_pair_file() {
     keys_documented(&a, "eval");
     let file: Value =
         serde_json::from_str(&std::fs::read_to_string(ev2.join("eval.json")).unwrap()).unwrap();
-    assert_eq!(file["learned"], b["learned"], "--json repeats eval.json's summary");
+    assert_eq!(
+        file["learned"], b["learned"],
+        "--json repeats eval.json's summary"
+    );
     assert_eq!(
         std::fs::read(ev1.join("eval.json")).unwrap(),
         std::fs::read(ev2.join("eval.json")).unwrap()
@@ -107,7 +137,14 @@ fn single_joint_files_drive_eval_and_simulate_like_their_pair_file() {
         &["--hip", s(&hip), "--knee", s(&knee), "--config", s(&config)],
         "j.mcap",
     );
-    for k in ["controller", "outcome", "duration_s", "steps", "alpha_end_deg", "error_deg"] {
+    for k in [
+        "controller",
+        "outcome",
+        "duration_s",
+        "steps",
+        "alpha_end_deg",
+        "error_deg",
+    ] {
         assert_eq!(m[k], c[k], "simulate --json {k}");
         assert_eq!(m[k], j[k], "simulate --json {k}");
     }
@@ -141,7 +178,9 @@ fn model_flags_are_checked_with_the_flag_to_use_instead() {
         .stderr_has(&["--hip", "is a model pair file", "--model instead"]);
     // Usage: one of the two without the other, both forms at once, --config without --hip,
     // --hip/--knee without --out in eval.
-    sim(&["--hip", s(&hip)]).expect_code(2).stderr_has(&["--knee"]);
+    sim(&["--hip", s(&hip)])
+        .expect_code(2)
+        .stderr_has(&["--knee"]);
     sim(&["--model", s(&model), "--hip", s(&hip), "--knee", s(&knee)]).expect_code(2);
     sim(&["--config", s(&run.join("config.toml"))])
         .expect_code(2)
@@ -158,12 +197,28 @@ fn velocity_flags_carry_their_unit_and_keep_the_old_spelling() {
     let tmp = tempfile::tempdir().unwrap();
     let (a, b) = (tmp.path().join("a.mcap"), tmp.path().join("b.mcap"));
     let new = json_of(&grp(&[
-        "simulate", "--alpha-tgt-deg", "70", "--hip-velocity-rad-s", "-2",
-        "--knee-velocity-rad-s", "-4", "--out", s(&a), "--json",
+        "simulate",
+        "--alpha-tgt-deg",
+        "70",
+        "--hip-velocity-rad-s",
+        "-2",
+        "--knee-velocity-rad-s",
+        "-4",
+        "--out",
+        s(&a),
+        "--json",
     ]));
     let old = json_of(&grp(&[
-        "simulate", "--alpha-tgt-deg", "70", "--hip-velocity", "-2", "--knee-velocity", "-4",
-        "--out", s(&b), "--json",
+        "simulate",
+        "--alpha-tgt-deg",
+        "70",
+        "--hip-velocity",
+        "-2",
+        "--knee-velocity",
+        "-4",
+        "--out",
+        s(&b),
+        "--json",
     ]));
     assert_eq!(new, {
         let mut o = old.clone();
@@ -182,12 +237,23 @@ fn velocity_flags_carry_their_unit_and_keep_the_old_spelling() {
         "[alias: --knee-velocity]",
         "[alias: --controller]",
     ] {
-        assert!(help.stdout.contains(part), "no {part:?} in:\n{}", help.stdout);
+        assert!(
+            help.stdout.contains(part),
+            "no {part:?} in:\n{}",
+            help.stdout
+        );
     }
     // An error names the flag as it is now spelt.
     grp(&[
-        "simulate", "--alpha-tgt-deg", "70", "--hip-velocity", "1000", "--knee-velocity", "-4",
-        "--out", s(&b),
+        "simulate",
+        "--alpha-tgt-deg",
+        "70",
+        "--hip-velocity",
+        "1000",
+        "--knee-velocity",
+        "-4",
+        "--out",
+        s(&b),
     ])
     .expect_code(2)
     .stderr_has(&["--hip-velocity-rad-s must be within"]);
@@ -222,7 +288,11 @@ fn help_shows_the_defaults_of_episodes_seed_and_swings() {
         help.expect_code(0);
         // clap wraps nothing here (no terminal); the text is on one line.
         for p in parts {
-            assert!(help.stdout.contains(p), "grp {cmd} --help has no {p:?}:\n{}", help.stdout);
+            assert!(
+                help.stdout.contains(p),
+                "grp {cmd} --help has no {p:?}:\n{}",
+                help.stdout
+            );
         }
     }
 }
@@ -233,7 +303,15 @@ fn quiet_json_inspect_and_the_closing_line_of_train() {
     let cfg = tmp.path().join("small.toml");
     std::fs::write(&cfg, common::SMALL_CONFIG).unwrap();
     let run = tmp.path().join("run");
-    let r = grp(&["train", "--config", s(&cfg), "--out", s(&run), "--no-eval", "--quiet"]);
+    let r = grp(&[
+        "train",
+        "--config",
+        s(&cfg),
+        "--out",
+        s(&run),
+        "--no-eval",
+        "--quiet",
+    ]);
     r.expect_code(0);
     assert!(
         r.stdout.ends_with(&format!(
@@ -243,7 +321,10 @@ fn quiet_json_inspect_and_the_closing_line_of_train() {
         "{}",
         r.stdout
     );
-    assert!(r.stdout.contains("torque fit of the final models over the training swings"));
+    assert!(
+        r.stdout
+            .contains("torque fit of the final models over the training swings")
+    );
 
     // simulate -q: nothing on stdout, the log written.
     let log = tmp.path().join("l.mcap");
@@ -269,7 +350,11 @@ fn quiet_json_inspect_and_the_closing_line_of_train() {
     );
     let swings_table = &table.stdout[table.stdout.find("swings:").unwrap()..];
     assert!(!swings_table.contains(hash), "{swings_table}");
-    let widest = swings_table.lines().map(|l| l.chars().count()).max().unwrap();
+    let widest = swings_table
+        .lines()
+        .map(|l| l.chars().count())
+        .max()
+        .unwrap();
     assert!(widest <= 120, "the swings table is {widest} columns wide");
     let v = json_of(&grp(&["inspect", s(&log), "--json"]));
     assert_eq!(v["swings"][0]["controller"], format!("learned:{hash}"));
@@ -320,13 +405,24 @@ fn completions_and_man_pages_come_from_the_flags() {
     let man = grp(&["man"]);
     man.expect_code(0);
     assert!(man.stdout.contains(".TH grp 1"), "{}", man.stdout);
-    for sub in ["train", "eval", "simulate", "inspect", "reproduce", "completions"] {
+    for sub in [
+        "train",
+        "eval",
+        "simulate",
+        "inspect",
+        "reproduce",
+        "completions",
+    ] {
         assert!(man.stdout.contains(sub), "grp(1) does not list {sub}");
     }
     let page = grp(&["man", "simulate"]);
     page.expect_code(0);
     assert!(page.stdout.contains(".TH grp-simulate 1"));
-    assert!(page.stdout.contains("hip\\-velocity\\-rad\\-s"), "{}", page.stdout);
+    assert!(
+        page.stdout.contains("hip\\-velocity\\-rad\\-s"),
+        "{}",
+        page.stdout
+    );
     grp(&["man", "nope"])
         .expect_code(2)
         .stderr_has(&["no subcommand \"nope\"", "train"]);

@@ -110,7 +110,9 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         .collect();
     let observer = |i: usize, m: &grp_core::EpisodeMetrics| {
         bars[i].set_position(m.episode as u64 + 1);
-        bars[i].set_message(format!("RMSE {:.2} N·m", m.rmse));
+        // The online RMSE of the episode (each prediction made before its update), not the
+        // final fit that the summary and the report give.
+        bars[i].set_message(format!("online RMSE {:.2} N·m", m.rmse));
         if interrupt::requested() {
             ControlFlow::Break(())
         } else {
@@ -143,8 +145,9 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             });
         }
     };
+    // Each bar stays where its learner stopped (a learner that diverged stops early).
     for b in &bars {
-        b.finish();
+        b.abandon();
     }
     write_outputs(out.dir(), &plan, &study).map_err(|e| Failure {
         code: match e {
