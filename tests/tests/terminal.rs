@@ -193,16 +193,19 @@ fn count(screen: &[String], part: &str) -> usize {
     screen.iter().filter(|l| l.contains(part)).count()
 }
 
-/// `pos/len` of the bar with `prefix` on the screen (the one line that has it).
+/// `pos/len` of the bar with `prefix` on the screen (the first line that has it); None when
+/// there is none or it is not drawn completely yet.
+fn try_bar_counts(screen: &[String], prefix: &str) -> Option<(u64, u64)> {
+    let line = screen.iter().find(|l| l.contains(&format!("{prefix} [")))?;
+    let after = &line[line.find("] ")? + 2..];
+    let (a, b) = after.split_whitespace().next()?.split_once('/')?;
+    Some((a.parse().ok()?, b.parse().ok()?))
+}
+
+/// `pos/len` of the bar with `prefix` on the final screen.
 fn bar_counts(screen: &[String], prefix: &str) -> (u64, u64) {
-    let line = screen
-        .iter()
-        .find(|l| l.contains(&format!("{prefix} [")))
-        .unwrap_or_else(|| panic!("no {prefix} bar:\n{}", screen.join("\n")));
-    let after = &line[line.find("] ").expect("bar end") + 2..];
-    let counts = after.split_whitespace().next().unwrap();
-    let (a, b) = counts.split_once('/').expect("pos/len");
-    (a.parse().unwrap(), b.parse().unwrap())
+    try_bar_counts(screen, prefix)
+        .unwrap_or_else(|| panic!("no complete {prefix} bar:\n{}", screen.join("\n")))
 }
 
 #[test]
@@ -288,9 +291,7 @@ fn ctrl_c_in_a_terminal_leaves_the_bars_at_the_counts_kept() {
     let started = Instant::now();
     loop {
         let screen = run.screen();
-        let drawn = |p: &str| {
-            screen.iter().any(|l| l.contains(&format!("{p} ["))) && bar_counts(&screen, p).0 >= 3
-        };
+        let drawn = |p: &str| try_bar_counts(&screen, p).is_some_and(|(pos, _)| pos >= 3);
         if drawn("hip episodes") && drawn("knee episodes") {
             break;
         }

@@ -194,7 +194,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         args.knee.as_deref(),
         args.config.as_deref(),
     )?
-    .expect("clap requires --model or --hip/--knee");
+    .ok_or_else(|| usage("give --model FILE, or --hip FILE and --knee FILE"))?;
     let scenario_from = match (&args.model, &args.config) {
         (Some(m), _) => m.display().to_string(),
         (None, Some(c)) => c.display().to_string(),
@@ -215,7 +215,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             .parent()
             .map(Path::to_path_buf)
             .unwrap_or_else(|| PathBuf::from(".")),
-        (None, None) => unreachable!("clap requires --out without --model"),
+        (None, None) => return Err(usage("--out DIR is needed with --hip/--knee")),
     };
     let (json, mcap) = (dir.join("eval.json"), dir.join("eval.mcap"));
     let mut files = vec![
