@@ -68,8 +68,8 @@ mod writer;
 mod tests;
 
 pub use inspect::{
-    InspectReport, MAGIC, MessageSink, SwingSpan, TopicStats, inspect, inspect_bytes,
-    inspect_bytes_with,
+    InspectReport, MAGIC, MessageSink, SHORT_HASH_DIGITS, SwingSpan, TopicStats, inspect,
+    inspect_bytes, inspect_bytes_with, short_controller,
 };
 pub use messages::*;
 pub use sample::{SAMPLE_DT_S, sample_pose, write_sample};

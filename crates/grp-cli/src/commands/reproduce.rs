@@ -15,7 +15,9 @@ use grp_cli::reproduce::{
 };
 
 use super::progress::Progress;
-use super::{Code, Failure, WithCode, interrupt, run_config, set_threads, usage};
+use super::{
+    Code, Failure, WithCode, episodes_help, interrupt, run_config, seed_help, set_threads, usage,
+};
 
 /// Options of `grp reproduce`.
 #[derive(Debug, clap::Args)]
@@ -38,14 +40,12 @@ pub struct Args {
     /// Replace an existing output directory.
     #[arg(long)]
     pub force: bool,
-    /// Master seed of the learners (initial weights, episode order).
-    #[arg(long)]
+    #[arg(long, help = seed_help())]
     pub seed: Option<u64>,
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
-    /// Training episodes of every learner (default: the configuration's).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", help = episodes_help("every learner"))]
     pub episodes: Option<usize>,
     /// Extra closed-loop test swings from another seed (0: none).
     #[arg(long, value_name = "N", default_value_t = DEFAULT_EXTRA_TEST_SWINGS)]
@@ -176,7 +176,9 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         .collect();
     let observer = |i: usize, m: &grp_core::EpisodeMetrics| {
         bars[i].set_position(m.episode as u64 + 1);
-        bars[i].set_message(format!("RMSE {:.2} N·m", m.rmse));
+        // The online RMSE of the episode (each prediction made before its update), not the
+        // final fit that the summary and the report give.
+        bars[i].set_message(format!("online RMSE {:.2} N·m", m.rmse));
         if interrupt::requested() {
             ControlFlow::Break(())
         } else {
@@ -210,8 +212,9 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             });
         }
     };
+    // Each bar stays where its learner stopped (a learner that diverged stops early).
     for b in &bars {
-        b.finish();
+        b.abandon();
     }
     write_outputs(out.dir(), &plan, &study).map_err(|e| Failure {
         code: match e {
