@@ -12,6 +12,7 @@ mod jobs;
 mod mcap;
 mod model;
 mod sim;
+mod sweep;
 
 use pyo3::prelude::*;
 
@@ -32,6 +33,9 @@ fn _grp_model(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::kinematics_py, m)?)?;
     m.add_function(wrap_pyfunction!(jobs::train_run, m)?)?;
     m.add_function(wrap_pyfunction!(jobs::evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_plan, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_local, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_cell, m)?)?;
     m.add_function(wrap_pyfunction!(mcap::read_mcap_raw, m)?)?;
     m.add("FEATURE_NAMES", swingleg_sim::FEATURE_NAMES_ASCII.to_vec())?;
     m.add("FEATURE_LABELS", swingleg_sim::FEATURE_NAMES.to_vec())?;

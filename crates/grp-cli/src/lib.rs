@@ -14,3 +14,4 @@ pub mod plot;
 pub mod policy;
 pub mod recipes;
 pub mod reproduce;
+pub mod sweep;

@@ -9,6 +9,8 @@ The wheel exposes the project's Rust crates (``swingleg-sim``, ``grp-core`` and 
 - :class:`Grp` (one GRP model: train, predict per sample and per layer, save/load the model
   file) and :class:`Model` (the hip + knee pair of model.json);
 - :func:`train` and :func:`evaluate`, doing what ``grp train`` and ``grp eval`` do;
+  :func:`sweep`, what ``grp sweep`` does (here or as Ray tasks), and
+  :func:`grp_model.tune.trainable` for Ray Tune (the ``ray`` extra);
 - :func:`read_mcap` for the CLI's logs; :func:`gradient_check`;
 - the config types :class:`ScenarioConfig`, :class:`PlantParams`, :class:`ControllerGains`,
   :class:`GrpConfig`, :class:`RunConfig`;
@@ -64,6 +66,7 @@ from ._api import (
     train,
 )
 from ._mcap import read_mcap
+from ._sweep import sweep
 
 __all__ = [
     "ConfigError",
@@ -102,5 +105,6 @@ __all__ = [
     "read_mcap",
     "sample_initial_conditions",
     "simulate",
+    "sweep",
     "train",
 ]

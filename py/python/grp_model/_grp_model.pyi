@@ -21,6 +21,9 @@ __all__ = [
     "kinematics",
     "train_run",
     "evaluate",
+    "sweep_plan",
+    "sweep_local",
+    "sweep_cell",
     "modularity",
     "read_mcap_raw",
     "FEATURE_NAMES",
@@ -139,6 +142,23 @@ def mechanical_energy(state: Any, *, plant: Any = None) -> Any: ...
 def kinematics(state: Any, *, plant: Any = None) -> dict[str, Any]: ...
 def train_run(run_json: str, progress: Any = None) -> dict[str, Any]: ...
 def evaluate(model: Model, *, swings: Any = None, seed: Any = None) -> dict[str, Any]: ...
+def sweep_plan(
+    grid_json: str, base_json: str | None = None, episodes: int | None = None
+) -> list[dict[str, Any]]: ...
+def sweep_local(
+    grid_json: str,
+    base_json: str | None = None,
+    episodes: int | None = None,
+    threads: int | None = None,
+) -> list[dict[str, Any]]: ...
+def sweep_cell(
+    grid_json: str,
+    base_json: str | None,
+    episodes: int | None,
+    index: int,
+    progress: Any = None,
+    threads: int = 1,
+) -> str: ...
 def modularity(
     labels: Any, phases: Any, *, layers: int | None = None, min_steps: int = 10
 ) -> dict[str, Any]: ...

@@ -81,6 +81,21 @@ pub fn install_immediate() {
     install();
 }
 
+/// What the first signal of a long job prints (set by [`install_with`]).
+static FIRST: Mutex<&str> = Mutex::new(
+    "\ninterrupt: stopping after the current episode (press Ctrl-C again, or send another \
+     SIGTERM, to quit now)",
+);
+
+/// [`install`] for a long job that stops elsewhere than at the end of an episode: the first
+/// signal prints `first` (a line saying where the job stops and that a second signal quits).
+pub fn install_with(first: &'static str) {
+    if let Ok(mut m) = FIRST.lock() {
+        *m = first;
+    }
+    install();
+}
+
 /// Installs the handler of SIGINT, SIGTERM and SIGHUP (once per process).
 pub fn install() {
     static ONCE: Once = Once::new();
@@ -96,10 +111,9 @@ pub fn install() {
                 eprintln!("\ninterrupted: exiting now; no output was written");
                 std::process::exit(130);
             }
-            eprintln!(
-                "\ninterrupt: stopping after the current episode (press Ctrl-C again, or send \
-                 another SIGTERM, to quit now)"
-            );
+            if let Ok(m) = FIRST.lock() {
+                eprintln!("{}", *m);
+            }
         });
     });
 }

@@ -7,6 +7,7 @@ pub mod interrupt;
 mod progress;
 pub mod reproduce;
 pub mod simulate;
+pub mod sweep;
 pub mod train;
 
 use std::path::Path;
@@ -102,6 +103,7 @@ Exit codes:
 Examples:
   grp train --out runs/default
   grp eval --model runs/default/model.json --swings 200 --seed 7 --out runs/eval200
+  grp sweep --set knee.mu=1e-4,3e-4 --set seed=1,2,3 --out runs/sweep
   grp simulate --alpha-tgt-deg 70 --hip-velocity -2 --knee-velocity -4 --out swing.mcap
   grp inspect runs/default/train.mcap";
 
@@ -127,6 +129,8 @@ pub enum Command {
     Inspect(inspect::Args),
     /// Run every experiment of the paper and write a report with figures.
     Reproduce(reproduce::Args),
+    /// Train and score every cell of a grid of config overrides, in parallel.
+    Sweep(sweep::Args),
     /// Measure the speed of the kernels on this machine.
     Bench(bench::Args),
 }
@@ -139,6 +143,7 @@ pub fn run(cli: Cli) -> Result<ExitCode, Failure> {
         Command::Simulate(a) => simulate::run(a),
         Command::Inspect(a) => inspect::run(a),
         Command::Reproduce(a) => reproduce::run(a),
+        Command::Sweep(a) => sweep::run(a),
         Command::Bench(a) => bench::run(a),
     };
     // A signal handler that is removing the staging files (and then exits with 130) may have

@@ -1,0 +1,413 @@
+//! `grp sweep`: every cell of a grid of config overrides, trained and scored in parallel
+//! (`grp_cli::sweep`), into a staged sweep directory.
+//!
+//! The directory is assembled in a staging directory beside `--out` and moved into place when
+//! the sweep ends — complete, or interrupted with the cells that finished. `results.jsonl` gets
+//! a line as each cell finishes (and is rewritten in cell order at the end). `--resume` starts
+//! from a copy of an existing sweep directory (hard links), runs the cells it lacks and swaps the
+//! result in, so the old directory stays whole until the new one is.
+
+use std::collections::BTreeSet;
+use std::fs;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use anyhow::{Context, anyhow};
+use grp_cli::output::{self, OutputError};
+use grp_cli::sweep::{
+    self, BASE_FILE, CELLS_DIR, GRID_FILE, Plan, RESULTS_FILE, Row, SUMMARY_FILE,
+};
+
+use super::progress::Progress;
+use super::{Code, Failure, WithCode, interrupt, run_config, usage};
+
+/// Options of `grp sweep`.
+#[derive(Debug, clap::Args)]
+#[command(
+    after_help = "Examples:\n  grp sweep --set knee.mu=1e-4,3e-4 --set seed=1,2,3 --out runs/sweep\n  \
+     grp sweep --grid grid.toml --config base.toml --episodes 200 --out runs/sweep\n  \
+     grp sweep --set knee.mu=1e-4,3e-4 --set seed=1,2,3 --out runs/sweep --resume"
+)]
+pub struct Args {
+    /// A swept key of config.toml and its values, e.g. `knee.mu=1e-4,3e-4` or `seed=1,2,3`
+    /// (repeatable; `hip.mu+knee.mu=…` sets both keys to each value). Values are TOML
+    /// (`1e-4`, `3`, `true`) or bare words (`softmax`). The sweep is the Cartesian product.
+    #[arg(long = "set", value_name = "KEY=V1,V2,…")]
+    pub set: Vec<String>,
+    /// A TOML table of lists (`seed = [1, 2]`, `[knee]` `mu = [1e-4, 3e-4]`), swept with the
+    /// --set keys.
+    #[arg(long, value_name = "FILE.toml")]
+    pub grid: Option<PathBuf>,
+    /// The base run configuration the overrides are laid over (default: the built-in one).
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+    /// Training episodes of both learners in every cell (before the grid's overrides).
+    #[arg(long, value_name = "N")]
+    pub episodes: Option<usize>,
+    /// Output directory (must not exist, unless --force or --resume).
+    #[arg(long, value_name = "DIR", default_value = "grp-sweep")]
+    pub out: PathBuf,
+    /// Replace an existing output directory.
+    #[arg(long)]
+    pub force: bool,
+    /// Continue the sweep in DIR (same grid, base and --episodes): finished cells are kept
+    /// and skipped.
+    #[arg(long)]
+    pub resume: bool,
+    /// Cells run at once, one per thread (default: all cores). Results do not depend on it.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+fn bad_input(msg: impl std::fmt::Display) -> Failure {
+    Failure {
+        code: Code::BadInput,
+        error: anyhow!("{msg}"),
+    }
+}
+
+/// The plan of the command line: base, --episodes, --grid and --set, validated (exit 3).
+fn resolve(args: &Args) -> Result<Plan, Failure> {
+    let base = run_config(args.config.as_deref(), None, args.episodes)?;
+    if args.config.is_some() {
+        base.validate()
+            .with_context(|| {
+                format!(
+                    "invalid config {} (or --episodes)",
+                    args.config.as_deref().unwrap_or(Path::new("")).display()
+                )
+            })
+            .code(Code::BadInput)?;
+    }
+    let mut axes = Vec::new();
+    if let Some(path) = &args.grid {
+        let text = fs::read_to_string(path)
+            .with_context(|| format!("cannot read grid {}", path.display()))
+            .code(Code::BadInput)?;
+        axes.extend(
+            sweep::parse_grid_toml(&text, &format!("grid {}", path.display()))
+                .code(Code::BadInput)?,
+        );
+    }
+    for s in &args.set {
+        axes.push(sweep::parse_set(s).map_err(|e| usage(e.to_string()))?);
+    }
+    if axes.is_empty() {
+        return Err(usage(
+            "nothing to sweep: give at least one --set KEY=V1,V2,… or a --grid FILE.toml",
+        ));
+    }
+    sweep::plan(&base, axes)
+        .context("invalid sweep (nothing was run)")
+        .code(Code::BadInput)
+}
+
+/// Hard-links (or copies) the tree `from` into the new directory `to`.
+fn link_tree(from: &Path, to: &Path) -> std::io::Result<()> {
+    for e in fs::read_dir(from)? {
+        let e = e?;
+        let (src, dst) = (e.path(), to.join(e.file_name()));
+        let t = e.file_type()?;
+        if t.is_dir() {
+            fs::create_dir(&dst)?;
+            link_tree(&src, &dst)?;
+        } else if t.is_file() && fs::hard_link(&src, &dst).is_err() {
+            fs::copy(&src, &dst)?;
+        }
+    }
+    Ok(())
+}
+
+/// The finished rows of the sweep directory to resume (`--resume`), after checking that it
+/// holds the same sweep. Only rows whose cell directory exists are kept.
+fn previous_rows(dir: &Path, plan: &Plan) -> Result<Vec<(String, Row)>, Failure> {
+    let grid_path = dir.join(GRID_FILE);
+    let (Ok(grid), Ok(base)) = (
+        fs::read_to_string(&grid_path),
+        fs::read_to_string(dir.join(BASE_FILE)),
+    ) else {
+        return Err(usage(format!(
+            "--resume: {} is not a sweep directory (no {GRID_FILE} and {BASE_FILE}); resume the \
+             directory of an interrupted `grp sweep`, or drop --resume",
+            dir.display()
+        )));
+    };
+    let mismatch = |what: &str| {
+        usage(format!(
+            "--resume: {} holds a sweep with another {what}; give the --set, --grid, --config and \
+             --episodes it was started with (its {GRID_FILE} and {BASE_FILE}), or another --out",
+            dir.display()
+        ))
+    };
+    let same_grid = sweep::parse_grid_toml(&grid, GRID_FILE)
+        .ok()
+        .and_then(|axes| sweep::plan(&plan.base, axes).ok())
+        .is_some_and(|p| p.axes == plan.axes);
+    if !same_grid {
+        return Err(mismatch("grid"));
+    }
+    if grp_cli::config::RunConfig::from_toml(&base).ok().as_ref() != Some(&plan.base) {
+        return Err(mismatch("base configuration"));
+    }
+    let results = dir.join(RESULTS_FILE);
+    let text = match fs::read_to_string(&results) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
+        Err(e) => {
+            return Err(bad_input(format!("cannot read {}: {e}", results.display())));
+        }
+    };
+    let rows = sweep::read_results(&text, &results.display().to_string()).map_err(bad_input)?;
+    let ids: BTreeSet<&str> = plan.cells.iter().map(|c| c.id.as_str()).collect();
+    let mut seen = BTreeSet::new();
+    Ok(rows
+        .into_iter()
+        .filter(|(_, r)| {
+            ids.contains(r.cell.as_str())
+                && dir
+                    .join(CELLS_DIR)
+                    .join(&r.cell)
+                    .join("config.toml")
+                    .is_file()
+                && seen.insert(r.cell.clone())
+        })
+        .collect())
+}
+
+/// Runs `grp sweep`.
+pub fn run(args: Args) -> Result<ExitCode, Failure> {
+    for (flag, v) in [("--episodes", args.episodes), ("--threads", args.threads)] {
+        if v == Some(0) {
+            return Err(usage(format!("{flag} must be at least 1")));
+        }
+    }
+    if args.force && args.resume {
+        return Err(usage(
+            "--force replaces DIR and --resume continues it; give one of them",
+        ));
+    }
+    let plan = resolve(&args)?;
+    let threads = args
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+
+    let previous = if args.resume {
+        if !args.out.is_dir() {
+            return Err(usage(format!(
+                "--resume: {} does not exist; drop --resume to start the sweep",
+                args.out.display()
+            )));
+        }
+        previous_rows(&args.out, &plan)?
+    } else {
+        Vec::new()
+    };
+    let out = output::StagingDir::new(&args.out, args.force || args.resume).code(Code::Output)?;
+    interrupt::remove_on_exit(out.dir());
+    interrupt::install_with(
+        "\ninterrupt: no new cell starts; stopping after the running cells, which are kept \
+         (press Ctrl-C again, or send another SIGTERM, to quit now and keep nothing)",
+    );
+    let staged = |e: std::io::Error| OutputError::Io {
+        path: out.dir().to_path_buf(),
+        source: e,
+    };
+    if args.resume {
+        link_tree(&args.out, out.dir())
+            .map_err(staged)
+            .code(Code::Output)?;
+        // What a finished cell has not: its directory without a line (a cell that was being
+        // written when the process was killed) is run again.
+        let keep: BTreeSet<&str> = previous.iter().map(|(_, r)| r.cell.as_str()).collect();
+        if let Ok(entries) = fs::read_dir(out.path(CELLS_DIR)) {
+            for e in entries.flatten() {
+                if !keep.contains(e.file_name().to_string_lossy().as_ref()) {
+                    let _ = fs::remove_dir_all(e.path());
+                }
+            }
+        }
+    }
+    output::write_atomic(&out.path(BASE_FILE), plan.base.to_toml().as_bytes())
+        .code(Code::Output)?;
+    output::write_atomic(
+        &out.path(GRID_FILE),
+        sweep::grid_toml(&plan.axes).as_bytes(),
+    )
+    .code(Code::Output)?;
+    let cells_dir = out.path(CELLS_DIR);
+    fs::create_dir_all(&cells_dir)
+        .map_err(staged)
+        .code(Code::Output)?;
+    let results_path = out.path(RESULTS_FILE);
+    let mut results = fs::File::create(&results_path)
+        .map_err(staged)
+        .code(Code::Output)?;
+    for (line, _) in &previous {
+        writeln!(results, "{line}")
+            .map_err(staged)
+            .code(Code::Output)?;
+    }
+    results.flush().map_err(staged).code(Code::Output)?;
+    let results = Mutex::new(results);
+
+    let done_ids: BTreeSet<&str> = previous.iter().map(|(_, r)| r.cell.as_str()).collect();
+    let todo: Vec<usize> = plan
+        .cells
+        .iter()
+        .filter(|c| !done_ids.contains(c.id.as_str()))
+        .map(|c| c.index)
+        .collect();
+    if !previous.is_empty() {
+        eprintln!(
+            "resuming {}: {} of {} cells already finished, {} to run",
+            args.out.display(),
+            previous.len(),
+            plan.cells.len(),
+            todo.len()
+        );
+    }
+    let started = Instant::now();
+    let progress = Progress::new(args.quiet);
+    let bar = progress.bar("cells", todo.len() as u64);
+    let (running, failed, finished) = (
+        AtomicUsize::new(0),
+        AtomicUsize::new(0),
+        AtomicUsize::new(0),
+    );
+    let message = || {
+        format!(
+            "done, {} running, {} failed",
+            running.load(Ordering::SeqCst),
+            failed.load(Ordering::SeqCst)
+        )
+    };
+    bar.set_message(message());
+    let new_rows: Mutex<Vec<(String, Row)>> = Mutex::new(Vec::new());
+    let write_error: Mutex<Option<OutputError>> = Mutex::new(None);
+    let stop = || interrupt::requested() || write_error.lock().map_or(true, |e| e.is_some());
+    let on_start = |_: &sweep::Cell| {
+        running.fetch_add(1, Ordering::SeqCst);
+        bar.set_message(message());
+    };
+    let on_done = |cell: &sweep::Cell, result: sweep::CellResult| {
+        let line = result.row.to_line();
+        let written = sweep::write_cell(&cells_dir, cell, &result).and_then(|()| {
+            let mut f = results.lock().map_err(|_| OutputError::Io {
+                path: results_path.clone(),
+                source: std::io::Error::other("a writer panicked"),
+            })?;
+            writeln!(f, "{line}")
+                .and_then(|()| f.flush())
+                .map_err(|source| OutputError::Io {
+                    path: results_path.clone(),
+                    source,
+                })
+        });
+        match written {
+            Ok(()) => {
+                if result.row.error.is_some() {
+                    failed.fetch_add(1, Ordering::SeqCst);
+                }
+                if let Ok(mut v) = new_rows.lock() {
+                    v.push((line, result.row));
+                }
+            }
+            Err(e) => {
+                if let Ok(mut w) = write_error.lock() {
+                    w.get_or_insert(e);
+                }
+            }
+        }
+        running.fetch_sub(1, Ordering::SeqCst);
+        finished.fetch_add(1, Ordering::SeqCst);
+        bar.set_position(finished.load(Ordering::SeqCst) as u64);
+        bar.set_message(message());
+    };
+    sweep::run_cells(&plan, &todo, threads, &stop, &on_start, &on_done).code(Code::Usage)?;
+    bar.finish();
+    if let Some(e) = write_error.into_inner().ok().flatten() {
+        return Err(Failure {
+            code: Code::Output,
+            error: anyhow::Error::new(e).context(format!(
+                "cannot write the sweep; nothing was written to {}",
+                args.out.display()
+            )),
+        });
+    }
+    drop(results);
+    let interrupted = interrupt::requested();
+
+    // Every row, in cell order; results.jsonl rewritten in that order.
+    let mut all = previous;
+    all.extend(new_rows.into_inner().unwrap_or_default());
+    let order: std::collections::BTreeMap<&str, usize> = plan
+        .cells
+        .iter()
+        .map(|c| (c.id.as_str(), c.index))
+        .collect();
+    all.sort_by_key(|(_, r)| order.get(r.cell.as_str()).copied().unwrap_or(usize::MAX));
+    let text: String = all.iter().map(|(l, _)| format!("{l}\n")).collect();
+    output::write_atomic(&results_path, text.as_bytes()).code(Code::Output)?;
+    let rows: Vec<Row> = all.into_iter().map(|(_, r)| r).collect();
+    let figures = sweep::figures(&plan, &rows, out.dir()).code(Code::Output)?;
+    let names: Vec<String> = figures
+        .iter()
+        .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .collect();
+    output::write_atomic(
+        &out.path(SUMMARY_FILE),
+        sweep::summary_md(&plan, &rows, &names, interrupted).as_bytes(),
+    )
+    .code(Code::Output)?;
+
+    let staging = out.dir().to_path_buf();
+    let dir = out.commit().code(Code::Output)?;
+    interrupt::keep(&staging);
+    let failed = rows.iter().filter(|r| r.error.is_some()).count();
+    crate::outln!(
+        "swept {} of {} cells ({} failed) in {:.1} s with {} thread(s)",
+        rows.len(),
+        plan.cells.len(),
+        failed,
+        started.elapsed().as_secs_f64(),
+        threads.min(todo.len().max(1))
+    );
+    if let Some(best) = sweep::rank(&rows).first().filter(|r| r.error.is_none()) {
+        let v = best.validation.as_ref();
+        crate::outln!(
+            "best on the validation swings: {} ({}): mean error {}°, {} touchdowns; config {}",
+            best.cell,
+            best.overrides
+                .iter()
+                .map(|(k, v)| format!("{k} = {v}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            v.and_then(|s| s.mean_deg)
+                .map_or_else(|| "–".into(), |m| format!("{m:.2}")),
+            v.map_or(0, |s| s.touchdowns),
+            dir.join(CELLS_DIR)
+                .join(&best.cell)
+                .join("config.toml")
+                .display()
+        );
+    }
+    crate::outln!("wrote {}", dir.display());
+    if interrupted {
+        eprintln!(
+            "interrupted: kept the {} finished cells of {} in {}; continue with the same \
+             command and --resume",
+            rows.len(),
+            plan.cells.len(),
+            dir.display()
+        );
+        return Ok(Code::Interrupted.into());
+    }
+    Ok(ExitCode::SUCCESS)
+}

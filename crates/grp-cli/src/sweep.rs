@@ -1,0 +1,1181 @@
+//! `grp sweep`: train and score every cell of a grid of run-config overrides, in parallel.
+//!
+//! A sweep is the Cartesian product of [`Axis`] values (`--set KEY=V1,V2,…` or a `--grid`
+//! file), each laid over a base [`RunConfig`]. The keys are the dotted keys of `config.toml`
+//! (`knee.mu`, `hip.layers`, `scenario.train_swings`, `seed`, …); `a.x+b.x` sets two keys to
+//! the same value. The axes are sorted by key, the cells numbered in the order of the product
+//! with the last axis changing fastest (`c000`, `c001`, …): the same grid always gives the same
+//! cells, whatever the order of the flags. Every key and value is checked, and every cell's
+//! configuration validated, before anything runs ([`plan`]).
+//!
+//! Each cell ([`run_cell`]) does what `grp train` does on its configuration — demonstrations
+//! from the training set, the hip and knee learners from the cell's seed — on a rayon pool of
+//! its own (one thread in `grp sweep`: one cell per core, each cell sequential), then scores
+//! the models in closed loop with `grp eval`'s evaluation ([`crate::jobs::evaluate`]) on the
+//! scenario's validation swings (where a choice is made) and test swings (which only score),
+//! and measures the module–phase agreement of each model's arg-max layer along the target
+//! controller's test swings ([`crate::reproduce::modularity_of`], as `grp reproduce`). A cell is
+//! a pure function of its configuration, so the rows (apart from `train_s`) and the models are
+//! bit-identical for any thread count, and `grp train --config cells/<cell>/config.toml` writes
+//! the cell's `model.json` byte for byte.
+//!
+//! A learner that diverges is a result: its row has `error` set and no scores ([`Row`]).
+//!
+//! The **validation score** orders the cells ([`rank`]): cells that failed come last, then
+//! more validation touchdowns first, then the smaller mean validation landing error.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use grp_core::{EpisodeMetrics, Grp};
+use serde::{Deserialize, Serialize};
+use swingleg_sim::Swing;
+
+use crate::config::{ConfigError, RunConfig};
+use crate::jobs::{Demonstrations, EvalReport, Joint, evaluate, train_pair, values_along};
+use crate::model_file::ModelPair;
+use crate::output::{OutputError, write_atomic};
+use crate::plot::{LineFigure, Panel, PlotError, Series, heatmap, line_figure};
+use crate::reproduce::{Criteria, argmax_layers, min_steps, modularity_of, phase_labels};
+
+/// Most cells a sweep may have (a grid of `--set` lists grows as their product; a typo such as
+/// `seed=1,2,…` with thousands of values would otherwise run for days).
+pub const MAX_CELLS: usize = 10_000;
+/// The results file of a sweep directory: one [`Row`] per line.
+pub const RESULTS_FILE: &str = "results.jsonl";
+/// The base configuration of a sweep directory.
+pub const BASE_FILE: &str = "base.toml";
+/// The grid of a sweep directory, in the `--grid` format.
+pub const GRID_FILE: &str = "grid.toml";
+/// The summary of a sweep directory.
+pub const SUMMARY_FILE: &str = "summary.md";
+/// The cells' directories of a sweep directory.
+pub const CELLS_DIR: &str = "cells";
+/// Figure stem prefix: the validation score against each swept key (`strip_<key>`).
+pub const STRIP_FIGURE: &str = "strip_";
+/// Figure stem: the validation score over the first two swept keys.
+pub const HEATMAP_FIGURE: &str = "score_heatmap";
+
+/// One swept key and its values, in the order given.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Axis {
+    /// A dotted key of `config.toml` (`knee.mu`), or several joined by `+`.
+    pub key: String,
+    /// The values, as TOML values.
+    pub values: Vec<toml::Value>,
+}
+
+impl Axis {
+    /// The dotted paths this axis sets (its key split at `+`).
+    pub fn paths(&self) -> impl Iterator<Item = &str> {
+        self.key.split('+').map(str::trim)
+    }
+}
+
+/// Why a sweep cannot run.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    /// A `--set` argument, a grid file or a grid value is malformed or names an unknown key or
+    /// a value of the wrong type.
+    #[error("{0}")]
+    Grid(String),
+    /// A cell's configuration is invalid as a whole (e.g. a swept value out of range).
+    #[error("cell {cell} ({overrides}): {source}")]
+    Cell {
+        /// The cell's id.
+        cell: String,
+        /// Its overrides, `key = value, …`.
+        overrides: String,
+        /// What is wrong.
+        source: ConfigError,
+    },
+}
+
+fn grid_err(msg: impl Into<String>) -> SweepError {
+    SweepError::Grid(msg.into())
+}
+
+/// A value of `--set`: a TOML value (`1e-4`, `3`, `true`, `"softmax"`, `[1, 2]`), or else the
+/// bare word as a string (`softmax`).
+pub fn parse_value(v: &str) -> toml::Value {
+    toml::from_str::<toml::Table>(&format!("x = {v}"))
+        .ok()
+        .and_then(|t| t.get("x").cloned())
+        .unwrap_or_else(|| toml::Value::String(v.to_string()))
+}
+
+/// Parses `KEY=V1,V2,…` (values separated by commas, see [`parse_value`]).
+pub fn parse_set(arg: &str) -> Result<Axis, SweepError> {
+    let Some((key, values)) = arg.split_once('=') else {
+        return Err(grid_err(format!(
+            "--set {arg}: expected KEY=V1,V2,… (e.g. --set knee.mu=1e-4,3e-4)"
+        )));
+    };
+    let key = key.trim();
+    let values: Vec<&str> = values.split(',').map(str::trim).collect();
+    if let Some(i) = values.iter().position(|v| v.is_empty()) {
+        return Err(grid_err(format!(
+            "--set {arg}: value {} of `{key}` is empty; give KEY=V1,V2,… without empty values",
+            i + 1
+        )));
+    }
+    Ok(Axis {
+        key: key.to_string(),
+        values: values.into_iter().map(parse_value).collect(),
+    })
+}
+
+/// Parses a grid file: a TOML table of lists, `seed = [1, 2]`, `[knee]` / `mu = [1e-4, 3e-4]`
+/// or `"knee.mu" = [1e-4, 3e-4]`. `what` names the file in errors.
+pub fn parse_grid_toml(text: &str, what: &str) -> Result<Vec<Axis>, SweepError> {
+    let table: toml::Table = toml::from_str(text).map_err(|e| {
+        grid_err(format!(
+            "{what}: {}",
+            e.to_string().trim().replace('\n', "; ")
+        ))
+    })?;
+    let mut axes = Vec::new();
+    flatten(&table, "", what, &mut axes)?;
+    Ok(axes)
+}
+
+fn flatten(
+    t: &toml::Table,
+    prefix: &str,
+    what: &str,
+    out: &mut Vec<Axis>,
+) -> Result<(), SweepError> {
+    for (k, v) in t {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match v {
+            toml::Value::Table(sub) => flatten(sub, &key, what, out)?,
+            toml::Value::Array(values) => out.push(Axis {
+                key,
+                values: values.clone(),
+            }),
+            other => {
+                return Err(grid_err(format!(
+                    "{what}: key `{key}` = {other}: a grid gives a list of values for each key, \
+                     e.g. `{key} = [{other}]`"
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The axes of a JSON object of lists (`{"knee.mu": [1e-4, 3e-4]}`), as the Python
+/// `grp_model.sweep` passes its grid.
+pub fn axes_from_json(grid: &serde_json::Value) -> Result<Vec<Axis>, SweepError> {
+    let Some(obj) = grid.as_object() else {
+        return Err(grid_err(
+            "the grid must map keys to lists of values, e.g. {\"knee.mu\": [1e-4, 3e-4]}",
+        ));
+    };
+    obj.iter()
+        .map(|(key, v)| {
+            let Some(values) = v.as_array() else {
+                return Err(grid_err(format!(
+                    "grid key `{key}`: {v} is not a list; give a list of values, e.g. [{v}]"
+                )));
+            };
+            let values = values
+                .iter()
+                .map(|x| {
+                    json_to_toml(x).ok_or_else(|| {
+                        grid_err(format!(
+                            "grid key `{key}`: {x} has no TOML equivalent (null?); give numbers, \
+                             strings, booleans or lists of them"
+                        ))
+                    })
+                })
+                .collect::<Result<_, _>>()?;
+            Ok(Axis {
+                key: key.clone(),
+                values,
+            })
+        })
+        .collect()
+}
+
+fn json_to_toml(v: &serde_json::Value) -> Option<toml::Value> {
+    use serde_json::Value as J;
+    Some(match v {
+        J::Null => return None,
+        J::Bool(b) => toml::Value::Boolean(*b),
+        J::Number(n) => match n.as_i64() {
+            Some(i) => toml::Value::Integer(i),
+            None => toml::Value::Float(n.as_f64()?),
+        },
+        J::String(s) => toml::Value::String(s.clone()),
+        J::Array(a) => toml::Value::Array(a.iter().map(json_to_toml).collect::<Option<_>>()?),
+        J::Object(o) => toml::Value::Table(
+            o.iter()
+                .map(|(k, v)| Some((k.clone(), json_to_toml(v)?)))
+                .collect::<Option<_>>()?,
+        ),
+    })
+}
+
+fn toml_to_json(v: &toml::Value) -> serde_json::Value {
+    serde_json::to_value(v).unwrap_or(serde_json::Value::Null)
+}
+
+/// The grid as a `--grid` file (one quoted dotted key per axis, in axis order): what a sweep
+/// directory keeps as [`GRID_FILE`].
+pub fn grid_toml(axes: &[Axis]) -> String {
+    let mut s = String::from(
+        "# The grid of this sweep: `grp sweep --grid grid.toml --config base.toml` runs it again.\n",
+    );
+    for a in axes {
+        let mut t = toml::Table::new();
+        t.insert(a.key.clone(), toml::Value::Array(a.values.clone()));
+        s.push_str(&toml::to_string(&t).expect("a grid serialises to TOML"));
+    }
+    s
+}
+
+/// One cell of a sweep.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cell {
+    /// Position in the plan.
+    pub index: usize,
+    /// `c000`, `c001`, … (zero-padded to the number of cells).
+    pub id: String,
+    /// The value of each axis, in axis order.
+    pub overrides: Vec<(String, toml::Value)>,
+    /// The base configuration with the overrides applied (validated by [`plan`]).
+    pub config: RunConfig,
+}
+
+impl Cell {
+    /// `key = value, …`.
+    pub fn label(&self) -> String {
+        label(&self.overrides)
+    }
+}
+
+fn label(overrides: &[(String, toml::Value)]) -> String {
+    overrides
+        .iter()
+        .map(|(k, v)| format!("{k} = {v}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// A validated sweep: its base, its axes (sorted by key) and its cells.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    /// The configuration the overrides are laid over.
+    pub base: RunConfig,
+    /// The axes, sorted by key.
+    pub axes: Vec<Axis>,
+    /// Every cell, in order.
+    pub cells: Vec<Cell>,
+}
+
+fn set_path(table: &mut toml::Table, path: &str, value: toml::Value) -> Result<(), String> {
+    let mut parts: Vec<&str> = path.split('.').collect();
+    let last = parts.pop().unwrap_or_default();
+    let mut t = table;
+    for p in parts {
+        t = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .ok_or_else(|| format!("`{p}` is a value, not a table"))?;
+    }
+    t.insert(last.to_string(), value);
+    Ok(())
+}
+
+/// Checks one key = value on its own: the key exists in `config.toml` and the value has its
+/// type (the message of the TOML parser, without a position in a file the user never wrote).
+fn check_override(path: &str, value: &toml::Value) -> Result<(), String> {
+    if path.is_empty() || path.split('.').any(str::is_empty) {
+        return Err("is not a dotted key (e.g. knee.mu)".to_string());
+    }
+    let mut t = toml::Table::new();
+    set_path(&mut t, path, value.clone())?;
+    let text = toml::to_string(&t).map_err(|e| e.to_string())?;
+    toml::from_str::<RunConfig>(&text)
+        .map(|_| ())
+        .map_err(|e| e.message().trim().replace('\n', "; "))
+}
+
+/// Validates a grid against a base configuration and lists its cells: every key must be a key
+/// of `config.toml` and every value of its type ([`SweepError::Grid`], naming the key), no key
+/// may be swept twice, and every cell's configuration must validate with at least one
+/// validation swing ([`SweepError::Cell`]). Nothing runs.
+pub fn plan(base: &RunConfig, axes: Vec<Axis>) -> Result<Plan, SweepError> {
+    let mut axes = axes;
+    if axes.is_empty() {
+        return Err(grid_err(
+            "nothing to sweep: give at least one --set KEY=V1,V2,… or a --grid FILE.toml",
+        ));
+    }
+    axes.sort_by(|a, b| a.key.cmp(&b.key));
+    let mut seen: BTreeMap<String, String> = BTreeMap::new();
+    for a in &axes {
+        if a.values.is_empty() {
+            return Err(grid_err(format!(
+                "key `{}` has no values; give at least one",
+                a.key
+            )));
+        }
+        for p in a.paths() {
+            if let Some(other) = seen.insert(p.to_string(), a.key.clone()) {
+                return Err(grid_err(format!(
+                    "key `{p}` is swept twice (in `{other}` and `{}`); give each key once",
+                    a.key
+                )));
+            }
+            for v in &a.values {
+                check_override(p, v).map_err(|why| grid_err(format!("key `{p}` = {v}: {why}")))?;
+            }
+        }
+    }
+    let n = axes
+        .iter()
+        .try_fold(1usize, |n, a| n.checked_mul(a.values.len()))
+        .filter(|&n| n <= MAX_CELLS)
+        .ok_or_else(|| {
+            grid_err(format!(
+                "the grid has {} cells, more than {MAX_CELLS}; sweep fewer values",
+                axes.iter()
+                    .map(|a| a.values.len().to_string())
+                    .collect::<Vec<_>>()
+                    .join(" × ")
+            ))
+        })?;
+    let width = n.saturating_sub(1).to_string().len().max(3);
+    let base_table = toml::Table::try_from(base).expect("a RunConfig serialises to TOML");
+    let mut cells = Vec::with_capacity(n);
+    for index in 0..n {
+        // Odometer order: the last axis changes fastest.
+        let mut rest = index;
+        let mut picks = vec![0; axes.len()];
+        for (i, a) in axes.iter().enumerate().rev() {
+            picks[i] = rest % a.values.len();
+            rest /= a.values.len();
+        }
+        let overrides: Vec<(String, toml::Value)> = axes
+            .iter()
+            .zip(&picks)
+            .map(|(a, &i)| (a.key.clone(), a.values[i].clone()))
+            .collect();
+        let id = format!("c{index:0width$}");
+        let cell_err = |source: ConfigError| SweepError::Cell {
+            cell: id.clone(),
+            overrides: label(&overrides),
+            source,
+        };
+        let mut table = base_table.clone();
+        for (key, v) in &overrides {
+            for p in key.split('+').map(str::trim) {
+                set_path(&mut table, p, v.clone())
+                    .map_err(|e| cell_err(ConfigError::Parse(format!("`{p}`: {e}"))))?;
+            }
+        }
+        let config: RunConfig = table
+            .try_into()
+            .map_err(|e: toml::de::Error| cell_err(ConfigError::Parse(e.message().to_string())))?;
+        config.validate().map_err(cell_err)?;
+        if config.scenario.validation_swings == 0 {
+            return Err(cell_err(ConfigError::Run {
+                field: "scenario.validation_swings".into(),
+                value: "0".into(),
+                reason: "a sweep scores its cells on the validation swings: set at least 1 \
+                         (default 20)"
+                    .into(),
+            }));
+        }
+        cells.push(Cell {
+            index,
+            id,
+            overrides,
+            config,
+        });
+    }
+    Ok(Plan {
+        base: base.clone(),
+        axes,
+        cells,
+    })
+}
+
+/// Landing and imitation of the learned controller on one set of swings (a row's
+/// `validation` and `test`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SetScore {
+    /// Mean landing error |α_end − α_tgt| over the touchdowns, degrees (null without any).
+    pub mean_deg: Option<f64>,
+    /// Max landing error over the touchdowns, degrees (null without any).
+    pub max_deg: Option<f64>,
+    /// Swings that ended in touchdown.
+    pub touchdowns: usize,
+    /// Mean imitation gap |α_end(learned) − α_end(target)| over the swings where both
+    /// touched down, degrees (null without any).
+    pub imitation_gap_deg: Option<f64>,
+}
+
+impl SetScore {
+    /// The learned controller's numbers of an evaluation report.
+    pub fn of(r: &EvalReport) -> Self {
+        SetScore {
+            mean_deg: r.learned.mean_deg,
+            max_deg: r.learned.max_deg,
+            touchdowns: r.learned.touchdowns,
+            imitation_gap_deg: r.imitation.mean_gap_deg,
+        }
+    }
+}
+
+/// The models' fit (a row's `fit`): the torque fit over the training swings, as `train.json`
+/// (`hip.fit.rmse`, `knee.fit.rmse`), and the module–phase agreement of each model's arg-max
+/// layer with the target controller's phase along the test swings (open loop), as
+/// `grp reproduce`'s `modularity`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Fit {
+    /// Hip torque RMSE over the training swings (predicted responsibilities), N·m.
+    pub hip_rmse_nm: f64,
+    /// Knee torque RMSE over the training swings, N·m.
+    pub knee_rmse_nm: f64,
+    /// NMI of the hip's arg-max layer with the phase, test swings.
+    pub hip_nmi: f64,
+    /// ARI of the hip's arg-max layer with the phase, test swings.
+    pub hip_ari: f64,
+    /// NMI of the knee's arg-max layer with the phase, test swings.
+    pub knee_nmi: f64,
+    /// ARI of the knee's arg-max layer with the phase, test swings.
+    pub knee_ari: f64,
+}
+
+/// One line of `results.jsonl`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Row {
+    /// The cell's id (`c000`, …; its directory under `cells/`).
+    pub cell: String,
+    /// The swept keys and the cell's values.
+    pub overrides: serde_json::Map<String, serde_json::Value>,
+    /// [`ModelPair::content_hash`] of the cell's models (null when training failed).
+    pub model_hash: Option<String>,
+    /// Closed loop on the scenario's validation swings (null when the cell failed).
+    pub validation: Option<SetScore>,
+    /// Closed loop on the scenario's test swings (null when the cell failed).
+    pub test: Option<SetScore>,
+    /// The models' fit (null when the cell failed).
+    pub fit: Option<Fit>,
+    /// Wall time of the demonstrations and the training, s (the one field that depends on the
+    /// machine).
+    pub train_s: f64,
+    /// Why the cell failed (a diverged learner, a failed simulation), or null.
+    pub error: Option<String>,
+}
+
+impl Row {
+    /// The row as one line of JSON (no newline).
+    pub fn to_line(&self) -> String {
+        serde_json::to_string(self).expect("a row serialises")
+    }
+}
+
+/// A finished cell: its row and, when training succeeded, its models.
+#[derive(Clone, Debug)]
+pub struct CellResult {
+    /// The row of `results.jsonl`.
+    pub row: Row,
+    /// The trained models (what `grp train` writes to model.json).
+    pub models: Option<ModelPair>,
+}
+
+/// An observer that never stops training.
+pub fn never_stop(_: Joint, _: &EpisodeMetrics) -> ControlFlow<()> {
+    ControlFlow::Continue(())
+}
+
+/// Trains and scores one cell on a rayon pool of `threads` threads of its own (1: sequential;
+/// the result does not depend on it). `observer` follows both learners' episodes and may stop
+/// them (the row then says so in `error`). Failures of the cell are in the row, never an `Err`.
+pub fn run_cell(
+    cell: &Cell,
+    threads: usize,
+    observer: &(dyn Fn(Joint, &EpisodeMetrics) -> ControlFlow<()> + Sync),
+) -> CellResult {
+    let started = Instant::now();
+    let mut row = Row {
+        cell: cell.id.clone(),
+        overrides: cell
+            .overrides
+            .iter()
+            .map(|(k, v)| (k.clone(), toml_to_json(v)))
+            .collect(),
+        model_hash: None,
+        validation: None,
+        test: None,
+        fit: None,
+        train_s: 0.0,
+        error: None,
+    };
+    let pool = match rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.max(1))
+        .build()
+    {
+        Ok(p) => p,
+        Err(e) => {
+            row.error = Some(format!("cannot start the cell's threads: {e}"));
+            return CellResult { row, models: None };
+        }
+    };
+    pool.install(|| {
+        let models = score_into(cell, observer, started, &mut row);
+        CellResult { row, models }
+    })
+}
+
+/// The work of [`run_cell`]: fills `row` and returns the models when they were trained.
+fn score_into(
+    cell: &Cell,
+    observer: &(dyn Fn(Joint, &EpisodeMetrics) -> ControlFlow<()> + Sync),
+    started: Instant,
+    row: &mut Row,
+) -> Option<ModelPair> {
+    let run = match cell.config.validate() {
+        Ok(r) => r,
+        Err(e) => {
+            row.error = Some(format!("invalid configuration: {e}"));
+            return None;
+        }
+    };
+    let sc = &run.scenario;
+    let trained = Demonstrations::generate(sc, &sc.training_set()).and_then(|demos| {
+        let t = train_pair(&run, &demos, observer)?;
+        Ok((demos, t))
+    });
+    row.train_s = started.elapsed().as_secs_f64();
+    let (demos, trained) = match trained {
+        Ok(t) => t,
+        Err(e) => {
+            row.error = Some(e.to_string());
+            return None;
+        }
+    };
+    let models = trained.models.clone();
+    row.model_hash = Some(models.content_hash());
+    if trained.stopped_early {
+        row.error = Some(format!(
+            "stopped early (hip after {} of {} episodes, knee after {} of {})",
+            trained.hip_history.len(),
+            run.hip.config().episodes,
+            trained.knee_history.len(),
+            run.knee.config().episodes
+        ));
+        return Some(models);
+    }
+    let scored = (|| -> Result<(SetScore, SetScore, Fit), String> {
+        let report = trained
+            .report(&demos, false)
+            .map_err(|e| format!("fit: {e}"))?;
+        let val = evaluate(sc, &models.hip, &models.knee, &sc.validation_set())
+            .map_err(|e| format!("validation: {e}"))?;
+        let test = evaluate(sc, &models.hip, &models.knee, &sc.test_set())
+            .map_err(|e| format!("test: {e}"))?;
+        let targets: Vec<Swing> = test.swings.iter().map(|s| s.target.clone()).collect();
+        let min = min_steps(Criteria::default().active_min_ms, sc.dt_s());
+        let phases = phase_labels(&targets).map_err(|e| e.to_string())?;
+        let agreement = |joint: &str, m: &Grp| -> Result<(f64, f64), String> {
+            let labels = targets
+                .iter()
+                .map(|s| values_along(m, s).map(|v| argmax_layers(&v)))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|e| format!("{joint} model along a test swing: {e}"))?;
+            let md = modularity_of(&labels, m.layers(), &phases, min)
+                .map_err(|e| format!("{joint} module–phase agreement: {e}"))?;
+            Ok((md.nmi, md.ari))
+        };
+        let (hip_nmi, hip_ari) = agreement("hip", &models.hip)?;
+        let (knee_nmi, knee_ari) = agreement("knee", &models.knee)?;
+        Ok((
+            SetScore::of(&val.report),
+            SetScore::of(&test.report),
+            Fit {
+                hip_rmse_nm: report.hip.fit.rmse,
+                knee_rmse_nm: report.knee.fit.rmse,
+                hip_nmi,
+                hip_ari,
+                knee_nmi,
+                knee_ari,
+            },
+        ))
+    })();
+    match scored {
+        Ok((v, t, f)) => {
+            row.validation = Some(v);
+            row.test = Some(t);
+            row.fit = Some(f);
+        }
+        Err(e) => row.error = Some(e),
+    }
+    Some(models)
+}
+
+/// Runs the cells `todo` (indices into `plan.cells`) on `threads` workers of a rayon pool, one
+/// cell per worker at a time, each cell sequential ([`run_cell`] with one thread), starting
+/// them in order. Before a cell starts, `stop()` is asked: once it says true no further cell
+/// starts and the running ones finish. `on_start` and `on_done` are called from the workers
+/// (`on_done` as each cell finishes, in finishing order). Returns the number of cells run.
+pub fn run_cells(
+    plan: &Plan,
+    todo: &[usize],
+    threads: usize,
+    stop: &(dyn Fn() -> bool + Sync),
+    on_start: &(dyn Fn(&Cell) + Sync),
+    on_done: &(dyn Fn(&Cell, CellResult) + Sync),
+) -> Result<usize, rayon::ThreadPoolBuildError> {
+    let workers = threads.max(1).min(todo.len().max(1));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(workers)
+        .build()?;
+    let next = AtomicUsize::new(0);
+    let ran = AtomicUsize::new(0);
+    pool.broadcast(|_| {
+        loop {
+            if stop() {
+                return;
+            }
+            let k = next.fetch_add(1, Ordering::SeqCst);
+            let Some(&i) = todo.get(k) else { return };
+            let cell = &plan.cells[i];
+            on_start(cell);
+            let result = run_cell(cell, 1, &never_stop);
+            ran.fetch_add(1, Ordering::SeqCst);
+            on_done(cell, result);
+        }
+    });
+    Ok(ran.into_inner())
+}
+
+/// The order of the validation score (see the module doc): failed cells last, then more
+/// validation touchdowns, then the smaller mean validation landing error, then the cell id.
+pub fn rank(rows: &[Row]) -> Vec<&Row> {
+    let mut v: Vec<&Row> = rows.iter().collect();
+    v.sort_by(|a, b| {
+        let key = |r: &Row| {
+            let val = r.validation.as_ref().filter(|_| r.error.is_none());
+            (
+                val.is_none(),
+                std::cmp::Reverse(val.map_or(0, |s| s.touchdowns)),
+                val.and_then(|s| s.mean_deg).unwrap_or(f64::INFINITY),
+            )
+        };
+        let (ka, kb) = (key(a), key(b));
+        ka.0.cmp(&kb.0)
+            .then(ka.1.cmp(&kb.1))
+            .then(ka.2.total_cmp(&kb.2))
+            .then(a.cell.cmp(&b.cell))
+    });
+    v
+}
+
+/// The validation score plotted: the mean validation landing error, when the cell has one.
+fn score(r: &Row) -> Option<f64> {
+    r.error
+        .is_none()
+        .then_some(())
+        .and(r.validation.as_ref())
+        .and_then(|s| s.mean_deg)
+}
+
+fn f2(v: Option<f64>) -> String {
+    v.map_or_else(|| "–".to_string(), |x| format!("{x:.2}"))
+}
+
+fn f3(v: Option<f64>) -> String {
+    v.map_or_else(|| "–".to_string(), |x| format!("{x:.3}"))
+}
+
+fn value_text(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// `summary.md`: the cells sorted by the validation score, the best cell's configuration
+/// named. `interrupted` notes cells that did not run.
+pub fn summary_md(plan: &Plan, rows: &[Row], figures: &[String], interrupted: bool) -> String {
+    let mut s = String::from("# Sweep\n\n");
+    let failed = rows.iter().filter(|r| r.error.is_some()).count();
+    let sc = &plan.base.scenario;
+    let _ = writeln!(
+        s,
+        "{} of {} cells finished ({} failed){}. Swept: {}.\n",
+        rows.len(),
+        plan.cells.len(),
+        failed,
+        if interrupted || rows.len() < plan.cells.len() {
+            "; the others did not run (continue with `grp sweep … --resume`)"
+        } else {
+            ""
+        },
+        plan.axes
+            .iter()
+            .map(|a| format!(
+                "`{}` ∈ {{{}}}",
+                a.key,
+                a.values
+                    .iter()
+                    .map(ToString::to_string)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))
+            .collect::<Vec<_>>()
+            .join("; ")
+    );
+    let _ = writeln!(
+        s,
+        "Sorted by the validation score: more touchdowns on the validation swings first, then \
+         the smaller mean landing error there (validation swings of the base scenario: {} from \
+         seed {}; the test swings, {} from seed {}, only score). Landing errors and gaps in \
+         degrees, fit in N·m over the training swings, NMI of the arg-max layer with the \
+         target's phase along the test swings.\n",
+        sc.validation_swings, sc.validation_seed, sc.test_swings, sc.test_seed
+    );
+    let ranked = rank(rows);
+    if let Some(best) = ranked.first().filter(|r| r.error.is_none()) {
+        let _ = writeln!(
+            s,
+            "**Best cell: {}** ({}): its configuration is `{CELLS_DIR}/{}/config.toml` \
+             (`grp train --config {CELLS_DIR}/{}/config.toml` trains its model again).\n",
+            best.cell,
+            best.overrides
+                .iter()
+                .map(|(k, v)| format!("{k} = {}", value_text(v)))
+                .collect::<Vec<_>>()
+                .join(", "),
+            best.cell,
+            best.cell
+        );
+    } else {
+        s.push_str("No cell finished without an error.\n\n");
+    }
+    let keys: Vec<&str> = plan.axes.iter().map(|a| a.key.as_str()).collect();
+    let _ = writeln!(
+        s,
+        "| rank | cell | {} | val. mean | val. max | val. touchdowns | val. gap | test mean | \
+         test max | test touchdowns | test gap | fit hip | fit knee | NMI hip | NMI knee | \
+         train s | error |",
+        keys.join(" | ")
+    );
+    let _ = writeln!(s, "|{}", " --- |".repeat(16 + keys.len()));
+    for (i, r) in ranked.iter().enumerate() {
+        let vals: Vec<String> = keys
+            .iter()
+            .map(|k| r.overrides.get(*k).map_or_else(String::new, value_text))
+            .collect();
+        let set = |x: &Option<SetScore>| match x {
+            Some(v) => [
+                f2(v.mean_deg),
+                f2(v.max_deg),
+                v.touchdowns.to_string(),
+                f3(v.imitation_gap_deg),
+            ],
+            None => ["–".into(), "–".into(), "–".into(), "–".into()],
+        };
+        let fit = match &r.fit {
+            Some(f) => [
+                f2(Some(f.hip_rmse_nm)),
+                f2(Some(f.knee_rmse_nm)),
+                f3(Some(f.hip_nmi)),
+                f3(Some(f.knee_nmi)),
+            ],
+            None => ["–".into(), "–".into(), "–".into(), "–".into()],
+        };
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {:.1} | {} |",
+            i + 1,
+            r.cell,
+            vals.join(" | "),
+            set(&r.validation).join(" | "),
+            set(&r.test).join(" | "),
+            fit.join(" | "),
+            r.train_s,
+            r.error.as_deref().unwrap_or("").replace('|', "\\|")
+        );
+    }
+    if !figures.is_empty() {
+        s.push_str("\nFigures: ");
+        s.push_str(&figures.join(", "));
+        s.push('\n');
+    }
+    if plan.axes.len() >= 2 && !figures.iter().any(|f| f.starts_with(HEATMAP_FIGURE)) {
+        let _ = writeln!(
+            s,
+            "\nNo heat map: some pair of values of `{}` and `{}` has no cell with a validation \
+             landing error (no touchdown, or the cell failed or did not run).",
+            plan.axes[0].key, plan.axes[1].key
+        );
+    }
+    s
+}
+
+/// The stem of the strip plot of a swept key: `strip_<key>` (characters other than letters,
+/// digits, `.`, `-` and `_` replaced by `_`, e.g. `strip_hip.mu_knee.mu` for `hip.mu+knee.mu`).
+pub fn strip_stem(key: &str) -> String {
+    let k: String = key
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "._-".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!("{STRIP_FIGURE}{k}")
+}
+
+/// The x coordinates of an axis's values in the strip plot and the x description: the values
+/// themselves when they are numbers (log10 when positive and spanning a factor ≥ 10), else
+/// their positions 0, 1, … with the values named in the description.
+fn axis_positions(a: &Axis) -> (Vec<f64>, String) {
+    let nums: Option<Vec<f64>> = a
+        .values
+        .iter()
+        .map(|v| match v {
+            toml::Value::Integer(i) => Some(*i as f64),
+            toml::Value::Float(f) if f.is_finite() => Some(*f),
+            _ => None,
+        })
+        .collect();
+    match nums {
+        Some(n)
+            if n.iter().all(|&x| x > 0.0) && {
+                let (lo, hi) = n
+                    .iter()
+                    .fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
+                hi >= 10.0 * lo
+            } =>
+        {
+            (
+                n.iter().map(|x| x.log10()).collect(),
+                format!("log10({})", a.key),
+            )
+        }
+        Some(n) => (n, a.key.clone()),
+        None => (
+            (0..a.values.len()).map(|i| i as f64).collect(),
+            format!(
+                "{}: {}",
+                a.key,
+                a.values
+                    .iter()
+                    .enumerate()
+                    .map(|(i, v)| format!("{i} = {v}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        ),
+    }
+}
+
+/// The figures of a sweep in `dir`: the validation score against each swept key (a strip plot
+/// per key, [`strip_stem`]: one dot per cell, a line through the means per value) and, with at least two swept keys, a
+/// heat map of the mean score over the first two keys (when every pair of their values has a
+/// score). Returns the files written.
+pub fn figures(plan: &Plan, rows: &[Row], dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+    let by_cell: BTreeMap<&str, &Row> = rows.iter().map(|r| (r.cell.as_str(), r)).collect();
+    // Per cell (in plan order), its value index on each axis, and its score.
+    let scored: Vec<(Vec<usize>, f64)> = plan
+        .cells
+        .iter()
+        .filter_map(|c| {
+            let r = by_cell.get(c.id.as_str())?;
+            let idx = plan
+                .axes
+                .iter()
+                .zip(&c.overrides)
+                .map(|(a, (_, v))| a.values.iter().position(|x| x == v).unwrap_or(0))
+                .collect();
+            Some((idx, score(r)?))
+        })
+        .collect();
+    let mut written = Vec::new();
+    if scored.is_empty() {
+        return Ok(written);
+    }
+    for (ai, a) in plan.axes.iter().enumerate() {
+        let (pos, desc) = axis_positions(a);
+        let (mut x, mut y) = (Vec::new(), Vec::new());
+        let mut sums = vec![(0.0, 0usize); a.values.len()];
+        for (idx, s) in &scored {
+            x.extend([pos[idx[ai]], f64::NAN]);
+            y.extend([*s, f64::NAN]);
+            sums[idx[ai]].0 += s;
+            sums[idx[ai]].1 += 1;
+        }
+        let mut order: Vec<usize> = (0..a.values.len()).filter(|&i| sums[i].1 > 0).collect();
+        order.sort_by(|&i, &j| pos[i].total_cmp(&pos[j]));
+        let mx = order.iter().map(|&i| pos[i]).collect();
+        let my = order
+            .iter()
+            .map(|&i| sums[i].0 / sums[i].1 as f64)
+            .collect();
+        let fig = LineFigure {
+            title: format!("Validation landing error of each cell against {}", a.key),
+            x_label: desc,
+            panels: vec![Panel {
+                title: String::new(),
+                y_label: "validation mean error (°)".into(),
+                series: vec![
+                    Series::new("cells", x, y),
+                    Series::new("mean per value", mx, my).dashed(),
+                ],
+                y_range: None,
+            }],
+        };
+        written.extend(line_figure(&fig, &dir.join(strip_stem(&a.key)))?);
+    }
+    if plan.axes.len() >= 2 {
+        let (ra, ca) = (&plan.axes[0], &plan.axes[1]);
+        let mut sums = vec![(0.0, 0usize); ra.values.len() * ca.values.len()];
+        for (idx, s) in &scored {
+            let k = idx[0] * ca.values.len() + idx[1];
+            sums[k].0 += s;
+            sums[k].1 += 1;
+        }
+        if sums.iter().all(|&(_, n)| n > 0) {
+            let values: Vec<f64> = sums.iter().map(|&(s, n)| s / n as f64).collect();
+            let rl: Vec<String> = ra
+                .values
+                .iter()
+                .map(|v| format!("{} = {v}", ra.key))
+                .collect();
+            let cl: Vec<String> = ca
+                .values
+                .iter()
+                .map(|v| format!("{} = {v}", ca.key))
+                .collect();
+            let rl: Vec<&str> = rl.iter().map(String::as_str).collect();
+            let cl: Vec<&str> = cl.iter().map(String::as_str).collect();
+            let title = if plan.axes.len() > 2 {
+                "Validation mean landing error (°), mean over the other swept keys"
+            } else {
+                "Validation mean landing error (°)"
+            };
+            written.extend(heatmap(
+                title,
+                &rl,
+                &cl,
+                &values,
+                &dir.join(HEATMAP_FIGURE),
+            )?);
+        }
+    }
+    Ok(written)
+}
+
+/// Writes a finished cell into `cells_dir/<id>/` (`config.toml`, and `model.json` when it was
+/// trained), staged beside it and renamed into place, so a cell directory is always complete.
+pub fn write_cell(cells_dir: &Path, cell: &Cell, result: &CellResult) -> Result<(), OutputError> {
+    let target = cells_dir.join(&cell.id);
+    let staging = crate::output::temp_path(&target);
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| OutputError::Io { path, source }
+    };
+    if staging.exists() {
+        std::fs::remove_dir_all(&staging).map_err(io(&staging))?;
+    }
+    std::fs::create_dir_all(&staging).map_err(io(&staging))?;
+    let written = (|| {
+        write_atomic(
+            &staging.join("config.toml"),
+            cell.config.to_toml().as_bytes(),
+        )?;
+        if let Some(m) = &result.models {
+            write_atomic(&staging.join("model.json"), m.to_json().as_bytes())?;
+        }
+        if target.exists() {
+            std::fs::remove_dir_all(&target).map_err(io(&target))?;
+        }
+        std::fs::rename(&staging, &target).map_err(io(&target))
+    })();
+    if written.is_err() {
+        let _ = std::fs::remove_dir_all(&staging);
+    }
+    written
+}
+
+/// Reads the rows of a `results.jsonl` (each line kept as written, with its parsed row).
+/// `what` names the file in errors.
+pub fn read_results(text: &str, what: &str) -> Result<Vec<(String, Row)>, String> {
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| {
+            serde_json::from_str::<Row>(l)
+                .map(|r| (l.to_string(), r))
+                .map_err(|e| format!("{what} line {}: {e}", i + 1))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn small() -> RunConfig {
+        let mut c = RunConfig::default();
+        c.scenario.train_swings = 4;
+        c.scenario.validation_swings = 3;
+        c.scenario.test_swings = 3;
+        c.hip.episodes = 5;
+        c.knee.episodes = 5;
+        c
+    }
+
+    #[test]
+    fn values_and_sets_parse() {
+        assert_eq!(parse_value("1e-4"), toml::Value::Float(1e-4));
+        assert_eq!(parse_value("3"), toml::Value::Integer(3));
+        assert_eq!(
+            parse_value("softmax"),
+            toml::Value::String("softmax".into())
+        );
+        let a = parse_set("knee.mu=1e-4, 3e-4").unwrap();
+        assert_eq!(a.key, "knee.mu");
+        assert_eq!(a.values.len(), 2);
+        assert!(parse_set("knee.mu").is_err());
+        assert!(parse_set("knee.mu=1,,2").is_err());
+        let g = parse_grid_toml("seed = [1, 2]\n[knee]\nmu = [1e-4]\n", "g.toml").unwrap();
+        assert_eq!(g.len(), 2);
+        let e = parse_grid_toml("seed = 1\n", "g.toml").unwrap_err();
+        assert!(e.to_string().contains("`seed`"), "{e}");
+        // The grid file a sweep writes reads back as the same axes.
+        let p = plan(&small(), g).unwrap();
+        let back = parse_grid_toml(&grid_toml(&p.axes), GRID_FILE).unwrap();
+        assert_eq!(plan(&small(), back).unwrap().axes, p.axes);
+    }
+
+    #[test]
+    fn the_plan_is_the_sorted_product_and_bad_keys_are_named() {
+        let axes = vec![
+            parse_set("seed=1,2,3").unwrap(),
+            parse_set("knee.mu=1e-4,3e-4").unwrap(),
+        ];
+        let p = plan(&small(), axes).unwrap();
+        assert_eq!(p.cells.len(), 6);
+        assert_eq!(p.axes[0].key, "knee.mu");
+        assert_eq!(p.cells[1].id, "c001");
+        assert_eq!(p.cells[1].config.seed, 2);
+        assert_eq!(p.cells[1].config.knee.mu, 1e-4);
+        assert_eq!(p.cells[3].config.knee.mu, 3e-4);
+        assert_eq!(p.cells[3].config.hip.episodes, 5);
+        for (arg, key) in [
+            ("knee.muu=1", "knee.muu"),
+            ("knee.mu=fast", "knee.mu"),
+            ("knee.layers=0", "knee.layers"),
+            ("bogus=1", "bogus"),
+        ] {
+            let e = plan(&small(), vec![parse_set(arg).unwrap()]).unwrap_err();
+            assert!(e.to_string().contains(key), "{arg}: {e}");
+        }
+        let both = plan(&small(), vec![parse_set("hip.mu+knee.mu=1e-3").unwrap()]).unwrap();
+        assert_eq!(both.cells[0].config.hip.mu, 1e-3);
+        assert_eq!(both.cells[0].config.knee.mu, 1e-3);
+        let twice = vec![
+            parse_set("knee.mu=1").unwrap(),
+            parse_set("hip.mu+knee.mu=2").unwrap(),
+        ];
+        assert!(
+            plan(&small(), twice)
+                .unwrap_err()
+                .to_string()
+                .contains("twice")
+        );
+        assert!(plan(&small(), vec![]).is_err());
+    }
+
+    #[test]
+    fn a_cell_is_what_grp_train_trains_and_the_thread_count_does_not_matter() {
+        let p = plan(&small(), vec![parse_set("seed=4,5").unwrap()]).unwrap();
+        let one = run_cell(&p.cells[1], 1, &never_stop);
+        let two = run_cell(&p.cells[1], 2, &never_stop);
+        assert_eq!(one.row.error, None);
+        let strip = |r: &Row| Row {
+            train_s: 0.0,
+            ..r.clone()
+        };
+        assert_eq!(strip(&one.row), strip(&two.row));
+        // grp train: the same configuration through the TOML file, the same models.
+        let cfg = RunConfig::from_toml(&p.cells[1].config.to_toml()).unwrap();
+        let run = cfg.validate().unwrap();
+        let demos = Demonstrations::generate(&run.scenario, &run.scenario.training_set()).unwrap();
+        let trained = train_pair(&run, &demos, &never_stop).unwrap();
+        assert_eq!(
+            trained.models.to_json(),
+            one.models.as_ref().unwrap().to_json()
+        );
+        assert_eq!(one.row.model_hash, Some(trained.models.content_hash()));
+        let line = one.row.to_line();
+        let back = read_results(&line, "r").unwrap();
+        assert_eq!(back[0].1, one.row);
+        let keys: Vec<String> =
+            serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(&line)
+                .unwrap()
+                .keys()
+                .cloned()
+                .collect();
+        let mut want = [
+            "cell",
+            "overrides",
+            "model_hash",
+            "validation",
+            "test",
+            "fit",
+            "train_s",
+            "error",
+        ];
+        want.sort_unstable();
+        let mut keys = keys;
+        keys.sort();
+        assert_eq!(keys, want);
+    }
+
+    #[test]
+    fn ranking_puts_failures_last_and_touchdowns_first() {
+        let row = |cell: &str, td: usize, mean: Option<f64>, err: bool| Row {
+            cell: cell.into(),
+            overrides: serde_json::Map::new(),
+            model_hash: None,
+            validation: Some(SetScore {
+                mean_deg: mean,
+                max_deg: mean,
+                touchdowns: td,
+                imitation_gap_deg: None,
+            }),
+            test: None,
+            fit: None,
+            train_s: 0.0,
+            error: err.then(|| "diverged".to_string()),
+        };
+        let rows = vec![
+            row("a", 20, Some(1.0), true),
+            row("b", 19, Some(0.1), false),
+            row("c", 20, Some(0.9), false),
+            row("d", 20, Some(0.5), false),
+        ];
+        let order: Vec<&str> = rank(&rows).iter().map(|r| r.cell.as_str()).collect();
+        assert_eq!(order, ["d", "c", "b", "a"]);
+    }
+}

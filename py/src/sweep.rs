@@ -1,0 +1,189 @@
+//! `grp sweep` from Python: the plan and the cells of `grp_cli::sweep`, so that
+//! `grp_model.sweep` (local or Ray backend) and `grp_model.tune` give the CLI's rows.
+
+use std::ops::ControlFlow;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use grp_cli::config::RunConfig;
+use grp_cli::jobs::Joint;
+use grp_cli::sweep::{self, Plan, Row};
+use grp_core::EpisodeMetrics;
+use pyo3::prelude::*;
+use pyo3::types::PyBool;
+
+use crate::config::parse;
+use crate::errors::{no_panic, raise, ser_to_py};
+
+/// The plan of a grid (JSON object of lists) over a base run config (JSON; None: defaults)
+/// with `episodes` laid over the base.
+fn make_plan(
+    py: Python<'_>,
+    grid_json: &str,
+    base_json: Option<&str>,
+    episodes: Option<usize>,
+) -> PyResult<Plan> {
+    let grid: serde_json::Value = serde_json::from_str(grid_json)
+        .map_err(|e| raise(py, "ConfigError", format!("grid: not JSON: {e}")))?;
+    let mut base = match base_json {
+        None => RunConfig::default(),
+        Some(text) => {
+            let v: serde_json::Value = serde_json::from_str(text)
+                .map_err(|e| raise(py, "ConfigError", format!("base: not JSON: {e}")))?;
+            parse(py, "RunConfig", &v)?
+        }
+    };
+    if let Some(n) = episodes {
+        base.hip.episodes = n;
+        base.knee.episodes = n;
+    }
+    base.validate()
+        .map_err(|e| raise(py, "ConfigError", format!("base configuration: {e}")))?;
+    let axes = sweep::axes_from_json(&grid).map_err(|e| raise(py, "ConfigError", e.to_string()))?;
+    sweep::plan(&base, axes).map_err(|e| raise(py, "ConfigError", e.to_string()))
+}
+
+fn rows_to_py<'py>(py: Python<'py>, rows: &[Row]) -> PyResult<Bound<'py, PyAny>> {
+    ser_to_py(py, &rows)
+}
+
+/// The cells of a grid: a list of `{"cell": id, "overrides": {key: value}}`, in order.
+/// Validates everything first (`ConfigError` naming the key).
+#[pyfunction]
+#[pyo3(signature = (grid_json, base_json=None, episodes=None))]
+pub fn sweep_plan<'py>(
+    py: Python<'py>,
+    grid_json: &str,
+    base_json: Option<&str>,
+    episodes: Option<usize>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let plan = make_plan(py, grid_json, base_json, episodes)?;
+    let cells: Vec<serde_json::Value> = plan
+        .cells
+        .iter()
+        .map(|c| {
+            serde_json::json!({
+                "cell": c.id,
+                "overrides": c.overrides.iter().map(|(k, v)| {
+                    (k.clone(), serde_json::to_value(v).unwrap_or(serde_json::Value::Null))
+                }).collect::<serde_json::Map<_, _>>(),
+                "config_toml": c.config.to_toml(),
+            })
+        })
+        .collect();
+    ser_to_py(py, &cells)
+}
+
+/// Every cell of a grid on `threads` workers (None: all cores), as `grp sweep`: the rows of
+/// results.jsonl in cell order. The GIL is released; Ctrl-C stops starting new cells and
+/// raises KeyboardInterrupt once the running ones have finished.
+#[pyfunction]
+#[pyo3(signature = (grid_json, base_json=None, episodes=None, threads=None))]
+pub fn sweep_local<'py>(
+    py: Python<'py>,
+    grid_json: &str,
+    base_json: Option<&str>,
+    episodes: Option<usize>,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let plan = make_plan(py, grid_json, base_json, episodes)?;
+    let threads = threads
+        .filter(|&n| n > 0)
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let todo: Vec<usize> = (0..plan.cells.len()).collect();
+    let rows: Mutex<Vec<Option<Row>>> = Mutex::new(vec![None; plan.cells.len()]);
+    let interrupted = AtomicBool::new(false);
+    let stop = || {
+        let signalled = Python::attach(|py| py.check_signals().is_err());
+        if signalled {
+            interrupted.store(true, Ordering::SeqCst);
+        }
+        interrupted.load(Ordering::SeqCst)
+    };
+    let on_done = |cell: &sweep::Cell, r: sweep::CellResult| {
+        if let Ok(mut v) = rows.lock() {
+            v[cell.index] = Some(r.row);
+        }
+    };
+    no_panic(py, "sweep", || {
+        py.detach(|| sweep::run_cells(&plan, &todo, threads, &stop, &|_| {}, &on_done))
+            .map_err(|e| raise(py, "GrpError", format!("cannot start the threads: {e}")))
+    })?;
+    if interrupted.load(Ordering::SeqCst) {
+        return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err(
+            "sweep interrupted after the running cells",
+        ));
+    }
+    let rows: Vec<Row> = rows
+        .into_inner()
+        .unwrap_or_default()
+        .into_iter()
+        .flatten()
+        .collect();
+    rows_to_py(py, &rows)
+}
+
+/// Cell `index` of a grid, trained and scored on a pool of `threads` threads: its row of
+/// results.jsonl as JSON text. `progress(joint, metrics)` is called after every episode of each
+/// learner (from the training threads, with the GIL); returning False stops training (the row's
+/// `error` says so). A learner that diverges gives a row with `error` set, not an exception.
+#[pyfunction]
+#[pyo3(signature = (grid_json, base_json, episodes, index, progress=None, threads=1))]
+pub fn sweep_cell(
+    py: Python<'_>,
+    grid_json: &str,
+    base_json: Option<&str>,
+    episodes: Option<usize>,
+    index: usize,
+    progress: Option<Py<PyAny>>,
+    threads: usize,
+) -> PyResult<String> {
+    let plan = make_plan(py, grid_json, base_json, episodes)?;
+    let Some(cell) = plan.cells.get(index) else {
+        return Err(raise(
+            py,
+            "ConfigError",
+            format!(
+                "cell index {index} out of range: the grid has {} cells",
+                plan.cells.len()
+            ),
+        ));
+    };
+    let progress = progress.filter(|p| !p.is_none(py));
+    let failure: Mutex<Option<PyErr>> = Mutex::new(None);
+    let stop = AtomicBool::new(false);
+    let observer = |joint: Joint, m: &EpisodeMetrics| -> ControlFlow<()> {
+        if stop.load(Ordering::SeqCst) {
+            return ControlFlow::Break(());
+        }
+        let Some(cb) = &progress else {
+            return ControlFlow::Continue(());
+        };
+        let flow = Python::attach(|py| -> PyResult<bool> {
+            let d = ser_to_py(py, m)?;
+            let ret = cb.bind(py).call1((joint.name(), d))?;
+            Ok(!ret.is(&*PyBool::new(py, false)))
+        });
+        match flow {
+            Ok(true) => ControlFlow::Continue(()),
+            Ok(false) => {
+                stop.store(true, Ordering::SeqCst);
+                ControlFlow::Break(())
+            }
+            Err(e) => {
+                if let Ok(mut f) = failure.lock() {
+                    f.get_or_insert(e);
+                }
+                stop.store(true, Ordering::SeqCst);
+                ControlFlow::Break(())
+            }
+        }
+    };
+    let result = no_panic(py, "sweep cell", || {
+        Ok(py.detach(|| sweep::run_cell(cell, threads.max(1), &observer)))
+    })?;
+    if let Some(e) = failure.into_inner().ok().flatten() {
+        return Err(e);
+    }
+    Ok(result.row.to_line())
+}
