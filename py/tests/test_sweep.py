@@ -11,6 +11,7 @@ from typing import Any
 import pytest
 
 import grp_model
+import grp_model.tune as grp_tune
 from conftest import run_grp
 
 #: A small scenario: a cell takes about a second.
@@ -64,7 +65,7 @@ def test_local_backend_matches_grp_sweep(
     local_rows: list[dict[str, Any]], grp_bin: Path, tmp_path: Path
 ) -> None:
     base = tmp_path / "base.toml"
-    grp_model.RunConfig.from_dict(BASE).save(base)
+    base.write_text(grp_model.RunConfig.from_dict(BASE).to_toml())
     out = tmp_path / "sweep"
     run_grp(
         grp_bin, "sweep", "--set", "knee.mu=3e-3,1e-2", "--set", "seed=1,2",
@@ -100,18 +101,14 @@ def test_without_ray_the_ray_backend_names_the_extra(monkeypatch: pytest.MonkeyP
     monkeypatch.setitem(sys.modules, "ray", None)
     with pytest.raises(ImportError, match=r"grp-model\[ray\]"):
         grp_model.sweep(GRID, base=BASE, episodes=EPISODES, backend="ray")
-    import grp_model.tune
-
     with pytest.raises(ImportError, match=r"grp-model\[ray\]"):
-        grp_model.tune.trainable({"seed": 1})
+        grp_tune.trainable({"seed": 1})
 
 
 def test_tune_trainable_reports_every_episode_and_the_row(
     ray_cluster: Any, local_rows: list[dict[str, Any]], tmp_path: Path
 ) -> None:
     from ray import tune
-
-    import grp_model.tune
 
     # The default knee RP rate, and one at which the knee overflows in its first episode.
     mu_rp = grp_model.RunConfig().knee.mu_rp
@@ -123,7 +120,7 @@ def test_tune_trainable_reports_every_episode_and_the_row(
         "base": BASE,
     }
     tuner = tune.Tuner(
-        grp_model.tune.trainable,
+        grp_tune.trainable,
         param_space=space,
         run_config=tune.RunConfig(storage_path=str(tmp_path), verbose=0),
     )
