@@ -13,6 +13,7 @@ mod jobs;
 mod mcap;
 mod model;
 mod sim;
+mod sweep;
 
 use pyo3::prelude::*;
 
@@ -35,6 +36,9 @@ fn _grp_model(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(jobs::train_run, m)?)?;
     m.add_function(wrap_pyfunction!(jobs::evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(mcap::read_mcap_columns, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_plan, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_local, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_cell, m)?)?;
     m.add("FEATURE_NAMES", swingleg_sim::FEATURE_NAMES_ASCII.to_vec())?;
     m.add("FEATURE_LABELS", swingleg_sim::FEATURE_NAMES.to_vec())?;
     m.add("FEATURE_UNITS", swingleg_sim::FEATURE_UNITS.to_vec())?;

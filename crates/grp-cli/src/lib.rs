@@ -15,3 +15,4 @@ pub mod plot;
 pub mod policy;
 pub mod recipes;
 pub mod reproduce;
+pub mod sweep;

@@ -9,6 +9,7 @@ mod progress;
 pub mod reproduce;
 pub mod shell;
 pub mod simulate;
+pub mod sweep;
 pub mod train;
 
 use std::path::Path;
@@ -104,6 +105,7 @@ Exit codes:
 Examples:
   grp train --out runs/default
   grp eval --model runs/default/model.json --swings 200 --seed 7 --out runs/eval200
+  grp sweep --set knee.mu=1e-4,3e-4 --set seed=1,2,3 --out runs/sweep
   grp simulate --alpha-tgt-deg 70 --hip-velocity-rad-s -2 --knee-velocity-rad-s -4 --out swing.mcap
   grp inspect runs/default/train.mcap
   grp completions bash > ~/.local/share/bash-completion/completions/grp";
@@ -130,6 +132,8 @@ pub enum Command {
     Inspect(inspect::Args),
     /// Run every experiment of the paper and write a report with figures.
     Reproduce(reproduce::Args),
+    /// Train and score every cell of a grid of config overrides, in parallel.
+    Sweep(sweep::Args),
     /// Measure the speed of the kernels on this machine.
     Bench(bench::Args),
     /// Print a shell completion script (bash, zsh, fish, powershell or elvish).
@@ -146,6 +150,7 @@ pub fn run(cli: Cli) -> Result<ExitCode, Failure> {
         Command::Simulate(a) => simulate::run(a),
         Command::Inspect(a) => inspect::run(a),
         Command::Reproduce(a) => reproduce::run(a),
+        Command::Sweep(a) => sweep::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Completions(a) => shell::completions(a),
         Command::Man(a) => shell::man(a),
