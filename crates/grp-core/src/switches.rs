@@ -145,20 +145,19 @@ pub(crate) fn calibrate(
             let mut base = 0.0; // sequences whose latch never reaches layer k − 1
             for w in offsets.windows(2) {
                 let (lo, hi) = (w[0], w[1]);
-                // The latch from layer 0 until it holds k − 1.
-                let (mut l, mut head, mut at) = (0, 0.0, None);
-                for idx in lo..hi {
-                    if k == 1 {
-                        at = Some(lo);
-                        break;
-                    }
-                    if fires(&z, &bias, l, idx) {
-                        l += 1;
-                    }
-                    head += e[idx * m + l];
-                    if l == k - 1 {
-                        at = Some(idx + 1);
-                        break;
+                // The latch from layer 0 until it holds k − 1 (from the start for k = 1);
+                // detector k is consulted from the next step on.
+                let (mut l, mut head, mut at) = (0, 0.0, (k == 1).then_some(lo));
+                if k > 1 {
+                    for idx in lo..hi {
+                        if fires(&z, &bias, l, idx) {
+                            l += 1;
+                        }
+                        head += e[idx * m + l];
+                        if l == k - 1 {
+                            at = Some(idx + 1);
+                            break;
+                        }
                     }
                 }
                 let Some(from) = at else {

@@ -67,7 +67,7 @@ fn truncated_file_is_a_json_error() {
     let s = trained().to_json();
     let e = Grp::from_json(&s[..s.len() / 2]).unwrap_err();
     assert!(
-        matches!(&e, GrpError::ModelFile { reason } if reason.contains("not valid JSON")),
+        matches!(&e, GrpError::ModelFile { reason } if reason.contains("truncated")),
         "{e}"
     );
 }

@@ -306,7 +306,11 @@ fn truncated_empty_and_foreign_files_are_named() {
     assert_eq!(e.damage(), Some(Damage::NotMcap));
     assert!(e.to_string().contains("not an MCAP file"), "{e}");
     let e = inspect(&dir.path().join("missing.mcap")).unwrap_err();
-    assert!(matches!(e, LogError::Io { action: "read", .. }), "{e}");
+    assert!(
+        matches!(e, LogError::Input(crate::input::InputError::Io { .. }))
+            && e.to_string().contains("No such file"),
+        "{e}"
+    );
 }
 
 #[test]
