@@ -153,11 +153,10 @@ pub struct GrpConfig {
     /// At the end of training, put each switch detector's boundary where the latched
     /// controller's torque error on the training sequences is least, along its trained
     /// direction or a single input (`latched` rule only; the generators stay as trained; see
-    /// [`Trainer::calibrate_switches`]). Default true. Written to files only when false, so a
-    /// model file of grp 0.2 (which lacks the key) keeps its content hash.
+    /// [`Trainer::calibrate_switches`]). Default true. Model files write it only when false,
+    /// so a model file of grp 0.2 (which lacks the key) keeps its content hash.
     ///
     /// [`Trainer::calibrate_switches`]: crate::Trainer::calibrate_switches
-    #[serde(skip_serializing_if = "is_true")]
     pub calibrate_switches: bool,
 }
 
@@ -224,10 +223,6 @@ impl GrpConfig {
             ..Self::default()
         }
     }
-}
-
-fn is_true(b: &bool) -> bool {
-    *b
 }
 
 /// A [`GrpConfig`] that passed [`GrpConfig::validate`]. The only way to build a model or trainer.

@@ -55,37 +55,51 @@ fn version_of(cfg: &GrpConfig) -> u32 {
 mod tests {
     use super::*;
 
-    /// The version-1 view is the full config without the version-2 keys, in the same order: a
-    /// field added to `GrpConfig` must be added to `ConfigV1` or to `V2_KEYS`.
+    /// The views are the full config without the keys their version leaves out, in the same
+    /// order: a field added to `GrpConfig` must be added to `ConfigView` (and to `V2_KEYS`).
     #[test]
-    fn the_v1_view_is_the_config_without_the_v2_keys() {
-        // Calibration off, so that every field is written.
-        let c = GrpConfig {
+    fn the_file_views_are_the_config_without_the_keys_they_leave_out() {
+        let full_of = |c: &GrpConfig| serde_json::to_string(c).unwrap();
+        let map = |s: &str| -> serde_json::Map<String, serde_json::Value> {
+            serde_json::from_str(s).unwrap()
+        };
+        let view =
+            |c: &GrpConfig, version| serde_json::to_string(&ConfigView { c, version }).unwrap();
+        let off = GrpConfig {
             calibrate_switches: false,
             ..GrpConfig::per_step()
         };
-        let full = serde_json::to_string(&c).unwrap();
-        let mut want: serde_json::Map<String, serde_json::Value> =
-            serde_json::from_str(&full).unwrap();
+        // Version 2 with calibration off writes every field, in struct order.
+        assert_eq!(view(&off, 2), full_of(&off));
+        // Version 1: without the version-2 keys.
+        let mut want = map(&full_of(&off));
         for k in V2_KEYS {
             assert!(want.remove(k).is_some(), "{k} is a config field");
         }
-        let v1 = serde_json::to_string(&ConfigV1(&c)).unwrap();
-        let got: serde_json::Map<String, serde_json::Value> = serde_json::from_str(&v1).unwrap();
-        assert_eq!(got, want);
-        // Same order: the full JSON starts with the v1 JSON's fields.
-        assert!(full.starts_with(&v1[..v1.len() - 1]), "{v1}\n{full}");
+        let v1 = view(&off, 1);
+        assert_eq!(map(&v1), want);
+        assert!(full_of(&off).starts_with(&v1[..v1.len() - 1]));
+        // Version 2 with calibration on (the default): without that key only.
+        let on = GrpConfig::default();
+        let mut want = map(&full_of(&on));
+        want.remove("calibrate_switches");
+        assert_eq!(map(&view(&on, 2)), want);
     }
 }
 
-/// The config as a file of version 1 writes it: every field but [`V2_KEYS`], in struct order.
-struct ConfigV1<'a>(&'a GrpConfig);
+/// The config as a model file of `version` writes it, in struct order: version 1 every field
+/// but [`V2_KEYS`]; version 2 every field, `calibrate_switches` only when false (files of grp
+/// 0.2 did not have it, and a default model's file keeps their bytes and hash).
+struct ConfigView<'a> {
+    c: &'a GrpConfig,
+    version: u32,
+}
 
-impl Serialize for ConfigV1<'_> {
+impl Serialize for ConfigView<'_> {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeStruct;
-        let c = self.0;
-        let mut st = s.serialize_struct("GrpConfig", 16)?;
+        let c = self.c;
+        let mut st = s.serialize_struct("GrpConfig", 21)?;
         st.serialize_field("layers", &c.layers)?;
         st.serialize_field("inputs", &c.inputs)?;
         st.serialize_field("mu", &c.mu)?;
@@ -102,16 +116,17 @@ impl Serialize for ConfigV1<'_> {
         st.serialize_field("gradient", &c.gradient)?;
         st.serialize_field("responsibility", &c.responsibility)?;
         st.serialize_field("shuffle", &c.shuffle)?;
+        if self.version > 1 {
+            st.serialize_field("reference", &c.reference)?;
+            st.serialize_field("switch_penalty", &c.switch_penalty)?;
+            st.serialize_field("segment_every", &c.segment_every)?;
+            st.serialize_field("segment_rounds", &c.segment_rounds)?;
+            if !c.calibrate_switches {
+                st.serialize_field("calibrate_switches", &c.calibrate_switches)?;
+            }
+        }
         st.end()
     }
-}
-
-/// The config as the file of its version writes it.
-#[derive(Serialize)]
-#[serde(untagged)]
-enum ConfigOut<'a> {
-    V1(ConfigV1<'a>),
-    Latest(&'a GrpConfig),
 }
 
 #[derive(Serialize)]
@@ -133,7 +148,7 @@ struct Layer {
 struct Content<'a> {
     format: &'static str,
     format_version: u32,
-    config: ConfigOut<'a>,
+    config: ConfigView<'a>,
     normalisation: Normalisation<'a>,
     gamma: f64,
     episodes_trained: usize,
@@ -183,10 +198,9 @@ fn content(g: &Grp) -> Content<'_> {
     Content {
         format: FORMAT,
         format_version: version,
-        config: if version == 1 {
-            ConfigOut::V1(ConfigV1(&g.config))
-        } else {
-            ConfigOut::Latest(&g.config)
+        config: ConfigView {
+            c: &g.config,
+            version,
         },
         normalisation: Normalisation {
             input_scale: &g.input_scale,
