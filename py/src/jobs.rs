@@ -50,20 +50,7 @@ pub fn train_run<'py>(
                 }
             }
         });
-        match flow {
-            Ok(true) => ControlFlow::Continue(()),
-            Ok(false) => {
-                stop.store(true, Ordering::SeqCst);
-                ControlFlow::Break(())
-            }
-            Err(e) => {
-                if let Ok(mut f) = failure.lock() {
-                    f.get_or_insert(e);
-                }
-                stop.store(true, Ordering::SeqCst);
-                ControlFlow::Break(())
-            }
-        }
+        progress_flow(flow, &stop, &failure)
     };
     let result = no_panic(py, "train", || {
         Ok(py.detach(|| {
@@ -165,4 +152,28 @@ pub fn modularity<'py>(
     let m = grp_cli::reproduce::modularity_of(&labels, n_labels, &phases, min_steps)
         .map_err(|e| shape(e.to_string()))?;
     ser_to_py(py, &m)
+}
+
+/// What a training observer does with the answer of the Python progress callback: go on on
+/// `true` (or any value but `False`); on `False` or an exception (kept in `failure`, the first
+/// one only), set `stop` so that every learner stops, and stop this one.
+pub(crate) fn progress_flow(
+    answer: PyResult<bool>,
+    stop: &AtomicBool,
+    failure: &Mutex<Option<PyErr>>,
+) -> ControlFlow<()> {
+    match answer {
+        Ok(true) => ControlFlow::Continue(()),
+        Ok(false) => {
+            stop.store(true, Ordering::SeqCst);
+            ControlFlow::Break(())
+        }
+        Err(e) => {
+            if let Ok(mut f) = failure.lock() {
+                f.get_or_insert(e);
+            }
+            stop.store(true, Ordering::SeqCst);
+            ControlFlow::Break(())
+        }
+    }
 }

@@ -14,6 +14,7 @@ use pyo3::types::PyBool;
 
 use crate::config::parse;
 use crate::errors::{no_panic, raise, ser_to_py};
+use crate::jobs::progress_flow;
 
 /// The plan of a grid (JSON object of lists) over a base run config (JSON; None: defaults)
 /// with `episodes` laid over the base.
@@ -164,20 +165,7 @@ pub fn sweep_cell(
             let ret = cb.bind(py).call1((joint.name(), d))?;
             Ok(!ret.is(&*PyBool::new(py, false)))
         });
-        match flow {
-            Ok(true) => ControlFlow::Continue(()),
-            Ok(false) => {
-                stop.store(true, Ordering::SeqCst);
-                ControlFlow::Break(())
-            }
-            Err(e) => {
-                if let Ok(mut f) = failure.lock() {
-                    f.get_or_insert(e);
-                }
-                stop.store(true, Ordering::SeqCst);
-                ControlFlow::Break(())
-            }
-        }
+        progress_flow(flow, &stop, &failure)
     };
     let result = no_panic(py, "sweep cell", || {
         Ok(py.detach(|| sweep::run_cell(cell, threads.max(1), &observer)))

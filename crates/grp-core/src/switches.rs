@@ -39,10 +39,8 @@ struct Choice {
     cost: f64,
 }
 
-/// Finds the best threshold of one direction `z` (one value per sample) for detector k.
-/// `seqs` holds per sequence `(from, hi, head, held, tail)`: the first step it is consulted, the
-/// end, the cost before `from`, the prefix sums of layer k − 1's cost from `from`, and
-/// `tail[t − from]`, the cost from step t on when the detector fires at t.
+/// Finds the best threshold of one direction `z` (one value per sample) for detector k, and its
+/// cost; `seqs` are the sequences that consult the detector, `base` the cost of the others.
 fn best_threshold(z: &[f64], seqs: &[Consulted], base: f64) -> Option<(f64, f64)> {
     // (value, sequence, record) of every record high; per sequence the cost of firing at each
     // record high, the last entry the cost of never firing.
@@ -93,10 +91,15 @@ fn best_threshold(z: &[f64], seqs: &[Consulted], base: f64) -> Option<(f64, f64)
 
 /// One sequence as detector k sees it (see [`best_threshold`]).
 struct Consulted {
+    /// The first step at which the detector is consulted.
     from: usize,
+    /// The end of the sequence.
     hi: usize,
+    /// The cost of the steps before `from`.
     head: f64,
+    /// `held[i]`: the cost of layer k − 1 over `from..from + i`.
     held: Vec<f64>,
+    /// `tail[i]`: the cost from step `from + i` on when the detector fires there.
     tail: Vec<f64>,
 }
 
@@ -115,23 +118,21 @@ pub(crate) fn calibrate(
     }
     let slope = model.config.rp_slope;
     let samples = t.len();
-    // Per layer: the detector's direction (w b^k, or a single input) and every generator's
-    // squared error, sample-major.
-    let mut trained = vec![0.0; samples * m];
+    // trained[k][idx]: detector k's trained direction w b^k; e[idx m + k]: generator k's
+    // squared error (scaled units).
+    let mut trained = vec![vec![0.0; samples]; m];
     let mut e = vec![0.0; samples * m];
     let (mut g, mut b, mut sig, mut pi) = (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
     let mut exps = vec![0.0; 2 * n];
     for (idx, (xs, &ti)) in x.chunks_exact(n).zip(t).enumerate() {
         model.forward_scaled(xs, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
         for k in 0..m {
-            trained[idx * m + k] = slope * b[k];
+            trained[k][idx] = slope * b[k];
             e[idx * m + k] = (ti - g[k]) * (ti - g[k]);
         }
     }
-    // z[k][idx]: detector k's current direction at each sample.
-    let mut z: Vec<Vec<f64>> = (0..m)
-        .map(|k| (0..samples).map(|idx| trained[idx * m + k]).collect())
-        .collect();
+    // z[k][idx]: detector k's current direction (trained, or a single input once chosen).
+    let mut z = trained.clone();
     let mut bias = model.rp_bias.clone();
     let mut choice: Vec<Option<Choice>> = (0..m).map(|_| None).collect();
     // Exactly the latched rule's test (`unit::responsibilities`).
@@ -201,12 +202,7 @@ pub(crate) fn calibrate(
             let mut best: Option<Choice> = None;
             for stump in tried {
                 let dir: &[f64] = match stump {
-                    None => {
-                        for (c, idx) in column.iter_mut().zip(0..) {
-                            *c = trained[idx * m + k];
-                        }
-                        &column
-                    }
+                    None => &trained[k],
                     Some((i, s)) => {
                         for (c, xs) in column.iter_mut().zip(x.chunks_exact(n)) {
                             *c = s * xs[i];
@@ -223,7 +219,7 @@ pub(crate) fn calibrate(
             }
             let Some(c) = best else { continue };
             match c.stump {
-                None => z[k].copy_from_slice(&column_of(&trained, m, k)),
+                None => z[k].copy_from_slice(&trained[k]),
                 Some((i, s)) => {
                     // What the model computes for a unit whose only weight is R_ii = s / w.
                     let r = s / slope;
@@ -251,10 +247,6 @@ pub(crate) fn calibrate(
         model.rp_bias[k] = bias[k];
     }
     Ok(changed)
-}
-
-fn column_of(tab: &[f64], m: usize, k: usize) -> Vec<f64> {
-    tab.chunks_exact(m).map(|r| r[k]).collect()
 }
 
 #[cfg(test)]
