@@ -158,6 +158,16 @@ pub struct GrpConfig {
     ///
     /// [`Trainer::calibrate_switches`]: crate::Trainer::calibrate_switches
     pub calibrate_switches: bool,
+    /// Retiring layers the data does not need (`segments` only): after the last segmentation,
+    /// two neighbouring segments are merged into one layer when one generator, refitted on both,
+    /// adds at most this fraction of the training squared error, cheapest merge first, until no
+    /// merge is that cheap (see [`Trainer::merge_layers`]). A retired layer is never reached
+    /// (its switch detector's intercept is [`RETIRED_BIAS`]). In [0, 1], 0 = off. Default 0.01.
+    /// Model files write it only when not 0 (a file without it, as of grp 0.2, means 0).
+    ///
+    /// [`Trainer::merge_layers`]: crate::Trainer::merge_layers
+    /// [`RETIRED_BIAS`]: crate::RETIRED_BIAS
+    pub merge_tolerance: f64,
 }
 
 impl Default for GrpConfig {
@@ -184,6 +194,7 @@ impl Default for GrpConfig {
             segment_every: 50,
             segment_rounds: 8,
             calibrate_switches: true,
+            merge_tolerance: 0.01,
         }
     }
 }
@@ -198,6 +209,7 @@ impl GrpConfig {
             mu_rp: 1e-3,
             reference: ReferenceRule::PerStep,
             responsibility: ResponsibilityRule::Softmax,
+            merge_tolerance: 0.0,
             ..Self::default()
         }
     }
@@ -220,6 +232,7 @@ impl GrpConfig {
             input_normalisation: InputNormalisation::None,
             responsibility: ResponsibilityRule::Sigmoid,
             reference: ReferenceRule::PerStep,
+            merge_tolerance: 0.0,
             ..Self::default()
         }
     }
@@ -343,6 +356,12 @@ impl GrpConfig {
             self.switch_penalty,
             self.switch_penalty >= 0.0,
             "must be finite and ≥ 0 (try 0.01)",
+        )?;
+        finite_in(
+            "merge_tolerance",
+            self.merge_tolerance,
+            (0.0..=1.0).contains(&self.merge_tolerance),
+            "must be finite and in [0, 1], a fraction of the training squared error (0 = off)",
         )?;
         if self.segment_every == 0 {
             return Err(bad("segment_every", 0, "must be at least 1 (try 50)"));

@@ -30,7 +30,8 @@ pub const FORMAT: &str = "grp-model";
 /// - 1: per-step reference responsibilities only (grp 0.1).
 /// - 2: adds `config.reference`, `switch_penalty`, `segment_every`, `segment_rounds`,
 ///   `calibrate_switches` (written only when false; absent, as in files of grp 0.2, it is
-///   true), the `latched` responsibility rule
+///   true), `merge_tolerance` (written only when not 0; absent, it is 0), the `latched`
+///   responsibility rule
 ///   and each layer's `rp_bias`.
 ///
 /// A model that uses nothing of version 2 is written as version 1, byte for byte as grp 0.1
@@ -38,12 +39,13 @@ pub const FORMAT: &str = "grp-model";
 pub const FORMAT_VERSION: u32 = 2;
 
 /// The config keys that version 1 files do not have.
-const V2_KEYS: [&str; 5] = [
+const V2_KEYS: [&str; 6] = [
     "reference",
     "switch_penalty",
     "segment_every",
     "segment_rounds",
     "calibrate_switches",
+    "merge_tolerance",
 ];
 
 /// The version a model's file has: the oldest that can say everything about it.
@@ -67,9 +69,10 @@ mod tests {
             |c: &GrpConfig, version| serde_json::to_string(&ConfigView { c, version }).unwrap();
         let off = GrpConfig {
             calibrate_switches: false,
+            merge_tolerance: 0.01,
             ..GrpConfig::per_step()
         };
-        // Version 2 with calibration off writes every field, in struct order.
+        // Version 2 with calibration off and merging on writes every field, in struct order.
         assert_eq!(view(&off, 2), full_of(&off));
         // Version 1: without the version-2 keys.
         let mut want = map(&full_of(&off));
@@ -79,17 +82,26 @@ mod tests {
         let v1 = view(&off, 1);
         assert_eq!(map(&v1), want);
         assert!(full_of(&off).starts_with(&v1[..v1.len() - 1]));
-        // Version 2 with calibration on (the default): without that key only.
+        // Version 2 with calibration on (the default): without that key; without
+        // `merge_tolerance` too when merging is off.
         let on = GrpConfig::default();
         let mut want = map(&full_of(&on));
         want.remove("calibrate_switches");
+        assert_eq!(map(&view(&on, 2)), want);
+        let unmerged = GrpConfig {
+            merge_tolerance: 0.0,
+            ..on.clone()
+        };
+        want.remove("merge_tolerance");
+        let on = unmerged;
         assert_eq!(map(&view(&on, 2)), want);
     }
 }
 
 /// The config as a model file of `version` writes it, in struct order: version 1 every field
-/// but [`V2_KEYS`]; version 2 every field, `calibrate_switches` only when false (files of grp
-/// 0.2 did not have it, and a default model's file keeps their bytes and hash).
+/// but [`V2_KEYS`]; version 2 every field, `calibrate_switches` only when false and
+/// `merge_tolerance` only when not 0 (files of grp 0.2 had neither, and a default model's file
+/// keeps their bytes and hash).
 struct ConfigView<'a> {
     c: &'a GrpConfig,
     version: u32,
@@ -99,7 +111,7 @@ impl Serialize for ConfigView<'_> {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeStruct;
         let c = self.c;
-        let mut st = s.serialize_struct("GrpConfig", 21)?;
+        let mut st = s.serialize_struct("GrpConfig", 22)?;
         st.serialize_field("layers", &c.layers)?;
         st.serialize_field("inputs", &c.inputs)?;
         st.serialize_field("mu", &c.mu)?;
@@ -123,6 +135,9 @@ impl Serialize for ConfigView<'_> {
             st.serialize_field("segment_rounds", &c.segment_rounds)?;
             if !c.calibrate_switches {
                 st.serialize_field("calibrate_switches", &c.calibrate_switches)?;
+            }
+            if c.merge_tolerance != 0.0 {
+                st.serialize_field("merge_tolerance", &c.merge_tolerance)?;
             }
         }
         st.end()
@@ -344,6 +359,11 @@ impl Grp {
             }
         };
         let mut config = raw.config;
+        // A file without the key was trained without merging (grp 0.2 and before).
+        let cfg_keys = obj.get("config").and_then(|c| c.as_object());
+        if !cfg_keys.is_some_and(|c| c.contains_key("merge_tolerance")) {
+            config.merge_tolerance = 0.0;
+        }
         if version == 1 {
             // What version 1 meant by a config without these keys.
             config.reference = ReferenceRule::PerStep;

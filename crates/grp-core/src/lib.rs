@@ -68,6 +68,7 @@ mod error;
 mod file;
 pub mod gradcheck;
 pub mod json_errors;
+mod merge;
 mod model;
 pub mod modularity;
 pub mod segment;
@@ -80,6 +81,7 @@ pub use config::{
 };
 pub use error::GrpError;
 pub use file::{FORMAT, FORMAT_VERSION};
+pub use merge::RETIRED_BIAS;
 pub use model::{Grp, LayerValues};
 pub use train::{
     EpisodeMetrics, FitReport, Sequence, TrainOutcome, Trainer, UpdateInfo, fit_max_abs,

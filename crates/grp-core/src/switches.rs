@@ -113,7 +113,9 @@ pub(crate) fn calibrate(
     offsets: &[usize],
 ) -> Result<usize, GrpError> {
     let (m, n) = (model.layers(), model.inputs());
-    if m < 2 {
+    // Retired layers (after the live ones) are never reached and keep their detectors.
+    let live = model.live_layers();
+    if live < 2 {
         return Ok(0);
     }
     let slope = model.config.rp_slope;
@@ -137,11 +139,11 @@ pub(crate) fn calibrate(
     let mut choice: Vec<Option<Choice>> = (0..m).map(|_| None).collect();
     // Exactly the latched rule's test (`unit::responsibilities`).
     let fires = |z: &[Vec<f64>], bias: &[f64], l: usize, idx: usize| {
-        l + 1 < m && sigmoid(z[l + 1][idx] + bias[l + 1]) > 0.5
+        l + 1 < live && sigmoid(z[l + 1][idx] + bias[l + 1]) > 0.5
     };
     let mut column = vec![0.0; samples];
     for _pass in 0..2 {
-        for k in 1..m {
+        for k in 1..live {
             let mut seqs = Vec::new();
             let mut base = 0.0; // sequences whose latch never reaches layer k − 1
             for w in offsets.windows(2) {
@@ -169,7 +171,7 @@ pub(crate) fn calibrate(
                 // layers after k − 1, backwards: f[j][t − from].
                 let len = hi - from;
                 let mut f = vec![vec![0.0; len + 1]; m];
-                for j in (k..m).rev() {
+                for j in (k..live).rev() {
                     let mut after = 0.0; // cost from t + 1 on, layer j in charge before it
                     for i in (0..len).rev() {
                         let idx = from + i;

@@ -300,6 +300,8 @@ impl Trainer {
     /// [`ReferenceRule::Segments`]); returns the number of samples per label.
     pub fn resegment(&mut self) -> Result<Vec<usize>, GrpError> {
         let (m, n) = (self.model.layers(), self.model.inputs());
+        // Retired layers are never given a segment.
+        let live = self.model.live_layers();
         self.labels.resize(self.data_t.len(), 0);
         let mut cost = Vec::new();
         let mut dp = segment::Scratch::default();
@@ -314,11 +316,11 @@ impl Trainer {
                 self.model
                     .forward_scaled(x, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
                 let t = self.data_t[idx];
-                cost.extend(g.iter().map(|g| (t - g) * (t - g)));
+                cost.extend(g[..live].iter().map(|g| (t - g) * (t - g)));
             }
             segment::left_to_right(
                 &cost,
-                m,
+                live,
                 self.model.config.switch_penalty,
                 &mut dp,
                 &mut self.labels[lo..hi],
@@ -347,7 +349,49 @@ impl Trainer {
         }
         let changed =
             crate::switches::calibrate(&mut self.model, &self.data_x, &self.data_t, &self.offsets)?;
-        let (n, nn) = (self.model.inputs(), self.model.inputs().pow(2));
+        self.refresh_diagonals();
+        Ok(changed)
+    }
+
+    /// Retires the layers the segmentation does not need: neighbouring segments are merged into
+    /// one layer while a generator refitted on both adds at most `merge_tolerance` of the
+    /// training squared error (see [`GrpConfig`]'s `merge_tolerance`; the later layers move down,
+    /// the last is retired). [`Trainer::run_episode`] calls it after the last segmentation.
+    /// Returns how many layers were retired; nothing happens under the `per_step` reference or
+    /// with `merge_tolerance` 0.
+    ///
+    /// Errors: [`GrpError::Overflow`] if a refit or forward pass overflows.
+    ///
+    /// [`GrpConfig`]: crate::GrpConfig
+    pub fn merge_layers(&mut self) -> Result<usize, GrpError> {
+        let tolerance = self.model.config.merge_tolerance;
+        if self.labels.is_empty() || tolerance == 0.0 {
+            return Ok(0);
+        }
+        let seed = self.model.episodes_trained as u64;
+        let retired = crate::merge::merge(
+            &mut self.model,
+            (&self.data_x, &self.data_t, &self.offsets),
+            &mut self.labels,
+            tolerance,
+            seed,
+        )?;
+        self.refresh_diagonals();
+        Ok(retired)
+    }
+
+    /// Recomputes the cached diagonals after the weights changed outside an update.
+    fn refresh_diagonals(&mut self) {
+        let n = self.model.inputs();
+        let nn = n * n;
+        for (w, d) in self
+            .model
+            .gen_w
+            .chunks_exact(nn)
+            .zip(self.s.gdiag.chunks_exact_mut(n))
+        {
+            unit::diagonal(w, d);
+        }
         for (w, d) in self
             .model
             .rp_w
@@ -356,7 +400,6 @@ impl Trainer {
         {
             unit::diagonal(w, d);
         }
-        Ok(changed)
     }
 
     /// Starts a new sequence for [`Trainer::update`]: the latched rule's layer in charge goes
@@ -563,7 +606,11 @@ impl Trainer {
             && done.is_multiple_of(c.segment_every)
             && done / c.segment_every <= c.segment_rounds
         {
+            let last = done / c.segment_every == c.segment_rounds;
             self.resegment()?;
+            if last {
+                self.merge_layers()?;
+            }
         }
         Ok(metrics)
     }

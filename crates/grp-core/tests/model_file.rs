@@ -236,3 +236,26 @@ fn calibrate_switches_is_written_only_when_false() {
         assert_eq!(back.content_hash(), m.content_hash());
     }
 }
+
+/// `merge_tolerance` is written only when not 0, and a file without it (grp 0.2 and before,
+/// trained without merging) loads as 0, not as today's default.
+#[test]
+fn merge_tolerance_is_written_only_when_not_zero_and_absent_means_zero() {
+    let data = common::random_sequences(3, 30, 8, 4);
+    for tol in [0.01, 0.0] {
+        let cfg = common::cfg(GrpConfig {
+            layers: 2,
+            episodes: 2,
+            merge_tolerance: tol,
+            ..GrpConfig::default()
+        });
+        let m = grp_core::train(&cfg, &data, 1, &mut |_| std::ops::ControlFlow::Continue(()))
+            .unwrap()
+            .model;
+        let v: Value = serde_json::from_str(&m.to_json()).unwrap();
+        assert_eq!(v["config"].get("merge_tolerance").is_some(), tol != 0.0, "{tol}");
+        let back = Grp::from_json(&m.to_json()).unwrap();
+        assert_eq!(back.config().merge_tolerance, tol);
+        assert_eq!(back.content_hash(), m.content_hash());
+    }
+}

@@ -343,3 +343,71 @@ fn calibration_never_worsens_the_training_fit_and_train_applies_it() {
     // Training on from the calibrated model keeps the detectors' caches in step.
     tr.run_episode().unwrap();
 }
+
+/// Two regimes and three layers: the segmentation alone keeps a third layer for a piece of one
+/// regime; merging retires it (one generator fits both pieces), the labels are the regimes, the
+/// retired layer is never reached at run time, and the fit stays as good. Without merging all
+/// three layers stay live.
+#[test]
+fn merging_retires_the_layer_the_regimes_do_not_need() {
+    let (data, regime) = rise_and_fall(4, 100);
+    let three = |merge_tolerance| GrpConfig {
+        layers: 3,
+        merge_tolerance,
+        ..cfg(ReferenceRule::Segments, ResponsibilityRule::Latched)
+    };
+    let c = common::cfg(three(0.01));
+    let mut tr = Trainer::new(&c, &data, 3).unwrap();
+    for _ in 0..c.episodes {
+        tr.run_episode().unwrap();
+    }
+    assert_eq!(tr.model().live_layers(), 2);
+    assert_eq!(tr.model().rp_bias(2), grp_core::RETIRED_BIAS);
+    assert_eq!(tr.model().generator_weights(2), vec![0.0; 16]);
+    let truth: Vec<u8> = regime.concat();
+    let found = tr
+        .labels()
+        .iter()
+        .zip(&truth)
+        .filter(|(a, b)| a == b)
+        .count();
+    assert!(
+        found * 100 >= 97 * truth.len(),
+        "labels agree on {found} of {}",
+        truth.len()
+    );
+    // Nothing more to merge: a second call retires nothing.
+    assert_eq!(tr.merge_layers().unwrap(), 0);
+    tr.calibrate_switches().unwrap();
+
+    let model = trained(three(0.01), &data);
+    assert_eq!(model, *tr.model(), "train merges (and calibrates) as the trainer does");
+    let mut v = LayerValues::for_model(&model);
+    for seq in &data {
+        v.reset();
+        for x in seq.inputs.chunks_exact(4) {
+            model.forward(x, &mut v).unwrap();
+            assert_ne!(v.latched, 2, "a retired layer is never in charge");
+        }
+    }
+    let unmerged = trained(three(0.0), &data);
+    assert_eq!(unmerged.live_layers(), 3);
+    let (merged_rmse, two) = (
+        rmse(&model, &data),
+        rmse(
+            &trained(
+                cfg(ReferenceRule::Segments, ResponsibilityRule::Latched),
+                &data,
+            ),
+            &data,
+        ),
+    );
+    assert!(
+        merged_rmse <= 1.5 * two + 0.5,
+        "merged {merged_rmse} N·m against two layers' {two}"
+    );
+    // The retired layer survives a model file.
+    let back = Grp::from_json(&model.to_json()).unwrap();
+    assert_eq!(back.live_layers(), 2);
+    assert_eq!(back, model);
+}

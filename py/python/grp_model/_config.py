@@ -466,6 +466,7 @@ class GrpConfig(_Config):
         segment_every: int = DEFAULT,
         segment_rounds: int = DEFAULT,
         calibrate_switches: bool = DEFAULT,
+        merge_tolerance: float = DEFAULT,
         **extra: Any,
     ) -> None:
         fields: dict[str, Any] = dict(
@@ -489,6 +490,7 @@ class GrpConfig(_Config):
             segment_every=segment_every,
             segment_rounds=segment_rounds,
             calibrate_switches=calibrate_switches,
+            merge_tolerance=merge_tolerance,
         )
         # `lambda` is a Python keyword: accept `lambda_=` (or `**{"lambda": ...}`).
         fields["lambda"] = lambda_
@@ -604,6 +606,13 @@ class GrpConfig(_Config):
         """After training, put each switch detector's boundary where the latched controller's
         torque error on the training swings is least (latched only). Default True."""
         return bool(self._get("calibrate_switches"))
+
+    @property
+    def merge_tolerance(self) -> float:
+        """Retire layers the segmentation does not need: after the last segmentation,
+        neighbouring segments are merged while one refitted generator adds at most this fraction
+        of the training squared error (segments only; 0 = off). Default 0."""
+        return float(self._get("merge_tolerance"))
 
     @classmethod
     def per_step(cls, **overrides: Any) -> GrpConfig:
