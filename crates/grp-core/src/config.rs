@@ -162,7 +162,7 @@ pub struct GrpConfig {
     /// two neighbouring segments are merged into one layer when one generator, refitted on both,
     /// adds at most this fraction of the training squared error, cheapest merge first, until no
     /// merge is that cheap (see [`Trainer::merge_layers`]). A retired layer is never reached
-    /// (its switch detector's intercept is [`RETIRED_BIAS`]). In [0, 1], 0 = off. Default 0.01.
+    /// (its switch detector's intercept is [`RETIRED_BIAS`]). In [0, 1], 0 = off. Default 0.03.
     /// Model files write it only when not 0 (a file without it, as of grp 0.2, means 0).
     ///
     /// [`Trainer::merge_layers`]: crate::Trainer::merge_layers
@@ -194,7 +194,7 @@ impl Default for GrpConfig {
             segment_every: 50,
             segment_rounds: 8,
             calibrate_switches: true,
-            merge_tolerance: 0.01,
+            merge_tolerance: 0.03,
         }
     }
 }

@@ -4,8 +4,9 @@
 //! joins two segments, since each generator was trained on its own. After the last
 //! segmentation, every pair of neighbouring segments (k, k + 1) is tried as one: a single
 //! generator, started from the better of the two, is refitted on the samples of both for as
-//! many episodes as the training has (`episodes`), and the pair's squared error `E_k + E_{k+1}` is compared with
-//! the refitted one's `E_{k∪k+1}`. The cheapest merge is made when
+//! many episodes as the training has (`episodes`), and the pair's squared error
+//! `E_k + E_{k+1}` is compared with the refitted one's `E_{k∪k+1}`. The cheapest merge is made
+//! when
 //!
 //! `E_{k∪k+1} − (E_k + E_{k+1}) ≤ merge_tolerance · E`,
 //!
@@ -20,7 +21,8 @@ use crate::model::Grp;
 use crate::train::{Sequence, Trainer};
 
 /// The intercept of a retired layer's switch detector: `σ(−1000)` is 0, so the layer is never
-/// reached; a detector whose intercept is at or below it is retired.
+/// reached. A layer is retired when its detector's intercept is at or below it and its
+/// generator is 0.
 pub const RETIRED_BIAS: f64 = -1e3;
 
 impl Grp {
@@ -28,7 +30,10 @@ impl Grp {
     /// `merge_tolerance` in [`GrpConfig`]); `layers()` when none is retired.
     pub fn live_layers(&self) -> usize {
         (1..self.layers())
-            .find(|&k| self.rp_bias[k] <= RETIRED_BIAS)
+            .find(|&k| {
+                self.rp_bias[k] <= RETIRED_BIAS
+                    && self.generator_storage(k).iter().all(|w| *w == 0.0)
+            })
             .unwrap_or(self.layers())
     }
 }
@@ -95,22 +100,19 @@ fn refit(
         tr.run_episode()?;
     }
     let sub = tr.into_model();
-    let joined: Vec<u8> = labels.iter().map(|&l| u8::from(!in_pair(l))).collect();
-    let e = table_one(&sub, x, t, &joined)?;
-    Ok((sub.generator_storage(0).to_vec(), e))
-}
-
-/// A one-layer model's squared error over the samples whose flag is 0.
-fn table_one(model: &Grp, x: &[f64], t: &[f64], skip: &[u8]) -> Result<f64, GrpError> {
-    let n = model.inputs();
     let (mut g, mut b, mut sig, mut pi) = ([0.0], [0.0], [0.0], [0.0]);
     let mut exps = vec![0.0; 2 * n];
     let mut e = 0.0;
-    for ((xs, &ti), _) in x.chunks_exact(n).zip(t).zip(skip).filter(|(_, s)| **s == 0) {
-        model.forward_scaled(xs, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
+    for ((xs, &ti), _) in x
+        .chunks_exact(n)
+        .zip(t)
+        .zip(labels)
+        .filter(|(_, l)| in_pair(**l))
+    {
+        sub.forward_scaled(xs, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
         e += (ti - g[0]) * (ti - g[0]);
     }
-    Ok(e)
+    Ok((sub.generator_storage(0).to_vec(), e))
 }
 
 /// Merges neighbouring segments while one is cheap enough (see the module doc); `labels` are
@@ -125,7 +127,10 @@ pub(crate) fn merge(
     let (x, t, _) = data;
     let m = model.layers();
     let mut retired = 0;
-    while tolerance > 0.0 {
+    if tolerance <= 0.0 {
+        return Ok(0);
+    }
+    loop {
         let live = model.live_layers();
         let e = table(model, x, t, labels)?;
         let own = |l: usize| e[l * m + l];

@@ -253,7 +253,11 @@ fn merge_tolerance_is_written_only_when_not_zero_and_absent_means_zero() {
             .unwrap()
             .model;
         let v: Value = serde_json::from_str(&m.to_json()).unwrap();
-        assert_eq!(v["config"].get("merge_tolerance").is_some(), tol != 0.0, "{tol}");
+        assert_eq!(
+            v["config"].get("merge_tolerance").is_some(),
+            tol != 0.0,
+            "{tol}"
+        );
         let back = Grp::from_json(&m.to_json()).unwrap();
         assert_eq!(back.config().merge_tolerance, tol);
         assert_eq!(back.content_hash(), m.content_hash());

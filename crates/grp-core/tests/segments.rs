@@ -381,7 +381,11 @@ fn merging_retires_the_layer_the_regimes_do_not_need() {
     tr.calibrate_switches().unwrap();
 
     let model = trained(three(0.01), &data);
-    assert_eq!(model, *tr.model(), "train merges (and calibrates) as the trainer does");
+    assert_eq!(
+        model,
+        *tr.model(),
+        "train merges (and calibrates) as the trainer does"
+    );
     let mut v = LayerValues::for_model(&model);
     for seq in &data {
         v.reset();

@@ -611,7 +611,7 @@ class GrpConfig(_Config):
     def merge_tolerance(self) -> float:
         """Retire layers the segmentation does not need: after the last segmentation,
         neighbouring segments are merged while one refitted generator adds at most this fraction
-        of the training squared error (segments only; 0 = off). Default 0."""
+        of the training squared error (segments only; 0 = off). Default 0.03."""
         return float(self._get("merge_tolerance"))
 
     @classmethod
