@@ -425,7 +425,8 @@ impl Grp {
     }
 }
 
-fn overflow(layer: usize, unit: &'static str, s: f64) -> GrpError {
+/// The overflow error of unit `unit` of layer `layer` (exponent `s`), its place to be filled in.
+pub(crate) fn overflow(layer: usize, unit: &'static str, s: f64) -> GrpError {
     GrpError::Overflow {
         episode: None,
         sample: None,

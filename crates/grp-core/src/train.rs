@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::GrpError;
 use crate::config::{InputNormalisation, ReferenceRule, ResponsibilityRule, ValidConfig};
-use crate::model::{Grp, HINT, LayerValues, check_inputs};
+use crate::model::{Grp, LayerValues, check_inputs, overflow};
 use crate::segment;
 use crate::unit::{self, reference_responsibility};
 
@@ -887,20 +887,6 @@ fn descend_bank<S: pulp::Simd>(
         );
     }
     sum
-}
-
-fn overflow(layer: usize, unit: &'static str, exponent: f64) -> GrpError {
-    GrpError::Overflow {
-        episode: None,
-        sample: None,
-        sequence: None,
-        step: None,
-        layer,
-        unit,
-        exponent,
-        bound: unit::MAX_EXPONENT,
-        hint: HINT,
-    }
 }
 
 /// Builds the error for a non-finite update (slow path: finds the culprit).
