@@ -66,8 +66,10 @@
 mod config;
 mod error;
 mod file;
+mod fit;
 pub mod gradcheck;
 pub mod json_errors;
+mod kernel;
 mod merge;
 mod model;
 pub mod modularity;
@@ -81,10 +83,8 @@ pub use config::{
 };
 pub use error::GrpError;
 pub use file::{FORMAT, FORMAT_VERSION};
+pub use fit::{FitReport, fit_report};
 pub use merge::RETIRED_BIAS;
 pub use model::{Grp, LayerValues};
-pub use train::{
-    EpisodeMetrics, FitReport, Sequence, TrainOutcome, Trainer, UpdateInfo, fit_max_abs,
-    fit_report, train,
-};
+pub use train::{EpisodeMetrics, Sequence, TrainOutcome, Trainer, UpdateInfo, fit_max_abs, train};
 pub use unit::{MAX_EXPONENT, reference_responsibility};
