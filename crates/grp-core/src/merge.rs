@@ -126,35 +126,46 @@ pub(crate) fn merge(
 ) -> Result<usize, GrpError> {
     let (x, t, _) = data;
     let m = model.layers();
-    let mut retired = 0;
     if tolerance <= 0.0 {
         return Ok(0);
     }
+    // Labels only advance, so the labels no sequence reaches are the last ones: retired at once.
+    let reached = labels.iter().map(|&l| usize::from(l) + 1).max().unwrap_or(1);
+    let mut retired = 0;
+    for k in (reached.max(1)..model.live_layers()).rev() {
+        model.retire(k);
+        retired += 1;
+    }
+    // refits[k]: the refit of pair (k, k + 1), kept while neither segment changes.
+    let mut refits: Vec<Option<(Vec<f64>, f64)>> = vec![None; model.live_layers() - 1];
     loop {
-        let live = model.live_layers();
         let e = table(model, x, t, labels)?;
         let own = |l: usize| e[l * m + l];
         let total: f64 = (0..m).map(own).sum();
-        let used: Vec<bool> = (0..m)
-            .map(|l| labels.iter().any(|&s| usize::from(s) == l))
-            .collect();
-        let mut best: Option<(f64, usize, Vec<f64>)> = None;
-        for k in (0..live.saturating_sub(1)).filter(|&k| used[k] && used[k + 1]) {
-            // Start from the generator that fits both segments better.
-            let both = |j: usize| e[k * m + j] + e[(k + 1) * m + j];
-            let start = if both(k + 1) < both(k) { k + 1 } else { k };
-            let (w, joined) = refit(model, data, labels, k as u8, start, seed)?;
-            let cost = joined - (own(k) + own(k + 1));
-            if cost <= tolerance * total && best.as_ref().is_none_or(|b| cost < b.0) {
-                best = Some((cost, k, w));
+        let mut best: Option<(f64, usize)> = None;
+        for (k, slot) in refits.iter_mut().enumerate() {
+            if slot.is_none() {
+                // Start from the generator that fits both segments better.
+                let both = |j: usize| e[k * m + j] + e[(k + 1) * m + j];
+                let start = if both(k + 1) < both(k) { k + 1 } else { k };
+                *slot = Some(refit(model, data, labels, k as u8, start, seed)?);
+            }
+            let cost = slot.as_ref().map_or(f64::INFINITY, |r| r.1) - (own(k) + own(k + 1));
+            if cost <= tolerance * total && best.is_none_or(|b| cost < b.0) {
+                best = Some((cost, k));
             }
         }
-        let Some((_, k, w)) = best else { break };
+        let Some((_, k)) = best else { break };
+        let Some((w, _)) = refits[k].take() else { break };
         model.merge_into(k, &w);
         for l in labels.iter_mut().filter(|l| usize::from(**l) > k) {
             *l -= 1;
         }
         retired += 1;
+        // Pairs k − 1 and k are new; pair k + 1 is gone; the later ones move down by one.
+        refits.remove(k);
+        let end = (k + 1).min(refits.len());
+        refits[k.saturating_sub(1)..end].fill(None);
     }
     Ok(retired)
 }
@@ -168,8 +179,15 @@ impl Grp {
         self.gen_w.copy_within((k + 2) * nn..m * nn, (k + 1) * nn);
         self.rp_w.copy_within((k + 2) * nn..m * nn, (k + 1) * nn);
         self.rp_bias.copy_within(k + 2..m, k + 1);
-        self.gen_w[(m - 1) * nn..].fill(0.0);
-        self.rp_w[(m - 1) * nn..].fill(0.0);
-        self.rp_bias[m - 1] = RETIRED_BIAS;
+        self.retire(m - 1);
+    }
+
+    /// Layer k is never reached again: generator and switch detector 0, intercept
+    /// [`RETIRED_BIAS`].
+    fn retire(&mut self, k: usize) {
+        let nn = self.inputs().pow(2);
+        self.gen_w[k * nn..(k + 1) * nn].fill(0.0);
+        self.rp_w[k * nn..(k + 1) * nn].fill(0.0);
+        self.rp_bias[k] = RETIRED_BIAS;
     }
 }
