@@ -84,7 +84,7 @@ pub use config::{
 pub use error::GrpError;
 pub use file::{FORMAT, FORMAT_VERSION};
 pub use fit::{FitReport, fit_report};
-pub use merge::RETIRED_BIAS;
+pub use merge::{MAX_REFIT_EPISODES, RETIRED_BIAS};
 pub use model::{Grp, LayerValues};
 pub use train::{EpisodeMetrics, Sequence, TrainOutcome, Trainer, UpdateInfo, fit_max_abs, train};
 pub use unit::{MAX_EXPONENT, reference_responsibility};

@@ -4,9 +4,9 @@
 //! joins two segments, since each generator was trained on its own. After the last
 //! segmentation, every pair of neighbouring segments (k, k + 1) is tried as one: a single
 //! generator, started from the better of the two, is refitted on the samples of both for as
-//! many episodes as the training has (`episodes`), and the pair's squared error
-//! `E_k + E_{k+1}` is compared with the refitted one's `E_{k∪k+1}`. The cheapest merge is made
-//! when
+//! many episodes as the training has (`episodes`, at most [`MAX_REFIT_EPISODES`]), and the
+//! pair's squared error `E_k + E_{k+1}` is compared with the refitted one's `E_{k∪k+1}`. The
+//! cheapest merge is made when
 //!
 //! `E_{k∪k+1} − (E_k + E_{k+1}) ≤ merge_tolerance · E`,
 //!
@@ -24,6 +24,10 @@ use crate::train::{Sequence, Trainer};
 /// reached. A layer is retired when its detector's intercept is at or below it and its
 /// generator is 0.
 pub const RETIRED_BIAS: f64 = -1e3;
+
+/// The most episodes a merge candidate's refit runs (fewer when the training has fewer): a
+/// merge search takes seconds, not as long as a training of a million episodes.
+pub const MAX_REFIT_EPISODES: usize = 1000;
 
 impl Grp {
     /// Layers the latched rule can reach: those before the first retired one (see
@@ -96,7 +100,7 @@ fn refit(
         })
         .collect();
     let mut tr = Trainer::with_model(sub, &seqs, seed)?;
-    for _ in 0..model.config.episodes {
+    for _ in 0..model.config.episodes.min(MAX_REFIT_EPISODES) {
         tr.run_episode()?;
     }
     let sub = tr.into_model();
@@ -130,7 +134,11 @@ pub(crate) fn merge(
         return Ok(0);
     }
     // Labels only advance, so the labels no sequence reaches are the last ones: retired at once.
-    let reached = labels.iter().map(|&l| usize::from(l) + 1).max().unwrap_or(1);
+    let reached = labels
+        .iter()
+        .map(|&l| usize::from(l) + 1)
+        .max()
+        .unwrap_or(1);
     let mut retired = 0;
     for k in (reached.max(1)..model.live_layers()).rev() {
         model.retire(k);
@@ -156,7 +164,9 @@ pub(crate) fn merge(
             }
         }
         let Some((_, k)) = best else { break };
-        let Some((w, _)) = refits[k].take() else { break };
+        let Some((w, _)) = refits[k].take() else {
+            break;
+        };
         model.merge_into(k, &w);
         for l in labels.iter_mut().filter(|l| usize::from(**l) > k) {
             *l -= 1;
