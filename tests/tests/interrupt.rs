@@ -166,3 +166,79 @@ fn second_ctrl_c_exits_at_once_and_leaves_nothing() {
         assert_eq!(left, ["long.toml"]);
     }
 }
+
+/// One Ctrl-C of `grp reproduce` keeps the configurations that finished: here the hip learners
+/// (3 episodes) finish at once and the knee learners (a million episodes) never would. The run
+/// exits 130 and leaves the hip models (`models/hip-1.json`, `models/hip-3.json` and the
+/// recipes' hip learners, loadable, 3 episodes each), `config.toml` and `interrupted.json`
+/// naming the stopped knee learners, and nothing else.
+#[test]
+fn ctrl_c_of_reproduce_keeps_the_configurations_that_finished() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (cfg, out) = (tmp.path().join("c.toml"), tmp.path().join("rep"));
+    std::fs::write(
+        &cfg,
+        "[scenario]\ntrain_swings = 4\ntest_swings = 2\nvalidation_swings = 2\n\
+         [hip]\nepisodes = 3\n[knee]\nepisodes = 1000000\n",
+    )
+    .unwrap();
+    // A thread per learner (six configurations and three recipes' pairs), so that the hip
+    // learners do not wait for the knee's.
+    let mut child = Command::new(grp_bin())
+        .args(["reproduce", "--config", s(&cfg), "--out", s(&out)])
+        .args(["--threads", "12", "--extra-test-swings", "2", "--quiet"])
+        .current_dir(tmp.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start grp reproduce");
+    let started = Instant::now();
+    while !listing(tmp.path())
+        .iter()
+        .any(|n| n.starts_with(".rep.tmp-"))
+    {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "grp reproduce ended early"
+        );
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "no staging directory after 60 s"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_secs(5));
+    sigint(&child);
+    let (code, _stdout, stderr) = finish(child);
+    assert_eq!(code, Some(130), "stderr:\n{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let files = listing(&out);
+    assert!(
+        files.starts_with(&[
+            "config.toml".into(),
+            "interrupted.json".into(),
+            "models".into()
+        ]),
+        "{files:?}"
+    );
+    let models: Vec<&String> = files.iter().filter(|f| f.starts_with("models/")).collect();
+    assert_eq!(models.len() + 3, files.len(), "{files:?}");
+    for want in ["models/hip-1.json", "models/hip-3.json"] {
+        assert!(files.iter().any(|f| f == want), "{want} missing: {files:?}");
+    }
+    for m in &models {
+        assert!(
+            m.contains("hip-") && !m.contains("knee"),
+            "a stopped learner was kept: {m}"
+        );
+        let model: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join(m)).unwrap()).unwrap();
+        assert_eq!(model["episodes_trained"].as_u64(), Some(3), "{m}");
+    }
+    let interrupted = std::fs::read_to_string(out.join("interrupted.json")).unwrap();
+    for name in ["knee-1", "knee-3", "knee-5", "knee-7"] {
+        assert!(interrupted.contains(name), "{interrupted}");
+    }
+    // Nothing else next to it: no staging directory left.
+    assert_eq!(listing(tmp.path()).len(), 1 + files.len() + 1);
+}
