@@ -298,6 +298,13 @@ impl Grp {
         self.inner.layers()
     }
 
+    /// Layers the latched rule can reach (the others were retired by layer merging,
+    /// `merge_tolerance`); `layers` when none was.
+    #[getter]
+    fn live_layers(&self) -> usize {
+        self.inner.live_layers()
+    }
+
     /// Input width n.
     #[getter]
     fn inputs(&self) -> usize {

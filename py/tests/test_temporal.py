@@ -69,3 +69,22 @@ def test_modularity_agrees_with_scikit_learn(latched: grp_model.Model) -> None:
     assert m["switches_per_swing"] == [int(np.count_nonzero(np.diff(l))) for l in labels]
     with pytest.raises(grp_model.ShapeError, match="phase"):
         grp_model.modularity(labels, [s.phase * 0 for s in swings])
+
+
+def test_merging_retires_layers_and_a_retired_layer_is_never_in_charge() -> None:
+    # The default merge_tolerance retires layers the segmentation does not need; 0 keeps all.
+    demos = grp_model.demonstrations(n=8, seed=3)
+    x = [np.ascontiguousarray(s.features) for s in demos]
+    y = [s.torque[:, 0].copy() for s in demos]
+    assert grp_model.GrpConfig().merge_tolerance == 0.03
+    cfg = grp_model.GrpConfig(layers=5, episodes=60, segment_every=10)
+    merged, _ = grp_model.Grp.train(x, y, config=cfg, seed=1)
+    kept, _ = grp_model.Grp.train(
+        x, y, config=grp_model.GrpConfig(layers=5, episodes=60, segment_every=10, merge_tolerance=0.0), seed=1
+    )
+    assert kept.live_layers == 5
+    assert 1 <= merged.live_layers < 5
+    for xs in x:
+        pi = merged.predict_layers(xs)["responsibility"]
+        assert not pi[:, merged.live_layers :].any()
+    assert grp_model.Grp.from_json(merged.to_json()).live_layers == merged.live_layers
