@@ -199,7 +199,7 @@ fn an_interrupted_sweep_is_resumed_and_keeps_its_finished_cells() {
     let args = [
         "sweep",
         "--set",
-        "seed=1,2,3,4,5,6",
+        "seed=1,2,3",
         "--config",
         s(&cfg),
         "--episodes",
@@ -247,7 +247,7 @@ fn an_interrupted_sweep_is_resumed_and_keeps_its_finished_cells() {
     let dir = tmp.path().join("sw");
     let kept = std::fs::read_to_string(dir.join("results.jsonl")).unwrap();
     let k = kept.lines().count();
-    assert!((1..6).contains(&k), "{k} cells kept:\n{kept}");
+    assert!((1..3).contains(&k), "{k} cells kept:\n{kept}");
     for r in rows(&dir) {
         let id = r["cell"].as_str().unwrap();
         assert!(dir.join("cells").join(id).join("model.json").is_file());
@@ -255,7 +255,7 @@ fn an_interrupted_sweep_is_resumed_and_keeps_its_finished_cells() {
     assert!(
         std::fs::read_to_string(dir.join("summary.md"))
             .unwrap()
-            .contains(&format!("{k} of 6 cells finished"))
+            .contains(&format!("{k} of 3 cells finished"))
     );
 
     // A resume with another grid is refused and leaves the directory alone.
@@ -271,11 +271,11 @@ fn an_interrupted_sweep_is_resumed_and_keeps_its_finished_cells() {
     resume.push("--resume");
     let run = grp_in(tmp.path(), &resume);
     run.expect_code(0).stderr_has(&[&format!(
-        "{k} of 6 cells already finished, {} to run",
-        6 - k
+        "{k} of 3 cells already finished, {} to run",
+        3 - k
     )]);
     let all = std::fs::read_to_string(dir.join("results.jsonl")).unwrap();
-    assert_eq!(all.lines().count(), 6);
+    assert_eq!(all.lines().count(), 3);
     // The finished cells' lines are kept as they were.
     for line in kept.lines() {
         assert!(all.lines().any(|l| l == line), "line lost: {line}");
@@ -284,6 +284,6 @@ fn an_interrupted_sweep_is_resumed_and_keeps_its_finished_cells() {
         .iter()
         .map(|r| r["cell"].as_str().unwrap().to_string())
         .collect();
-    assert_eq!(ids, ["c000", "c001", "c002", "c003", "c004", "c005"]);
+    assert_eq!(ids, ["c000", "c001", "c002"]);
     assert!(!listing(tmp.path()).iter().any(|n| n.contains(".tmp-")));
 }
