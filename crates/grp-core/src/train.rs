@@ -572,7 +572,9 @@ impl Trainer {
             && done.is_multiple_of(c.segment_every)
             && done / c.segment_every <= c.segment_rounds
         {
-            let last = done / c.segment_every == c.segment_rounds;
+            // The last segmentation: the last round, or the last one the episodes reach.
+            let last =
+                done / c.segment_every == c.segment_rounds || done + c.segment_every > c.episodes;
             self.resegment()?;
             if last {
                 self.merge_layers()?;
