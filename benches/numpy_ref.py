@@ -4,7 +4,7 @@ Written the way a researcher would write it: numpy arrays, the 2x2 mass-matrix s
 with ``np.linalg.solve``, the learner vectorised over layers (weights as (m, n, n) arrays),
 exact gradients, no numba or C. It is the reference that ``benches/compare.py`` times against
 the Rust crates, and it checks itself against Rust results on the same inputs: a JSON file
-written by ``grp bench --dump-reference FILE.json`` (see ``grp_cli::bench::reference_dump``).
+written by ``grp bench --dump-reference FILE.json`` (see ``grp_jobs::bench::reference_dump``).
 
 Conventions follow ``crates/swingleg-sim`` (docs/spec.md#plant to docs/spec.md#features): state q =
 [Φ_h, Φ_k, Φ̇_h, Φ̇_k] in rad and rad/s, Φ_h = π thigh straight down, Φ_k = π straight knee; torques

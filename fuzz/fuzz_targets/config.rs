@@ -3,7 +3,7 @@
 //! parses to the same config.
 #![no_main]
 
-use grp_cli::config::RunConfig;
+use grp_jobs::config::RunConfig;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

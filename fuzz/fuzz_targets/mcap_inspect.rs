@@ -5,7 +5,7 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    if let Ok(report) = grp_cli::mcaplog::inspect_bytes(std::path::Path::new("fuzz.mcap"), data) {
+    if let Ok(report) = grp_jobs::mcaplog::inspect_bytes(std::path::Path::new("fuzz.mcap"), data) {
         let _ = report.to_string();
     }
 });

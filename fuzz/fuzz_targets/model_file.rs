@@ -1,5 +1,5 @@
 //! Model-file loading of arbitrary bytes: `grp_core::Grp::from_json` (one model) and
-//! `grp_cli::model_file::ModelPair::from_json` (the hip + knee file `grp train` writes) return
+//! `grp_jobs::model_file::ModelPair::from_json` (the hip + knee file `grp train` writes) return
 //! an error or a model, never panic; a model that loads writes itself back and loads again.
 #![no_main]
 
@@ -13,8 +13,8 @@ fuzz_target!(|data: &[u8]| {
         let again = grp_core::Grp::from_json(&m.to_json()).expect("a loaded model round-trips");
         assert_eq!(again.content_hash(), m.content_hash());
     }
-    if let Ok(p) = grp_cli::model_file::ModelPair::from_json(text) {
-        let again = grp_cli::model_file::ModelPair::from_json(&p.to_json())
+    if let Ok(p) = grp_jobs::model_file::ModelPair::from_json(text) {
+        let again = grp_jobs::model_file::ModelPair::from_json(&p.to_json())
             .expect("a loaded model pair round-trips");
         assert_eq!(again.content_hash(), p.content_hash());
     }

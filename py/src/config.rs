@@ -4,8 +4,8 @@
 //! the defaults, type-checks (serde, with `deny_unknown_fields`), validates and sends the
 //! complete object back, so that defaults and rules live only in the crates.
 
-use grp_cli::config::RunConfig;
 use grp_core::GrpConfig;
+use grp_jobs::config::RunConfig;
 use pyo3::prelude::*;
 use serde::Serialize;
 use serde::de::DeserializeOwned;

@@ -5,9 +5,9 @@
 //! crates maps to one class here, and every argument coming from Python is checked before it
 //! reaches a crate, so that no input can end in a Rust panic.
 
-use grp_cli::jobs::JobError;
-use grp_cli::mcaplog::{Damage, LogError};
 use grp_core::GrpError;
+use grp_jobs::jobs::JobError;
+use grp_jobs::mcaplog::{Damage, LogError};
 use numpy::{PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError};
 use pyo3::prelude::*;
@@ -327,9 +327,9 @@ pub fn ser_to_py<'py, T: serde::Serialize>(py: Python<'py>, v: &T) -> PyResult<B
 
 /// An input file that could not be read (`OSError`, as Python's own `open` would raise) or
 /// that is past its size cap or not text (`class`, e.g. `ModelFileError`).
-pub fn input_err(py: Python<'_>, class: &str, e: grp_cli::input::InputError) -> PyErr {
+pub fn input_err(py: Python<'_>, class: &str, e: grp_jobs::input::InputError) -> PyErr {
     match e {
-        grp_cli::input::InputError::Io { source, .. } => PyErr::from(source),
+        grp_jobs::input::InputError::Io { source, .. } => PyErr::from(source),
         e => raise(py, class, e.to_string()),
     }
 }

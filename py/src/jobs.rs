@@ -1,12 +1,12 @@
-//! `grp train` and `grp eval` from Python: the same jobs of `grp_cli::jobs`.
+//! `grp train` and `grp eval` from Python: the same jobs of `grp_jobs::jobs`.
 
 use std::ops::ControlFlow;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use grp_cli::config::RunConfig;
-use grp_cli::jobs::{Demonstrations, Joint, evaluate as eval_job, train_pair};
 use grp_core::EpisodeMetrics;
+use grp_jobs::config::RunConfig;
+use grp_jobs::jobs::{Demonstrations, Joint, evaluate as eval_job, train_pair};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict};
 use swingleg_sim::sample_initial_conditions;
@@ -58,7 +58,7 @@ pub fn train_run<'py>(
             let demos = Demonstrations::generate(sc, &sc.training_set())?;
             let trained = train_pair(&run, &demos, &observer)?;
             let report = trained.report(&demos, trained.stopped_early);
-            Ok::<_, grp_cli::jobs::JobError>((trained, report))
+            Ok::<_, grp_jobs::jobs::JobError>((trained, report))
         }))
     })?;
     if let Some(e) = failure.into_inner().ok().flatten() {
@@ -145,11 +145,11 @@ pub fn modularity<'py>(
         .iter()
         .map(|s| {
             s.iter()
-                .map(|&p| as_index(p - 1, "phase - 1", grp_cli::reproduce::PHASES))
+                .map(|&p| as_index(p - 1, "phase - 1", grp_jobs::reproduce::PHASES))
                 .collect()
         })
         .collect::<PyResult<Vec<Vec<usize>>>>()?;
-    let m = grp_cli::reproduce::modularity_of(&labels, n_labels, &phases, min_steps)
+    let m = grp_jobs::reproduce::modularity_of(&labels, n_labels, &phases, min_steps)
         .map_err(|e| shape(e.to_string()))?;
     ser_to_py(py, &m)
 }

@@ -1,5 +1,5 @@
 //! The native part of the `grp_model` Python wheel: bindings over `swingleg-sim`, `grp-core`
-//! and `grp-cli`'s jobs, so that Python and the `grp` CLI run the same code.
+//! and `grp-jobs`' jobs, so that Python and the `grp` CLI run the same code.
 //!
 //! The public API is the Python package `grp_model` (py/python/grp_model), which wraps this
 //! module (`grp_model._grp_model`) with docstrings, config classes and the `Swing` record.

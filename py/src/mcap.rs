@@ -13,7 +13,7 @@
 use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
 
-use grp_cli::mcaplog::{LogError, inspect_bytes_with};
+use grp_jobs::mcaplog::{LogError, inspect_bytes_with};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -343,10 +343,10 @@ pub fn read_mcap_columns<'py>(
     path: PathBuf,
     topics: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let bytes = grp_cli::input::read_capped(
+    let bytes = grp_jobs::input::read_capped(
         &path,
-        grp_cli::input::Kind::Mcap,
-        Some(grp_cli::mcaplog::MAGIC),
+        grp_jobs::input::Kind::Mcap,
+        Some(grp_jobs::mcaplog::MAGIC),
     )
     .map_err(|e| input_err(py, "McapError", e))?;
     let found = no_panic(py, "read_mcap", || {

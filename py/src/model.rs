@@ -4,8 +4,8 @@ use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::sync::Mutex;
 
-use grp_cli::model_file::ModelPair;
 use grp_core::{GradientRule, GrpConfig, LayerValues, Sequence, gradcheck};
+use grp_jobs::model_file::ModelPair;
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyIndexError;
 use pyo3::prelude::*;
@@ -39,15 +39,15 @@ pub fn config_object<'py>(py: Python<'py>, class: &str, json: &str) -> PyResult<
         .call_method1("from_json", (json,))
 }
 
-/// A model file's text, through the CLI's size cap (`grp_cli::input::MAX_MODEL_FILE_BYTES`):
+/// A model file's text, through the CLI's size cap (`grp_jobs::input::MAX_MODEL_FILE_BYTES`):
 /// `OSError` if it cannot be read, `ModelFileError` if it is too large or not text.
 fn read_text(py: Python<'_>, path: &std::path::Path) -> PyResult<String> {
-    grp_cli::input::read_text(path, grp_cli::input::Kind::Model)
+    grp_jobs::input::read_text(path, grp_jobs::input::Kind::Model)
         .map_err(|e| crate::errors::input_err(py, "ModelFileError", e))
 }
 
 fn write_text(py: Python<'_>, path: &std::path::Path, text: &str) -> PyResult<()> {
-    grp_cli::output::write_atomic(path, text.as_bytes()).map_err(|e| {
+    grp_jobs::output::write_atomic(path, text.as_bytes()).map_err(|e| {
         raise(
             py,
             "GrpError",

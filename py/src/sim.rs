@@ -1,8 +1,8 @@
 //! The simulator: one swing with any controller, demonstrations, initial conditions, energy and
 //! kinematics.
 
-use grp_cli::jobs::Demonstrations;
-use grp_cli::policy::{LearnedController, PolicyStep};
+use grp_jobs::jobs::Demonstrations;
+use grp_jobs::policy::{LearnedController, PolicyStep};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;

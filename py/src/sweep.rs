@@ -1,14 +1,14 @@
-//! `grp sweep` from Python: the plan and the cells of `grp_cli::sweep`, so that
+//! `grp sweep` from Python: the plan and the cells of `grp_jobs::sweep`, so that
 //! `grp_model.sweep` (local or Ray backend) and `grp_model.tune` give the CLI's rows.
 
 use std::ops::ControlFlow;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use grp_cli::config::RunConfig;
-use grp_cli::jobs::Joint;
-use grp_cli::sweep::{self, Plan, Row};
 use grp_core::EpisodeMetrics;
+use grp_jobs::config::RunConfig;
+use grp_jobs::jobs::Joint;
+use grp_jobs::sweep::{self, Plan, Row};
 use pyo3::prelude::*;
 use pyo3::types::PyBool;
 

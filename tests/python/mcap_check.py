@@ -1,4 +1,4 @@
-"""Independent checker for the MCAP logs written by ``grp`` (crates/grp-cli/src/mcaplog).
+"""Independent checker for the MCAP logs written by ``grp`` (crates/grp-jobs/src/mcaplog).
 
 Uses only the PyPI ``mcap`` reader and ``jsonschema``, none of the Rust code, so that it
 catches what the Rust writer and the Rust ``inspect`` could both get wrong.
@@ -47,7 +47,7 @@ MAGIC = b"\x89MCAP0\r\n"
 
 #: Where the official Foxglove schemas are kept in this repository.
 DEFAULT_FOXGLOVE_DIR = (
-    Path(__file__).resolve().parents[2] / "crates" / "grp-cli" / "schemas" / "foxglove"
+    Path(__file__).resolve().parents[2] / "crates" / "grp-jobs" / "schemas" / "foxglove"
 )
 
 

@@ -1,17 +1,17 @@
 //! The fuzz targets' entry points (`fuzz/fuzz_targets/*.rs`) fed a few thousand seeded random
 //! and mutated inputs each, as a plain test that runs everywhere without cargo-fuzz or a
 //! nightly compiler: model-file loading (`grp_core::Grp::from_json`,
-//! `grp_cli::model_file::ModelPair::from_json`), config parsing (`RunConfig::from_toml` +
-//! `validate`) and MCAP inspection (`grp_cli::mcaplog::inspect_bytes`) must return, never
+//! `grp_jobs::model_file::ModelPair::from_json`), config parsing (`RunConfig::from_toml` +
+//! `validate`) and MCAP inspection (`grp_jobs::mcaplog::inspect_bytes`) must return, never
 //! panic, whatever the bytes; and every mutation of a valid model file must be rejected or
 //! load to a model that writes itself back unchanged.
 
 use std::path::Path;
 
-use grp_cli::config::RunConfig;
-use grp_cli::mcaplog::{inspect_bytes, write_sample};
-use grp_cli::model_file::ModelPair;
 use grp_core::{Grp, GrpConfig};
+use grp_jobs::config::RunConfig;
+use grp_jobs::mcaplog::{inspect_bytes, write_sample};
+use grp_jobs::model_file::ModelPair;
 
 /// SplitMix64: a seeded generator with no dependency.
 struct Rng(u64);

@@ -196,7 +196,7 @@ fn check_figure(dir: &Path, stem: &str) {
 /// results, then the same results with parts missing (no extra test swings, no recipes, a
 /// failed configuration, every configuration failed), the claims computed again.
 fn claim_ids_do_not_depend_on_what_ran(dir: &Path) {
-    use grp_cli::reproduce::{Claim, Results, Verdict, claims};
+    use grp_jobs::reproduce::{Claim, Results, Verdict, claims};
     let text = std::fs::read_to_string(dir.join("results.json")).unwrap();
     let full = Results::from_json(&text).unwrap();
     let want: Vec<String> = (1..=17).map(|i| format!("C{i}")).collect();

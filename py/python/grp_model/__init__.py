@@ -1,7 +1,7 @@
 """grp_model: the GRP learner of Li & Dai and its swing-leg simulator, from Python.
 
-The wheel exposes the project's Rust crates (``swingleg-sim``, ``grp-core`` and the jobs of
-``grp-cli``) with numpy arrays, so that Python and the ``grp`` command line run the same code:
+The wheel exposes the project's Rust crates (``swingleg-sim``, ``grp-core`` and the jobs the
+``grp`` CLI runs, ``grp-jobs``) with numpy arrays, so that Python and the ``grp`` command line run the same code:
 
 - :func:`simulate` one swing with the target controller, a trained :class:`Model` or any
   Python callable; :func:`demonstrations`, :func:`sample_initial_conditions`,

@@ -618,7 +618,7 @@ class GrpConfig(_Config):
 
 
 class RunConfig(_Config):
-    """Everything a training run depends on (grp-cli ``RunConfig``, the TOML of ``grp train``).
+    """Everything a training run depends on (grp-jobs ``RunConfig``, the TOML of ``grp train``).
 
     Defaults: seed 1, the benchmark scenario, 6-layer hip and knee learners (segment references,
     latched responsibilities; μ 3e-3 for the hip, 1e-2 for the knee).

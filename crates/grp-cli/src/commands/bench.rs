@@ -1,10 +1,10 @@
-//! `grp bench`: speed of the kernels on this machine (see [`grp_cli::bench`]).
+//! `grp bench`: speed of the kernels on this machine (see [`grp_jobs::bench`]).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use grp_cli::bench::{self, Budget};
+use grp_jobs::bench::{self, Budget};
 
 use super::{Code, Failure, WithCode, usage};
 

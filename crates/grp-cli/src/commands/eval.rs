@@ -5,11 +5,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
-use grp_cli::config::MAX_SWINGS;
-use grp_cli::jobs::{ControllerSummary, EvalReport, StreamError, evaluate_streaming};
-use grp_cli::logs::{EvalLog, LogMode};
-use grp_cli::model_file::ModelPair;
-use grp_cli::output;
+use grp_jobs::config::MAX_SWINGS;
+use grp_jobs::jobs::{ControllerSummary, EvalReport, StreamError, evaluate_streaming};
+use grp_jobs::logs::{EvalLog, LogMode};
+use grp_jobs::model_file::ModelPair;
+use grp_jobs::output;
 use swingleg_sim::{InitialCondition, Scenario, sample_initial_conditions};
 
 use super::progress::Progress;
@@ -54,7 +54,7 @@ pub struct Args {
     /// How much goes into eval.mcap: `full` (every step of every swing, about 0.6 MB per
     /// swing), `summary` (one message per swing) or `none` (no eval.mcap).
     #[arg(long, value_enum, value_name = "MODE", default_value = "full")]
-    pub log: LogMode,
+    pub log: LogArg,
     /// No progress bars.
     #[arg(long, short)]
     pub quiet: bool,
@@ -62,6 +62,29 @@ pub struct Args {
     /// README, "Output for scripts").
     #[arg(long)]
     pub json: bool,
+}
+
+/// The values of `--log`: [`LogMode`] as the command line spells and documents it (the library
+/// does not depend on clap).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum LogArg {
+    /// Every step: states, the target controller's terms, each layer's values, the leg's pose
+    /// (about 0.3 MB of message data per swing at the default 1 ms step).
+    Full,
+    /// One `/swingleg/swing` message per swing: initial condition, outcome, landing error.
+    Summary,
+    /// No log file.
+    None,
+}
+
+impl From<LogArg> for LogMode {
+    fn from(arg: LogArg) -> Self {
+        match arg {
+            LogArg::Full => LogMode::Full,
+            LogArg::Summary => LogMode::Summary,
+            LogArg::None => LogMode::None,
+        }
+    }
 }
 
 fn swings_help() -> String {
@@ -80,7 +103,7 @@ fn test_seed_help() -> String {
     )
 }
 
-/// The temporary file [`grp_cli::mcaplog::LogWriter`] writes before renaming it onto `path`
+/// The temporary file [`grp_jobs::mcaplog::LogWriter`] writes before renaming it onto `path`
 /// (`<file name>.tmp-<pid>`), to remove on Ctrl-C.
 pub fn mcap_temp_path(path: &Path) -> PathBuf {
     let mut name = path.file_name().unwrap_or_default().to_os_string();
@@ -90,7 +113,8 @@ pub fn mcap_temp_path(path: &Path) -> PathBuf {
 
 /// Reads and validates a model file.
 pub fn load_model(path: &Path) -> Result<ModelPair, Failure> {
-    let text = grp_cli::input::read_text(path, grp_cli::input::Kind::Model).code(Code::BadInput)?;
+    let text =
+        grp_jobs::input::read_text(path, grp_jobs::input::Kind::Model).code(Code::BadInput)?;
     ModelPair::from_json(&text)
         .with_context(|| format!("invalid model file {}", path.display()))
         .code(Code::BadInput)
@@ -290,7 +314,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         &ics,
         &progress,
         Some(args.force),
-        args.log,
+        args.log.into(),
     ) {
         Ok(r) => r,
         Err(e) => {
@@ -317,7 +341,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         return Ok(ExitCode::SUCCESS);
     }
     print_table(&report);
-    match args.log {
+    match LogMode::from(args.log) {
         LogMode::None => crate::outln!("wrote {}", json.display()),
         _ => crate::outln!("wrote {} and {}", json.display(), mcap.display()),
     }

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use grp_cli::mcaplog::{self, InspectReport};
+use grp_jobs::mcaplog::{self, InspectReport};
 use serde_json::{Value, json};
 
 use super::{Code, Failure, WithCode};

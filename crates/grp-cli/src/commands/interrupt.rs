@@ -5,7 +5,7 @@
 //! signal asks the job to stop at the next consistent point (the end of a training episode)
 //! and the second one exits at once with code 130; in a short one ([`install_immediate`],
 //! `grp eval` and `grp simulate`) the first one exits at once. Outputs are staged (see
-//! `grp_cli::output`), so nothing half-written is ever left under an output name; before the
+//! `grp_jobs::output`), so nothing half-written is ever left under an output name; before the
 //! immediate exit the handler also removes the staging directories registered with
 //! [`remove_on_exit`], so that no temporary files are left behind either.
 

@@ -17,7 +17,7 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
-use grp_cli::config::RunConfig;
+use grp_jobs::config::RunConfig;
 
 /// `println!` that never panics: results go to stdout, but a closed stdout (`grp … | head`)
 /// must not abort a job whose real output is its files, so write errors are ignored.
@@ -166,7 +166,7 @@ pub fn run(cli: Cli) -> Result<ExitCode, Failure> {
 pub fn distinct_files(paths: &[(&str, &Path, bool)]) -> Result<(), Failure> {
     for (i, (fa, a, out_a)) in paths.iter().enumerate() {
         for (fb, b, out_b) in &paths[i + 1..] {
-            if !(*out_a || *out_b) || !grp_cli::output::same_file(a, b) {
+            if !(*out_a || *out_b) || !grp_jobs::output::same_file(a, b) {
                 continue;
             }
             let (what, fix) = if *out_a && *out_b {
@@ -192,7 +192,7 @@ pub fn seed_help() -> String {
     format!(
         "Master seed of the learners (initial weights, episode order) [default: the config's; \
          {} without --config]",
-        grp_cli::config::DEFAULT_SEED
+        grp_jobs::config::DEFAULT_SEED
     )
 }
 
@@ -225,7 +225,7 @@ pub fn run_config(
     let mut cfg = match path {
         None => RunConfig::default(),
         Some(path) => {
-            let text = grp_cli::input::read_text(path, grp_cli::input::Kind::Config)
+            let text = grp_jobs::input::read_text(path, grp_jobs::input::Kind::Config)
                 .code(Code::BadInput)?;
             RunConfig::from_toml(&text)
                 .with_context(|| format!("invalid config {}", path.display()))

@@ -6,8 +6,8 @@
 use std::path::Path;
 
 use anyhow::Context;
-use grp_cli::model_file::{self, ModelPair};
 use grp_core::Grp;
+use grp_jobs::model_file::{self, ModelPair};
 use serde_json::Value;
 
 use super::{Code, Failure, WithCode, eval::load_model, run_config};

@@ -1,5 +1,5 @@
 //! `grp reproduce`: every experiment of the paper, a report and figures (the experiments live
-//! in [`grp_cli::reproduce`]; this module owns the flags, progress bars and output directory).
+//! in [`grp_jobs::reproduce`]; this module owns the flags, progress bars and output directory).
 
 use std::ops::ControlFlow;
 use std::path::PathBuf;
@@ -7,9 +7,9 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::Context;
-use grp_cli::jobs::{ControllerSummary, JobError};
-use grp_cli::output;
-use grp_cli::reproduce::{
+use grp_jobs::jobs::{ControllerSummary, JobError};
+use grp_jobs::output;
+use grp_jobs::reproduce::{
     ClosedLoopSet, DEFAULT_EXTRA_TEST_SEED, DEFAULT_EXTRA_TEST_SWINGS, Plan, ReproduceError,
     Verdict, run_study, write_outputs,
 };
@@ -100,7 +100,7 @@ fn keep_finished(
         .iter()
         .map(|(name, _)| format!("models/{}.json", name.replace('/', "-")))
         .collect();
-    let write = || -> Result<(), grp_cli::output::OutputError> {
+    let write = || -> Result<(), grp_jobs::output::OutputError> {
         let models = out.dir().join("models");
         std::fs::create_dir_all(&models).map_err(|source| output::OutputError::Io {
             path: models.clone(),

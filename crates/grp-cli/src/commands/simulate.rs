@@ -4,10 +4,10 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use grp_cli::logs::{self, SwingLog};
-use grp_cli::model_file::ModelPair;
-use grp_cli::output;
-use grp_cli::policy::LearnedController;
+use grp_jobs::logs::{self, SwingLog};
+use grp_jobs::model_file::ModelPair;
+use grp_jobs::output;
+use grp_jobs::policy::LearnedController;
 use swingleg_sim::{
     FEATURE_NAMES, InitialCondition, ScenarioConfig, Swing, TargetController, rollout,
 };

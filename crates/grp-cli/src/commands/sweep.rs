@@ -1,5 +1,5 @@
 //! `grp sweep`: every cell of a grid of config overrides, trained and scored in parallel
-//! (`grp_cli::sweep`), into a staged sweep directory.
+//! (`grp_jobs::sweep`), into a staged sweep directory.
 //!
 //! The directory is assembled in a staging directory beside `--out` and moved into place when
 //! the sweep ends — complete, or interrupted with the cells that finished. `results.jsonl` gets
@@ -17,8 +17,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context, anyhow};
-use grp_cli::output::{self, OutputError};
-use grp_cli::sweep::{
+use grp_jobs::output::{self, OutputError};
+use grp_jobs::sweep::{
     self, BASE_FILE, CELLS_DIR, GRID_FILE, Plan, RESULTS_FILE, Row, SUMMARY_FILE,
 };
 
@@ -153,7 +153,7 @@ fn previous_rows(dir: &Path, plan: &Plan) -> Result<Vec<(String, Row)>, Failure>
     if !same_grid {
         return Err(mismatch("grid"));
     }
-    if grp_cli::config::RunConfig::from_toml(&base).ok().as_ref() != Some(&plan.base) {
+    if grp_jobs::config::RunConfig::from_toml(&base).ok().as_ref() != Some(&plan.base) {
         return Err(mismatch("base configuration"));
     }
     let results = dir.join(RESULTS_FILE);

@@ -6,9 +6,9 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::Context;
-use grp_cli::config::RunConfig;
-use grp_cli::jobs::{Demonstrations, Joint, train_pair};
-use grp_cli::{logs, output};
+use grp_jobs::config::RunConfig;
+use grp_jobs::jobs::{Demonstrations, Joint, train_pair};
+use grp_jobs::{logs, output};
 
 use super::progress::Progress;
 use super::{
@@ -192,7 +192,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             &ics,
             &progress,
             None,
-            grp_cli::logs::LogMode::Full,
+            grp_jobs::logs::LogMode::Full,
         )?;
         eval::print_table(&report);
     }

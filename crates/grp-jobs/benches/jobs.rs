@@ -6,9 +6,9 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use grp_cli::config::RunConfig;
-use grp_cli::jobs::{Demonstrations, Joint, evaluate, learner_seed};
 use grp_core::{GrpConfig, Sequence, Trainer};
+use grp_jobs::config::RunConfig;
+use grp_jobs::jobs::{Demonstrations, Joint, evaluate, learner_seed};
 
 fn bench(c: &mut Criterion) {
     let run = RunConfig::default().validate().expect("default run");

@@ -2,8 +2,8 @@
 //! run's own defaults (a partial `[hip]` keeps the run's layer count, a partial `[knee]` keeps
 //! the knee's own rate), while unknown keys and wrong types are still rejected.
 
-use grp_cli::config::{DEFAULT_KNEE_MU, DEFAULT_LAYERS, RunConfig};
 use grp_core::GrpConfig;
+use grp_jobs::config::{DEFAULT_KNEE_MU, DEFAULT_LAYERS, RunConfig};
 
 #[test]
 fn partial_sections_keep_the_run_defaults_of_their_section() {

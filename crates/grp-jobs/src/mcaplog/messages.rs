@@ -1,7 +1,7 @@
 //! Message bodies: the project's channels and the few Foxglove well-known types it uses.
 //!
 //! Every struct mirrors its JSON schema field for field (the schemas are in
-//! `crates/grp-cli/schemas/`); optional fields are omitted, never `null`.
+//! `crates/grp-jobs/schemas/`); optional fields are omitted, never `null`.
 
 use serde::{Deserialize, Serialize};
 

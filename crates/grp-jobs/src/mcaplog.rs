@@ -13,7 +13,7 @@
 //! | `/tf` | `foxglove.FrameTransform` | step: world→thigh, thigh→shank |
 //! | `/swingleg/scene` | `foxglove.SceneUpdate` | step: the leg, its two masses, the ground |
 //!
-//! The project's schemas are in `crates/grp-cli/schemas/` (each lists every field in
+//! The project's schemas are in `crates/grp-jobs/schemas/` (each lists every field in
 //! `required`, except the few documented optional ones, and forbids unknown fields); the
 //! Foxglove ones are the official schemas, copied unchanged. File metadata records hold e.g. the
 //! resolved config (`config`) and the model's hash (`model`).
@@ -42,13 +42,13 @@
 //! what is wrong and where; it never panics, whatever the bytes.
 //!
 //! ```no_run
-//! use grp_cli::mcaplog::{LogWriter, StateMsg};
-//! # fn main() -> Result<(), grp_cli::mcaplog::LogError> {
+//! use grp_jobs::mcaplog::{LogWriter, StateMsg};
+//! # fn main() -> Result<(), grp_jobs::mcaplog::LogError> {
 //! let mut log = LogWriter::create(std::path::Path::new("out.mcap"))?;
 //! # let state: StateMsg = todo!();
 //! log.state(&state)?;
 //! log.finish()?;
-//! let report = grp_cli::mcaplog::inspect(std::path::Path::new("out.mcap"))?;
+//! let report = grp_jobs::mcaplog::inspect(std::path::Path::new("out.mcap"))?;
 //! println!("{report}");
 //! # Ok(())
 //! # }

@@ -6,8 +6,8 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use grp_cli::config::RunConfig;
-use grp_cli::jobs::{Demonstrations, evaluate, train_pair};
+use grp_jobs::config::RunConfig;
+use grp_jobs::jobs::{Demonstrations, evaluate, train_pair};
 
 fn shipped_configs() -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");

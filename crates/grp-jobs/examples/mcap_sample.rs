@@ -3,14 +3,14 @@
 //! Python checker (`tests/python/mcap_check.py`).
 //!
 //! ```text
-//! cargo run -p grp-cli --example mcap_sample -- OUT.mcap [SWINGS=2] [STEPS=50]
+//! cargo run -p grp-jobs --example mcap_sample -- OUT.mcap [SWINGS=2] [STEPS=50]
 //! ```
 //! STEPS is at most 100 (steps of 10 ms within the default 1 s swing span).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use grp_cli::mcaplog;
+use grp_jobs::mcaplog;
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();

@@ -89,7 +89,7 @@ fn target_msg(swing: u32, t_s: f64, t: &TargetTerms) -> TargetMsg {
 }
 
 /// How much of a swing goes into a log (`grp eval --log`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum LogMode {
     /// Every step: states, the target controller's terms, each layer's values, the leg's pose
     /// (about 0.3 MB of message data per swing at the default 1 ms step).

@@ -17,13 +17,13 @@
 //! Every figure is rendered completely to temporary files in the destination directory, which
 //! are then renamed onto `stem.svg` and `stem.png`, so a reader never sees a half-written figure
 //! and a failed figure leaves no file behind. Text is drawn with DejaVu Sans, embedded in the
-//! binary (see `crates/grp-cli/assets/DejaVuSans-LICENSE.txt`), so PNGs render the same on a
+//! binary (see `crates/grp-jobs/assets/DejaVuSans-LICENSE.txt`), so PNGs render the same on a
 //! machine without any fonts installed; SVGs name the generic `sans-serif` family and let the
 //! viewer pick the face. Colours are the Okabe–Ito palette, which stays distinguishable under
 //! the common colour-vision deficiencies.
 //!
 //! ```no_run
-//! use grp_cli::plot::{line_figure, LineFigure, Panel, Series};
+//! use grp_jobs::plot::{line_figure, LineFigure, Panel, Series};
 //! let t: Vec<f64> = (0..100).map(|i| f64::from(i) * 0.01).collect();
 //! let fig = LineFigure {
 //!     title: "Hip torque, test swing 3".into(),
@@ -41,7 +41,7 @@
 //! };
 //! let written = line_figure(&fig, std::path::Path::new("out/fig4_hip"))?;
 //! assert_eq!(written.len(), 2); // out/fig4_hip.svg, out/fig4_hip.png
-//! # Ok::<(), grp_cli::plot::PlotError>(())
+//! # Ok::<(), grp_jobs::plot::PlotError>(())
 //! ```
 
 mod bars;
