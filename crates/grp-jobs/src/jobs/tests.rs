@@ -1,0 +1,163 @@
+use super::*;
+use crate::config::RunConfig;
+use swingleg_sim::sample_initial_conditions;
+
+/// A quickly trained pair (few swings, few episodes): good enough to land some swings and
+/// miss others, which is what the bookkeeping below must handle.
+fn small_pair() -> (Scenario, ModelPair) {
+    let mut cfg = RunConfig::default();
+    cfg.scenario.train_swings = 10;
+    cfg.hip.episodes = 30;
+    cfg.knee.episodes = 30;
+    let run = cfg.validate().unwrap();
+    let demos = Demonstrations::generate(&run.scenario, &run.scenario.training_set()).unwrap();
+    let trained = train_pair(&run, &demos, &|_, _| ControlFlow::Continue(())).unwrap();
+    (run.scenario, trained.models)
+}
+
+#[test]
+fn gap_and_fit_match_separately_simulated_target_swings() {
+    let (sc, pair) = small_pair();
+    let ics = sample_initial_conditions(&sc, 6, 99);
+    let ev = evaluate(&sc, &pair.hip, &pair.knee, &ics).unwrap();
+    let r = &ev.report;
+    let (mut gaps, mut sq, mut n) = (Vec::new(), [0.0f64; 2], 0usize);
+    for (i, ic) in ics.iter().enumerate() {
+        // The target's swing simulated on its own, the learned one likewise.
+        let target = rollout(&sc, ic, &mut TargetController::new(&sc)).unwrap();
+        let learned = rollout(&sc, ic, &mut LearnedController::new(&pair.hip, &pair.knee));
+        let learned = learned.unwrap();
+        let want = match (target.alpha_end_rad, learned.alpha_end_rad) {
+            (Some(t), Some(l)) => Some((l - t).abs().to_degrees()),
+            _ => None,
+        };
+        let got = r.swings[i].gap_deg;
+        match (want, got) {
+            (Some(w), Some(g)) => assert!((w - g).abs() < 1e-9, "swing {i}: {w} vs {g}"),
+            (None, None) => {}
+            _ => panic!("swing {i}: gap {got:?}, expected {want:?}"),
+        }
+        gaps.extend(want);
+        // The fit: each model fed the target swing's features from a fresh state.
+        let (mut vh, mut vk) = (
+            LayerValues::for_model(&pair.hip),
+            LayerValues::for_model(&pair.knee),
+        );
+        for (x, t) in target.features.iter().zip(&target.torques) {
+            pair.hip.forward(x, &mut vh).unwrap();
+            pair.knee.forward(x, &mut vk).unwrap();
+            sq[0] += (vh.total - t.hip_nm).powi(2);
+            sq[1] += (vk.total - t.knee_nm).powi(2);
+            n += 1;
+        }
+    }
+    assert_eq!(r.imitation.swings, gaps.len());
+    assert!(!gaps.is_empty(), "no swing with two touchdowns: {r:?}");
+    let mean = gaps.iter().sum::<f64>() / gaps.len() as f64;
+    let max = gaps.iter().copied().fold(f64::MIN, f64::max);
+    assert!((r.imitation.mean_gap_deg.unwrap() - mean).abs() < 1e-9);
+    assert!((r.imitation.max_gap_deg.unwrap() - max).abs() < 1e-9);
+    let hip = (sq[0] / n as f64).sqrt();
+    let knee = (sq[1] / n as f64).sqrt();
+    assert!((r.fit.hip_rmse_nm - hip).abs() < 1e-9 * (1.0 + hip));
+    assert!((r.fit.knee_rmse_nm - knee).abs() < 1e-9 * (1.0 + knee));
+    assert!(r.fit.knee_rmse_nm > 0.0);
+}
+
+/// Streaming in chunks gives the report of the whole evaluation bit for bit, hands the
+/// swings on in order, and records the layers only when asked.
+#[test]
+fn a_streamed_evaluation_is_the_evaluation() {
+    let (sc, pair) = small_pair();
+    let n = EVAL_CHUNK + 7;
+    let ics = sample_initial_conditions(&sc, n, 5);
+    let whole = evaluate(&sc, &pair.hip, &pair.knee, &ics).unwrap();
+    for record in [true, false] {
+        let mut seen = Vec::new();
+        let report = evaluate_streaming(
+            &sc,
+            &pair.hip,
+            &pair.knee,
+            &ics,
+            record,
+            |i, s| Ok::<_, ()>((i, s.policy.len())),
+            |i, s, (j, steps)| {
+                assert_eq!(i, j);
+                assert_eq!(steps, if record { s.learned.len() } else { 0 });
+                assert_eq!(s.target, whole.swings[i].target);
+                assert_eq!(s.learned, whole.swings[i].learned);
+                seen.push(i);
+                Ok(())
+            },
+        )
+        .unwrap();
+        assert_eq!(seen, (0..n).collect::<Vec<_>>());
+        assert_eq!(report, whole.report);
+        assert_eq!(
+            serde_json::to_string(&report).unwrap(),
+            serde_json::to_string(&whole.report).unwrap()
+        );
+    }
+    // A consumer's error stops the evaluation and is returned as such.
+    let r = evaluate_streaming(
+        &sc,
+        &pair.hip,
+        &pair.knee,
+        &ics,
+        false,
+        |_, _| Ok(()),
+        |i, _, ()| {
+            if i == 3 { Err("disk full") } else { Ok(()) }
+        },
+    );
+    assert!(matches!(r, Err(StreamError::Sink("disk full"))));
+}
+
+/// Issue 14: a scenario where the target controller cannot land is an error, not a
+/// training set.
+#[test]
+fn failed_demonstrations_are_an_error() {
+    // 10 ms swings: the foot cannot reach the ground, every demonstration times out.
+    let cfg = swingleg_sim::ScenarioConfig {
+        t_max_s: 0.01,
+        ..Default::default()
+    };
+    let sc = cfg.validate().unwrap();
+    let ics = sample_initial_conditions(&sc, 4, 1);
+    let e = Demonstrations::generate(&sc, &ics).unwrap_err();
+    assert!(
+        matches!(e, JobError::Demonstrations { total: 4, .. }),
+        "{e}"
+    );
+    assert!(e.to_string().contains("demonstrations failed"), "{e}");
+    let sc = swingleg_sim::ScenarioConfig::default().validate().unwrap();
+    assert!(Demonstrations::generate(&sc, &sample_initial_conditions(&sc, 4, 1)).is_ok());
+}
+
+#[test]
+fn the_gap_needs_two_touchdowns() {
+    let td = |a: f64| SwingResult {
+        outcome: Outcome::Touchdown,
+        alpha_end_deg: Some(a),
+        error_deg: Some(0.0),
+    };
+    let timeout = SwingResult {
+        outcome: Outcome::Timeout,
+        alpha_end_deg: None,
+        error_deg: None,
+    };
+    assert_eq!(gap_deg(&td(60.0), &td(62.5)), Some(2.5));
+    assert_eq!(gap_deg(&td(62.5), &td(60.0)), Some(2.5));
+    assert_eq!(gap_deg(&td(60.0), &timeout), None);
+    assert_eq!(gap_deg(&timeout, &td(60.0)), None);
+    let im = Imitation::of([Some(1.0), None, Some(3.0)]);
+    assert_eq!(
+        im,
+        Imitation {
+            mean_gap_deg: Some(2.0),
+            max_gap_deg: Some(3.0),
+            swings: 2
+        }
+    );
+    assert_eq!(Imitation::of([None]).mean_gap_deg, None);
+}

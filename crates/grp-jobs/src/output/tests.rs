@@ -1,0 +1,195 @@
+use super::*;
+
+fn read(p: &Path) -> String {
+    fs::read_to_string(p).unwrap()
+}
+
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_file_that_appears_is_never_replaced_and_the_result_is_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("eval.json");
+    check_absent(&out, false).unwrap();
+    fs::write(&out, "the user's").unwrap();
+    let e = write_file(&out, b"new", false).unwrap_err();
+    let OutputError::Appeared { kept, .. } = &e else {
+        panic!("{e}")
+    };
+    assert_eq!(read(&out), "the user's");
+    assert_eq!(read(kept), "new");
+    assert!(e.to_string().contains(&kept.display().to_string()), "{e}");
+    assert_eq!(names(dir.path()).len(), 2, "{:?}", names(dir.path()));
+}
+
+#[test]
+fn a_directory_that_appears_is_never_replaced_and_the_result_is_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let staging = StagingDir::new(&out, false).unwrap();
+    fs::write(staging.path("model.json"), "new").unwrap();
+    fs::create_dir(&out).unwrap();
+    fs::write(out.join("mine.txt"), "the user's").unwrap();
+    let e = staging.commit().unwrap_err();
+    let OutputError::Appeared { kept, .. } = &e else {
+        panic!("{e}")
+    };
+    assert_eq!(read(&out.join("mine.txt")), "the user's");
+    assert_eq!(read(&kept.join("model.json")), "new");
+    assert!(!kept.file_name().unwrap().to_string_lossy().starts_with('.'));
+}
+
+#[test]
+fn the_portable_fallbacks_never_replace_either() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    fs::write(&a, "a").unwrap();
+    fs::write(&b, "b").unwrap();
+    let e = rename_noreplace_portable(&a, &b, Kind::File).unwrap_err();
+    assert_eq!(e.kind(), io::ErrorKind::AlreadyExists);
+    assert_eq!((read(&a), read(&b)), ("a".into(), "b".into()));
+    let (c, d) = (dir.path().join("c"), dir.path().join("d"));
+    fs::create_dir(&c).unwrap();
+    fs::create_dir(&d).unwrap();
+    fs::write(d.join("x"), "x").unwrap();
+    let e = rename_noreplace_portable(&c, &d, Kind::Dir).unwrap_err();
+    assert_eq!(e.kind(), io::ErrorKind::AlreadyExists);
+    assert_eq!(read(&d.join("x")), "x");
+    fs::remove_dir_all(&d).unwrap();
+    rename_noreplace_portable(&c, &d, Kind::Dir).unwrap();
+    assert!(d.is_dir() && !c.exists());
+}
+
+#[test]
+fn forced_replaces_a_directory_as_a_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    fs::create_dir(&out).unwrap();
+    fs::write(out.join("old.txt"), "old").unwrap();
+    let staging = StagingDir::new(&out, true).unwrap();
+    fs::write(staging.path("new.txt"), "new").unwrap();
+    staging.commit().unwrap();
+    assert_eq!(names(&out), ["new.txt"]);
+    assert_eq!(names(dir.path()), ["run"]);
+}
+
+#[test]
+fn a_failed_forced_move_puts_the_old_directory_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    fs::create_dir(&out).unwrap();
+    fs::write(out.join("old.txt"), "old").unwrap();
+    // The staged directory is gone: moving it in fails after the old one was moved aside.
+    let e = replace_by_moving_aside(&dir.path().join("missing"), &out).unwrap_err();
+    assert_eq!(e.kind(), io::ErrorKind::NotFound);
+    assert_eq!(read(&out.join("old.txt")), "old");
+    assert_eq!(names(dir.path()), ["run"]);
+    // Through `publish` the same holds whichever way the directory is replaced.
+    let e = publish(&dir.path().join("missing"), &out, true, Kind::Dir).unwrap_err();
+    assert!(matches!(e, OutputError::MoveFailed { .. }), "{e}");
+    assert_eq!(read(&out.join("old.txt")), "old");
+}
+
+#[cfg(unix)]
+#[test]
+fn forced_refuses_a_socket_a_link_or_the_wrong_kind() {
+    let dir = tempfile::tempdir().unwrap();
+    let sock = dir.path().join("s");
+    let _listener = std::os::unix::net::UnixListener::bind(&sock).unwrap();
+    let e = write_file(&sock, b"x", true).unwrap_err();
+    assert!(e.to_string().contains("is a socket"), "{e}");
+    assert!(what_is(&sock).unwrap().is_some());
+    let e = StagingDir::new(&sock, true).unwrap_err();
+    assert!(e.to_string().contains("not a directory"), "{e}");
+    let file = dir.path().join("f");
+    fs::write(&file, "f").unwrap();
+    let link = dir.path().join("l");
+    std::os::unix::fs::symlink(&file, &link).unwrap();
+    let e = check_absent(&link, true).unwrap_err();
+    assert!(e.to_string().contains("symbolic link"), "{e}");
+    let e = StagingDir::new(&file, true).unwrap_err();
+    assert!(
+        e.to_string().contains("a regular file, not a directory"),
+        "{e}"
+    );
+    // What is refused is left alone, and no temporary file stays behind.
+    assert_eq!(read(&file), "f");
+    assert_eq!(names(dir.path()), ["f", "l", "s"]);
+}
+
+#[cfg(unix)]
+#[test]
+fn the_same_file_under_different_names_is_recognised() {
+    let dir = tempfile::tempdir().unwrap();
+    let (x, y) = (dir.path().join("x.mcap"), dir.path().join("y.mcap"));
+    let dotted = dir.path().join(".").join("x.mcap");
+    let up = dir.path().join("sub").join("..").join("x.mcap");
+    fs::create_dir(dir.path().join("sub")).unwrap();
+    // Neither exists yet (two outputs), then both (an input and an output).
+    assert!(same_file(&x, &dotted) && same_file(&x, &up));
+    assert!(!same_file(&x, &y));
+    fs::write(&x, "x").unwrap();
+    let link = dir.path().join("l");
+    std::os::unix::fs::symlink(&x, &link).unwrap();
+    fs::hard_link(&x, &y).unwrap();
+    assert!(same_file(&x, &link) && same_file(&x, &y) && same_file(&dotted, &y));
+    assert!(!same_file(&x, &dir.path().join("other")));
+}
+
+#[test]
+fn stale_staging_of_dead_runs_is_removed_and_nothing_else() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    // PIDs above Linux's maximum (2²²) never belong to a live process.
+    let dead = 999_999_999u32;
+    let me = std::process::id();
+    fs::create_dir(dir.path().join(format!(".run.tmp-{dead}"))).unwrap();
+    fs::write(dir.path().join(format!(".run.tmp-{dead}/model.json")), "x").unwrap();
+    fs::write(dir.path().join(format!("run.tmp-{dead}")), "x").unwrap();
+    for keep in [
+        format!(".run.tmp-{me}"),
+        format!("run.kept-{dead}"),
+        format!(".run.old-{dead}"),
+        format!(".runs.tmp-{dead}"),
+        ".run.tmp-12x".to_string(),
+        "run".to_string(),
+    ] {
+        fs::write(dir.path().join(keep), "keep").unwrap();
+    }
+    let removed = clean_stale(&out);
+    assert_eq!(removed.len(), 2, "{removed:?}");
+    let mut kept = vec![
+        format!(".run.old-{dead}"),
+        ".run.tmp-12x".to_string(),
+        format!(".run.tmp-{me}"),
+        format!(".runs.tmp-{dead}"),
+        "run".to_string(),
+        format!("run.kept-{dead}"),
+    ];
+    // Sorted like `names`: where this process's PID falls depends on its digits.
+    kept.sort();
+    assert_eq!(names(dir.path()), kept);
+    assert!(alive(me));
+}
+
+#[test]
+fn forced_replaces_a_regular_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o.csv");
+    fs::write(&out, "old").unwrap();
+    assert!(matches!(
+        write_file(&out, b"new", false),
+        Err(OutputError::Appeared { .. })
+    ));
+    fs::remove_file(beside(&out, "", ".kept")).unwrap();
+    write_file(&out, b"new", true).unwrap();
+    assert_eq!(read(&out), "new");
+    assert_eq!(names(dir.path()), ["o.csv"]);
+}
