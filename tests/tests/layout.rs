@@ -1,5 +1,6 @@
 //! The layering of the workspace: the libraries under the `grp` binary and the `grp_model` wheel
-//! depend on no command-line crate (README, "Layout").
+//! depend on no command-line crate (README, "Layout"), and no source file in `crates/*/src` is
+//! longer than [`MAX_SOURCE_LINES`].
 //!
 //! `cargo tree` is run offline on the workspace's own lock file: it reads the manifests and
 //! `Cargo.lock`, downloads nothing and builds nothing.
@@ -94,4 +95,62 @@ fn the_binary_is_where_the_command_line_crates_are() {
             "grp-cli lacks {name}: {deps:?}"
         );
     }
+}
+
+/// Longest source file a reader is asked to hold in mind (lines), in `crates/*/src`.
+const MAX_SOURCE_LINES: usize = 700;
+
+/// Files allowed past [`MAX_SOURCE_LINES`] for now, each with the reason.
+const LONG_FILES: [(&str, &str); 1] = [(
+    "crates/grp-core/src/train.rs",
+    "the learner's training loop; its split is separate work on grp-core",
+)];
+
+fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    for e in std::fs::read_dir(dir)
+        .expect("readable source directory")
+        .flatten()
+    {
+        let path = e.path();
+        if path.is_dir() {
+            rust_files(&path, out);
+        } else if path.extension().is_some_and(|x| x == "rs") {
+            out.push(path);
+        }
+    }
+}
+
+#[test]
+fn no_source_file_is_longer_than_a_reader_can_hold() {
+    let root = root();
+    let mut files = Vec::new();
+    for krate in std::fs::read_dir(root.join("crates"))
+        .expect("crates/")
+        .flatten()
+    {
+        let src = krate.path().join("src");
+        if src.is_dir() {
+            rust_files(&src, &mut files);
+        }
+    }
+    assert!(files.len() > 20, "too few sources found: {files:?}");
+    let mut long = Vec::new();
+    for f in &files {
+        let rel = f
+            .strip_prefix(&root)
+            .unwrap()
+            .to_string_lossy()
+            .replace('\\', "/");
+        let n = std::fs::read_to_string(f)
+            .expect("UTF-8 source")
+            .lines()
+            .count();
+        if n > MAX_SOURCE_LINES && !LONG_FILES.iter().any(|(p, _)| *p == rel) {
+            long.push(format!("{rel}: {n} lines"));
+        }
+    }
+    assert!(
+        long.is_empty(),
+        "source files over {MAX_SOURCE_LINES} lines (split them into modules): {long:?}"
+    );
 }
