@@ -7,6 +7,7 @@ pub mod interrupt;
 pub mod models;
 mod progress;
 pub mod reproduce;
+mod run_flags;
 pub mod shell;
 pub mod simulate;
 pub mod sweep;
@@ -15,9 +16,8 @@ pub mod train;
 use std::path::Path;
 use std::process::ExitCode;
 
-use anyhow::Context;
 use clap::{Parser, Subcommand};
-use grp_jobs::config::RunConfig;
+pub use run_flags::{RunFlags, episodes_help, out_default, run_config};
 
 /// `println!` that never panics: results go to stdout, but a closed stdout (`grp … | head`)
 /// must not abort a job whose real output is its files, so write errors are ignored.
@@ -187,23 +187,6 @@ pub fn distinct_files(paths: &[(&str, &Path, bool)]) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Help of `--seed` of the training commands, with the built-in default.
-pub fn seed_help() -> String {
-    format!(
-        "Master seed of the learners (initial weights, episode order) [default: the config's; \
-         {} without --config]",
-        grp_jobs::config::DEFAULT_SEED
-    )
-}
-
-/// Help of `--episodes` of the training commands, with the built-in default.
-pub fn episodes_help(whose: &str) -> String {
-    format!(
-        "Training episodes of {whose} [default: the config's; {} without --config]",
-        RunConfig::default().hip.episodes
-    )
-}
-
 /// Configures rayon's global pool (`--threads`; 0 or absent = all cores).
 pub fn set_threads(threads: Option<usize>) -> Result<(), Failure> {
     if let Some(n) = threads {
@@ -213,31 +196,4 @@ pub fn set_threads(threads: Option<usize>) -> Result<(), Failure> {
             .code(Code::Usage)?;
     }
     Ok(())
-}
-
-/// The run configuration of `--config FILE` (built-in defaults without it), with the flags
-/// every training command shares laid over it: `--seed` and `--episodes` (both learners).
-pub fn run_config(
-    path: Option<&Path>,
-    seed: Option<u64>,
-    episodes: Option<usize>,
-) -> Result<RunConfig, Failure> {
-    let mut cfg = match path {
-        None => RunConfig::default(),
-        Some(path) => {
-            let text = grp_jobs::input::read_text(path, grp_jobs::input::Kind::Config)
-                .code(Code::BadInput)?;
-            RunConfig::from_toml(&text)
-                .with_context(|| format!("invalid config {}", path.display()))
-                .code(Code::BadInput)?
-        }
-    };
-    if let Some(s) = seed {
-        cfg.seed = s;
-    }
-    if let Some(n) = episodes {
-        cfg.hip.episodes = n;
-        cfg.knee.episodes = n;
-    }
-    Ok(cfg)
 }

@@ -2,7 +2,6 @@
 //! in [`grp_jobs::reproduce`]; this module owns the flags, progress bars and output directory).
 
 use std::ops::ControlFlow;
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -16,7 +15,7 @@ use grp_jobs::reproduce::{
 
 use super::progress::Progress;
 use super::{
-    Code, Failure, WithCode, episodes_help, interrupt, run_config, seed_help, set_threads, usage,
+    Code, Failure, RunFlags, WithCode, episodes_help, interrupt, out_default, set_threads,
 };
 
 /// Options of `grp reproduce`.
@@ -28,25 +27,17 @@ results.json, report.md, models/ and figures (SVG + PNG) into DIR.
 Exit code 0 also when a claim of the paper does not hold (the report says so).
 
 Example:
-  grp reproduce --out runs/reproduce")]
+  grp reproduce --out runs/reproduce",
+    mut_arg("out", out_default("grp-reproduce")),
+    mut_arg("config", |a| a.help(
+        "A TOML run configuration (as written by `grp train`); built-in defaults when absent. \
+         The six learners take its `[hip]` / `[knee]` settings with only `layers` changed"
+    )),
+    mut_arg("episodes", |a| a.help(episodes_help("every learner")))
+)]
 pub struct Args {
-    /// A TOML run configuration (as written by `grp train`); built-in defaults when absent.
-    /// The six learners take its `[hip]` / `[knee]` settings with only `layers` changed.
-    #[arg(long, value_name = "FILE.toml")]
-    pub config: Option<PathBuf>,
-    /// Output directory (must not exist, unless --force).
-    #[arg(long, value_name = "DIR", default_value = "grp-reproduce")]
-    pub out: PathBuf,
-    /// Replace an existing output directory.
-    #[arg(long)]
-    pub force: bool,
-    #[arg(long, help = seed_help())]
-    pub seed: Option<u64>,
-    /// Worker threads (default: all cores). Results do not depend on it.
-    #[arg(long, value_name = "N")]
-    pub threads: Option<usize>,
-    #[arg(long, value_name = "N", help = episodes_help("every learner"))]
-    pub episodes: Option<usize>,
+    #[command(flatten)]
+    pub run: RunFlags,
     /// Extra closed-loop test swings from another seed (0: none).
     #[arg(long, value_name = "N", default_value_t = DEFAULT_EXTRA_TEST_SWINGS)]
     pub extra_test_swings: usize,
@@ -92,7 +83,7 @@ fn keep_finished(
         eprintln!(
             "interrupted: no configuration had finished training, so no result was written ({} \
              is left as it was)",
-            args.out.display()
+            args.run.out.display()
         );
         return Ok(Code::Interrupted.into());
     }
@@ -144,15 +135,10 @@ fn keep_finished(
 
 /// Runs `grp reproduce`.
 pub fn run(args: Args) -> Result<ExitCode, Failure> {
-    if args.threads == Some(0) {
-        return Err(usage("--threads must be at least 1"));
-    }
-    if args.episodes == Some(0) {
-        return Err(usage("--episodes must be at least 1"));
-    }
-    let cfg = run_config(args.config.as_deref(), args.seed, args.episodes)?;
+    args.run.check()?;
+    let cfg = args.run.resolve()?;
     let plan = Plan::new(cfg, args.extra_test_swings, args.extra_test_seed).map_err(|e| {
-        let code = if args.config.is_some() && !matches!(e, ReproduceError::Options(_)) {
+        let code = if args.run.config.is_some() && !matches!(e, ReproduceError::Options(_)) {
             Code::BadInput
         } else {
             Code::Usage
@@ -162,8 +148,8 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             error: anyhow::Error::new(e),
         }
     })?;
-    set_threads(args.threads)?;
-    let out = output::StagingDir::new(&args.out, args.force).code(Code::Output)?;
+    set_threads(args.run.threads)?;
+    let out = output::StagingDir::new(&args.run.out, args.run.force).code(Code::Output)?;
     interrupt::remove_on_exit(out.dir());
     interrupt::install();
     let started = Instant::now();
@@ -201,7 +187,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             }
             eprintln!(
                 "interrupted: no result was written ({} is left as it was)",
-                args.out.display()
+                args.run.out.display()
             );
             return Ok(Code::Interrupted.into());
         }

@@ -23,14 +23,30 @@ use grp_jobs::sweep::{
 };
 
 use super::progress::Progress;
-use super::{Code, Failure, WithCode, interrupt, run_config, usage};
+use super::{Code, Failure, RunFlags, WithCode, interrupt, out_default, usage};
 
 /// Options of `grp sweep`.
 #[derive(Debug, clap::Args)]
 #[command(
     after_help = "Examples:\n  grp sweep --set knee.mu=1e-4,3e-4 --set seed=1,2,3 --out runs/sweep\n  \
      grp sweep --grid grid.toml --config base.toml --episodes 200 --out runs/sweep\n  \
-     grp sweep --set knee.mu=1e-4,3e-4 --set seed=1,2,3 --out runs/sweep --resume"
+     grp sweep --set knee.mu=1e-4,3e-4 --set seed=1,2,3 --out runs/sweep --resume",
+    mut_arg("config", |a| a.help(
+        "The base run configuration the overrides are laid over (default: the built-in one)"
+    )),
+    mut_arg("out", |a| out_default("grp-sweep")(a)
+        .help("Output directory (must not exist, unless --force or --resume)")),
+    mut_arg("seed", |a| a.help(format!(
+        "Master seed of the base configuration (a swept `seed` replaces it) [default: the \
+         config's; {} without --config]",
+        grp_jobs::config::DEFAULT_SEED
+    ))),
+    mut_arg("threads", |a| a.help(
+        "Cells run at once, one per thread (default: all cores). Results do not depend on it"
+    )),
+    mut_arg("episodes", |a| a.help(
+        "Training episodes of both learners in every cell (before the grid's overrides)"
+    ))
 )]
 pub struct Args {
     /// A swept key of config.toml and its values, e.g. `knee.mu=1e-4,3e-4` or `seed=1,2,3`
@@ -42,25 +58,12 @@ pub struct Args {
     /// --set keys.
     #[arg(long, value_name = "FILE.toml")]
     pub grid: Option<PathBuf>,
-    /// The base run configuration the overrides are laid over (default: the built-in one).
-    #[arg(long, value_name = "FILE.toml")]
-    pub config: Option<PathBuf>,
-    /// Training episodes of both learners in every cell (before the grid's overrides).
-    #[arg(long, value_name = "N")]
-    pub episodes: Option<usize>,
-    /// Output directory (must not exist, unless --force or --resume).
-    #[arg(long, value_name = "DIR", default_value = "grp-sweep")]
-    pub out: PathBuf,
-    /// Replace an existing output directory.
-    #[arg(long)]
-    pub force: bool,
+    #[command(flatten)]
+    pub run: RunFlags,
     /// Continue the sweep in DIR (same grid, base and --episodes): finished cells are kept
     /// and skipped.
     #[arg(long)]
     pub resume: bool,
-    /// Cells run at once, one per thread (default: all cores). Results do not depend on it.
-    #[arg(long, value_name = "N")]
-    pub threads: Option<usize>,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
@@ -75,13 +78,17 @@ fn bad_input(msg: impl std::fmt::Display) -> Failure {
 
 /// The plan of the command line: base, --episodes, --grid and --set, validated (exit 3).
 fn resolve(args: &Args) -> Result<Plan, Failure> {
-    let base = run_config(args.config.as_deref(), None, args.episodes)?;
-    if args.config.is_some() {
+    let base = args.run.resolve()?;
+    if args.run.config.is_some() {
         base.validate()
             .with_context(|| {
                 format!(
-                    "invalid config {} (or --episodes)",
-                    args.config.as_deref().unwrap_or(Path::new("")).display()
+                    "invalid config {} (or --seed, --episodes)",
+                    args.run
+                        .config
+                        .as_deref()
+                        .unwrap_or(Path::new(""))
+                        .display()
                 )
             })
             .code(Code::BadInput)?;
@@ -141,8 +148,9 @@ fn previous_rows(dir: &Path, plan: &Plan) -> Result<Vec<(String, Row)>, Failure>
     };
     let mismatch = |what: &str| {
         usage(format!(
-            "--resume: {} holds a sweep with another {what}; give the --set, --grid, --config and \
-             --episodes it was started with (its {GRID_FILE} and {BASE_FILE}), or another --out",
+            "--resume: {} holds a sweep with another {what}; give the --set, --grid, --config, \
+             --seed and --episodes it was started with (its {GRID_FILE} and {BASE_FILE}), or \
+             another --out",
             dir.display()
         ))
     };
@@ -183,33 +191,31 @@ fn previous_rows(dir: &Path, plan: &Plan) -> Result<Vec<(String, Row)>, Failure>
 
 /// Runs `grp sweep`.
 pub fn run(args: Args) -> Result<ExitCode, Failure> {
-    for (flag, v) in [("--episodes", args.episodes), ("--threads", args.threads)] {
-        if v == Some(0) {
-            return Err(usage(format!("{flag} must be at least 1")));
-        }
-    }
-    if args.force && args.resume {
+    args.run.check()?;
+    if args.run.force && args.resume {
         return Err(usage(
             "--force replaces DIR and --resume continues it; give one of them",
         ));
     }
     let plan = resolve(&args)?;
     let threads = args
+        .run
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
 
     let previous = if args.resume {
-        if !args.out.is_dir() {
+        if !args.run.out.is_dir() {
             return Err(usage(format!(
                 "--resume: {} does not exist; drop --resume to start the sweep",
-                args.out.display()
+                args.run.out.display()
             )));
         }
-        previous_rows(&args.out, &plan)?
+        previous_rows(&args.run.out, &plan)?
     } else {
         Vec::new()
     };
-    let out = output::StagingDir::new(&args.out, args.force || args.resume).code(Code::Output)?;
+    let out =
+        output::StagingDir::new(&args.run.out, args.run.force || args.resume).code(Code::Output)?;
     interrupt::remove_on_exit(out.dir());
     interrupt::install_with(
         "\ninterrupt: no new cell starts; stopping after the running cells, which are kept \
@@ -220,7 +226,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         source: e,
     };
     if args.resume {
-        link_tree(&args.out, out.dir())
+        link_tree(&args.run.out, out.dir())
             .map_err(staged)
             .code(Code::Output)?;
         // What a finished cell has not: its directory without a line (a cell that was being
@@ -267,7 +273,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     if !previous.is_empty() {
         eprintln!(
             "resuming {}: {} of {} cells already finished, {} to run",
-            args.out.display(),
+            args.run.out.display(),
             previous.len(),
             plan.cells.len(),
             todo.len()
@@ -337,7 +343,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             code: Code::Output,
             error: anyhow::Error::new(e).context(format!(
                 "cannot write the sweep; nothing was written to {}",
-                args.out.display()
+                args.run.out.display()
             )),
         });
     }

@@ -1,7 +1,6 @@
 //! `grp train`: demonstrations → hip and knee learners → model.json (+ evaluation).
 
 use std::ops::ControlFlow;
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -11,38 +10,23 @@ use grp_jobs::jobs::{Demonstrations, Joint, train_pair};
 use grp_jobs::{logs, output};
 
 use super::progress::Progress;
-use super::{
-    Code, Failure, WithCode, episodes_help, eval, interrupt, run_config, seed_help, set_threads,
-    usage,
-};
+use super::{Code, Failure, RunFlags, WithCode, eval, interrupt, out_default, set_threads, usage};
 
 /// Options of `grp train`.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Example:\n  grp train --out runs/default --seed 3 --knee-layers 5")]
+#[command(
+    after_help = "Example:\n  grp train --out runs/default --seed 3 --knee-layers 5",
+    mut_arg("out", out_default("grp-out"))
+)]
 pub struct Args {
-    /// A TOML run configuration (as written to DIR/config.toml by a previous run); built-in
-    /// defaults when absent. Flags below override it.
-    #[arg(long, value_name = "FILE.toml")]
-    pub config: Option<PathBuf>,
-    /// Output directory (must not exist, unless --force).
-    #[arg(long, value_name = "DIR", default_value = "grp-out")]
-    pub out: PathBuf,
-    /// Replace an existing output directory.
-    #[arg(long)]
-    pub force: bool,
-    #[arg(long, help = seed_help())]
-    pub seed: Option<u64>,
-    /// Worker threads (default: all cores). Results do not depend on it.
-    #[arg(long, value_name = "N")]
-    pub threads: Option<usize>,
+    #[command(flatten)]
+    pub run: RunFlags,
     /// Layers of the hip model (paper: 1 or 3).
     #[arg(long, value_name = "M")]
     pub hip_layers: Option<usize>,
     /// Layers of the knee model (paper: 1, 3, 5 or 7).
     #[arg(long, value_name = "M")]
     pub knee_layers: Option<usize>,
-    #[arg(long, value_name = "N", help = episodes_help("both learners"))]
-    pub episodes: Option<usize>,
     /// No progress bars.
     #[arg(long, short)]
     pub quiet: bool,
@@ -53,7 +37,7 @@ pub struct Args {
 
 /// Loads the configuration file (or defaults) and applies the flags.
 pub fn resolve_config(args: &Args) -> Result<RunConfig, Failure> {
-    let mut cfg = run_config(args.config.as_deref(), args.seed, args.episodes)?;
+    let mut cfg = args.run.resolve()?;
     if let Some(m) = args.hip_layers {
         cfg.hip.layers = m;
     }
@@ -68,16 +52,15 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     for (flag, v) in [
         ("--hip-layers", args.hip_layers),
         ("--knee-layers", args.knee_layers),
-        ("--episodes", args.episodes),
-        ("--threads", args.threads),
     ] {
         if v == Some(0) {
             return Err(usage(format!("{flag} must be at least 1")));
         }
     }
+    args.run.check()?;
     let cfg = resolve_config(&args)?;
     let run = cfg.validate().map_err(|e| {
-        let (code, context) = match &args.config {
+        let (code, context) = match &args.run.config {
             Some(path) => (
                 Code::BadInput,
                 format!(
@@ -92,8 +75,8 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             error: anyhow::Error::new(e).context(context),
         }
     })?;
-    set_threads(args.threads)?;
-    let out = output::StagingDir::new(&args.out, args.force).code(Code::Output)?;
+    set_threads(args.run.threads)?;
+    let out = output::StagingDir::new(&args.run.out, args.run.force).code(Code::Output)?;
     interrupt::remove_on_exit(out.dir());
     interrupt::install();
     let started = Instant::now();
@@ -129,7 +112,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         .with_context(|| {
             format!(
                 "training failed; nothing was written to {}",
-                args.out.display()
+                args.run.out.display()
             )
         })
         .code(Code::Failed)?;
