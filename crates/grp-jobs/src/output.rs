@@ -120,6 +120,12 @@ pub fn temp_path(path: &Path) -> PathBuf {
     beside(path, ".", ".tmp")
 }
 
+/// A temporary path beside `path` that is not hidden, `<name>.tmp-<pid>`: for long writes (MCAP
+/// logs) whose progress a user may want to see. [`clean_stale`] knows both forms.
+pub fn visible_temp_path(path: &Path) -> PathBuf {
+    beside(path, "", ".tmp")
+}
+
 /// `<dir>/<prefix><name><suffix>-<pid>`.
 fn beside(path: &Path, prefix: &str, suffix: &str) -> PathBuf {
     let name = path
@@ -457,27 +463,117 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
 /// Writes `bytes` to `path` atomically (temporary file, fsync, [`publish`]): without `force`
 /// an existing `path` is never replaced.
 pub fn write_file(path: &Path, bytes: &[u8], force: bool) -> Result<(), OutputError> {
-    let tmp = temp_path(path);
+    let mut staged = StagedFile::new(path, force);
     let written = (|| {
-        let mut f = fs::File::create(&tmp)?;
+        let mut f = staged.create()?;
         f.write_all(bytes)?;
         f.sync_all()
     })();
-    if let Err(source) = written {
-        let _ = fs::remove_file(&tmp);
-        return Err(OutputError::Io {
-            path: path.to_path_buf(),
-            source,
-        });
+    written.map_err(io_err(path))?;
+    staged.persist()
+}
+
+/// A file under construction beside its target, the one way every writer of the workspace
+/// stages a file: [`StagedFile::persist`] moves it onto the target with [`publish`] (never
+/// replacing anything unless `force`, and then only a regular file). Dropped without
+/// persisting — an error, a panic, an early return — it removes itself; a result that could
+/// not be moved into place is kept, and the error says where.
+#[derive(Debug)]
+pub struct StagedFile {
+    staged: PathBuf,
+    target: PathBuf,
+    force: bool,
+    done: bool,
+}
+
+impl StagedFile {
+    /// Stages `target` at [`temp_path`] (hidden, `.NAME.tmp-PID`). Nothing is created yet: write
+    /// [`path`](Self::path) (or [`create`](Self::create) it) before persisting.
+    pub fn new(target: &Path, force: bool) -> Self {
+        Self::at(temp_path(target), target, force)
     }
-    publish(&tmp, path, force, Kind::File).inspect_err(|e| {
-        if matches!(
-            e,
-            OutputError::Io { .. } | OutputError::NotReplaceable { .. }
-        ) {
-            let _ = fs::remove_file(&tmp);
+
+    /// Stages `target` at [`visible_temp_path`] (`NAME.tmp-PID`).
+    pub fn visible(target: &Path, force: bool) -> Self {
+        Self::at(visible_temp_path(target), target, force)
+    }
+
+    /// Stages `target` at a hidden name unique within the process that ends like the target
+    /// (`.NAME.PID-N.tmp.png`), for writers that choose the format from the extension (the
+    /// PNG encoder) or that several threads may stage at once.
+    pub fn keeping_extension(target: &Path, force: bool) -> Self {
+        use std::sync::atomic::{AtomicU64, Ordering};
+        static COUNTER: AtomicU64 = AtomicU64::new(0);
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let name = target
+            .file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let ext = target
+            .extension()
+            .map(|e| format!(".{}", e.to_string_lossy()))
+            .unwrap_or_default();
+        let staged = target.with_file_name(format!(".{name}.{}-{n}.tmp{ext}", std::process::id()));
+        Self::at(staged, target, force)
+    }
+
+    fn at(staged: PathBuf, target: &Path, force: bool) -> Self {
+        StagedFile {
+            staged,
+            target: target.to_path_buf(),
+            force,
+            done: false,
         }
-    })
+    }
+
+    /// Where to write the file.
+    pub fn path(&self) -> &Path {
+        &self.staged
+    }
+
+    /// Where it goes.
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// Whether [`persist`](Self::persist) may replace a regular file at the target.
+    pub fn set_force(&mut self, force: bool) {
+        self.force = force;
+    }
+
+    /// Creates the staged file for writing. An existing one (another writer of the same target
+    /// in this process) is an error, never truncated, and not removed when this is dropped.
+    pub fn create(&mut self) -> io::Result<fs::File> {
+        fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&self.staged)
+            .inspect_err(|e| {
+                if e.kind() == io::ErrorKind::AlreadyExists {
+                    self.done = true;
+                }
+            })
+    }
+
+    /// Moves the complete file onto the target ([`publish`]).
+    pub fn persist(mut self) -> Result<(), OutputError> {
+        let published = publish(&self.staged, &self.target, self.force, Kind::File);
+        // Published, or kept and named in the error: either way not ours to delete.
+        self.done = !matches!(
+            published,
+            Err(OutputError::Io { .. } | OutputError::NotReplaceable { .. })
+        );
+        published
+    }
+}
+
+impl Drop for StagedFile {
+    fn drop(&mut self) {
+        if !self.done {
+            // Best effort: the file may never have been created.
+            let _ = fs::remove_file(&self.staged);
+        }
+    }
 }
 
 /// A result directory under construction; [`StagingDir::commit`] moves it into place.

@@ -134,6 +134,10 @@ pub enum PlotError {
         #[source]
         source: std::io::Error,
     },
+    /// A finished figure could not be moved onto its path: something other than a regular file
+    /// is there, or the move failed (the error says where the figure was kept).
+    #[error(transparent)]
+    Output(crate::output::OutputError),
     /// The plotting library failed while drawing or encoding.
     #[error("cannot draw {path}: {message}")]
     Draw {

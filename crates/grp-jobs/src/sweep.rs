@@ -529,35 +529,19 @@ pub fn rank(rows: &[Row]) -> Vec<&Row> {
 }
 
 /// Writes a finished cell into `cells_dir/<id>/` (`config.toml`, and `model.json` when it was
-/// trained), staged beside it and renamed into place, so a cell directory is always complete.
+/// trained) through a [`StagingDir`](crate::output::StagingDir) moved into place (replacing an
+/// older directory of the same cell, as `--resume` may find), so a cell directory is always
+/// complete.
 pub fn write_cell(cells_dir: &Path, cell: &Cell, result: &CellResult) -> Result<(), OutputError> {
-    let target = cells_dir.join(&cell.id);
-    let staging = crate::output::temp_path(&target);
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| OutputError::Io { path, source }
-    };
-    if staging.exists() {
-        std::fs::remove_dir_all(&staging).map_err(io(&staging))?;
+    let staging = crate::output::StagingDir::new(&cells_dir.join(&cell.id), true)?;
+    write_atomic(
+        &staging.path("config.toml"),
+        cell.config.to_toml().as_bytes(),
+    )?;
+    if let Some(m) = &result.models {
+        write_atomic(&staging.path("model.json"), m.to_json().as_bytes())?;
     }
-    std::fs::create_dir_all(&staging).map_err(io(&staging))?;
-    let written = (|| {
-        write_atomic(
-            &staging.join("config.toml"),
-            cell.config.to_toml().as_bytes(),
-        )?;
-        if let Some(m) = &result.models {
-            write_atomic(&staging.join("model.json"), m.to_json().as_bytes())?;
-        }
-        if target.exists() {
-            std::fs::remove_dir_all(&target).map_err(io(&target))?;
-        }
-        std::fs::rename(&staging, &target).map_err(io(&target))
-    })();
-    if written.is_err() {
-        let _ = std::fs::remove_dir_all(&staging);
-    }
-    written
+    staging.commit().map(drop)
 }
 
 /// Reads the rows of a `results.jsonl` (each line kept as written, with its parsed row).

@@ -3,7 +3,6 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context;
 use grp_jobs::bench::{self, Budget};
 
 use super::{Code, Failure, WithCode, usage};
@@ -30,9 +29,8 @@ pub struct Args {
 pub fn run(args: Args) -> Result<ExitCode, Failure> {
     if let Some(path) = &args.dump_reference {
         let dump = bench::reference_dump().code(Code::Failed)?;
-        std::fs::write(path, dump.to_string())
-            .with_context(|| format!("cannot write {}", path.display()))
-            .code(Code::Output)?;
+        // Replaced on each run (a scratch file of benches/numpy_ref.py), but never half-written.
+        grp_jobs::output::write_atomic(path, dump.to_string().as_bytes()).code(Code::Output)?;
         return Ok(ExitCode::SUCCESS);
     }
     let threads = match args.threads {

@@ -104,11 +104,9 @@ fn test_seed_help() -> String {
 }
 
 /// The temporary file [`grp_jobs::mcaplog::LogWriter`] writes before renaming it onto `path`
-/// (`<file name>.tmp-<pid>`), to remove on Ctrl-C.
+/// (`<file name>.tmp-<pid>`, [`output::visible_temp_path`]), to remove on Ctrl-C.
 pub fn mcap_temp_path(path: &Path) -> PathBuf {
-    let mut name = path.file_name().unwrap_or_default().to_os_string();
-    name.push(format!(".tmp-{}", std::process::id()));
-    path.with_file_name(name)
+    output::visible_temp_path(path)
 }
 
 /// Reads and validates a model file.
@@ -191,7 +189,7 @@ fn fmt_opt(v: Option<f64>) -> String {
 
 /// Prints the per-swing table and the summary on stdout.
 pub fn print_table(report: &EvalReport) {
-    crate::outln!(
+    super::outln!(
         "{:>5} {:>9} {:>9} {:>9} | {:>10} {:>9} | {:>10} {:>9} | {:>7}",
         "swing",
         "α_tgt°",
@@ -204,7 +202,7 @@ pub fn print_table(report: &EvalReport) {
         "gap°"
     );
     for (i, s) in report.swings.iter().enumerate() {
-        crate::outln!(
+        super::outln!(
             "{:>5} {:>9.2} {:>9.3} {:>9.3} | {:>10} {:>9} | {:>10} {:>9} | {:>7}",
             i,
             s.alpha_tgt_deg,
@@ -218,7 +216,7 @@ pub fn print_table(report: &EvalReport) {
         );
     }
     let line = |name: &str, c: &ControllerSummary| {
-        crate::outln!(
+        super::outln!(
             "{name:>8}: mean error {}°, max {}°, touchdowns {}/{} (timeouts {}, diverged {})",
             fmt_opt(c.mean_deg),
             fmt_opt(c.max_deg),
@@ -231,7 +229,7 @@ pub fn print_table(report: &EvalReport) {
     line("target", &report.target);
     line("learned", &report.learned);
     let im = &report.imitation;
-    crate::outln!(
+    super::outln!(
         "imitation: gap |α_end(learned) − α_end(target)| mean {}°, max {}° over {} swings with both touchdowns; \
          open-loop torque RMSE along the target's swings: hip {} N·m, knee {} N·m",
         fmt_opt(im.mean_gap_deg),
@@ -337,13 +335,13 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             "eval_json": json,
             "eval_mcap": mcap,
         });
-        crate::outln!("{summary}");
+        super::outln!("{summary}");
         return Ok(ExitCode::SUCCESS);
     }
     print_table(&report);
     match LogMode::from(args.log) {
-        LogMode::None => crate::outln!("wrote {}", json.display()),
-        _ => crate::outln!("wrote {} and {}", json.display(), mcap.display()),
+        LogMode::None => super::outln!("wrote {}", json.display()),
+        _ => super::outln!("wrote {} and {}", json.display(), mcap.display()),
     }
     Ok(ExitCode::SUCCESS)
 }

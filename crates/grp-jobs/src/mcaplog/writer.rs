@@ -1,7 +1,7 @@
 //! [`LogWriter`]: atomic, chunked, zstd-compressed MCAP files of swings.
 
 use std::collections::{BTreeMap, HashMap};
-use std::fs::{self, File, OpenOptions};
+use std::fs::{File, OpenOptions};
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
@@ -12,6 +12,7 @@ use serde_json::Value;
 
 use super::messages::*;
 use super::*;
+use crate::output::StagedFile;
 
 mod encoder;
 pub use encoder::*;
@@ -131,8 +132,8 @@ type McapFileWriter = mcap::Writer<BufWriter<File>>;
 
 /// Writes one MCAP log. See the [module docs](super) for the content and conventions.
 ///
-/// The file is written to `<path>.tmp-<pid>` beside `path` and moved onto `path` by
-/// [`finish`](Self::finish) without replacing an existing file unless
+/// The file is written to `<path>.tmp-<pid>` beside `path` (a [`StagedFile`]) and moved onto
+/// `path` by [`finish`](Self::finish) without replacing an existing file unless
 /// [`replace_existing`](Self::replace_existing) said so (`crate::output::publish`); a writer
 /// dropped without `finish` (an error, Ctrl-C unwinding) removes its temporary file and leaves
 /// `path` untouched.
@@ -140,12 +141,12 @@ pub struct LogWriter {
     inner: Option<McapFileWriter>,
     path: PathBuf,
     tmp: PathBuf,
+    /// The temporary file at `tmp`; taken by `finish`, removed on drop before that.
+    staged: Option<StagedFile>,
     clock: SwingClock,
     channels: HashMap<&'static str, u16>,
     sequences: HashMap<u16, u32>,
     last_log_time_ns: u64,
-    replace: bool,
-    committed: bool,
 }
 
 impl std::fmt::Debug for LogWriter {
@@ -158,9 +159,10 @@ impl std::fmt::Debug for LogWriter {
     }
 }
 
-/// The temporary file a writer for `path` uses: `<file name>.tmp-<pid>` in the same directory.
+/// The temporary file a writer for `path` uses: `<file name>.tmp-<pid>` in the same directory
+/// ([`crate::output::visible_temp_path`]).
 fn tmp_path(path: &Path) -> Result<PathBuf, LogError> {
-    let name = path.file_name().ok_or_else(|| LogError::Io {
+    path.file_name().ok_or_else(|| LogError::Io {
         action: "create",
         path: path.to_owned(),
         source: std::io::Error::new(
@@ -168,9 +170,7 @@ fn tmp_path(path: &Path) -> Result<PathBuf, LogError> {
             "the path names no file; give a path such as out/run.mcap",
         ),
     })?;
-    let mut tmp_name = name.to_os_string();
-    tmp_name.push(format!(".tmp-{}", std::process::id()));
-    Ok(path.with_file_name(tmp_name))
+    Ok(crate::output::visible_temp_path(path))
 }
 
 /// The JSON path of the first `null` in `v` (where serde_json put a NaN or infinity).
@@ -296,16 +296,18 @@ impl LogWriter {
                     source,
                 }
             })?;
+        // Created by this writer only now (never someone else's file): removed on drop.
+        let staged = StagedFile::visible(path, false);
+        debug_assert_eq!(staged.path(), tmp);
         let mut writer = LogWriter {
             inner: None,
             path: path.to_owned(),
             tmp,
+            staged: Some(staged),
             clock,
             channels: HashMap::new(),
             sequences: HashMap::new(),
             last_log_time_ns: 0,
-            replace: false,
-            committed: false,
         };
         let options = WriteOptions::new()
             .compression(Some(Compression::Zstd))
@@ -326,7 +328,9 @@ impl LogWriter {
     /// Whether [`finish`](Self::finish) may replace an existing regular file at the final path
     /// (`--force`); by default it never replaces anything.
     pub fn replace_existing(&mut self, replace: bool) {
-        self.replace = replace;
+        if let Some(s) = &mut self.staged {
+            s.set_force(replace);
+        }
     }
 
     /// The final path of the log.
@@ -506,20 +510,9 @@ impl LogWriter {
             source,
         })?;
         drop(file);
-        let published = crate::output::publish(
-            &self.tmp,
-            &self.path,
-            self.replace,
-            crate::output::Kind::File,
-        );
-        // A result that could not be moved into place is kept, and the error says where.
-        self.committed = !matches!(
-            published,
-            Err(crate::output::OutputError::Io { .. }
-                | crate::output::OutputError::NotReplaceable { .. })
-        );
-        published?;
-        self.committed = true;
+        if let Some(staged) = self.staged.take() {
+            staged.persist()?;
+        }
         // Make the rename itself durable. Opening a directory fails on some platforms; the
         // file is complete either way, so that is not an error.
         if let Some(dir) = self.path.parent() {
@@ -542,8 +535,6 @@ impl Drop for LogWriter {
             // `into_inner` skips mcap's finish-on-drop: no point completing a file we delete.
             drop(inner.into_inner());
         }
-        if !self.committed {
-            let _ = fs::remove_file(&self.tmp);
-        }
+        // `staged`, dropped after this, removes the temporary file unless it was persisted.
     }
 }

@@ -193,3 +193,76 @@ fn forced_replaces_a_regular_file() {
     assert_eq!(read(&out), "new");
     assert_eq!(names(dir.path()), ["o.csv"]);
 }
+
+#[test]
+fn a_staged_file_is_moved_into_place_or_removed_and_never_replaces_unasked() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = dir.path().join("a.json");
+    // Dropped before persisting: nothing is left, the target is untouched.
+    let staged = StagedFile::new(&target, false);
+    fs::write(staged.path(), "half").unwrap();
+    assert!(staged.path().exists());
+    drop(staged);
+    assert!(fs::read_dir(dir.path()).unwrap().next().is_none());
+    // Persisted: the file is at the target, the staged name gone.
+    let mut staged = StagedFile::visible(&target, false);
+    assert!(
+        staged
+            .path()
+            .file_name()
+            .unwrap()
+            .to_string_lossy()
+            .starts_with("a.json.tmp-")
+    );
+    staged.create().unwrap().write_all(b"one").unwrap();
+    staged.persist().unwrap();
+    assert_eq!(fs::read_to_string(&target).unwrap(), "one");
+    // Without force an existing target is kept, and so is the new result, aside.
+    let staged = StagedFile::new(&target, false);
+    fs::write(staged.path(), "two").unwrap();
+    let err = staged.persist().unwrap_err();
+    let OutputError::Appeared { kept, .. } = &err else {
+        panic!("{err}");
+    };
+    assert_eq!(fs::read_to_string(&target).unwrap(), "one");
+    assert_eq!(fs::read_to_string(kept).unwrap(), "two");
+    fs::remove_file(kept).unwrap();
+    // With force a regular file is replaced, a directory is not.
+    let mut staged = StagedFile::keeping_extension(&target, false);
+    assert!(staged.path().to_string_lossy().ends_with(".tmp.json"));
+    fs::write(staged.path(), "three").unwrap();
+    staged.set_force(true);
+    staged.persist().unwrap();
+    assert_eq!(fs::read_to_string(&target).unwrap(), "three");
+    let sub = dir.path().join("sub");
+    fs::create_dir(&sub).unwrap();
+    let staged = StagedFile::new(&sub, true);
+    fs::write(staged.path(), "x").unwrap();
+    assert!(matches!(
+        staged.persist(),
+        Err(OutputError::NotReplaceable { .. })
+    ));
+    let mut left: Vec<String> = fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["a.json", "sub"]);
+}
+
+#[test]
+fn a_staged_file_never_truncates_another_writers_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = dir.path().join("log.mcap");
+    let mut first = StagedFile::visible(&target, false);
+    first.create().unwrap().write_all(b"first").unwrap();
+    let mut second = StagedFile::visible(&target, false);
+    assert_eq!(
+        second.create().unwrap_err().kind(),
+        std::io::ErrorKind::AlreadyExists
+    );
+    drop(second); // not its file: it must not remove it
+    assert!(first.path().exists());
+    first.persist().unwrap();
+    assert_eq!(fs::read_to_string(&target).unwrap(), "first");
+}

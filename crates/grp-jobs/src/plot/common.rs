@@ -4,7 +4,6 @@
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -12,6 +11,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{FontStyle, register_font};
 
 use super::PlotError;
+use crate::output::{OutputError, StagedFile};
 
 /// DejaVu Sans 2.37 (Bitstream Vera licence, see `assets/DejaVuSans-LICENSE.txt`).
 static FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
@@ -101,53 +101,8 @@ pub(super) trait Figure {
 pub(super) type DrawResult<DB> =
     Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
-/// A temporary file that is removed when dropped unless it was renamed into place.
-struct TempFile {
-    path: PathBuf,
-    keep: bool,
-}
-
-impl TempFile {
-    /// A fresh hidden name beside `final_path`, unique across threads and processes, ending
-    /// in `ext` (the PNG encoder picks its format from the extension).
-    fn new(final_path: &Path, ext: &str) -> Self {
-        static COUNTER: AtomicU64 = AtomicU64::new(0);
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let name = final_path
-            .file_name()
-            .map(|s| s.to_string_lossy().into_owned());
-        let name = format!(
-            ".{}.{}-{n}.tmp{ext}",
-            name.unwrap_or_default(),
-            std::process::id()
-        );
-        Self {
-            path: final_path.with_file_name(name),
-            keep: false,
-        }
-    }
-
-    fn persist(mut self, to: &Path) -> Result<(), PlotError> {
-        std::fs::rename(&self.path, to).map_err(|source| PlotError::Io {
-            path: to.to_path_buf(),
-            source,
-        })?;
-        self.keep = true;
-        Ok(())
-    }
-}
-
-impl Drop for TempFile {
-    fn drop(&mut self) {
-        if !self.keep {
-            // Best effort: the file may never have been created.
-            let _ = std::fs::remove_file(&self.path);
-        }
-    }
-}
-
-/// Renders `fig` to `stem.svg` and `stem.png`, each through a temporary file in the same
-/// directory renamed into place once both are complete.
+/// Renders `fig` to `stem.svg` and `stem.png`, each through a [`StagedFile`] moved into place
+/// (replacing a regular file of the same name, nothing else) once both are complete.
 pub(super) fn write_figure(fig: &impl Figure, stem: &Path) -> Result<Vec<PathBuf>, PlotError> {
     let svg_path = with_suffix(stem, ".svg");
     let png_path = with_suffix(stem, ".png");
@@ -176,29 +131,38 @@ pub(super) fn write_figure(fig: &impl Figure, stem: &Path) -> Result<Vec<PathBuf
         fig.draw(&root).map_err(|e| draw_err(&svg_path, &e))?;
         root.present().map_err(|e| draw_err(&svg_path, &e))?;
     }
-    let svg_tmp = TempFile::new(&svg_path, ".svg");
-    std::fs::write(&svg_tmp.path, svg.as_bytes()).map_err(|source| PlotError::Io {
+    let svg_tmp = StagedFile::keeping_extension(&svg_path, true);
+    std::fs::write(svg_tmp.path(), svg.as_bytes()).map_err(|source| PlotError::Io {
         path: svg_path.clone(),
         source,
     })?;
 
-    let png_tmp = TempFile::new(&png_path, ".png");
+    let png_tmp = StagedFile::keeping_extension(&png_path, true);
     {
-        let root = BitMapBackend::new(&png_tmp.path, size).into_drawing_area();
+        let root = BitMapBackend::new(png_tmp.path(), size).into_drawing_area();
         root.fill(&WHITE).map_err(|e| draw_err(&png_path, &e))?;
         fig.draw(&root).map_err(|e| draw_err(&png_path, &e))?;
         root.present().map_err(|e| draw_err(&png_path, &e))?;
     }
-    if !png_tmp.path.exists() {
+    if !png_tmp.path().exists() {
         return Err(PlotError::Draw {
             path: png_path,
             message: "the PNG encoder wrote nothing".into(),
         });
     }
 
-    svg_tmp.persist(&svg_path)?;
-    png_tmp.persist(&png_path)?;
+    svg_tmp.persist().map_err(plot_err)?;
+    png_tmp.persist().map_err(plot_err)?;
     Ok(vec![svg_path, png_path])
+}
+
+/// A failed move into place as a [`PlotError`]: an I/O error as [`PlotError::Io`], a target
+/// that is not a regular file (or a kept result) as [`PlotError::Output`].
+fn plot_err(e: OutputError) -> PlotError {
+    match e {
+        OutputError::Io { path, source } => PlotError::Io { path, source },
+        other => PlotError::Output(other),
+    }
 }
 
 /// A legend entry: a line swatch (solid or dashed) or a filled box, and its label.
