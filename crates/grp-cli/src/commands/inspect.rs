@@ -75,9 +75,9 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         }
     };
     if args.json {
-        crate::outln!("{}", to_json(&report));
+        super::outln!("{}", to_json(&report));
     } else if !args.quiet {
-        crate::out!("{report}");
+        super::out!("{report}");
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -21,7 +21,6 @@ pub use run_flags::{RunFlags, episodes_help, out_default, run_config};
 
 /// `println!` that never panics: results go to stdout, but a closed stdout (`grp … | head`)
 /// must not abort a job whose real output is its files, so write errors are ignored.
-#[macro_export]
 macro_rules! outln {
     ($($arg:tt)*) => {{
         use std::io::Write as _;
@@ -30,7 +29,6 @@ macro_rules! outln {
 }
 
 /// `print!` that never panics (see [`outln!`]).
-#[macro_export]
 macro_rules! out {
     ($($arg:tt)*) => {{
         use std::io::Write as _;
@@ -39,6 +37,8 @@ macro_rules! out {
         let _ = lock.flush();
     }};
 }
+
+pub(crate) use {out, outln};
 
 /// Exit codes (also documented in the README and in `grp --help`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

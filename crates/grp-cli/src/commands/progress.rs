@@ -100,8 +100,8 @@ impl Progress {
     pub fn println(&self, line: impl std::fmt::Display) {
         let block = self.block.lock().unwrap_or_else(|e| e.into_inner());
         match block.as_ref().filter(|b| b.running()) {
-            Some(b) => b.multi.suspend(|| crate::outln!("{line}")),
-            None => crate::outln!("{line}"),
+            Some(b) => b.multi.suspend(|| super::outln!("{line}")),
+            None => super::outln!("{line}"),
         }
     }
 }

@@ -259,20 +259,20 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             "mcap": args.out,
             "csv": args.csv,
         });
-        crate::outln!("{summary}");
+        super::outln!("{summary}");
         return Ok(ExitCode::SUCCESS);
     }
     if args.quiet {
         return Ok(ExitCode::SUCCESS);
     }
     match swing.error_deg() {
-        Some(e) => crate::outln!(
+        Some(e) => super::outln!(
             "outcome touchdown after {:.3} s: α_end {:.2}°, error {:.2}°",
             swing.len() as f64 * sc.dt_s(),
             swing.alpha_end_rad.unwrap_or_default().to_degrees(),
             e
         ),
-        None => crate::outln!(
+        None => super::outln!(
             "outcome {} after {:.3} s",
             swing.outcome,
             swing.len() as f64 * sc.dt_s()

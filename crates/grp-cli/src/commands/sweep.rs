@@ -377,7 +377,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     let dir = out.commit().code(Code::Output)?;
     interrupt::keep(&staging);
     let failed = rows.iter().filter(|r| r.error.is_some()).count();
-    crate::outln!(
+    super::outln!(
         "swept {} of {} cells ({} failed) in {:.1} s with {} thread(s)",
         rows.len(),
         plan.cells.len(),
@@ -387,7 +387,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     );
     if let Some(best) = sweep::rank(&rows).first().filter(|r| r.error.is_none()) {
         let v = best.validation.as_ref();
-        crate::outln!(
+        super::outln!(
             "best on the validation swings: {} ({}): mean error {}°, {} touchdowns; config {}",
             best.cell,
             best.overrides
@@ -404,7 +404,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
                 .display()
         );
     }
-    crate::outln!("wrote {}", dir.display());
+    super::outln!("wrote {}", dir.display());
     if interrupted {
         eprintln!(
             "interrupted: kept the {} finished cells of {} in {}; continue with the same \

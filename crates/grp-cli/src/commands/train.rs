@@ -186,7 +186,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     if !args.no_eval {
         files.extend(["eval.json", "eval.mcap"]);
     }
-    crate::outln!("wrote {} into {}", files.join(", "), dir.display());
+    super::outln!("wrote {} into {}", files.join(", "), dir.display());
     if interrupt::requested() {
         // Ctrl-C during the evaluation, which runs to its end (a few seconds): all is kept.
         eprintln!(
