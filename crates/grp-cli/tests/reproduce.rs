@@ -172,11 +172,11 @@ fn tables(md: &str) -> Vec<Table> {
     out
 }
 
-fn f3(v: &Value) -> String {
+fn three_decimals(v: &Value) -> String {
     format!("{:.3}", v.as_f64().unwrap())
 }
 
-fn f2(v: &Value) -> String {
+fn two_decimals(v: &Value) -> String {
     v.as_f64()
         .map_or_else(|| "—".to_string(), |f| format!("{f:.2}"))
 }
@@ -344,8 +344,12 @@ fn reproduce_writes_a_report_that_shows_the_json_numbers() {
         assert_eq!(c["name"], *name);
         let fit = &c["trained"]["fit"];
         let row = t.row(name);
-        assert_eq!(row[rmse], f2(&fit["rmse"]), "{name}");
-        assert_eq!(row[rmse_ref], f2(&fit["rmse_reference"]), "{name}");
+        assert_eq!(row[rmse], two_decimals(&fit["rmse"]), "{name}");
+        assert_eq!(
+            row[rmse_ref],
+            two_decimals(&fit["rmse_reference"]),
+            "{name}"
+        );
     }
 
     // Module–phase agreement: one row per configuration and per reference partition.
@@ -363,8 +367,8 @@ fn reproduce_writes_a_report_that_shows_the_json_numbers() {
             assert!(m.get(k).is_some(), "{name}: modularity has no {k}");
         }
         let row = t.row(name);
-        assert_eq!(row[nmi], f3(&m["nmi"]), "{name}");
-        assert_eq!(row[ari], f3(&m["ari"]), "{name}");
+        assert_eq!(row[nmi], three_decimals(&m["nmi"]), "{name}");
+        assert_eq!(row[ari], three_decimals(&m["ari"]), "{name}");
         let cells: f64 = m["contingency"]
             .as_array()
             .unwrap()
@@ -380,11 +384,11 @@ fn reproduce_writes_a_report_that_shows_the_json_numbers() {
     let refs = &json["modularity_reference"];
     assert_eq!(
         t.row("reference: equal time bins")[nmi],
-        f3(&refs["time_bins"]["nmi"])
+        three_decimals(&refs["time_bins"]["nmi"])
     );
     assert_eq!(
         t.row("reference: k-means on the features")[nmi],
-        f3(&refs["kmeans"]["nmi"])
+        three_decimals(&refs["kmeans"]["nmi"])
     );
 
     // The closed-loop rows: GRP and linear BC on the validation, test and extra swings.
@@ -406,27 +410,33 @@ fn reproduce_writes_a_report_that_shows_the_json_numbers() {
                 assert_eq!(r[t.column("swings")], s["swings"].to_string());
                 assert_eq!(
                     r[t.column("mean (°)")],
-                    f2(&rep["learned"]["mean_deg"]),
+                    two_decimals(&rep["learned"]["mean_deg"]),
                     "{set} {who}"
                 );
-                assert_eq!(r[t.column("max (°)")], f2(&rep["learned"]["max_deg"]));
+                assert_eq!(
+                    r[t.column("max (°)")],
+                    two_decimals(&rep["learned"]["max_deg"])
+                );
                 assert_eq!(
                     r[t.column("touchdowns")],
                     rep["learned"]["touchdowns"].to_string()
                 );
                 assert_eq!(
                     r[t.column("gap mean (°)")],
-                    f2(&rep["imitation"]["mean_gap_deg"])
+                    two_decimals(&rep["imitation"]["mean_gap_deg"])
                 );
                 assert_eq!(
                     r[t.column("fit knee (N·m)")],
-                    f2(&rep["fit"]["knee_rmse_nm"])
+                    two_decimals(&rep["fit"]["knee_rmse_nm"])
                 );
                 let tr = row(set, "target");
-                assert_eq!(tr[t.column("mean (°)")], f2(&rep["target"]["mean_deg"]));
+                assert_eq!(
+                    tr[t.column("mean (°)")],
+                    two_decimals(&rep["target"]["mean_deg"])
+                );
                 assert_eq!(
                     tr[t.column("signed mean (°)")],
-                    f2(&rep["target"]["signed_mean_deg"])
+                    two_decimals(&rep["target"]["signed_mean_deg"])
                 );
             }
         }

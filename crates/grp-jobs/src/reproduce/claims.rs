@@ -25,8 +25,8 @@ pub(super) fn active_text(r: &Results, t: &Trained, want: usize) -> String {
         .map_or_else(String::new, |m| {
             format!(
                 "; arg-max layer vs the target's phase: NMI {} (equal time bins {})",
-                f3(m.nmi),
-                f3(r.modularity_reference.time_bins.nmi)
+                three_decimals(m.nmi),
+                three_decimals(r.modularity_reference.time_bins.nmi)
             )
         });
     format!(
@@ -47,10 +47,10 @@ pub(super) fn fit_text(r: &Results, t: &Trained, joint: Joint) -> String {
     };
     format!(
         "RMSE {} N·m = {} × the target's RMS {} N·m (training swings; with r_RP: {} N·m)",
-        f2(t.fit.rmse),
-        f2(t.rmse_over_target_rms),
-        f2(rms),
-        f2(t.fit.rmse_reference)
+        two_decimals(t.fit.rmse),
+        two_decimals(t.rmse_over_target_rms),
+        two_decimals(rms),
+        two_decimals(t.fit.rmse_reference)
     )
 }
 
@@ -75,8 +75,8 @@ pub(super) fn closed_claims(
     let summary = |c: &ControllerSummary| {
         format!(
             "mean {}°, max {}°, {}/{} touchdowns",
-            f2o(c.mean_deg),
-            f2o(c.max_deg),
+            two_decimals_or_dash(c.mean_deg),
+            two_decimals_or_dash(c.max_deg),
             c.touchdowns,
             set.swings
         )
@@ -90,8 +90,8 @@ pub(super) fn closed_claims(
             id: format!("C{id}"),
             paper: format!(
                 "Closed loop, {pair}, {label}: mean landing error {}°, max {}°, every swing lands",
-                f2(p.learned_mean_deg),
-                f2(p.learned_max_deg)
+                two_decimals(p.learned_mean_deg),
+                two_decimals(p.learned_max_deg)
             ),
             ours: format!("learned: {}", summary(l)),
             verdict: v,
@@ -100,9 +100,9 @@ pub(super) fn closed_claims(
             id: format!("C{}", id + 1),
             paper: format!(
                 "{label}: learned mean at most {}° above the target controller's (project goal; paper's target: {}°, max {}°)",
-                f2(r.criteria.target_margin_deg),
-                f2(p.target_mean_deg),
-                f2(p.target_max_deg)
+                two_decimals(r.criteria.target_margin_deg),
+                two_decimals(p.target_mean_deg),
+                two_decimals(p.target_max_deg)
             ),
             ours: format!("target: {}; learned: {}", summary(t), summary(l)),
             verdict: margin,
@@ -146,8 +146,8 @@ pub fn claims(r: &Results) -> Vec<Claim> {
             (
                 format!(
                     "π^1: mean {} (training swings), min {} along the test swings",
-                    f3(t.fit.mean_responsibility.first().copied().unwrap_or(0.0)),
-                    f3(min)
+                    three_decimals(t.fit.mean_responsibility.first().copied().unwrap_or(0.0)),
+                    three_decimals(min)
                 ),
                 if min >= c.rp_one_min {
                     Verdict::Yes
@@ -163,12 +163,12 @@ pub fn claims(r: &Results) -> Vec<Claim> {
             (
                 format!(
                     "RMSE {} N·m ({} layers) vs {} N·m ({} layer); with r_RP: {} vs {} N·m",
-                    f2(b.fit.rmse),
+                    two_decimals(b.fit.rmse),
                     3,
-                    f2(a.fit.rmse),
+                    two_decimals(a.fit.rmse),
                     1,
-                    f2(b.fit.rmse_reference),
-                    f2(a.fit.rmse_reference)
+                    two_decimals(b.fit.rmse_reference),
+                    two_decimals(a.fit.rmse_reference)
                 ),
                 if b.fit.rmse < a.fit.rmse {
                     Verdict::Yes
@@ -248,8 +248,8 @@ pub fn claims(r: &Results) -> Vec<Claim> {
             (
                 format!(
                     "RMSE {} N·m; with r_RP: {} N·m",
-                    list(&rm, f2),
-                    list(&rr, f2)
+                    list(&rm, two_decimals),
+                    list(&rr, two_decimals)
                 ),
                 if monotone {
                     Verdict::Yes
@@ -295,8 +295,8 @@ pub fn claims(r: &Results) -> Vec<Claim> {
                     "{} of {} switches within {} ms of a switch of the other model over the test swings ({}); on test swing {}: {} at {} s, {} at {} s",
                     s.matched,
                     s.total,
-                    f2(c.switch_tolerance_ms),
-                    f2o(s.fraction),
+                    two_decimals(c.switch_tolerance_ms),
+                    two_decimals_or_dash(s.fraction),
                     r.data.figure_swing,
                     s.a,
                     times_list(&s.figure_swing_a_s),

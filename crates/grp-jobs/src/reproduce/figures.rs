@@ -118,7 +118,7 @@ pub fn write_figures(
                 .as_ref()
                 .map_or_else(
                     || "training failed".to_string(),
-                    |md| format!("NMI {}", f3(md.nmi)),
+                    |md| format!("NMI {}", three_decimals(md.nmi)),
                 );
             panels.push(Panel {
                 title: format!("{}: arg-max layer ({nmi} over the test swings)", e.name),
@@ -176,11 +176,14 @@ pub fn write_figures(
             let sw = &cl.test.report.swings;
             let nan = |e: Option<f64>| e.unwrap_or(f64::NAN);
             let mut refs = vec![(
-                format!("paper: learned mean {}°", f2(r.paper.learned_mean_deg)),
+                format!(
+                    "paper: learned mean {}°",
+                    two_decimals(r.paper.learned_mean_deg)
+                ),
                 r.paper.learned_mean_deg,
             )];
             if let Some(m) = cl.test.report.learned.mean_deg {
-                refs.push((format!("ours: learned mean {}°", f2(m)), m));
+                refs.push((format!("ours: learned mean {}°", two_decimals(m)), m));
             }
             (
                 (0..sw.len()).map(|i| i.to_string()).collect::<Vec<_>>(),

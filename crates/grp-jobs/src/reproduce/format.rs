@@ -1,18 +1,20 @@
 //! The number formats of the claims and the report. Every number is formatted from
-//! [`Results`](super::Results) with one of these helpers, so that the report shows exactly what `results.json` holds.
+//! [`Results`](super::Results) with one of these helpers, so that the report shows exactly
+//! what `results.json` holds.
 
 /// Two decimals (N·m, degrees, fractions).
-pub fn f2(v: f64) -> String {
+pub fn two_decimals(v: f64) -> String {
     format!("{v:.2}")
 }
 
 /// Three decimals (times in s, responsibilities).
-pub fn f3(v: f64) -> String {
+pub fn three_decimals(v: f64) -> String {
     format!("{v:.3}")
 }
 
-pub(super) fn f2o(v: Option<f64>) -> String {
-    v.map_or_else(|| "—".to_string(), f2)
+/// [`two_decimals`], or "—" when there is no value.
+pub(super) fn two_decimals_or_dash(v: Option<f64>) -> String {
+    v.map_or_else(|| "—".to_string(), two_decimals)
 }
 
 pub(super) fn list(v: &[f64], f: fn(f64) -> String) -> String {
@@ -36,7 +38,7 @@ pub(super) fn layer_list(v: &[usize]) -> String {
 
 pub(super) fn times_list(v: &[f64]) -> String {
     const SHOWN: usize = 8;
-    let mut s = list(&v[..v.len().min(SHOWN)], f3);
+    let mut s = list(&v[..v.len().min(SHOWN)], three_decimals);
     if v.len() > SHOWN {
         s.push_str(", …");
     }

@@ -17,7 +17,7 @@ pub(super) fn modularity_section(s: &mut String, r: &Results) {
          ARI = adjusted Rand index (1 = the same partition, about 0 = chance). A layer is active on a swing when it is the arg-max for at least {} ms. \
          The reference rows know nothing of the controller: {} equal time bins per swing, and k-means (k = {}, seed {}, {} restarts) on the standardised features.\n",
         r.data.test_swings,
-        f2(r.criteria.active_min_ms),
+        two_decimals(r.criteria.active_min_ms),
         PHASES,
         PHASES,
         r.modularity_reference.kmeans_seed,
@@ -32,10 +32,10 @@ pub(super) fn modularity_section(s: &mut String, r: &Results) {
         let _ = writeln!(
             s,
             "| {name} | {} | {} | {} | {} |",
-            f3(m.nmi),
-            f3(m.ari),
-            f2(m.mean_switches_per_swing),
-            f2(m.mean_active_layers_per_swing)
+            three_decimals(m.nmi),
+            three_decimals(m.ari),
+            two_decimals(m.mean_switches_per_swing),
+            two_decimals(m.mean_active_layers_per_swing)
         );
     };
     let mr = &r.modularity_reference;
@@ -75,7 +75,10 @@ pub(super) fn modularity_section(s: &mut String, r: &Results) {
 }
 
 pub(super) fn list_sep(v: &[f64], sep: &str) -> String {
-    v.iter().map(|&x| f3(x)).collect::<Vec<_>>().join(sep)
+    v.iter()
+        .map(|&x| three_decimals(x))
+        .collect::<Vec<_>>()
+        .join(sep)
 }
 
 /// The report's reading of the numbers: deviation against imitation, modules against phases.
@@ -116,8 +119,8 @@ pub(super) fn meaning_section(s: &mut String, r: &Results) {
         let bc_text = bc.map_or_else(String::new, |b| {
             format!(
                 " The linear behaviour-cloning baseline's mean gap on the same swings is {}° (signed mean {}°).",
-                f2o(b.imitation.mean_gap_deg),
-                f2o(b.learned.signed_mean_deg)
+                two_decimals_or_dash(b.imitation.mean_gap_deg),
+                two_decimals_or_dash(b.learned.signed_mean_deg)
             )
         });
         if better {
@@ -127,24 +130,24 @@ pub(super) fn meaning_section(s: &mut String, r: &Results) {
                  the GRP's signed mean is {}° (mean |error| {}°). The GRP's landings differ from the target's by {}° on average (max {}°), \
                  so its smaller landing error is a departure from the demonstrated behaviour, not an imitation of it.{bc_text}",
                 set.swings,
-                f2o(t.signed_mean_deg),
-                f2o(t.mean_deg),
-                f2o(l.signed_mean_deg),
-                f2o(l.mean_deg),
-                f2o(set.report.imitation.mean_gap_deg),
-                f2o(set.report.imitation.max_gap_deg)
+                two_decimals_or_dash(t.signed_mean_deg),
+                two_decimals_or_dash(t.mean_deg),
+                two_decimals_or_dash(l.signed_mean_deg),
+                two_decimals_or_dash(l.mean_deg),
+                two_decimals_or_dash(set.report.imitation.mean_gap_deg),
+                two_decimals_or_dash(set.report.imitation.max_gap_deg)
             );
         } else {
             let _ = writeln!(
                 s,
                 "- **{name} swings:** target signed mean error {}° (short on {short} of {} swings), GRP {}° ({} of {} swings touched down); the GRP's landings differ from the target's by {}° on average (max {}°) where both touched down.{bc_text}",
-                f2o(t.signed_mean_deg),
+                two_decimals_or_dash(t.signed_mean_deg),
                 set.swings,
-                f2o(l.signed_mean_deg),
+                two_decimals_or_dash(l.signed_mean_deg),
                 l.touchdowns,
                 set.swings,
-                f2o(set.report.imitation.mean_gap_deg),
-                f2o(set.report.imitation.max_gap_deg)
+                two_decimals_or_dash(set.report.imitation.mean_gap_deg),
+                two_decimals_or_dash(set.report.imitation.max_gap_deg)
             );
         }
     }
@@ -162,15 +165,15 @@ pub(super) fn meaning_section(s: &mut String, r: &Results) {
             "- **{}**: NMI {} and ARI {} against the phases (equal time bins {} / {}, k-means {} / {}): its layers {verdict}. \
              It uses {} layers per test swing on average and switches {} times per swing, where the target switches phase {} times.",
             c.name,
-            f3(m.nmi),
-            f3(m.ari),
-            f3(mr.time_bins.nmi),
-            f3(mr.time_bins.ari),
-            f3(mr.kmeans.nmi),
-            f3(mr.kmeans.ari),
-            f2(m.mean_active_layers_per_swing),
-            f2(m.mean_switches_per_swing),
-            f2(mr.phases.mean_switches_per_swing)
+            three_decimals(m.nmi),
+            three_decimals(m.ari),
+            three_decimals(mr.time_bins.nmi),
+            three_decimals(mr.time_bins.ari),
+            three_decimals(mr.kmeans.nmi),
+            three_decimals(mr.kmeans.ari),
+            two_decimals(m.mean_active_layers_per_swing),
+            two_decimals(m.mean_switches_per_swing),
+            two_decimals(mr.phases.mean_switches_per_swing)
         );
     }
     let _ = writeln!(
@@ -195,7 +198,7 @@ pub fn report_markdown(r: &Results) -> String {
         cfg.seed,
         r.data.training_swings,
         r.data.training_samples,
-        f3(r.data.dt_s),
+        three_decimals(r.data.dt_s),
         r.data.test_swings,
         cfg.hip.episodes,
         cfg.knee.episodes
@@ -251,11 +254,11 @@ pub fn report_markdown(r: &Results) -> String {
          \"RP ≡ 1\" when π^1 ≥ {} all along the test swings; two switches coincide within {} ms and the switching times coincide when at least {} of the switches do; \
          an active-layer claim holds (\"yes\") when at least half the test swings have that many active layers, \"partly\" when some do. \
          Responsibilities are computed along the target controller's test swings (open loop).\n",
-        f2(k.active_min_ms),
-        f2(k.fit_well_max_fraction),
-        f2(k.rp_one_min),
-        f2(k.switch_tolerance_ms),
-        f2(k.switch_match_min_fraction)
+        two_decimals(k.active_min_ms),
+        two_decimals(k.fit_well_max_fraction),
+        two_decimals(k.rp_one_min),
+        two_decimals(k.switch_tolerance_ms),
+        two_decimals(k.switch_match_min_fraction)
     );
 
     let _ = writeln!(s, "## Configurations\n");
@@ -292,11 +295,11 @@ pub fn report_markdown(r: &Results) -> String {
                     s,
                     "| {} | {} | {} | {} | {} | {} | {:.3e} | {} | {} |",
                     c.name,
-                    f2(t.fit.rmse),
-                    f2(t.fit.rmse_reference),
-                    list(&t.fit.rmse_generator, f2),
-                    list(&t.fit.mean_responsibility, f3),
-                    f2(t.test_fit.rmse),
+                    two_decimals(t.fit.rmse),
+                    two_decimals(t.fit.rmse_reference),
+                    list(&t.fit.rmse_generator, two_decimals),
+                    list(&t.fit.mean_responsibility, three_decimals),
+                    two_decimals(t.test_fit.rmse),
                     t.gamma_final,
                     layer_list(&t.active.figure_swing),
                     by_count
@@ -323,8 +326,8 @@ pub fn report_markdown(r: &Results) -> String {
                 cl.hip,
                 cl.knee,
                 cl.model_hash,
-                f2(r.linear_bc.training_fit.hip_rmse_nm),
-                f2(r.linear_bc.training_fit.knee_rmse_nm)
+                two_decimals(r.linear_bc.training_fit.hip_rmse_nm),
+                two_decimals(r.linear_bc.training_fit.knee_rmse_nm)
             );
         }
     }
@@ -346,10 +349,10 @@ pub fn report_markdown(r: &Results) -> String {
         let rep = &set.report;
         let (gm, gx, fh, fk) = if learned {
             (
-                f2o(rep.imitation.mean_gap_deg),
-                f2o(rep.imitation.max_gap_deg),
-                f2(rep.fit.hip_rmse_nm),
-                f2(rep.fit.knee_rmse_nm),
+                two_decimals_or_dash(rep.imitation.mean_gap_deg),
+                two_decimals_or_dash(rep.imitation.max_gap_deg),
+                two_decimals(rep.fit.hip_rmse_nm),
+                two_decimals(rep.fit.knee_rmse_nm),
             )
         } else {
             ("—".into(), "—".into(), "—".into(), "—".into())
@@ -360,9 +363,9 @@ pub fn report_markdown(r: &Results) -> String {
             set.set,
             set.seed,
             set.swings,
-            f2o(c.mean_deg),
-            f2o(c.max_deg),
-            f2o(c.signed_mean_deg),
+            two_decimals_or_dash(c.mean_deg),
+            two_decimals_or_dash(c.max_deg),
+            two_decimals_or_dash(c.signed_mean_deg),
             c.touchdowns,
             c.timeouts,
             c.diverged

@@ -12,11 +12,11 @@ pub(super) fn score(r: &Row) -> Option<f64> {
         .and_then(|s| s.mean_deg)
 }
 
-pub(super) fn f2(v: Option<f64>) -> String {
+pub(super) fn two_decimals_or_dash(v: Option<f64>) -> String {
     v.map_or_else(|| "–".to_string(), |x| format!("{x:.2}"))
 }
 
-pub(super) fn f3(v: Option<f64>) -> String {
+pub(super) fn three_decimals_or_dash(v: Option<f64>) -> String {
     v.map_or_else(|| "–".to_string(), |x| format!("{x:.3}"))
 }
 
@@ -101,19 +101,19 @@ pub fn summary_md(plan: &Plan, rows: &[Row], figures: &[String], interrupted: bo
             .collect();
         let set = |x: &Option<SetScore>| match x {
             Some(v) => [
-                f2(v.mean_deg),
-                f2(v.max_deg),
+                two_decimals_or_dash(v.mean_deg),
+                two_decimals_or_dash(v.max_deg),
                 v.touchdowns.to_string(),
-                f3(v.imitation_gap_deg),
+                three_decimals_or_dash(v.imitation_gap_deg),
             ],
             None => ["–".into(), "–".into(), "–".into(), "–".into()],
         };
         let fit = match &r.fit {
             Some(f) => [
-                f2(Some(f.hip_rmse_nm)),
-                f2(Some(f.knee_rmse_nm)),
-                f3(Some(f.hip_nmi)),
-                f3(Some(f.knee_nmi)),
+                two_decimals_or_dash(Some(f.hip_rmse_nm)),
+                two_decimals_or_dash(Some(f.knee_rmse_nm)),
+                three_decimals_or_dash(Some(f.hip_nmi)),
+                three_decimals_or_dash(Some(f.knee_nmi)),
             ],
             None => ["–".into(), "–".into(), "–".into(), "–".into()],
         };
