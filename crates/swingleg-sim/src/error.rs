@@ -1,6 +1,6 @@
 //! The crate's one error enum, and the error type controllers return.
 
-use crate::plant::State;
+use crate::state::State;
 
 /// An error raised by a [`Controller`](crate::Controller) while it computes a torque.
 ///

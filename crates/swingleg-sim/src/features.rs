@@ -1,6 +1,7 @@
 //! Sensory input (`docs/spec.md#features`): five variables split into eight non-negative features.
 
-use crate::plant::{Kinematics, State};
+use crate::plant::Kinematics;
+use crate::state::State;
 
 /// Number of features.
 pub const N_FEATURES: usize = 8;

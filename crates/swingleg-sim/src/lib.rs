@@ -136,30 +136,35 @@
 //! ```
 #![deny(missing_docs)]
 
+// Layers, each importing only those above it in this list: state (State, Torque), error,
+// plant, features, gains, scenario (with InitialCondition), control (Observation, the
+// Controller trait), then controller (the target controller), rollout and step.
+mod control;
 mod controller;
 mod error;
 mod features;
+mod gains;
 mod plant;
 mod rollout;
 mod scenario;
+mod state;
 mod step;
 
-pub use controller::{
-    ControllerGains, MAX_GAIN, MAX_RATE_RAD_S, Phase, PhaseMachine, TargetController, TargetTerms,
-    target_terms,
-};
+pub use control::{Controller, Observation};
+pub use controller::{Phase, PhaseMachine, TargetController, TargetTerms, target_terms};
 pub use error::{ControlError, SimError};
 pub use features::{FEATURE_NAMES, FEATURE_NAMES_ASCII, FEATURE_UNITS, N_FEATURES, features};
+pub use gains::{ControllerGains, MAX_GAIN, MAX_RATE_RAD_S};
 pub use plant::{
-    Kinematics, MAX_GRAVITY_M_S2, MAX_LENGTH_M, MAX_MASS_KG, PlantParams, State, Torque,
-    accelerations, kinematics, mechanical_energy_j, rk4_step,
+    Kinematics, MAX_GRAVITY_M_S2, MAX_LENGTH_M, MAX_MASS_KG, PlantParams, accelerations,
+    kinematics, mechanical_energy_j, rk4_step,
 };
 pub use rollout::{
-    Controller, DIVERGENCE_VELOCITY_RAD_S, InitialCondition, Observation, Outcome, Summary, Swing,
-    TouchdownDetector, rollout, rollout_batch,
+    DIVERGENCE_VELOCITY_RAD_S, Outcome, Summary, Swing, TouchdownDetector, rollout, rollout_batch,
 };
 pub use scenario::{
-    DEFAULT_TEST_SEED, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED, MAX_STEPS_PER_SWING, Scenario,
-    ScenarioConfig, sample_initial_conditions,
+    DEFAULT_TEST_SEED, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED, InitialCondition,
+    MAX_STEPS_PER_SWING, Scenario, ScenarioConfig, sample_initial_conditions,
 };
+pub use state::{State, Torque};
 pub use step::Leg;

@@ -1,74 +1,18 @@
-//! Swings: the controller interface, touchdown detection, rollouts and their summary.
+//! Swings: touchdown detection, rollouts and their summary (the controller interface is in
+//! `control.rs`).
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{ControlError, SimError};
+use crate::control::{Controller, Observation};
+use crate::error::SimError;
 use crate::features::{N_FEATURES, features};
-use crate::plant::{Kinematics, State, Torque, Trig, kinematics_trig, rk4_step_trig};
-use crate::scenario::Scenario;
+use crate::plant::{Kinematics, Trig, kinematics_trig, rk4_step_trig};
+use crate::scenario::{InitialCondition, Scenario};
+use crate::state::{State, Torque};
 
 /// Joint speed (rad/s) above which a state counts as diverged even though it is finite.
 pub const DIVERGENCE_VELOCITY_RAD_S: f64 = 1e6;
-
-/// What varies between swings of a scenario: the target and the initial joint velocities.
-/// (The initial angles belong to the [`Scenario`].)
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct InitialCondition {
-    /// Target leg angle α_tgt, rad, in (0, π).
-    pub alpha_tgt_rad: f64,
-    /// Initial hip velocity Φ̇_h0, rad/s.
-    pub hip_velocity_rad_s: f64,
-    /// Initial knee velocity Φ̇_k0, rad/s.
-    pub knee_velocity_rad_s: f64,
-}
-
-/// What a controller sees at one step: the state at the start of the step and what is
-/// derived from it.
-#[derive(Clone, Copy, Debug)]
-pub struct Observation<'a> {
-    /// Step index, 0-based.
-    pub step: usize,
-    /// Time at the start of the step, `step · dt`, s.
-    pub t_s: f64,
-    /// State at the start of the step.
-    pub state: State,
-    /// Kinematics of `state`.
-    pub kinematics: Kinematics,
-    /// The swing's target leg angle, rad.
-    pub alpha_tgt_rad: f64,
-    /// The features of `state` (`docs/spec.md#features`; see [`features`](crate::features())).
-    pub features: [f64; N_FEATURES],
-    /// The scenario being run.
-    pub scenario: &'a Scenario,
-}
-
-/// A policy that drives the leg: the target controller, a learned model, a closure...
-///
-/// Closures `FnMut(&Observation) -> Result<Torque, ControlError>` are controllers too.
-pub trait Controller {
-    /// Called once at the start of every swing.
-    fn reset(&mut self, ic: &InitialCondition) {
-        let _ = ic;
-    }
-    /// The torque to hold over this step. Must be finite.
-    fn control(&mut self, obs: &Observation<'_>) -> Result<Torque, ControlError>;
-    /// The phase the last `control` call used (1..=4 for the target controller); 0 when the
-    /// controller has no phases.
-    fn phase(&self) -> u8 {
-        0
-    }
-}
-
-impl<F> Controller for F
-where
-    F: FnMut(&Observation<'_>) -> Result<Torque, ControlError>,
-{
-    fn control(&mut self, obs: &Observation<'_>) -> Result<Torque, ControlError> {
-        self(obs)
-    }
-}
 
 /// How a swing ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]

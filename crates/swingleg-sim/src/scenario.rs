@@ -1,15 +1,27 @@
 //! The benchmark scenario (`docs/spec.md#scenario`): configuration, validation and seeded
 //! initial conditions.
 
-use crate::controller::MAX_RATE_RAD_S;
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::controller::ControllerGains;
 use crate::error::SimError;
-use crate::plant::{PlantParams, State};
-use crate::rollout::InitialCondition;
+use crate::gains::{ControllerGains, MAX_RATE_RAD_S};
+use crate::plant::PlantParams;
+use crate::state::State;
+
+/// What varies between swings of a scenario: the target and the initial joint velocities.
+/// (The initial angles belong to the [`Scenario`].)
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialCondition {
+    /// Target leg angle α_tgt, rad, in (0, π).
+    pub alpha_tgt_rad: f64,
+    /// Initial hip velocity Φ̇_h0, rad/s.
+    pub hip_velocity_rad_s: f64,
+    /// Initial knee velocity Φ̇_k0, rad/s.
+    pub knee_velocity_rad_s: f64,
+}
 
 /// Default seed of the training set (40 swings).
 pub const DEFAULT_TRAIN_SEED: u64 = 20_240_001;

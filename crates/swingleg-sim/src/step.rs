@@ -4,9 +4,10 @@
 
 use crate::error::SimError;
 use crate::features::{N_FEATURES, features};
-use crate::plant::{Kinematics, PlantParams, State, Torque, Trig, kinematics_trig, rk4_step_trig};
-use crate::rollout::{InitialCondition, Outcome, TouchdownDetector, absurd};
-use crate::scenario::Scenario;
+use crate::plant::{Kinematics, PlantParams, Trig, kinematics_trig, rk4_step_trig};
+use crate::rollout::{Outcome, TouchdownDetector, absurd};
+use crate::scenario::{InitialCondition, Scenario};
+use crate::state::{State, Torque};
 
 /// One swing in progress, advanced by [`Leg::step`] with a torque chosen by the caller.
 ///
