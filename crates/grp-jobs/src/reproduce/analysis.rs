@@ -229,6 +229,60 @@ pub fn closed_loop_sets(plan: &Plan) -> Vec<(&'static str, u64, Vec<InitialCondi
     sets
 }
 
+/// The smallest responsibility each of the `layers` layers reaches over all steps of `along`.
+pub(super) fn responsibility_min(along: &[Vec<LayerValues>], layers: usize) -> Vec<f64> {
+    let mut pi_min = vec![f64::INFINITY; layers];
+    for v in along.iter().flatten() {
+        for (m, p) in pi_min.iter_mut().zip(&v.responsibility) {
+            *m = m.min(*p);
+        }
+    }
+    pi_min
+}
+
+/// The active layers of a model along the test swings, from each swing's arg-max layers:
+/// per swing, how many swings have each count, which layers are active on any swing, and the
+/// figure swing's layers and arg-max time per layer (ms at step `dt_s`).
+pub(super) fn active_layers_of(
+    argmax: &[Vec<usize>],
+    layers: usize,
+    min_active: usize,
+    dt_s: f64,
+    figure_swing: usize,
+) -> ActiveLayers {
+    let per_swing: Vec<Vec<usize>> = argmax
+        .iter()
+        .map(|a| active_layers(a, layers, min_active))
+        .collect();
+    let count_per_swing: Vec<usize> = per_swing.iter().map(Vec::len).collect();
+    let mut swings_by_count = vec![0; layers + 1];
+    for &c in &count_per_swing {
+        swings_by_count[c] += 1;
+    }
+    let mut on_any: Vec<usize> = per_swing.iter().flatten().copied().collect();
+    on_any.sort_unstable();
+    on_any.dedup();
+    let figure = per_swing.get(figure_swing).cloned().unwrap_or_default();
+    let figure_ms = argmax
+        .get(figure_swing)
+        .map(|a| {
+            argmax_steps(a, layers)
+                .iter()
+                .map(|&s| s as f64 * dt_s * 1e3)
+                .collect()
+        })
+        .unwrap_or_default();
+    ActiveLayers {
+        figure_swing_count: figure.len(),
+        figure_swing: figure,
+        count_per_swing,
+        per_swing,
+        on_any_swing: on_any,
+        swings_by_count,
+        figure_swing_argmax_ms: figure_ms,
+    }
+}
+
 /// The analyses of [`run_study`] once the models are trained.
 pub fn analyse(
     plan: &Plan,
@@ -314,36 +368,10 @@ pub fn analyse(
             .enumerate()
             .map(|(i, s)| values_along(&model, s).map_err(model_err(i)))
             .collect::<Result<Vec<_>, _>>()?;
-        let mut pi_min = vec![f64::INFINITY; layers];
-        for v in along.iter().flatten() {
-            for (m, p) in pi_min.iter_mut().zip(&v.responsibility) {
-                *m = m.min(*p);
-            }
-        }
+        let pi_min = responsibility_min(&along, layers);
         let argmax: Vec<Vec<usize>> = along.iter().map(|a| argmax_layers(a)).collect();
         entry.modularity = Some(modularity_of(&argmax, layers, &phases, min_active)?);
-        let per_swing: Vec<Vec<usize>> = argmax
-            .iter()
-            .map(|a| active_layers(a, layers, min_active))
-            .collect();
-        let count_per_swing: Vec<usize> = per_swing.iter().map(Vec::len).collect();
-        let mut swings_by_count = vec![0; layers + 1];
-        for &c in &count_per_swing {
-            swings_by_count[c] += 1;
-        }
-        let mut on_any: Vec<usize> = per_swing.iter().flatten().copied().collect();
-        on_any.sort_unstable();
-        on_any.dedup();
-        let figure = per_swing.get(figure_swing).cloned().unwrap_or_default();
-        let figure_ms = argmax
-            .get(figure_swing)
-            .map(|a| {
-                argmax_steps(a, layers)
-                    .iter()
-                    .map(|&s| s as f64 * sc.dt_s() * 1e3)
-                    .collect()
-            })
-            .unwrap_or_default();
+        let active = active_layers_of(&argmax, layers, min_active, sc.dt_s(), figure_swing);
         let switch_times_s = argmax
             .iter()
             .zip(&test_swings)
@@ -363,15 +391,7 @@ pub fn analyse(
             fit,
             test_fit,
             test_responsibility_min: pi_min,
-            active: ActiveLayers {
-                figure_swing_count: figure.len(),
-                figure_swing: figure,
-                count_per_swing,
-                per_swing,
-                on_any_swing: on_any,
-                swings_by_count,
-                figure_swing_argmax_ms: figure_ms,
-            },
+            active,
             switch_times_s,
         });
         configurations.push(entry);

@@ -123,3 +123,31 @@ fn phases_outside_one_to_four_are_refused() {
     let e = phase_labels(&sw).unwrap_err().to_string();
     assert!(e.contains("step 5") && e.contains("1..=4"), "{e}");
 }
+
+#[test]
+fn active_layers_are_summarised_per_swing_and_for_the_figure_swing() {
+    // Swing 0: layer 1 for 3 steps, layer 2 for 2; swing 1: layer 2 only; swing 2: layer 3 for
+    // 1 step (below the minimum of 2) then layer 1 for 2.
+    let argmax = vec![vec![0, 0, 0, 1, 1], vec![1, 1, 1], vec![2, 0, 0]];
+    let a = active_layers_of(&argmax, 3, 2, 2e-3, 0);
+    assert_eq!(a.per_swing, vec![vec![1, 2], vec![2], vec![1]]);
+    assert_eq!(a.count_per_swing, vec![2, 1, 1]);
+    assert_eq!(a.swings_by_count, vec![0, 2, 1, 0]);
+    assert_eq!(a.on_any_swing, vec![1, 2]);
+    assert_eq!(
+        (a.figure_swing.clone(), a.figure_swing_count),
+        (vec![1, 2], 2)
+    );
+    // 3, 2 and 0 steps of 2 ms.
+    assert_eq!(a.figure_swing_argmax_ms, vec![6.0, 4.0, 0.0]);
+    // A figure swing past the test set gives an empty figure, not a panic.
+    let none = active_layers_of(&argmax, 3, 2, 2e-3, 9);
+    assert!(none.figure_swing.is_empty() && none.figure_swing_argmax_ms.is_empty());
+}
+
+#[test]
+fn the_smallest_responsibility_is_taken_over_every_step_of_every_swing() {
+    let along = vec![values(&[&[0.7, 0.3], &[0.4, 0.6]]), values(&[&[0.9, 0.1]])];
+    assert_eq!(responsibility_min(&along, 2), vec![0.4, 0.1]);
+    assert_eq!(responsibility_min(&[], 2), vec![f64::INFINITY; 2]);
+}
