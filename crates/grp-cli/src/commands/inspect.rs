@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use grp_cli::mcaplog::{self, InspectReport};
+use grp_jobs::mcaplog::{self, InspectReport};
 use serde_json::{Value, json};
 
 use super::{Code, Failure, WithCode};
@@ -75,9 +75,9 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         }
     };
     if args.json {
-        crate::outln!("{}", to_json(&report));
+        super::outln!("{}", to_json(&report));
     } else if !args.quiet {
-        crate::out!("{report}");
+        super::out!("{report}");
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -4,10 +4,10 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use grp_cli::logs::{self, SwingLog};
-use grp_cli::model_file::ModelPair;
-use grp_cli::output;
-use grp_cli::policy::LearnedController;
+use grp_jobs::logs::{self, SwingLog};
+use grp_jobs::model_file::ModelPair;
+use grp_jobs::output;
+use grp_jobs::policy::LearnedController;
 use swingleg_sim::{
     FEATURE_NAMES, InitialCondition, ScenarioConfig, Swing, TargetController, rollout,
 };
@@ -259,20 +259,20 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             "mcap": args.out,
             "csv": args.csv,
         });
-        crate::outln!("{summary}");
+        super::outln!("{summary}");
         return Ok(ExitCode::SUCCESS);
     }
     if args.quiet {
         return Ok(ExitCode::SUCCESS);
     }
     match swing.error_deg() {
-        Some(e) => crate::outln!(
+        Some(e) => super::outln!(
             "outcome touchdown after {:.3} s: α_end {:.2}°, error {:.2}°",
             swing.len() as f64 * sc.dt_s(),
             swing.alpha_end_rad.unwrap_or_default().to_degrees(),
             e
         ),
-        None => crate::outln!(
+        None => super::outln!(
             "outcome {} after {:.3} s",
             swing.outcome,
             swing.len() as f64 * sc.dt_s()
