@@ -17,7 +17,8 @@ IC = dict(alpha_tgt_deg=70.0, hip_velocity=-2.0, knee_velocity=-4.0)
 def latched() -> grp_model.Model:
     demos = grp_model.demonstrations(n=8, seed=3)
     x = [np.ascontiguousarray(s.features) for s in demos]
-    cfg = grp_model.GrpConfig(layers=3, episodes=60, segment_every=10)
+    # All three layers kept (no merging): the tests below follow the latch through them.
+    cfg = grp_model.GrpConfig(layers=3, episodes=60, segment_every=10, merge_tolerance=0.0)
     assert cfg.responsibility == "latched"
     hip, _ = grp_model.Grp.train(x, [s.torque[:, 0].copy() for s in demos], config=cfg, seed=1)
     knee, _ = grp_model.Grp.train(x, [s.torque[:, 1].copy() for s in demos], config=cfg, seed=2)

@@ -349,22 +349,11 @@ impl Trainer {
     /// Recomputes the cached diagonals after the weights changed outside an update.
     fn refresh_diagonals(&mut self) {
         let n = self.model.inputs();
-        let nn = n * n;
-        for (w, d) in self
-            .model
-            .gen_w
-            .chunks_exact(nn)
-            .zip(self.s.gdiag.chunks_exact_mut(n))
-        {
-            unit::diagonal(w, d);
-        }
-        for (w, d) in self
-            .model
-            .rp_w
-            .chunks_exact(nn)
-            .zip(self.s.rdiag.chunks_exact_mut(n))
-        {
-            unit::diagonal(w, d);
+        let (m, s) = (&self.model, &mut self.s);
+        for (ws, ds) in [(&m.gen_w, &mut s.gdiag), (&m.rp_w, &mut s.rdiag)] {
+            for (w, d) in ws.chunks_exact(n * n).zip(ds.chunks_exact_mut(n)) {
+                unit::diagonal(w, d);
+            }
         }
     }
 
