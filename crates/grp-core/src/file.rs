@@ -90,18 +90,17 @@ mod tests {
         assert_eq!(map(&view(&on, 2)), want);
         let unmerged = GrpConfig {
             merge_tolerance: 0.0,
-            ..on.clone()
+            ..on
         };
         want.remove("merge_tolerance");
-        let on = unmerged;
-        assert_eq!(map(&view(&on, 2)), want);
+        assert_eq!(map(&view(&unmerged, 2)), want);
     }
 }
 
 /// The config as a model file of `version` writes it, in struct order: version 1 every field
 /// but [`V2_KEYS`]; version 2 every field, `calibrate_switches` only when false and
-/// `merge_tolerance` only when not 0 (files of grp 0.2 had neither, and a default model's file
-/// keeps their bytes and hash).
+/// `merge_tolerance` only when not 0 (files of grp 0.2 had neither: a model trained as grp 0.2
+/// trained keeps their bytes and hash).
 struct ConfigView<'a> {
     c: &'a GrpConfig,
     version: u32,
