@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::control::{Controller, Observation};
-use crate::error::{ControlError, SimError};
+use crate::error::ControlError;
 use crate::gains::ControllerGains;
 use crate::plant::Kinematics;
 use crate::scenario::{InitialCondition, Scenario};
@@ -241,18 +241,6 @@ impl TargetController {
         }
     }
 
-    /// A controller with explicit gains and straight-leg length l0 (m), validated.
-    pub fn with_gains(gains: ControllerGains, full_length_m: f64) -> Result<Self, SimError> {
-        crate::plant::positive("full_length_m", full_length_m, "a length in m")?;
-        gains.validate(full_length_m)?;
-        Ok(Self {
-            gains,
-            full_length_m,
-            machine: PhaseMachine::new(),
-            last: TargetTerms::default(),
-        })
-    }
-
     /// The gains in use.
     pub fn gains(&self) -> &ControllerGains {
         &self.gains
@@ -261,11 +249,6 @@ impl TargetController {
     /// The terms computed by the last call to `control` (all zero, Phase 1, before any).
     pub fn last_terms(&self) -> &TargetTerms {
         &self.last
-    }
-
-    /// The phase machine.
-    pub fn phase_machine(&self) -> &PhaseMachine {
-        &self.machine
     }
 
     /// Computes the torque for a state directly (updates the phase machine and `last_terms`).

@@ -74,11 +74,6 @@ impl TouchdownDetector {
         self.armed = false;
     }
 
-    /// Whether the detector has been armed.
-    pub fn is_armed(&self) -> bool {
-        self.armed
-    }
-
     /// Ground height y_g = −l_td sin α_tgt, m.
     #[inline]
     pub fn ground_height_m(&self, alpha_tgt_rad: f64) -> f64 {
@@ -174,7 +169,10 @@ pub fn rollout<C: Controller + ?Sized>(
     ic: &InitialCondition,
     ctrl: &mut C,
 ) -> Result<Swing, SimError> {
-    pulp::Arch::new().dispatch(Rollout { sc, ic, ctrl })
+    static ARCH: std::sync::OnceLock<pulp::Arch> = std::sync::OnceLock::new();
+    // Detected once per process, not per swing.
+    ARCH.get_or_init(pulp::Arch::new)
+        .dispatch(Rollout { sc, ic, ctrl })
 }
 
 /// One [`rollout`] as an operation for [`pulp::Arch::dispatch`].

@@ -200,13 +200,6 @@ impl FoxgloveTime {
             nsec: (ns % 1_000_000_000) as u32,
         }
     }
-
-    /// The time in nanoseconds, or `None` on overflow.
-    pub fn to_ns(self) -> Option<u64> {
-        self.sec
-            .checked_mul(1_000_000_000)?
-            .checked_add(u64::from(self.nsec))
-    }
 }
 
 /// Foxglove `duration`.
