@@ -197,3 +197,49 @@ pub fn set_threads(threads: Option<usize>) -> Result<(), Failure> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The exit codes of [`Code`] (and 0), read back from `grp --help` and from the README's
+    /// table: the three places that state them say the same.
+    #[test]
+    fn the_exit_codes_are_the_same_in_the_enum_the_help_and_the_readme() {
+        let variants = [
+            Code::Failed,
+            Code::Usage,
+            Code::BadInput,
+            Code::Output,
+            Code::Interrupted,
+        ];
+        // A new variant makes this match non-exhaustive: add it to `variants` too.
+        for c in variants {
+            match c {
+                Code::Failed | Code::Usage | Code::BadInput | Code::Output | Code::Interrupted => {}
+            }
+        }
+        let mut want: Vec<u8> = variants.iter().map(|c| *c as u8).collect();
+        want.insert(0, 0);
+        let help: Vec<u8> = AFTER_HELP
+            .lines()
+            .skip_while(|l| *l != "Exit codes:")
+            .skip(1)
+            .take_while(|l| !l.trim().is_empty())
+            .map(|l| l.split_whitespace().next().unwrap().parse().unwrap())
+            .collect();
+        assert_eq!(help, want, "grp --help");
+        let readme = std::fs::read_to_string(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../README.md"),
+        )
+        .unwrap();
+        let table: Vec<u8> = readme
+            .lines()
+            .skip_while(|l| !l.starts_with("## Exit codes of `grp`"))
+            .skip(1)
+            .take_while(|l| !l.starts_with("## "))
+            .filter_map(|l| l.strip_prefix("| ")?.split(' ').next()?.parse().ok())
+            .collect();
+        assert_eq!(table, want, "README.md");
+    }
+}
