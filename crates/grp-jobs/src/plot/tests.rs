@@ -365,12 +365,13 @@ fn rewriting_a_figure_replaces_it() {
     assert!(svg.contains("second") && !svg.contains("first"));
 }
 
-/// Writes one of each figure to `$GRP_PLOT_DEMO_DIR` for looking at; skipped without it.
+/// Writes one of each figure to `$GRP_PLOT_DEMO_DIR` for looking at (ignored by default; run
+/// without the variable, it fails instead of passing with nothing written).
 #[test]
 #[ignore = "writes figures for a human to inspect: GRP_PLOT_DEMO_DIR=dir cargo test -- --ignored"]
 fn demo_figures() {
     let Some(dir) = std::env::var_os("GRP_PLOT_DEMO_DIR") else {
-        return;
+        panic!("set GRP_PLOT_DEMO_DIR to the directory the figures should go to");
     };
     let dir = Path::new(&dir);
     line_figure(&torque_figure(), &dir.join("lines")).unwrap();
