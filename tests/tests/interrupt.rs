@@ -63,7 +63,7 @@ fn finish(mut child: Child) -> (Option<i32>, String, String) {
     while child.try_wait().unwrap().is_none() {
         if started.elapsed() > Duration::from_secs(120) {
             let _ = child.kill();
-            panic!("grp train did not stop within 120 s of Ctrl-C");
+            panic!("grp did not stop within 120 s of Ctrl-C");
         }
         std::thread::sleep(Duration::from_millis(50));
     }

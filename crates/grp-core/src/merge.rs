@@ -42,17 +42,24 @@ impl Grp {
     }
 }
 
-/// `e[l m + j]`: generator j's squared error summed over the samples labelled l (scaled units).
-fn table(model: &Grp, x: &[f64], t: &[f64], labels: &[u8]) -> Result<Vec<f64>, GrpError> {
+/// `e[r m + j]`: generator j's squared error summed over the samples whose label `row` maps to
+/// row r (`None`: left out), scaled units; `rows` rows.
+fn table(
+    model: &Grp,
+    (x, t): (&[f64], &[f64]),
+    labels: &[u8],
+    rows: usize,
+    row: impl Fn(u8) -> Option<usize>,
+) -> Result<Vec<f64>, GrpError> {
     let (m, n) = (model.layers(), model.inputs());
     let (mut g, mut b, mut sig, mut pi) = (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
     let mut exps = vec![0.0; 2 * n];
-    let mut e = vec![0.0; m * m];
-    for ((xs, &ti), &l) in x.chunks_exact(n).zip(t).zip(labels) {
+    let mut e = vec![0.0; rows * m];
+    for ((xs, &ti), r) in x.chunks_exact(n).zip(t).zip(labels.iter().map(|&l| row(l))) {
+        let Some(r) = r else { continue };
         model.forward_scaled(xs, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
-        let row = &mut e[usize::from(l) * m..][..m];
-        for (r, g) in row.iter_mut().zip(&g) {
-            *r += (ti - g) * (ti - g);
+        for (e, g) in e[r * m..][..m].iter_mut().zip(&g) {
+            *e += (ti - g) * (ti - g);
         }
     }
     Ok(e)
@@ -104,19 +111,8 @@ fn refit(
         tr.run_episode()?;
     }
     let sub = tr.into_model();
-    let (mut g, mut b, mut sig, mut pi) = ([0.0], [0.0], [0.0], [0.0]);
-    let mut exps = vec![0.0; 2 * n];
-    let mut e = 0.0;
-    for ((xs, &ti), _) in x
-        .chunks_exact(n)
-        .zip(t)
-        .zip(labels)
-        .filter(|(_, l)| in_pair(**l))
-    {
-        sub.forward_scaled(xs, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
-        e += (ti - g[0]) * (ti - g[0]);
-    }
-    Ok((sub.generator_storage(0).to_vec(), e))
+    let e = table(&sub, (x, t), labels, 1, |l| in_pair(l).then_some(0))?;
+    Ok((sub.generator_storage(0).to_vec(), e[0]))
 }
 
 /// Merges neighbouring segments while one is cheap enough (see the module doc); `labels` are
@@ -147,7 +143,7 @@ pub(crate) fn merge(
     // refits[k]: the refit of pair (k, k + 1), kept while neither segment changes.
     let mut refits: Vec<Option<(Vec<f64>, f64)>> = vec![None; model.live_layers() - 1];
     loop {
-        let e = table(model, x, t, labels)?;
+        let e = table(model, (x, t), labels, m, |l| Some(usize::from(l)))?;
         let own = |l: usize| e[l * m + l];
         let total: f64 = (0..m).map(own).sum();
         let mut best: Option<(f64, usize)> = None;
