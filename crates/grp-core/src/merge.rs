@@ -18,7 +18,7 @@
 use crate::config::{GrpConfig, ReferenceRule, ResponsibilityRule};
 use crate::error::GrpError;
 use crate::model::Grp;
-use crate::train::{Sequence, Trainer};
+use crate::train::{Data, Sequence, Trainer};
 
 /// The intercept of a retired layer's switch detector: `σ(−1000)` is 0, so the layer is never
 /// reached. A layer is retired when its detector's intercept is at or below it and its
@@ -69,12 +69,12 @@ fn table(
 /// `k` or `k + 1`: its weights (storage layout) and its squared error there.
 fn refit(
     model: &Grp,
-    (x, t, offsets): (&[f64], &[f64], &[usize]),
+    (x, t, offsets): Data<'_>,
     labels: &[u8],
     k: u8,
     start: usize,
     seed: u64,
-) -> Result<(Vec<f64>, f64), GrpError> {
+) -> Result<Refit, GrpError> {
     let n = model.inputs();
     let cfg = GrpConfig {
         layers: 1,
@@ -115,63 +115,84 @@ fn refit(
     Ok((sub.generator_storage(0).to_vec(), e[0]))
 }
 
-/// Merges neighbouring segments while one is cheap enough (see the module doc); `labels` are
-/// relabelled in place. Returns how many layers were retired.
-pub(crate) fn merge(
-    model: &mut Grp,
-    data: (&[f64], &[f64], &[usize]),
-    labels: &mut [u8],
-    tolerance: f64,
-    seed: u64,
-) -> Result<usize, GrpError> {
-    let (x, t, _) = data;
-    let m = model.layers();
+/// A refitted generator (storage layout) and its squared error on the pair's samples.
+type Refit = (Vec<f64>, f64);
+
+/// One learner of a merge: its model, its data and its segment labels (the same labels for
+/// every learner merged together).
+pub(crate) type Member<'a> = (&'a mut Grp, Data<'a>, &'a mut Vec<u8>);
+
+/// Merges neighbouring segments while one is cheap enough (see the module doc) for every
+/// member, in every member; the labels are relabelled in place. Returns how many layers were
+/// retired.
+pub(crate) fn merge(members: &mut [Member<'_>], tolerance: f64) -> Result<usize, GrpError> {
+    let Some(first) = members.first() else {
+        return Ok(0);
+    };
     if tolerance <= 0.0 {
         return Ok(0);
     }
+    let m = first.0.layers();
     // Labels only advance, so the labels no sequence reaches are the last ones: retired at once.
-    let reached = labels
+    let reached = first
+        .2
         .iter()
         .map(|&l| usize::from(l) + 1)
         .max()
         .unwrap_or(1);
     let mut retired = 0;
-    for k in (reached.max(1)..model.live_layers()).rev() {
-        model.retire(k);
+    for k in (reached.max(1)..first.0.live_layers()).rev() {
+        for (model, _, _) in members.iter_mut() {
+            model.retire(k);
+        }
         retired += 1;
     }
-    // refits[k]: the refit of pair (k, k + 1), kept while neither segment changes.
-    let mut refits: Vec<Option<(Vec<f64>, f64)>> = vec![None; model.live_layers() - 1];
+    // refits[j][k]: member j's refit of pair (k, k + 1), kept while neither segment changes.
+    let pairs = members[0].0.live_layers() - 1;
+    let mut refits: Vec<Vec<Option<Refit>>> = vec![vec![None; pairs]; members.len()];
     loop {
-        let e = table(model, (x, t), labels, m, |l| Some(usize::from(l)))?;
-        let own = |l: usize| e[l * m + l];
-        let total: f64 = (0..m).map(own).sum();
+        // The cheapest pair by the largest share of a member's error it adds.
         let mut best: Option<(f64, usize)> = None;
-        for (k, slot) in refits.iter_mut().enumerate() {
-            if slot.is_none() {
-                // Start from the generator that fits both segments better.
-                let both = |j: usize| e[k * m + j] + e[(k + 1) * m + j];
-                let start = if both(k + 1) < both(k) { k + 1 } else { k };
-                *slot = Some(refit(model, data, labels, k as u8, start, seed)?);
+        let mut ok = vec![true; refits[0].len()];
+        let mut worst = vec![f64::NEG_INFINITY; ok.len()];
+        for ((model, data, labels), refits) in members.iter().zip(refits.iter_mut()) {
+            let (x, t, _) = *data;
+            let e = table(model, (x, t), labels, m, |l| Some(usize::from(l)))?;
+            let own = |l: usize| e[l * m + l];
+            let total: f64 = (0..m).map(own).sum();
+            for (k, slot) in refits.iter_mut().enumerate() {
+                if slot.is_none() {
+                    // Start from the generator that fits both segments better.
+                    let both = |j: usize| e[k * m + j] + e[(k + 1) * m + j];
+                    let start = if both(k + 1) < both(k) { k + 1 } else { k };
+                    let seed = model.episodes_trained as u64;
+                    *slot = Some(refit(model, *data, labels, k as u8, start, seed)?);
+                }
+                let cost = slot.as_ref().map_or(f64::INFINITY, |r| r.1) - (own(k) + own(k + 1));
+                ok[k] &= cost <= tolerance * total;
+                worst[k] = worst[k].max(cost / total);
             }
-            let cost = slot.as_ref().map_or(f64::INFINITY, |r| r.1) - (own(k) + own(k + 1));
-            if cost <= tolerance * total && best.is_none_or(|b| cost < b.0) {
-                best = Some((cost, k));
+        }
+        for k in 0..ok.len() {
+            if ok[k] && best.is_none_or(|b| worst[k] < b.0) {
+                best = Some((worst[k], k));
             }
         }
         let Some((_, k)) = best else { break };
-        let Some((w, _)) = refits[k].take() else {
-            break;
-        };
-        model.merge_into(k, &w);
-        for l in labels.iter_mut().filter(|l| usize::from(**l) > k) {
-            *l -= 1;
+        for ((model, _, labels), refits) in members.iter_mut().zip(refits.iter_mut()) {
+            let Some((w, _)) = refits[k].take() else {
+                return Ok(retired);
+            };
+            model.merge_into(k, &w);
+            for l in labels.iter_mut().filter(|l| usize::from(**l) > k) {
+                *l -= 1;
+            }
+            // Pairs k − 1 and k are new; pair k + 1 is gone; the later ones move down by one.
+            refits.remove(k);
+            let end = (k + 1).min(refits.len());
+            refits[k.saturating_sub(1)..end].fill(None);
         }
         retired += 1;
-        // Pairs k − 1 and k are new; pair k + 1 is gone; the later ones move down by one.
-        refits.remove(k);
-        let end = (k + 1).min(refits.len());
-        refits[k.saturating_sub(1)..end].fill(None);
     }
     Ok(retired)
 }

@@ -23,17 +23,25 @@
 //! descent: `C` never increases). Deterministic.
 
 use crate::error::GrpError;
-use crate::model::Grp;
+use crate::merge::Member;
 use crate::unit::sigmoid;
 
 /// The narrowest interval between two record highs a threshold is put in (relative to the
 /// values, at least 1): far above the rounding of `w b + c`, far below a step's change.
 const MIN_GAP: f64 = 1e-9;
 
+/// A detector's direction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Dir {
+    /// The unit as member j trained it.
+    Trained(usize),
+    /// The single input i with sign s (±1).
+    Stump(usize, f64),
+}
+
 /// How one detector decides: its direction and the cost-minimising threshold.
 struct Choice {
-    /// `None`: the trained unit; `Some((i, s))`: the single input i with sign s (±1).
-    stump: Option<(usize, f64)>,
+    dir: Dir,
     /// The detector fires when its direction exceeds this (the intercept is `−theta`).
     theta: f64,
     cost: f64,
@@ -103,38 +111,44 @@ struct Consulted {
     tail: Vec<f64>,
 }
 
-/// Calibrates the switch detectors of `model` on normalised inputs `x` (n per sample) and
-/// scaled targets `t`, sequences at `offsets` (see the module doc). Returns how many detectors
-/// changed. A model of one layer has nothing to calibrate.
-pub(crate) fn calibrate(
-    model: &mut Grp,
-    x: &[f64],
-    t: &[f64],
-    offsets: &[usize],
-) -> Result<usize, GrpError> {
+/// Calibrates the switch detectors of the members on their normalised inputs (n per sample,
+/// the same for every member) and scaled targets (see the module doc). With several members —
+/// learners of the same demonstrations segmented together — the cost is the sum of their
+/// squared errors weighted by `weights`, the directions tried include every member's trained
+/// one, and every member gets the chosen detectors, so they all switch together. Returns how
+/// many of the first member's detectors changed. A model of one layer has nothing to calibrate.
+pub(crate) fn calibrate(members: &mut [Member<'_>], weights: &[f64]) -> Result<usize, GrpError> {
+    let Some((model, (x, _, offsets), _)) = members.first() else {
+        return Ok(0);
+    };
     let (m, n) = (model.layers(), model.inputs());
     // Retired layers (after the live ones) are never reached and keep their detectors.
     let live = model.live_layers();
     if live < 2 {
         return Ok(0);
     }
+    let (x, offsets) = (*x, *offsets);
     let slope = model.config.rp_slope;
-    let samples = t.len();
-    // trained[k][idx]: detector k's trained direction w b^k; e[idx m + k]: generator k's
-    // squared error (scaled units).
-    let mut trained = vec![vec![0.0; samples]; m];
+    let samples = offsets[offsets.len() - 1];
+    // trained[j][k][idx]: member j's detector k's trained direction w b^k; e[idx m + k]: the
+    // weighted squared error of the members' generators k (scaled units).
+    let mut trained = vec![vec![vec![0.0; samples]; m]; members.len()];
     let mut e = vec![0.0; samples * m];
     let (mut g, mut b, mut sig, mut pi) = (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
     let mut exps = vec![0.0; 2 * n];
-    for (idx, (xs, &ti)) in x.chunks_exact(n).zip(t).enumerate() {
-        model.forward_scaled(xs, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
-        for k in 0..m {
-            trained[k][idx] = slope * b[k];
-            e[idx * m + k] = (ti - g[k]) * (ti - g[k]);
+    for ((model, (_, t, _), _), (trained, &w)) in
+        members.iter().zip(trained.iter_mut().zip(weights))
+    {
+        for (idx, (xs, &ti)) in x.chunks_exact(n).zip(*t).enumerate() {
+            model.forward_scaled(xs, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
+            for k in 0..m {
+                trained[k][idx] = slope * b[k];
+                e[idx * m + k] += w * ((ti - g[k]) * (ti - g[k]));
+            }
         }
     }
-    // z[k][idx]: detector k's current direction (trained, or a single input once chosen).
-    let mut z = trained.clone();
+    // z[k][idx]: detector k's current direction (the first member's, until one is chosen).
+    let mut z = trained[0].clone();
     let mut bias = model.rp_bias.clone();
     let mut choice: Vec<Option<Choice>> = (0..m).map(|_| None).collect();
     // Exactly the latched rule's test (`unit::responsibilities`).
@@ -198,31 +212,31 @@ pub(crate) fn calibrate(
                     tail: std::mem::take(&mut f[k]),
                 });
             }
-            let tried = [None]
-                .into_iter()
-                .chain((0..n).flat_map(|i| [Some((i, 1.0)), Some((i, -1.0))]));
+            let tried = (0..members.len())
+                .map(Dir::Trained)
+                .chain((0..n).flat_map(|i| [Dir::Stump(i, 1.0), Dir::Stump(i, -1.0)]));
             let mut best: Option<Choice> = None;
-            for stump in tried {
-                let dir: &[f64] = match stump {
-                    None => &trained[k],
-                    Some((i, s)) => {
+            for dir in tried {
+                let values: &[f64] = match dir {
+                    Dir::Trained(j) => &trained[j][k],
+                    Dir::Stump(i, s) => {
                         for (c, xs) in column.iter_mut().zip(x.chunks_exact(n)) {
                             *c = s * xs[i];
                         }
                         &column
                     }
                 };
-                let Some((theta, cost)) = best_threshold(dir, &seqs, base) else {
+                let Some((theta, cost)) = best_threshold(values, &seqs, base) else {
                     continue;
                 };
                 if best.as_ref().is_none_or(|b| cost < b.cost) {
-                    best = Some(Choice { stump, theta, cost });
+                    best = Some(Choice { dir, theta, cost });
                 }
             }
             let Some(c) = best else { continue };
-            match c.stump {
-                None => z[k].copy_from_slice(&trained[k]),
-                Some((i, s)) => {
+            match c.dir {
+                Dir::Trained(j) => z[k].copy_from_slice(&trained[j][k]),
+                Dir::Stump(i, s) => {
                     // What the model computes for a unit whose only weight is R_ii = s / w.
                     let r = s / slope;
                     for (v, xs) in z[k].iter_mut().zip(x.chunks_exact(n)) {
@@ -234,19 +248,28 @@ pub(crate) fn calibrate(
             choice[k] = Some(c);
         }
     }
+    // Every member gets the chosen detectors (a detector without a choice: the first
+    // member's, which the latch above followed).
+    let nn = n * n;
+    let sources: Vec<Vec<f64>> = members.iter().map(|(g, _, _)| g.rp_w.clone()).collect();
+    let first_bias = members[0].0.rp_bias.clone();
     let mut changed = 0;
-    for (k, c) in choice.iter().enumerate() {
-        let Some(c) = c else { continue };
-        if let Some((i, s)) = c.stump {
-            let nn = n * n;
-            let r = &mut model.rp_w[k * nn..(k + 1) * nn];
-            r.fill(0.0);
-            r[i * n + i] = s / slope;
-        }
-        if c.stump.is_some() || bias[k].to_bits() != model.rp_bias[k].to_bits() {
+    for k in 1..live {
+        let dir = choice[k].as_ref().map_or(Dir::Trained(0), |c| c.dir);
+        if dir != Dir::Trained(0) || bias[k].to_bits() != first_bias[k].to_bits() {
             changed += 1;
         }
-        model.rp_bias[k] = bias[k];
+        for (model, _, _) in members.iter_mut() {
+            let r = &mut model.rp_w[k * nn..(k + 1) * nn];
+            match dir {
+                Dir::Trained(j) => r.copy_from_slice(&sources[j][k * nn..(k + 1) * nn]),
+                Dir::Stump(i, s) => {
+                    r.fill(0.0);
+                    r[i * n + i] = s / slope;
+                }
+            }
+            model.rp_bias[k] = bias[k];
+        }
     }
     Ok(changed)
 }
@@ -255,7 +278,7 @@ pub(crate) fn calibrate(
 mod tests {
     use super::*;
     use crate::config::{GrpConfig, InputNormalisation, ResponsibilityRule};
-    use crate::model::LayerValues;
+    use crate::model::{Grp, LayerValues};
 
     /// Two generators `G⁰ = x₀`, `G¹ = −x₀` and sequences that switch from the first to the
     /// second law when the ramp `x₁` passes 0.5 (each sequence at its own speed), while the
@@ -300,7 +323,7 @@ mod tests {
         }
         let before = latched_sq_error(&model, &x, &t, &offsets);
         assert!(before > 1.0, "{before}");
-        assert!(calibrate(&mut model, &x, &t, &offsets).unwrap() >= 1);
+        assert!(calibrate_one(&mut model, &x, &t, &offsets) >= 1);
         assert_eq!(latched_sq_error(&model, &x, &t, &offsets), 0.0);
         let r = model.rp_weights(1);
         assert_eq!(r.iter().filter(|w| **w != 0.0).count(), 1, "{r:?}");
@@ -309,9 +332,13 @@ mod tests {
         assert!(model.rp_bias[2] < -1.0 || model.rp_weights(2).iter().all(|w| *w == 0.0));
         // A second calibration finds nothing to improve.
         let again = model.clone();
-        calibrate(&mut model, &x, &t, &offsets).unwrap();
+        calibrate_one(&mut model, &x, &t, &offsets);
         assert_eq!(latched_sq_error(&model, &x, &t, &offsets), 0.0);
         assert_eq!(model.rp_weights(1), again.rp_weights(1));
+    }
+
+    fn calibrate_one(model: &mut Grp, x: &[f64], t: &[f64], offsets: &[usize]) -> usize {
+        calibrate(&mut [(model, (x, t, offsets), &mut Vec::new())], &[1.0]).unwrap()
     }
 
     fn latched_sq_error(model: &Grp, x: &[f64], t: &[f64], offsets: &[usize]) -> f64 {

@@ -79,11 +79,11 @@ pub struct TrainOutcome {
 pub struct Trainer {
     model: Grp,
     /// All sequences' inputs, normalised, concatenated.
-    data_x: Vec<f64>,
+    pub(crate) data_x: Vec<f64>,
     /// All targets, divided by `target_scale`.
-    data_t: Vec<f64>,
+    pub(crate) data_t: Vec<f64>,
     /// Sample offsets of the sequences (len = sequences + 1).
-    offsets: Vec<usize>,
+    pub(crate) offsets: Vec<usize>,
     order: Vec<usize>,
     rng: ChaCha8Rng,
     xbuf: Vec<f64>,
@@ -97,10 +97,16 @@ pub struct Trainer {
     acc_pi: Vec<f64>,
     acc_rref: Vec<f64>,
     /// Segment label of every sample (`segments` reference; empty otherwise).
-    labels: Vec<u8>,
+    pub(crate) labels: Vec<u8>,
     /// The latched rule's layer in charge in the current sequence.
     latch: usize,
+    /// Segmented, merged and calibrated together with other learners ([`crate::SharedTrainer`]),
+    /// not on its own.
+    pub(crate) shared: bool,
 }
+
+/// A trainer's normalised inputs (n per sample), scaled targets and sequence offsets.
+pub(crate) type Data<'a> = (&'a [f64], &'a [f64], &'a [usize]);
 
 /// Validates shapes and finiteness of the data.
 pub(crate) fn validate_data(data: &[Sequence], n: usize) -> Result<(), GrpError> {
@@ -221,6 +227,7 @@ impl Trainer {
             order: (0..data.len()).collect(),
             labels: Vec::new(),
             latch: 0,
+            shared: false,
             offsets,
             rng,
             xbuf: vec![0.0; n],
@@ -265,25 +272,14 @@ impl Trainer {
     /// Re-decides the segments of every training sequence with the current generators (see
     /// [`ReferenceRule::Segments`]); returns the number of samples per label.
     pub fn resegment(&mut self) -> Result<Vec<usize>, GrpError> {
-        let (m, n) = (self.model.layers(), self.model.inputs());
         // Retired layers are never given a segment.
         let live = self.model.live_layers();
         self.labels.resize(self.data_t.len(), 0);
         let mut cost = Vec::new();
         let mut dp = segment::Scratch::default();
-        let (mut g, mut b, mut sig, mut pi) =
-            (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
-        let mut exps = vec![0.0; 2 * n];
         for q in 0..self.offsets.len() - 1 {
             let (lo, hi) = (self.offsets[q], self.offsets[q + 1]);
-            cost.clear();
-            for idx in lo..hi {
-                let x = &self.data_x[idx * n..(idx + 1) * n];
-                self.model
-                    .forward_scaled(x, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
-                let t = self.data_t[idx];
-                cost.extend(g[..live].iter().map(|g| (t - g) * (t - g)));
-            }
+            self.segment_costs(lo..hi, live, &mut cost)?;
             segment::left_to_right(
                 &cost,
                 live,
@@ -292,11 +288,48 @@ impl Trainer {
                 &mut self.labels[lo..hi],
             );
         }
-        let mut counts = vec![0; m];
+        Ok(self.label_counts())
+    }
+
+    /// Samples per label.
+    pub(crate) fn label_counts(&self) -> Vec<usize> {
+        let mut counts = vec![0; self.model.layers()];
         for &l in &self.labels {
             counts[usize::from(l)] += 1;
         }
-        Ok(counts)
+        counts
+    }
+
+    /// `cost[(idx − lo) live + k]`: generator k's squared error on sample idx (scaled units),
+    /// for the samples `range` and the first `live` layers.
+    pub(crate) fn segment_costs(
+        &self,
+        range: std::ops::Range<usize>,
+        live: usize,
+        cost: &mut Vec<f64>,
+    ) -> Result<(), GrpError> {
+        let (m, n) = (self.model.layers(), self.model.inputs());
+        let (mut g, mut b, mut sig, mut pi) =
+            (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+        let mut exps = vec![0.0; 2 * n];
+        cost.clear();
+        for idx in range {
+            let x = &self.data_x[idx * n..(idx + 1) * n];
+            self.model
+                .forward_scaled(x, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
+            let t = self.data_t[idx];
+            cost.extend(g[..live].iter().map(|g| (t - g) * (t - g)));
+        }
+        Ok(())
+    }
+
+    /// The normalised data, the sequence offsets and the labels, beside the model.
+    pub(crate) fn parts(&mut self) -> (&mut Grp, Data<'_>, &mut Vec<u8>) {
+        (
+            &mut self.model,
+            (&self.data_x, &self.data_t, &self.offsets),
+            &mut self.labels,
+        )
     }
 
     /// Calibrates every switch detector on the training sequences: its boundary goes where the
@@ -313,8 +346,7 @@ impl Trainer {
         if self.model.config.responsibility != ResponsibilityRule::Latched {
             return Ok(0);
         }
-        let changed =
-            crate::switches::calibrate(&mut self.model, &self.data_x, &self.data_t, &self.offsets)?;
+        let changed = crate::switches::calibrate(&mut [self.parts()], &[1.0])?;
         self.refresh_diagonals();
         Ok(changed)
     }
@@ -334,20 +366,13 @@ impl Trainer {
         if self.labels.is_empty() || tolerance == 0.0 {
             return Ok(0);
         }
-        let seed = self.model.episodes_trained as u64;
-        let retired = crate::merge::merge(
-            &mut self.model,
-            (&self.data_x, &self.data_t, &self.offsets),
-            &mut self.labels,
-            tolerance,
-            seed,
-        )?;
+        let retired = crate::merge::merge(&mut [self.parts()], tolerance)?;
         self.refresh_diagonals();
         Ok(retired)
     }
 
     /// Recomputes the cached diagonals after the weights changed outside an update.
-    fn refresh_diagonals(&mut self) {
+    pub(crate) fn refresh_diagonals(&mut self) {
         let n = self.model.inputs();
         let (m, s) = (&self.model, &mut self.s);
         for (ws, ds) in [(&m.gen_w, &mut s.gdiag), (&m.rp_w, &mut s.rdiag)] {
@@ -555,21 +580,27 @@ impl Trainer {
             }
         }
         let metrics = self.finish_episode()?;
-        let c = &self.model.config;
-        let done = self.model.episodes_trained;
-        if segments
-            && done.is_multiple_of(c.segment_every)
-            && done / c.segment_every <= c.segment_rounds
-        {
-            // The last segmentation: the last round, or the last one the episodes reach.
-            let last =
-                done / c.segment_every == c.segment_rounds || done + c.segment_every > c.episodes;
+        if let Some(last) = self.segmentation_due().filter(|_| !self.shared) {
             self.resegment()?;
             if last {
                 self.merge_layers()?;
             }
         }
         Ok(metrics)
+    }
+
+    /// Whether a segmentation follows the episode just finished (`segments` reference: the
+    /// episode count a multiple of `segment_every`, the first `segment_rounds` times), and if
+    /// so whether it is the last one (the last round, or the last one the episodes reach).
+    pub(crate) fn segmentation_due(&self) -> Option<bool> {
+        let c = &self.model.config;
+        let done = self.model.episodes_trained;
+        (!self.labels.is_empty()
+            && done.is_multiple_of(c.segment_every)
+            && done / c.segment_every <= c.segment_rounds)
+            .then(|| {
+                done / c.segment_every == c.segment_rounds || done + c.segment_every > c.episodes
+            })
     }
 }
 

@@ -3,7 +3,7 @@
 //! One TOML file holds all of it; `grp train` writes the resolved file next to its results so
 //! that the run can be repeated with `--config`. Unknown keys are rejected with their name.
 
-use grp_core::{GrpConfig, GrpError, ValidConfig};
+use grp_core::{GrpConfig, GrpError, ReferenceRule, ValidConfig};
 use serde::{Deserialize, Serialize};
 use swingleg_sim::{Scenario, ScenarioConfig, SimError};
 
@@ -50,6 +50,14 @@ pub struct RunConfig {
     pub hip: GrpConfig,
     /// The knee learner (default: [`DEFAULT_LAYERS`] layers, μ = [`DEFAULT_KNEE_MU`]).
     pub knee: GrpConfig,
+    /// One segmentation for both learners (default true): when both use
+    /// `reference = "segments"`, the hip and the knee are segmented, merged and their switches
+    /// calibrated together, on both joints' errors (`grp_core::SharedTrainer`), so their layers
+    /// change together, as the target controller's one phase does. They then need the same
+    /// `layers`, `episodes`, `segment_every`, `segment_rounds`, `merge_tolerance`,
+    /// `calibrate_switches`, `responsibility`, `rp_slope` and `input_normalisation`. No effect
+    /// under the `per_step` reference; false: each joint is segmented on its own.
+    pub shared_segments: bool,
 }
 
 impl Default for RunConfig {
@@ -67,6 +75,7 @@ impl Default for RunConfig {
                 mu: DEFAULT_KNEE_MU,
                 ..GrpConfig::default()
             },
+            shared_segments: true,
         }
     }
 }
@@ -191,8 +200,16 @@ impl RunConfig {
         toml::to_string_pretty(self).expect("a RunConfig always serialises to TOML")
     }
 
+    /// Whether the hip and the knee are segmented together: `shared_segments` and both
+    /// learners on the `segments` reference.
+    pub fn segmented_together(&self) -> bool {
+        self.shared_segments
+            && self.hip.reference == ReferenceRule::Segments
+            && self.knee.reference == ReferenceRule::Segments
+    }
+
     /// Validates every section once: the scenario and the learners on their own, then what a
-    /// swing-leg run needs of them together (8 inputs, at least one swing and one episode, and
+    /// swing-leg run needs of them together (8 inputs, equal settings where they are segmented together, at least one swing and one episode, and
     /// sizes that fit in memory: [`MAX_LAYERS`], [`MAX_EPISODES`], [`MAX_SWINGS`],
     /// [`MAX_TRAINING_STEPS`] and `swingleg_sim::MAX_STEPS_PER_SWING`).
     pub fn validate(&self) -> Result<ValidRun, ConfigError> {
@@ -259,6 +276,71 @@ impl RunConfig {
                     &format!("{section}.episodes"),
                     c.episodes,
                     format!("must be in 1..={MAX_EPISODES} (default 1000)"),
+                ));
+            }
+        }
+        if self.segmented_together() {
+            let (h, k) = (&self.hip, &self.knee);
+            let differs = [
+                (
+                    "layers",
+                    h.layers != k.layers,
+                    format!("{} and {}", h.layers, k.layers),
+                ),
+                (
+                    "episodes",
+                    h.episodes != k.episodes,
+                    format!("{} and {}", h.episodes, k.episodes),
+                ),
+                (
+                    "segment_every",
+                    h.segment_every != k.segment_every,
+                    format!("{} and {}", h.segment_every, k.segment_every),
+                ),
+                (
+                    "segment_rounds",
+                    h.segment_rounds != k.segment_rounds,
+                    format!("{} and {}", h.segment_rounds, k.segment_rounds),
+                ),
+                (
+                    "merge_tolerance",
+                    h.merge_tolerance != k.merge_tolerance,
+                    format!("{} and {}", h.merge_tolerance, k.merge_tolerance),
+                ),
+                (
+                    "calibrate_switches",
+                    h.calibrate_switches != k.calibrate_switches,
+                    format!("{} and {}", h.calibrate_switches, k.calibrate_switches),
+                ),
+                (
+                    "responsibility",
+                    h.responsibility != k.responsibility,
+                    format!("{:?} and {:?}", h.responsibility, k.responsibility),
+                ),
+                (
+                    "rp_slope",
+                    h.rp_slope != k.rp_slope,
+                    format!("{} and {}", h.rp_slope, k.rp_slope),
+                ),
+                (
+                    "input_normalisation",
+                    h.input_normalisation != k.input_normalisation,
+                    format!(
+                        "{:?} and {:?}",
+                        h.input_normalisation, k.input_normalisation
+                    ),
+                ),
+            ];
+            if let Some((field, _, both)) = differs.into_iter().find(|d| d.1) {
+                return Err(run_err(
+                    &format!("knee.{field}"),
+                    both,
+                    format!(
+                        "the hip and the knee are segmented together (shared_segments = true, \
+                         both reference = \"segments\"), so `hip.{field}` and `knee.{field}` must \
+                         be equal: set them alike, or shared_segments = false to segment each \
+                         joint on its own"
+                    ),
                 ));
             }
         }

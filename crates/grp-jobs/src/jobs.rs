@@ -274,8 +274,17 @@ pub fn train_pair(
         }
         r
     };
-    let (hip, knee) = rayon::join(|| one(&run.hip, Joint::Hip), || one(&run.knee, Joint::Knee));
-    let (hip, knee) = (hip?, knee?);
+    let (hip, knee) = if run.config.segmented_together() {
+        let learners = [
+            (&run.hip, Joint::Hip, learner_seed(seed, Joint::Hip)),
+            (&run.knee, Joint::Knee, learner_seed(seed, Joint::Knee)),
+        ];
+        let [hip, knee] = train_together(learners, demos, observer)?;
+        (hip, knee)
+    } else {
+        let (hip, knee) = rayon::join(|| one(&run.hip, Joint::Hip), || one(&run.knee, Joint::Knee));
+        (hip?, knee?)
+    };
     Ok(TrainedPair {
         stopped_early: hip.stopped_early || knee.stopped_early,
         models: ModelPair {
@@ -286,6 +295,57 @@ pub fn train_pair(
         hip_history: hip.history,
         knee_history: knee.history,
     })
+}
+
+/// Trains a hip and a knee learner segmented together (`shared_segments`,
+/// [`grp_core::SharedTrainer`]): each episode runs on both in parallel, then the shared
+/// segmentation follows; the switches are calibrated together at the end (when configured).
+/// `observer` sees each learner's episodes and may stop both. Outcomes in the order given.
+pub fn train_together(
+    learners: [(&ValidConfig, Joint, u64); 2],
+    demos: &Demonstrations,
+    observer: &(dyn Fn(Joint, &EpisodeMetrics) -> ControlFlow<()> + Sync),
+) -> Result<[TrainOutcome; 2], JobError> {
+    let learn = |joint: &'static str| {
+        move |source| JobError::Learn {
+            joint,
+            source: Box::new(source),
+        }
+    };
+    let mut trainers = Vec::with_capacity(2);
+    for (cfg, joint, seed) in learners {
+        trainers.push(
+            grp_core::Trainer::new(cfg, &demos.sequences(joint), seed)
+                .map_err(learn(joint.name()))?,
+        );
+    }
+    let mut shared = grp_core::SharedTrainer::new(trainers).map_err(learn("hip and knee"))?;
+    let [(c0, j0, _), (_, j1, _)] = learners;
+    let episodes = c0.config().episodes;
+    let mut histories = [Vec::new(), Vec::new()];
+    let mut stopped_early = false;
+    for _ in 0..episodes {
+        let (a, b) = shared.trainers_mut().split_at_mut(1);
+        let (ma, mb) = rayon::join(|| a[0].run_episode(), || b[0].run_episode());
+        let (ma, mb) = (ma.map_err(learn(j0.name()))?, mb.map_err(learn(j1.name()))?);
+        shared.after_episode().map_err(learn("hip and knee"))?;
+        let flow = [observer(j0, &ma), observer(j1, &mb)];
+        histories[0].push(ma);
+        histories[1].push(mb);
+        if flow.iter().any(|f| f.is_break()) {
+            stopped_early = histories[0].len() < episodes;
+            break;
+        }
+    }
+    if c0.config().calibrate_switches {
+        shared.calibrate_switches().map_err(learn("hip and knee"))?;
+    }
+    let mut models = shared.into_models().into_iter();
+    Ok(histories.map(|history| TrainOutcome {
+        model: models.next().expect("two trainers, two models"),
+        history,
+        stopped_early,
+    }))
 }
 
 /// The target controller's torques and terms along a given trajectory: what the brain would

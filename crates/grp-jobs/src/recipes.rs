@@ -30,6 +30,9 @@ pub struct Recipe {
     pub source: &'static str,
     /// The hip learner, then the knee learner (named `<recipe>/hip-<m>`, …).
     pub learners: [Experiment; 2],
+    /// The two are segmented together, as `grp train` would (the recipe's `shared_segments`,
+    /// when both learners use `segments` and the run gives them the same episodes).
+    pub together: bool,
 }
 
 /// The three recipes with the run's scenario, master seed and episode counts.
@@ -70,6 +73,7 @@ pub fn recipes(run: &RunConfig) -> Result<Vec<Recipe>, ReproduceError> {
             Ok(Recipe {
                 name,
                 source,
+                together: cfg.segmented_together() && run.hip.episodes == run.knee.episodes,
                 learners: [
                     learner(Joint::Hip, &cfg.hip, run.hip.episodes)?,
                     learner(Joint::Knee, &cfg.knee, run.knee.episodes)?,

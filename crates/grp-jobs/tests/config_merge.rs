@@ -41,3 +41,22 @@ fn unknown_keys_and_wrong_types_are_still_errors() {
         .to_string();
     assert!(e.contains("layers"), "{e}");
 }
+
+#[test]
+fn learners_segmented_together_need_the_same_settings_and_the_error_says_how_to_opt_out() {
+    let e = RunConfig::from_toml("[knee]\nlayers = 5\n")
+        .unwrap()
+        .validate()
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`knee.layers` = 6 and 5"), "{e}");
+    assert!(e.contains("shared_segments = false"), "{e}");
+    let apart = RunConfig::from_toml("shared_segments = false\n[knee]\nlayers = 5\n").unwrap();
+    assert!(!apart.segmented_together());
+    apart.validate().unwrap();
+    // Under per-step references nothing is shared, whatever the flag.
+    let per_step = RunConfig::from_toml(grp_jobs::recipes::PER_STEP_TOML).unwrap();
+    assert!(per_step.shared_segments && !per_step.segmented_together());
+    per_step.validate().unwrap();
+    assert!(RunConfig::default().segmented_together());
+}

@@ -115,24 +115,76 @@ pub fn train_all(
 ) -> Vec<(Result<grp_core::TrainOutcome, JobError>, f64)> {
     let learners = plan.learners();
     let n = learners.len();
-    let mut order: Vec<usize> = (0..n).collect();
+    // Tasks: one learner, or a recipe's hip and knee segmented together.
+    let mut tasks: Vec<Vec<usize>> = (0..plan.experiments.len()).map(|i| vec![i]).collect();
+    for (r, recipe) in plan.recipes.iter().enumerate() {
+        let (hip, knee) = (
+            plan.experiments.len() + 2 * r,
+            plan.experiments.len() + 2 * r + 1,
+        );
+        if recipe.together {
+            tasks.push(vec![hip, knee]);
+        } else {
+            tasks.extend([vec![hip], vec![knee]]);
+        }
+    }
     // Cost per sample grows with the layer count; a stable sort keeps ties in plan order.
-    order.sort_by_key(|&i| std::cmp::Reverse(learners[i].config.config().layers));
+    tasks.sort_by_key(|t| {
+        std::cmp::Reverse(
+            t.iter()
+                .map(|&i| learners[i].config.config().layers)
+                .sum::<usize>(),
+        )
+    });
     let next = AtomicUsize::new(0);
     type Slot = Mutex<Option<(Result<grp_core::TrainOutcome, JobError>, f64)>>;
     let slots: Vec<Slot> = (0..n).map(|_| Mutex::new(None)).collect();
-    let workers = rayon::current_num_threads().clamp(1, n.max(1));
+    let workers = rayon::current_num_threads().clamp(1, tasks.len().max(1));
+    let put = |i: usize, r, secs| {
+        *slots[i].lock().expect("no panic while holding the lock") = Some((r, secs));
+    };
     rayon::scope(|s| {
         for _ in 0..workers {
             s.spawn(|_| {
                 loop {
                     let k = next.fetch_add(1, Ordering::SeqCst);
-                    let Some(&i) = order.get(k) else { break };
-                    let e = learners[i];
+                    let Some(task) = tasks.get(k) else { break };
                     let started = std::time::Instant::now();
-                    let r = train_joint(&e.config, demos, e.joint, e.seed, &|_, m| observer(i, m));
-                    let secs = started.elapsed().as_secs_f64();
-                    *slots[i].lock().expect("no panic while holding the lock") = Some((r, secs));
+                    if let [a, b] = task[..] {
+                        let (ea, eb) = (learners[a], learners[b]);
+                        let pair = [
+                            (&ea.config, ea.joint, ea.seed),
+                            (&eb.config, eb.joint, eb.seed),
+                        ];
+                        let r = crate::jobs::train_together(pair, demos, &|joint, m| {
+                            observer(if joint == ea.joint { a } else { b }, m)
+                        });
+                        let secs = started.elapsed().as_secs_f64();
+                        match r {
+                            Ok([ra, rb]) => {
+                                put(a, Ok(ra), secs);
+                                put(b, Ok(rb), secs);
+                            }
+                            Err(e) => {
+                                // The partner's slot says why it has no model.
+                                let partner = JobError::Learn {
+                                    joint: eb.joint.name(),
+                                    source: Box::new(grp_core::GrpError::InvalidData {
+                                        sequence: None,
+                                        reason: format!("trained together with {}: {e}", ea.name),
+                                    }),
+                                };
+                                put(a, Err(e), secs);
+                                put(b, Err(partner), secs);
+                            }
+                        }
+                    } else {
+                        let e = learners[task[0]];
+                        let r = train_joint(&e.config, demos, e.joint, e.seed, &|_, m| {
+                            observer(task[0], m)
+                        });
+                        put(task[0], r, started.elapsed().as_secs_f64());
+                    }
                 }
             });
         }

@@ -1,0 +1,281 @@
+//! Learners of the same demonstrations segmented together (the hip's and the knee's).
+//!
+//! The target controller has one phase for both joints, and a joint's torque does not show every
+//! change of it: the knee's torque law barely changes where the stop phase ends, the hip's does.
+//! A [`SharedTrainer`] gives its learners one segmentation, decided on all their errors: the
+//! learner j's squared errors are weighted by `w_j = E / (J E_j)`, `E_j` its squared error under
+//! the current segments (at least 10⁻⁶ of its target's sum of squares) and `E` their sum — the
+//! maximum-likelihood segmentation when each learner leaves noise of its own level — so that
+//! each learner counts by its share of its own error, whatever its torque's size (one learner:
+//! weight 1, its own segmentation). A learner that already fits far better than the others
+//! weighs most: a boundary only another learner sees is then found when the segmentation's
+//! starting bins come near it (the equal time bins of hard EM). Merging keeps
+//! a pair of segments apart when it costs any learner more than `merge_tolerance` of its error,
+//! and switch calibration puts each detector where the weighted error is least and gives it to
+//! every learner, so they switch together at run time.
+
+use crate::config::{ReferenceRule, ResponsibilityRule};
+use crate::error::GrpError;
+use crate::model::Grp;
+use crate::segment;
+use crate::train::Trainer;
+
+/// Trainers run episode by episode (in parallel if the caller likes), segmented together.
+#[derive(Clone, Debug)]
+pub struct SharedTrainer {
+    trainers: Vec<Trainer>,
+}
+
+fn mismatch(field: &'static str, a: impl ToString, b: impl ToString) -> GrpError {
+    GrpError::InvalidConfig {
+        field,
+        value: format!("{} and {}", a.to_string(), b.to_string()),
+        reason: "learners segmented together need the same value".into(),
+    }
+}
+
+impl SharedTrainer {
+    /// Trainers of the same demonstrations (the same sequences and, once normalised, the same
+    /// inputs) with the `segments` reference and the same layers, segmentation schedule,
+    /// episodes, merge tolerance, switch calibration and RP rule. A trained model starts from a
+    /// shared segmentation of its generators' errors.
+    ///
+    /// Errors: [`GrpError::InvalidConfig`] naming the first setting that differs or is not
+    /// `segments`; [`GrpError::InvalidData`] if the inputs differ.
+    pub fn new(mut trainers: Vec<Trainer>) -> Result<SharedTrainer, GrpError> {
+        let Some(first) = trainers.first() else {
+            return Err(GrpError::InvalidData {
+                sequence: None,
+                reason: "no learner to train".into(),
+            });
+        };
+        let c0 = first.model().config.clone();
+        for t in &trainers {
+            let c = &t.model().config;
+            if c.reference != ReferenceRule::Segments {
+                return Err(GrpError::InvalidConfig {
+                    field: "reference",
+                    value: format!("{:?}", c.reference),
+                    reason: "learners segmented together need reference = \"segments\"".into(),
+                });
+            }
+            let same = [
+                ("layers", c.layers == c0.layers, c.layers, c0.layers),
+                (
+                    "episodes",
+                    c.episodes == c0.episodes,
+                    c.episodes,
+                    c0.episodes,
+                ),
+                (
+                    "segment_every",
+                    c.segment_every == c0.segment_every,
+                    c.segment_every,
+                    c0.segment_every,
+                ),
+                (
+                    "segment_rounds",
+                    c.segment_rounds == c0.segment_rounds,
+                    c.segment_rounds,
+                    c0.segment_rounds,
+                ),
+            ];
+            if let Some((field, _, a, b)) = same.into_iter().find(|s| !s.1) {
+                return Err(mismatch(field, b, a));
+            }
+            if c.merge_tolerance != c0.merge_tolerance {
+                return Err(mismatch(
+                    "merge_tolerance",
+                    c0.merge_tolerance,
+                    c.merge_tolerance,
+                ));
+            }
+            if c.calibrate_switches != c0.calibrate_switches {
+                return Err(mismatch(
+                    "calibrate_switches",
+                    c0.calibrate_switches,
+                    c.calibrate_switches,
+                ));
+            }
+            if c.responsibility != c0.responsibility {
+                return Err(mismatch(
+                    "responsibility",
+                    format!("{:?}", c0.responsibility),
+                    format!("{:?}", c.responsibility),
+                ));
+            }
+            if c.rp_slope != c0.rp_slope {
+                return Err(mismatch("rp_slope", c0.rp_slope, c.rp_slope));
+            }
+            if t.model().episodes_trained != first.model().episodes_trained
+                || t.offsets != first.offsets
+                || t.data_x != first.data_x
+            {
+                return Err(GrpError::InvalidData {
+                    sequence: None,
+                    reason: "learners segmented together must read the same demonstrations \
+                             with the same inputs and input normalisation, trained as far"
+                        .into(),
+                });
+            }
+        }
+        for t in &mut trainers {
+            t.shared = true;
+        }
+        let mut shared = SharedTrainer { trainers };
+        if shared.trainers[0].model().episodes_trained > 0 {
+            shared.resegment()?;
+        }
+        Ok(shared)
+    }
+
+    /// The trainers, to run an episode each ([`Trainer::run_episode`]; it leaves the
+    /// segmentation to [`SharedTrainer::after_episode`]).
+    pub fn trainers_mut(&mut self) -> &mut [Trainer] {
+        &mut self.trainers
+    }
+
+    /// The trainers.
+    pub fn trainers(&self) -> &[Trainer] {
+        &self.trainers
+    }
+
+    /// After every trainer ran the same episode: the shared segmentation when one is due, and
+    /// merging after the last.
+    ///
+    /// Errors: [`GrpError::InvalidData`] if the trainers are not at the same episode;
+    /// [`GrpError::Overflow`] from a forward pass or refit.
+    pub fn after_episode(&mut self) -> Result<(), GrpError> {
+        let done = self.trainers[0].model().episodes_trained;
+        if self
+            .trainers
+            .iter()
+            .any(|t| t.model().episodes_trained != done)
+        {
+            return Err(GrpError::InvalidData {
+                sequence: None,
+                reason: "learners segmented together must run the same episodes".into(),
+            });
+        }
+        if let Some(last) = self.trainers[0].segmentation_due() {
+            self.resegment()?;
+            if last {
+                self.merge_layers()?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Every trainer's cost table over all samples (live layers) and the weights of the module
+    /// doc, from the current labels.
+    fn tables(&self, live: usize) -> Result<(Vec<Vec<f64>>, Vec<f64>), GrpError> {
+        let samples = self.trainers[0].labels.len();
+        let mut tables = Vec::with_capacity(self.trainers.len());
+        let mut own = Vec::with_capacity(self.trainers.len());
+        for t in &self.trainers {
+            let mut cost = Vec::new();
+            t.segment_costs(0..samples, live, &mut cost)?;
+            let labels = &self.trainers[0].labels;
+            own.push(
+                labels
+                    .iter()
+                    .enumerate()
+                    .map(|(idx, &l)| cost[idx * live + usize::from(l).min(live - 1)])
+                    .sum::<f64>(),
+            );
+            tables.push(cost);
+        }
+        // Each learner's error as the noise it leaves (maximum likelihood with a noise level of
+        // its own): weight ∝ 1 / E_j, E_j at least a millionth of its target's sum of squares.
+        let floors = self.trainers.iter().map(|t| {
+            let n = t.data_t.len() as f64;
+            let mean = t.data_t.iter().sum::<f64>() / n;
+            1e-6 * t
+                .data_t
+                .iter()
+                .map(|v| (v - mean) * (v - mean))
+                .sum::<f64>()
+        });
+        let own: Vec<f64> = own.iter().zip(floors).map(|(e, f)| e.max(f)).collect();
+        let total: f64 = own.iter().sum();
+        let weights = if own.iter().all(|e| *e > 0.0 && e.is_finite()) {
+            own.iter()
+                .map(|e| total / (self.trainers.len() as f64 * e))
+                .collect()
+        } else {
+            vec![1.0; own.len()]
+        };
+        Ok((tables, weights))
+    }
+
+    /// Re-decides the shared segments with the current generators: the left-to-right
+    /// segmentation of the weighted sum of the trainers' errors, with the weighted sum of their
+    /// switch penalties. Returns the samples per label.
+    pub fn resegment(&mut self) -> Result<Vec<usize>, GrpError> {
+        let live = self.trainers[0].model().live_layers();
+        let (tables, weights) = self.tables(live)?;
+        let penalty: f64 = self
+            .trainers
+            .iter()
+            .zip(&weights)
+            .map(|(t, w)| w * t.model().config.switch_penalty)
+            .sum();
+        let mut cost = Vec::new();
+        let mut dp = segment::Scratch::default();
+        let mut labels = std::mem::take(&mut self.trainers[0].labels);
+        let offsets = self.trainers[0].offsets.clone();
+        for w in offsets.windows(2) {
+            let (lo, hi) = (w[0], w[1]);
+            cost.clear();
+            cost.resize((hi - lo) * live, 0.0);
+            for (table, &wj) in tables.iter().zip(&weights) {
+                for (c, e) in cost.iter_mut().zip(&table[lo * live..hi * live]) {
+                    *c += wj * e;
+                }
+            }
+            segment::left_to_right(&cost, live, penalty, &mut dp, &mut labels[lo..hi]);
+        }
+        for t in &mut self.trainers {
+            t.labels.clone_from(&labels);
+        }
+        Ok(self.trainers[0].label_counts())
+    }
+
+    /// Retires the layers no trainer needs (see the module doc and
+    /// [`Trainer::merge_layers`]), in every trainer alike. Returns how many were retired.
+    pub fn merge_layers(&mut self) -> Result<usize, GrpError> {
+        let tolerance = self.trainers[0].model().config.merge_tolerance;
+        if tolerance == 0.0 {
+            return Ok(0);
+        }
+        let mut members: Vec<_> = self.trainers.iter_mut().map(Trainer::parts).collect();
+        let retired = crate::merge::merge(&mut members, tolerance)?;
+        for t in &mut self.trainers {
+            t.refresh_diagonals();
+        }
+        Ok(retired)
+    }
+
+    /// Calibrates the switch detectors on the weighted error of all trainers and gives every
+    /// trainer the same detectors (see [`Trainer::calibrate_switches`]); nothing happens
+    /// unless the RP rule is `latched`. Returns how many of the first trainer's detectors
+    /// changed.
+    pub fn calibrate_switches(&mut self) -> Result<usize, GrpError> {
+        if self.trainers[0].model().config.responsibility != ResponsibilityRule::Latched {
+            return Ok(0);
+        }
+        let live = self.trainers[0].model().live_layers();
+        let (_, weights) = self.tables(live)?;
+        let mut members: Vec<_> = self.trainers.iter_mut().map(Trainer::parts).collect();
+        let changed = crate::switches::calibrate(&mut members, &weights)?;
+        for t in &mut self.trainers {
+            t.refresh_diagonals();
+        }
+        Ok(changed)
+    }
+
+    /// The trained models, in the order given.
+    pub fn into_models(self) -> Vec<Grp> {
+        self.trainers.into_iter().map(Trainer::into_model).collect()
+    }
+}
