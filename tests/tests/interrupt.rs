@@ -17,7 +17,7 @@ fn start_long_training(dir: &Path, out: &Path) -> Child {
     // Few swings so that the demonstrations and the final MCAP are quick; many episodes.
     std::fs::write(
         &cfg,
-        "[scenario]\ntrain_swings = 6\ntest_swings = 4\n[hip]\nepisodes = 1000000\n[knee]\nlayers = 3\nepisodes = 1000000\n",
+        "[scenario]\ntrain_swings = 6\ntest_swings = 4\n[hip]\nlayers = 3\nepisodes = 1000000\n[knee]\nlayers = 3\nepisodes = 1000000\n",
     )
     .unwrap();
     Command::new(grp_bin())
@@ -178,8 +178,9 @@ fn ctrl_c_of_reproduce_keeps_the_configurations_that_finished() {
     let (cfg, out) = (tmp.path().join("c.toml"), tmp.path().join("rep"));
     std::fs::write(
         &cfg,
-        "[scenario]\ntrain_swings = 4\ntest_swings = 2\nvalidation_swings = 2\n\
-         [hip]\nepisodes = 3\n[knee]\nepisodes = 1000000\n",
+        // The hip's and the knee's episodes differ: each joint is segmented on its own.
+        "shared_segments = false\n[scenario]\ntrain_swings = 4\ntest_swings = 2\n\
+         validation_swings = 2\n[hip]\nepisodes = 3\n[knee]\nepisodes = 1000000\n",
     )
     .unwrap();
     // A thread per learner (six configurations and three recipes' pairs), so that the hip

@@ -279,7 +279,7 @@ fn ctrl_c_in_a_terminal_leaves_the_bars_at_the_counts_kept() {
     let cfg = tmp.path().join("long.toml");
     std::fs::write(
         &cfg,
-        "[scenario]\ntrain_swings = 6\ntest_swings = 4\n[hip]\nepisodes = 1000000\n[knee]\nlayers = 3\nepisodes = 1000000\n",
+        "[scenario]\ntrain_swings = 6\ntest_swings = 4\n[hip]\nlayers = 3\nepisodes = 1000000\n[knee]\nlayers = 3\nepisodes = 1000000\n",
     )
     .unwrap();
     let out = tmp.path().join("run");

@@ -212,7 +212,7 @@ fn one_and_two_threads_write_identical_model_and_eval() {
     let cfg = tmp.path().join("small.toml");
     std::fs::write(
         &cfg,
-        "[scenario]\ntrain_swings = 8\ntest_swings = 6\n[knee]\nlayers = 3\n",
+        "[scenario]\ntrain_swings = 8\ntest_swings = 6\n[hip]\nlayers = 3\n[knee]\nlayers = 3\n",
     )
     .unwrap();
     let mut outs = Vec::new();

@@ -206,7 +206,7 @@ train_swings = 6
 test_swings = 4
 
 [hip]
-layers = 1
+layers = 2
 episodes = 3
 
 [knee]
