@@ -297,6 +297,12 @@ mod tests {
         assert_eq!(knee(1).reference, ReferenceRule::PerStep);
         assert_eq!(knee(1).responsibility, ResponsibilityRule::Softmax);
         assert_eq!(knee(2), run.knee);
+        let together: Vec<_> = r.iter().map(|r| r.together).collect();
+        assert_eq!(
+            together,
+            [false, false, true],
+            "only the defaults segment the joints together"
+        );
         assert_eq!(r[2].learners[1].seed, learner_seed(7, Joint::Knee));
     }
 }

@@ -161,3 +161,52 @@ fn the_gap_needs_two_touchdowns() {
     );
     assert_eq!(Imitation::of([None]).mean_gap_deg, None);
 }
+
+/// With the defaults the hip and the knee are segmented together: `train_pair` gives what
+/// `train_together` (the path of `grp reproduce`'s `defaults` recipe) gives, both models keep
+/// the same layers with the same switch detectors, and `shared_segments = false` gives
+/// another pair, the one each joint trained alone gives.
+#[test]
+fn the_defaults_train_the_joints_together_and_reproduce_trains_the_same_pair() {
+    let mut cfg = RunConfig::default();
+    cfg.scenario.train_swings = 6;
+    cfg.hip.episodes = 60; // one segmentation (after 50 episodes), the last: merging follows
+    cfg.knee.episodes = 60;
+    let run = cfg.validate().unwrap();
+    let demos = Demonstrations::generate(&run.scenario, &run.scenario.training_set()).unwrap();
+    let go = &|_: Joint, _: &EpisodeMetrics| ControlFlow::Continue(());
+    let pair = train_pair(&run, &demos, go).unwrap().models;
+    let seeds = [Joint::Hip, Joint::Knee].map(|j| learner_seed(run.config.seed, j));
+    let [hip, knee] = train_together(
+        [
+            (&run.hip, Joint::Hip, seeds[0]),
+            (&run.knee, Joint::Knee, seeds[1]),
+        ],
+        &demos,
+        go,
+    )
+    .unwrap();
+    assert_eq!(
+        (hip.model, knee.model),
+        (pair.hip.clone(), pair.knee.clone())
+    );
+    assert_eq!(pair.hip.live_layers(), pair.knee.live_layers());
+    for k in 1..pair.hip.live_layers() {
+        assert_eq!(
+            pair.hip.rp_weights(k),
+            pair.knee.rp_weights(k),
+            "detector {k}"
+        );
+        assert_eq!(pair.hip.rp_bias(k), pair.knee.rp_bias(k), "detector {k}");
+    }
+    let apart = RunConfig {
+        shared_segments: false,
+        ..cfg
+    }
+    .validate()
+    .unwrap();
+    let alone = train_pair(&apart, &demos, go).unwrap().models;
+    let knee_alone = train_joint(&apart.knee, &demos, Joint::Knee, seeds[1], go).unwrap();
+    assert_eq!(alone.knee, knee_alone.model);
+    assert_ne!(alone.knee, pair.knee);
+}
