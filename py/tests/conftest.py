@@ -57,11 +57,16 @@ def run_grp(grp_bin: Path, *args: Any) -> subprocess.CompletedProcess[str]:
     return p
 
 
+#: The defaults with each joint segmented on its own, so that the joints may differ in layers.
+SMALL_APART = {"shared_segments": False}
+
+
 @pytest.fixture(scope="session")
 def trained() -> grp_model.TrainResult:
     """A hip (1 layer) + knee (3 layers) pair of the default recipe trained for a few episodes,
-    seed 5 (small on purpose: the defaults have 6 layers each)."""
-    return grp_model.train(episodes=EPISODES, seed=5, hip_layers=1, knee_layers=3)
+    seed 5, each joint segmented on its own (small on purpose: the defaults have 6 layers each,
+    segmented together)."""
+    return grp_model.train(SMALL_APART, episodes=EPISODES, seed=5, hip_layers=1, knee_layers=3)
 
 
 @pytest.fixture(scope="session")

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 import grp_model
-from conftest import EPISODES, run_grp
+from conftest import EPISODES, SMALL_APART, run_grp
 
 
 @pytest.mark.cli
@@ -94,16 +94,16 @@ def test_evaluate_reports_imitation_and_fit(model: grp_model.Model) -> None:
 
 
 def test_training_is_deterministic(trained: grp_model.TrainResult) -> None:
-    again = grp_model.train(episodes=EPISODES, seed=5, hip_layers=1, knee_layers=3)
+    again = grp_model.train(SMALL_APART, episodes=EPISODES, seed=5, hip_layers=1, knee_layers=3)
     assert again.model.to_json() == trained.model.to_json()
     assert again.report == trained.report
-    other = grp_model.train(episodes=1, seed=6, knee_layers=2)
+    other = grp_model.train(episodes=1, seed=6, hip_layers=2, knee_layers=2)
     assert other.model.knee.layers == 2 and other.model != trained.model
 
 
 def test_train_from_config_objects_and_files(tmp_path: Path) -> None:
     cfg = grp_model.RunConfig(
-        seed=2, hip={"episodes": 1}, knee=grp_model.GrpConfig(layers=2, episodes=1)
+        seed=2, hip={"episodes": 1, "layers": 2}, knee=grp_model.GrpConfig(layers=2, episodes=1)
     )
     a = grp_model.train(cfg)
     path = tmp_path / "config.toml"
@@ -136,7 +136,20 @@ def test_progress_callback_and_early_stop() -> None:
 
 def test_divergence_is_a_training_error() -> None:
     with pytest.raises(grp_model.TrainingError, match="knee"):
-        grp_model.train(grp_model.RunConfig(knee={"init_std": 30.0, "layers": 3, "episodes": 1}))
+        grp_model.train(
+            grp_model.RunConfig(
+                hip={"layers": 3, "episodes": 1},
+                knee={"init_std": 30.0, "layers": 3, "episodes": 1},
+            )
+        )
+
+
+def test_joints_segmented_together_need_the_same_layers_unless_told_apart() -> None:
+    with pytest.raises(grp_model.ConfigError, match="shared_segments = false"):
+        grp_model.train(episodes=1, knee_layers=3)
+    apart = grp_model.train({"shared_segments": False}, episodes=1, hip_layers=1, knee_layers=3)
+    assert (apart.model.hip.layers, apart.model.knee.layers) == (1, 3)
+    assert not apart.config.shared_segments and grp_model.RunConfig().shared_segments
 
 
 @pytest.mark.parametrize(
