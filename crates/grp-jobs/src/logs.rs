@@ -11,8 +11,8 @@ use swingleg_sim::{Scenario, Swing, TargetTerms, kinematics};
 use crate::config::ValidRun;
 use crate::jobs::{Demonstrations, EvalSwing, Evaluation, reference_terms};
 use crate::mcaplog::{
-    GrpMsg, Joint, LayerMsg, LegPose, LogError, LogWriter, Outcome, Point2, StateMsg, SwingClock,
-    SwingEncoder, SwingMsg, TargetMsg,
+    BackgroundLog, GrpMsg, Joint, LayerMsg, LegPose, LogError, LogWriter, Outcome, Point2,
+    StateMsg, SwingClock, SwingEncoder, SwingMsg, TargetMsg,
 };
 use crate::model_file::ModelPair;
 use crate::policy::PolicyStep;
@@ -101,8 +101,9 @@ pub enum LogMode {
     None,
 }
 
-/// Swings encoded per parallel batch by [`write_swings`] (bounds the encoded bytes held).
-const ENCODE_BATCH: usize = 64;
+/// Swings encoded per parallel batch by [`write_swings`], and batches queued for its writer
+/// thread: at most `2 · ENCODE_BATCH` encoded swings are held at once.
+const ENCODE_BATCH: usize = 16;
 
 /// Encodes one swing (index `k`) into `enc`: with [`LogMode::Full`] every step's messages,
 /// then (in every mode) its `/swingleg/swing` summary.
@@ -191,7 +192,8 @@ pub fn encode_swing(
 
 /// Writes swings to an MCAP file (atomically; an existing file is replaced only if `force`),
 /// one contiguous time span per swing, with metadata records `(name, entries)`. The swings
-/// are encoded in parallel, a batch at a time, and written in order.
+/// are encoded in parallel, a batch at a time, and written in order by a [`BackgroundLog`]
+/// while the next batch is encoded.
 pub fn write_swings(
     path: &Path,
     sc: &Scenario,
@@ -199,9 +201,10 @@ pub fn write_swings(
     metadata: &[(&str, BTreeMap<String, String>)],
     force: bool,
 ) -> Result<(), LogError> {
-    let mut log = create_log(path, sc, metadata, force)?;
+    let log = create_log(path, sc, metadata, force)?;
+    let clock = log.clock();
+    let mut log = BackgroundLog::spawn(log, ENCODE_BATCH)?;
     for (b, batch) in swings.chunks(ENCODE_BATCH).enumerate() {
-        let clock = log.clock();
         let encoded: Vec<Result<SwingEncoder, LogError>> = batch
             .par_iter()
             .enumerate()
@@ -212,7 +215,7 @@ pub fn write_swings(
             })
             .collect();
         for enc in encoded {
-            log.write_encoded(&enc?)?;
+            log.write(enc?)?;
         }
     }
     log.finish()
@@ -296,12 +299,18 @@ pub fn write_demonstrations(
 /// `eval.mcap` written while the evaluation runs ([`crate::jobs::evaluate_streaming`]): for
 /// each test initial condition, the target controller's swing (even index) then the learned
 /// controller's (odd index), with the layers' values in closed loop in [`LogMode::Full`].
-/// Its [`EvalEncoder`] encodes swings on any thread; [`EvalLog::write`] takes them in order.
+/// Its [`EvalEncoder`] encodes swings on any thread; [`EvalLog::write`] takes them in order
+/// and hands them to a [`BackgroundLog`], which compresses and writes them on a thread of its
+/// own while the next swings are simulated and encoded.
 pub struct EvalLog<'a> {
-    log: LogWriter,
+    log: BackgroundLog,
     encoder: EvalEncoder<'a>,
     bytes: u64,
 }
+
+/// Encoded pairs an [`EvalLog`] lets wait for its writer thread: one chunk of
+/// [`crate::jobs::evaluate_streaming`], so that writing a chunk overlaps with simulating the next.
+pub const EVAL_QUEUE: usize = crate::jobs::EVAL_CHUNK;
 
 /// Encodes evaluation swings for an [`EvalLog`] (`Sync`: use it from any thread).
 #[derive(Clone, Debug)]
@@ -334,7 +343,7 @@ impl<'a> EvalLog<'a> {
             mode,
         };
         Ok(EvalLog {
-            log,
+            log: BackgroundLog::spawn(log, EVAL_QUEUE)?,
             encoder,
             bytes: 0,
         })
@@ -345,18 +354,19 @@ impl<'a> EvalLog<'a> {
         self.encoder.clone()
     }
 
-    /// Writes an encoded pair (in the order of the swings).
-    pub fn write(&mut self, enc: &SwingEncoder) -> Result<(), LogError> {
+    /// Queues an encoded pair for writing (in the order of the swings); blocks while
+    /// [`EVAL_QUEUE`] pairs wait. Returns the writer's error if it has stopped.
+    pub fn write(&mut self, enc: SwingEncoder) -> Result<(), LogError> {
         self.bytes += enc.bytes() as u64;
-        self.log.write_encoded(enc)
+        self.log.write(enc)
     }
 
-    /// Message bytes written so far.
+    /// Message bytes queued so far.
     pub fn bytes(&self) -> u64 {
         self.bytes
     }
 
-    /// Completes the file and moves it into place.
+    /// Writes what is queued, completes the file and moves it into place.
     pub fn finish(self) -> Result<(), LogError> {
         self.log.finish()
     }

@@ -73,7 +73,7 @@ pub use inspect::{
 };
 pub use messages::*;
 pub use sample::{SAMPLE_DT_S, sample_pose, write_sample};
-pub use writer::{LogWriter, SwingClock, SwingEncoder};
+pub use writer::{BackgroundLog, LogWriter, SwingClock, SwingEncoder, ZSTD_LEVEL};
 
 /// Topic of [`StateMsg`].
 pub const TOPIC_STATE: &str = "/swingleg/state";

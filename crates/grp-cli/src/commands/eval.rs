@@ -157,7 +157,7 @@ pub fn evaluate_into(
         |i, s| encoder.as_ref().map(|e| e.encode(i, s)).transpose(),
         |_, _, enc| {
             if let (Some(w), Some(enc)) = (writer.as_mut(), enc) {
-                w.write(&enc)?;
+                w.write(enc)?;
                 bar.set_message(format!("{} MB logged", w.bytes() / 1_000_000));
             }
             bar.inc(1);

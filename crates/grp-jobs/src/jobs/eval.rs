@@ -176,8 +176,10 @@ pub fn evaluate(
 
 /// Swings per chunk of [`evaluate_streaming`]: each chunk is simulated in parallel, then handed
 /// on in order and dropped, so at most this many [`EvalSwing`]s (about 0.5 MB each with their
-/// per-layer record) and their prepared outputs are held at once, whatever the swing count.
-pub const EVAL_CHUNK: usize = 64;
+/// per-layer record) and their prepared outputs (about 2 MB of encoded log messages per swing
+/// with the full log) are held at once, whatever the swing count; a consumer that queues them
+/// for a writer thread ([`crate::logs::EvalLog`]) holds as many again.
+pub const EVAL_CHUNK: usize = 16;
 
 /// An error of [`evaluate_streaming`]: of the evaluation, or of its consumer.
 #[derive(Debug, thiserror::Error)]

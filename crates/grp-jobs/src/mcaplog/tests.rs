@@ -324,3 +324,52 @@ fn the_checker_hands_every_message_over_in_file_order() {
     let e = inspect_bytes_with(&path, cut, &mut |_, _, _| {}).unwrap_err();
     assert_eq!(e.damage(), Some(Damage::Truncated), "{e}");
 }
+
+/// A [`BackgroundLog`] writes the file a [`LogWriter`] fed the same encoders writes, byte for
+/// byte; an encoder out of time order stops it with the writer's own error, and the temporary
+/// file is gone.
+#[test]
+fn the_background_writer_writes_the_same_bytes_and_reports_its_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let encoders: Vec<SwingEncoder> = (0..5)
+        .map(|k| {
+            let mut enc = SwingEncoder::new(SwingClock::default());
+            for i in 0..STEPS {
+                enc.state(&state(k, f64::from(i) * 1e-3)).unwrap();
+            }
+            enc
+        })
+        .collect();
+    let (direct, queued) = (
+        dir.path().join("direct.mcap"),
+        dir.path().join("queued.mcap"),
+    );
+    let mut log = LogWriter::create(&direct).unwrap();
+    for enc in &encoders {
+        log.write_encoded(enc).unwrap();
+    }
+    log.finish().unwrap();
+    let mut bg = BackgroundLog::spawn(LogWriter::create(&queued).unwrap(), 2).unwrap();
+    for enc in &encoders {
+        bg.write(enc.clone()).unwrap();
+    }
+    bg.finish().unwrap();
+    assert_eq!(
+        std::fs::read(&direct).unwrap(),
+        std::fs::read(&queued).unwrap()
+    );
+
+    let bad = dir.path().join("bad.mcap");
+    let mut bg = BackgroundLog::spawn(LogWriter::create(&bad).unwrap(), 1).unwrap();
+    let mut result = Ok(());
+    for enc in encoders.iter().rev() {
+        result = bg.write(enc.clone());
+        if result.is_err() {
+            break;
+        }
+    }
+    let e = result.and_then(|()| bg.finish()).unwrap_err();
+    assert!(matches!(e, LogError::Time { .. }), "{e}");
+    assert!(!bad.exists());
+    assert!(!crate::output::visible_temp_path(&bad).exists());
+}
