@@ -13,7 +13,7 @@
 use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
 
-use grp_jobs::mcaplog::{LogError, inspect_bytes_with};
+use grp_jobs::mcaplog::{LogError, inspect_with};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -220,7 +220,6 @@ type Decoded = BTreeMap<String, (Vec<u64>, Vec<(String, Vec<Cell>)>)>;
 /// that is not a JSON object is the `Err(String)`.
 fn decode(
     path: &std::path::Path,
-    bytes: &[u8],
     topics: Option<&[String]>,
 ) -> Result<Result<Decoded, String>, LogError> {
     let mut acc: BTreeMap<String, TopicCols> = BTreeMap::new();
@@ -237,7 +236,7 @@ fn decode(
             bad = Some(format!("{topic}: message {}: {e}", cols.times.len() + 1));
         }
     };
-    inspect_bytes_with(path, bytes, &mut sink)?;
+    inspect_with(path, &mut sink)?;
     if let Some(e) = bad {
         return Ok(Err(e));
     }
@@ -343,20 +342,14 @@ pub fn read_mcap_columns<'py>(
     path: PathBuf,
     topics: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let bytes = grp_jobs::input::read_capped(
-        &path,
-        grp_jobs::input::Kind::Mcap,
-        Some(grp_jobs::mcaplog::MAGIC),
-    )
-    .map_err(|e| input_err(py, "McapError", e))?;
     let found = no_panic(py, "read_mcap", || {
-        match py.detach(|| decode(&path, &bytes, topics.as_deref())) {
+        match py.detach(|| decode(&path, topics.as_deref())) {
+            Err(LogError::Input(e)) => Err(input_err(py, "McapError", e)),
             Err(e) => Err(log_err(py, &e)),
             Ok(Err(e)) => Err(mcap_err(py, None, format!("{}: {e}", path.display()))),
             Ok(Ok(found)) => Ok(found),
         }
     })?;
-    drop(bytes);
     let np = py.import("numpy")?;
     let d = PyDict::new(py);
     no_panic(py, "read_mcap", || {

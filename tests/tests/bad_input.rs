@@ -582,7 +582,8 @@ fn model_messages_name_the_field_and_oversized_inputs_are_refused_naming_the_cap
     eval(format!("\u{feff}{text}").as_bytes(), &["byte order mark"]);
     eval(b"{\"format\": \xff}", &["not UTF-8", "offset 11"]);
 
-    // Caps: a model file, a config, an MCAP log past theirs.
+    // Caps: a model file and a config past theirs; an MCAP log has none (it is streamed): a
+    // 4 GiB one without its end is read at its two ends and called truncated, not loaded.
     let big = tmp.path().join("big.json");
     std::fs::File::create(&big)
         .unwrap()
@@ -617,7 +618,7 @@ fn model_messages_name_the_field_and_oversized_inputs_are_refused_naming_the_cap
         tmp.path(),
         &["inspect", s(&mcap)],
         BAD_INPUT,
-        &[s(&mcap), "4 GiB", "MAX_MCAP_FILE_BYTES"],
+        &[s(&mcap), "truncated", "no end magic"],
     );
     for f in [big, toml, mcap] {
         std::fs::remove_file(f).unwrap();

@@ -2,7 +2,7 @@
 //! gigabytes of memory before it was refused, a 200 MB TOML aborted at about 11 GB, and `grp
 //! inspect /dev/zero` read until memory ran out).
 //!
-//! Every input file is read through [`read_capped`]: a regular file larger than its cap is
+//! Every model and config file is read through [`read_capped`]: a regular file larger than its cap is
 //! refused from its size before a byte is read, and anything else (a pipe, a device) is read
 //! at most one byte past the cap. The caps are far above what `grp` writes: a model file of
 //! the default pair is about 50 kB and one with 64 + 64 layers (the most a config allows)
@@ -15,10 +15,8 @@ use std::path::{Path, PathBuf};
 pub const MAX_MODEL_FILE_BYTES: u64 = 32 << 20;
 /// Largest run configuration read (`--config`): 1 MiB.
 pub const MAX_CONFIG_FILE_BYTES: u64 = 1 << 20;
-/// Largest MCAP log read (`grp inspect`, `grp_model.read_mcap`): 4 GiB. The checker holds the
-/// whole file in memory; a full evaluation log is about 0.6 MB per swing, so a `--log full`
-/// log of more than about 6 000 swings is past it (use `--log summary`).
-pub const MAX_MCAP_FILE_BYTES: u64 = 4 << 30;
+// MCAP logs have no cap: `grp inspect` and `grp_model.read_mcap` read them as a stream
+// (`crate::mcaplog::inspect`), holding one record at a time.
 
 /// Why an input file could not be read.
 #[derive(Debug, thiserror::Error)]
@@ -84,8 +82,6 @@ pub enum Kind {
     Model,
     /// A run configuration (TOML).
     Config,
-    /// An MCAP log.
-    Mcap,
 }
 
 impl Kind {
@@ -94,7 +90,6 @@ impl Kind {
         match self {
             Kind::Model => ("model", MAX_MODEL_FILE_BYTES, "MAX_MODEL_FILE_BYTES"),
             Kind::Config => ("config", MAX_CONFIG_FILE_BYTES, "MAX_CONFIG_FILE_BYTES"),
-            Kind::Mcap => ("MCAP", MAX_MCAP_FILE_BYTES, "MAX_MCAP_FILE_BYTES"),
         }
     }
 }
@@ -186,10 +181,10 @@ mod tests {
             MAX_CONFIG_FILE_BYTES
         );
         // The wrong magic stops the read after it.
-        let m = dir.path().join("junk.mcap");
+        let m = dir.path().join("junk.bin");
         std::fs::File::create(&m).unwrap().set_len(1 << 20).unwrap();
         assert_eq!(
-            read_capped(&m, Kind::Mcap, Some(b"\x89MCAP0\r\n")).unwrap(),
+            read_capped(&m, Kind::Model, Some(b"\x89MCAP0\r\n")).unwrap(),
             vec![0u8; 8]
         );
     }

@@ -38,8 +38,9 @@
 //! [`LogWriter`] writes `<path>.tmp-<pid>` in the same directory and moves it onto `path`
 //! only in [`LogWriter::finish`], after fsync, never replacing an existing file unless told to
 //! ([`LogWriter::replace_existing`]); dropped unfinished, it removes the temporary file. Non-finite numbers are refused ([`LogError::NonFinite`]) since JSON has none.
-//! [`inspect`] reads a whole file and reports any damage as a [`LogError::Damaged`] that says
-//! what is wrong and where; it never panics, whatever the bytes.
+//! [`inspect`] reads a file as a stream (memory does not grow with its size) and reports any
+//! damage as a [`LogError::Damaged`] that says what is wrong and where; it never panics,
+//! whatever the bytes.
 //!
 //! ```no_run
 //! use grp_jobs::mcaplog::{LogWriter, StateMsg};
@@ -57,7 +58,6 @@
 use std::path::PathBuf;
 
 mod bounds;
-mod crc;
 mod inspect;
 pub mod jsonschema;
 mod messages;
@@ -68,8 +68,8 @@ mod writer;
 mod tests;
 
 pub use inspect::{
-    InspectReport, MAGIC, MessageSink, SHORT_HASH_DIGITS, SwingSpan, TopicStats, inspect,
-    inspect_bytes, inspect_bytes_with, short_controller,
+    InspectReport, MAGIC, MAX_RECORD_BYTES, MessageSink, SHORT_HASH_DIGITS, SwingSpan, TopicStats,
+    inspect, inspect_bytes, inspect_bytes_with, inspect_with, short_controller,
 };
 pub use messages::*;
 pub use sample::{SAMPLE_DT_S, sample_pose, write_sample};

@@ -1,10 +1,17 @@
-//! Length prefixes checked before a record is parsed.
+//! Length prefixes checked before a record is parsed: the one hand-written part of reading
+//! MCAP that stays, because the mcap crate does not check them.
 //!
-//! `mcap::parse_record` reserves memory for a string, byte array or map from the length prefix
-//! written in the file before it reads the bytes, so a damaged prefix (say 3.3 GB in a 40-byte
-//! Header) makes it allocate that much. [`parse_record`] first walks the record's layout (MCAP
-//! spec, records section) and checks that every length prefix fits in what is left of the
-//! record body; only then is the record parsed.
+//! `mcap::parse_record` (mcap 0.26.0) reserves memory for a string, byte array or map from the
+//! length prefix written in the file before it reads the bytes, so a damaged prefix (say 3.3 GB
+//! in a 40-byte Header) makes it allocate that much. The `LinearReader` bounds a record's own
+//! length (its record-length limit) but not the prefixes inside the record. Reproducer, to
+//! report upstream: `fuzz/regressions/mcap_inspect-oom-header-string-length.mcap`, a Header
+//! record whose string length prefix claims far more bytes than the record holds;
+//! `parse_record(0x01, body)` on its body reserves the 3.3 GB the prefix claims before it
+//! reads (under `ulimit -v 1000000`: `memory allocation of 3327983616 bytes failed`, exit 134).
+//! [`parse_record`] first walks the record's layout (MCAP spec, records section) and checks
+//! that every length prefix fits in what is left of the record body; only then is the record
+//! parsed.
 //!
 //! The fixed-size parts come from the specification's field tables (<https://mcap.dev/spec>,
 //! format version 0): `uint16` 2 bytes, `uint32` 4, `uint64` and `Timestamp` 8, `uint8` 1. A

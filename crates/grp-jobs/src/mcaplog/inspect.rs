@@ -1,10 +1,14 @@
-//! [`inspect`]: reads a whole MCAP log, checks it and summarizes it.
+//! [`inspect`]: reads an MCAP log as a stream, checks it and summarizes it.
 //!
-//! The top-level record framing is walked by hand (so that every problem can be given an
-//! offset, and no length in the file is trusted before it is bounded by the file's size);
-//! records are parsed with `mcap::parse_record` once their length prefixes are bounded by the
-//! record body (`bounds.rs`), and chunks are decompressed and their CRCs
-//! checked by the mcap crate's sans-io reader with a record-length limit.
+//! The file is read twice from start to end by the mcap crate's sans-io `LinearReader`, never
+//! held in memory: what is held is one top-level record (a chunk, at most
+//! [`MAX_RECORD_BYTES`]) and its decompressed records, the summary section's records, and the
+//! per-channel and per-swing tallies of the report. The first pass checks the framing (record
+//! lengths bounded by the reader's record-length limit and by what the file holds) and the
+//! data-section and summary CRCs (the reader's own validation); the second pass checks every
+//! record. Records are parsed with `mcap::parse_record` once their length prefixes are bounded
+//! by the record body (`bounds.rs`); chunks are decompressed and their CRCs checked by a second
+//! `LinearReader` with a record-length limit.
 //!
 //! Order of checks: magic and footer; record framing; data-section and summary CRCs (a data
 //! CRC mismatch is then located in a chunk when it is there); every record in order (chunk
@@ -14,13 +18,13 @@
 
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::fmt;
+use std::io::{Read, Seek};
 use std::path::{Path, PathBuf};
 
 use mcap::records::{self, Record, op};
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use serde_json::Value;
 
-use super::crc::crc32;
 use super::jsonschema;
 use super::messages::SwingMsg;
 use super::{Damage, LogError, TOPIC_SWING};
@@ -37,22 +41,80 @@ const MAX_CHUNK_BYTES: u64 = 256 << 20;
 /// Largest accepted ratio of a chunk's declared uncompressed size to its compressed size (plus
 /// 64 KiB); JSON logs compress about 10–50×.
 const MAX_COMPRESSION_RATIO: u64 = 4096;
+/// Largest top-level record accepted (bytes): a chunk of 256 MiB (the largest decompressed chunk read) stored
+/// uncompressed, with its header. A longer length prefix is corruption, never allocated.
+pub const MAX_RECORD_BYTES: u64 = MAX_CHUNK_BYTES + (64 << 10);
 const OPCODE_LEN: usize = 9;
 const FOOTER_LEN: usize = OPCODE_LEN + 20;
 /// The MCAP magic bytes every log starts (and ends) with.
 pub const MAGIC: &[u8] = mcap::MAGIC;
 
-/// Reads and checks the MCAP log at `path`; see [`inspect_bytes`].
+/// Reads and checks the MCAP log at `path` as a stream (memory does not grow with the file's
+/// size: it holds one record at a time, at most [`MAX_RECORD_BYTES`]); otherwise as
+/// [`inspect_bytes`].
 pub fn inspect(path: &Path) -> Result<InspectReport, LogError> {
-    let bytes = crate::input::read_capped(path, crate::input::Kind::Mcap, Some(MAGIC))?;
-    inspect_bytes(path, &bytes)
+    let (src, len) = open(path)?;
+    let mut c = Checker::new(path, src, len);
+    c.run()?;
+    Ok(c.report())
+}
+
+/// [`inspect`], handing every message to `sink` as [`inspect_bytes_with`] does.
+pub fn inspect_with<'a>(
+    path: &'a Path,
+    sink: &'a mut MessageSink<'a>,
+) -> Result<InspectReport, LogError> {
+    let (src, len) = open(path)?;
+    let mut c = Checker::new(path, src, len);
+    c.sink = Some(sink);
+    c.run()?;
+    Ok(c.report())
+}
+
+/// The log at `path` as a seekable stream and its length. A file that is not a regular one
+/// (a pipe, a device) cannot be read twice: its first 8 bytes are read, to say what it is not
+/// when they are not the MCAP magic, and an MCAP stream is refused with what to do.
+fn open<'a>(path: &Path) -> Result<(Box<dyn Source + 'a>, u64), LogError> {
+    let io = |source| {
+        LogError::Input(crate::input::InputError::Io {
+            what: "MCAP log",
+            path: path.to_owned(),
+            source,
+        })
+    };
+    let file = std::fs::File::open(path).map_err(io)?;
+    let meta = file.metadata().map_err(io)?;
+    if meta.is_dir() {
+        return Err(io(std::io::Error::other(
+            "it is a directory; give the file inside it",
+        )));
+    }
+    if meta.is_file() {
+        return Ok((Box::new(std::io::BufReader::new(file)), meta.len()));
+    }
+    let mut head = Vec::new();
+    file.take(MAGIC.len() as u64)
+        .read_to_end(&mut head)
+        .map_err(io)?;
+    if head != MAGIC {
+        let len = head.len() as u64;
+        return Ok((Box::new(std::io::Cursor::new(head)), len));
+    }
+    Err(io(std::io::Error::other(
+        "it is a pipe or a device, not a regular file; grp reads MCAP logs from files (it reads \
+         them twice): save the stream to a file first",
+    )))
 }
 
 /// Checks `bytes`, the contents of the MCAP log `path` (used in messages only), and summarizes
 /// it. Any damage or departure from the project's conventions is a [`LogError::Damaged`]
 /// saying what and where; arbitrary bytes never make it panic.
 pub fn inspect_bytes(path: &Path, bytes: &[u8]) -> Result<InspectReport, LogError> {
-    let mut c = Checker::new(path, bytes);
+    let mut c = Checker::new(
+        path,
+        Box::new(std::io::Cursor::new(bytes)),
+        bytes.len() as u64,
+    );
     c.run()?;
     Ok(c.report())
 }
@@ -70,7 +132,11 @@ pub fn inspect_bytes_with<'a>(
     bytes: &'a [u8],
     sink: &'a mut MessageSink<'a>,
 ) -> Result<InspectReport, LogError> {
-    let mut c = Checker::new(path, bytes);
+    let mut c = Checker::new(
+        path,
+        Box::new(std::io::Cursor::new(bytes)),
+        bytes.len() as u64,
+    );
     c.sink = Some(sink);
     c.run()?;
     Ok(c.report())
@@ -106,6 +172,17 @@ struct Rec<'a> {
     opcode: u8,
     body: &'a [u8],
 }
+
+/// A record of the summary section, kept for the checks after the data section.
+struct OwnedRec {
+    pos: usize,
+    opcode: u8,
+    body: Vec<u8>,
+}
+
+/// What is inspected: a file or a slice, read from start to end by each pass.
+trait Source: Read + Seek {}
+impl<T: Read + Seek> Source for T {}
 
 impl Rec<'_> {
     fn total_len(&self) -> u64 {
@@ -147,8 +224,17 @@ struct TopicAcc {
 
 struct Checker<'a> {
     path: &'a Path,
-    bytes: &'a [u8],
-    recs: Vec<Rec<'a>>,
+    /// The bytes, taken out while a pass reads them.
+    src: Option<Box<dyn Source + 'a>>,
+    len: u64,
+    /// The summary section's records (read in the first pass).
+    summary_recs: Vec<OwnedRec>,
+    /// Records read so far in the current pass.
+    record_count: u64,
+    /// Opcode of the record before the one being checked.
+    prev_op: Option<u8>,
+    /// A data-section CRC mismatch (stored, computed) found by the first pass.
+    data_crc_mismatch: Option<(u32, u32)>,
     data_end: Option<usize>,
     summary_start: Option<usize>,
     footer: Option<(usize, records::Footer)>,
@@ -159,8 +245,6 @@ struct Checker<'a> {
     chunks: Vec<ChunkInfo>,
     metadata: Vec<(usize, u64, String, BTreeMap<String, String>)>,
     attachments: u64,
-    /// Offset of each record → opcode of the record before it.
-    prev_ops: HashMap<usize, u8>,
     topic_acc: HashMap<u16, TopicAcc>,
     message_count: u64,
     last_log_time: Option<u64>,
@@ -170,11 +254,15 @@ struct Checker<'a> {
 }
 
 impl<'a> Checker<'a> {
-    fn new(path: &'a Path, bytes: &'a [u8]) -> Self {
+    fn new(path: &'a Path, src: Box<dyn Source + 'a>, len: u64) -> Self {
         Checker {
             path,
-            bytes,
-            recs: Vec::new(),
+            src: Some(src),
+            len,
+            summary_recs: Vec::new(),
+            record_count: 0,
+            prev_op: None,
+            data_crc_mismatch: None,
             data_end: None,
             summary_start: None,
             footer: None,
@@ -185,7 +273,6 @@ impl<'a> Checker<'a> {
             chunks: Vec::new(),
             metadata: Vec::new(),
             attachments: 0,
-            prev_ops: HashMap::new(),
             topic_acc: HashMap::new(),
             message_count: 0,
             last_log_time: None,
@@ -207,13 +294,20 @@ impl<'a> Checker<'a> {
         self.check_ends()?;
         self.walk()?;
         self.check_crcs()?;
-        let recs = std::mem::take(&mut self.recs);
-        for rec in &recs {
-            self.record(rec)?;
-        }
+        self.check_records()?;
         self.check_chunks_indexes_follow()?;
+        let summary = std::mem::take(&mut self.summary_recs);
+        let recs: Vec<Rec<'_>> = summary
+            .iter()
+            .map(|r| Rec {
+                pos: r.pos,
+                opcode: r.opcode,
+                body: &r.body,
+            })
+            .collect();
         self.check_summary(&recs)?;
-        self.recs = recs;
+        drop(recs);
+        self.summary_recs = summary;
         self.check_spans()
     }
 }

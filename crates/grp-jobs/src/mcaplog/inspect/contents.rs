@@ -238,7 +238,7 @@ impl<'a> Checker<'a> {
         Ok(())
     }
 
-    pub(super) fn record(&mut self, rec: &Rec<'a>) -> Result<(), LogError> {
+    pub(super) fn record(&mut self, rec: &Rec<'_>) -> Result<(), LogError> {
         let in_data = self.data_end.is_some_and(|d| rec.pos < d);
         let in_summary = self.data_end.is_some_and(|d| rec.pos > d)
             && self.footer.as_ref().is_some_and(|(f, _)| rec.pos < *f);
@@ -331,7 +331,7 @@ impl<'a> Checker<'a> {
 
     pub(super) fn chunk(
         &mut self,
-        rec: &Rec<'a>,
+        rec: &Rec<'_>,
         header: records::ChunkHeader,
     ) -> Result<(), LogError> {
         let pos = rec.pos;
@@ -380,13 +380,21 @@ impl<'a> Checker<'a> {
                 }
             }
         }
+        // Message indexes refer to the chunk just before them: the previous chunk's message
+        // list is no longer needed (its channels are, for `check_chunks_indexes_follow`), so
+        // memory does not grow with the message count.
+        if let Some(prev) = self.chunks.last_mut() {
+            for list in prev.messages.values_mut() {
+                *list = Vec::new();
+            }
+        }
         self.chunks.push(info);
         Ok(())
     }
 
     pub(super) fn message_index(
         &mut self,
-        rec: &Rec<'a>,
+        rec: &Rec<'_>,
         mi: records::MessageIndex,
     ) -> Result<(), LogError> {
         let path_err = |c: &Self, what: String| {
@@ -397,7 +405,7 @@ impl<'a> Checker<'a> {
         };
         // A message index belongs to the chunk just before it (only other indexes between).
         let prev_is_chunk_or_index = self
-            .recs_before(rec.pos)
+            .prev_op
             .is_some_and(|op| op == op::CHUNK || op == op::MESSAGE_INDEX);
         let Some(chunk) = self.chunks.last() else {
             return path_err(self, "no chunk precedes it".into());

@@ -1,12 +1,114 @@
-//! The file's framing: magic and footer, the top-level record walk, the data-section and summary
-//! CRCs, and reading records and chunks once their lengths are bounded.
+//! The file's framing: magic and footer, the top-level records streamed through the mcap
+//! crate's `LinearReader` (which bounds every record's length and validates the data-section
+//! and summary CRCs), and reading records and chunks once their lengths are bounded.
+
+use std::io::SeekFrom;
 
 use super::*;
 
+/// Bytes asked of the source per read; the reader asks for what it needs, at most this.
+const READ_SIZE: usize = 1 << 16;
+
+/// How a pass over the top-level records ended: all read, or the reader's error at the record
+/// starting at that offset.
+type PassEnd = Result<(), (u64, mcap::McapError)>;
+
 impl<'a> Checker<'a> {
-    pub(super) fn check_ends(&self) -> Result<(), LogError> {
-        let b = self.bytes;
-        if b.is_empty() {
+    fn io_err(&self, source: std::io::Error) -> LogError {
+        LogError::Io {
+            action: "read",
+            path: self.path.to_owned(),
+            source,
+        }
+    }
+
+    /// `n` bytes at `offset` (fewer at the end of the file).
+    fn read_at(&mut self, offset: u64, n: usize) -> Result<Vec<u8>, LogError> {
+        let mut src = self
+            .src
+            .take()
+            .ok_or_else(|| self.io_err(std::io::Error::other("busy")))?;
+        let mut out = vec![0u8; n];
+        let res = src.seek(SeekFrom::Start(offset)).and_then(|_| {
+            let mut got = 0;
+            while got < n {
+                match src.read(&mut out[got..]) {
+                    Ok(0) => break,
+                    Ok(k) => got += k,
+                    Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                    Err(e) => return Err(e),
+                }
+            }
+            Ok(got)
+        });
+        self.src = Some(src);
+        let got = res.map_err(|e| self.io_err(e))?;
+        out.truncate(got);
+        Ok(out)
+    }
+
+    /// Reads the file from its start through a `LinearReader` with `options` (chunks are
+    /// emitted whole, records are limited to [`MAX_RECORD_BYTES`]), calling `visit` on each
+    /// top-level record with its offset, in file order.
+    fn pass(
+        &mut self,
+        options: LinearReaderOptions,
+        mut visit: impl FnMut(&mut Self, &Rec<'_>) -> Result<(), LogError>,
+    ) -> Result<PassEnd, LogError> {
+        let mut src = self
+            .src
+            .take()
+            .ok_or_else(|| self.io_err(std::io::Error::other("busy")))?;
+        let res = (|| {
+            src.seek(SeekFrom::Start(0)).map_err(|e| self.io_err(e))?;
+            let mut reader = LinearReader::new_with_options(
+                options
+                    .with_emit_chunks(true)
+                    .with_record_length_limit(MAX_RECORD_BYTES as usize),
+            );
+            let mut pos = MAGIC.len() as u64;
+            while let Some(event) = reader.next_event() {
+                match event {
+                    Ok(LinearReadEvent::ReadRequest(n)) => {
+                        let buf = reader.insert(n.min(READ_SIZE));
+                        let got = loop {
+                            match src.read(buf) {
+                                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                                other => break other,
+                            }
+                        }
+                        .map_err(|e| self.io_err(e))?;
+                        reader.notify_read(got);
+                    }
+                    Ok(LinearReadEvent::Record { opcode, data }) => {
+                        let rec = Rec {
+                            pos: pos as usize,
+                            opcode,
+                            body: data,
+                        };
+                        self.record_count += 1;
+                        visit(self, &rec)?;
+                        self.prev_op = Some(opcode);
+                        pos += (OPCODE_LEN + data.len()) as u64;
+                    }
+                    Err(e) => return Ok(Err((pos, e))),
+                }
+            }
+            Ok(Ok(()))
+        })();
+        self.src = Some(src);
+        self.record_count = 0;
+        self.prev_op = None;
+        res
+    }
+
+    pub(super) fn check_ends(&mut self) -> Result<(), LogError> {
+        let head = self.read_at(0, MAGIC.len())?;
+        let tail_len = MAGIC.len() + FOOTER_LEN;
+        let tail_at = self.len.saturating_sub(tail_len as u64);
+        let tail = self.read_at(tail_at, tail_len)?;
+        let len = self.len;
+        if len == 0 {
             return Err(self.err(
                 Damage::Empty,
                 format!(
@@ -14,80 +116,58 @@ impl<'a> Checker<'a> {
                 ),
             ));
         }
-        if !b.starts_with(MAGIC) {
-            if MAGIC.starts_with(b) {
+        if !head.starts_with(MAGIC) {
+            if MAGIC.starts_with(&head) {
                 return Err(self.err(
                     Damage::Truncated,
                     format!(
-                        "truncated: only {} bytes, no footer — the writer was interrupted; {REDO}",
-                        b.len()
+                        "truncated: only {len} bytes, no footer — the writer was interrupted; {REDO}"
                     ),
                 ));
             }
-            let head: Vec<String> = b.iter().take(8).map(|x| format!("{x:02x}")).collect();
+            let hex: Vec<String> = head.iter().take(8).map(|x| format!("{x:02x}")).collect();
             return Err(self.err(
                 Damage::NotMcap,
                 format!(
                     "not an MCAP file: it does not start with the MCAP magic bytes (starts with {})",
-                    head.join(" ")
+                    hex.join(" ")
                 ),
             ));
         }
-        if b.len() < MAGIC.len() + FOOTER_LEN + MAGIC.len() || !b.ends_with(MAGIC) {
+        if len < (MAGIC.len() + FOOTER_LEN + MAGIC.len()) as u64 || !tail.ends_with(MAGIC) {
             return Err(self.err(
                 Damage::Truncated,
                 format!(
-                    "truncated: no footer — the writer was interrupted; {REDO} ({} bytes, no end \
-                     magic)",
-                    b.len()
+                    "truncated: no footer — the writer was interrupted; {REDO} ({len} bytes, no end \
+                     magic)"
                 ),
             ));
         }
-        let fpos = b.len() - MAGIC.len() - FOOTER_LEN;
-        if b[fpos] != op::FOOTER || b[fpos + 1..fpos + OPCODE_LEN] != 20u64.to_le_bytes() {
+        if tail[0] != op::FOOTER || tail[1..OPCODE_LEN] != 20u64.to_le_bytes() {
             return Err(self.err(
                 Damage::Truncated,
                 format!(
                     "truncated or corrupt: no footer record before the end magic (expected at \
-                     offset {fpos}) — the writer was interrupted or the file was damaged; {REDO}"
+                     offset {tail_at}) — the writer was interrupted or the file was damaged; {REDO}"
                 ),
             ));
         }
         Ok(())
     }
 
-    /// Splits the file into top-level records, bounding every length by the file's size.
+    /// The first pass: the framing of the top-level records and the CRCs the reader checks.
+    /// Keeps the summary section's records; a data-section CRC mismatch is kept for
+    /// [`check_crcs`](Self::check_crcs), which names the damaged chunk.
     pub(super) fn walk(&mut self) -> Result<(), LogError> {
-        let b = self.bytes;
-        let end = b.len() - MAGIC.len();
-        let mut pos = MAGIC.len();
-        let mut in_summary = false;
-        while pos < end {
-            if end - pos < OPCODE_LEN {
-                return Err(self.err(
-                    Damage::Corrupt,
-                    format!("record at offset {pos} is cut off by the end magic: the file is corrupt; {REDO}"),
-                ));
-            }
-            let opcode = b[pos];
-            let mut len_bytes = [0u8; 8];
-            len_bytes.copy_from_slice(&b[pos + 1..pos + OPCODE_LEN]);
-            let len = u64::from_le_bytes(len_bytes);
-            let avail = (end - pos - OPCODE_LEN) as u64;
-            if len > avail {
-                return Err(self.err(
-                    Damage::Corrupt,
-                    format!(
-                        "{} record at offset {pos} claims {len} bytes but only {avail} remain: the \
-                         file is corrupt; {REDO}",
-                        op_name(opcode)
-                    ),
-                ));
-            }
-            let body = &b[pos + OPCODE_LEN..pos + OPCODE_LEN + len as usize];
-            let rec = Rec { pos, opcode, body };
-            if self.recs.is_empty() && opcode != op::HEADER {
-                return Err(self.err(
+        let end = self.len as usize - MAGIC.len();
+        let options = LinearReaderOptions::default()
+            .with_validate_data_section_crc(true)
+            .with_validate_summary_section_crc(true);
+        let ended = self.pass(options, |c, rec| {
+            let pos = rec.pos;
+            let opcode = rec.opcode;
+            if c.record_count == 1 && opcode != op::HEADER {
+                return Err(c.err(
                     Damage::Corrupt,
                     format!(
                         "the first record (offset {pos}) is a {}, not a Header: the file is corrupt",
@@ -95,46 +175,65 @@ impl<'a> Checker<'a> {
                     ),
                 ));
             }
-            let next = pos + OPCODE_LEN + len as usize;
+            let next = pos + OPCODE_LEN + rec.body.len();
             match opcode {
                 op::DATA_END => {
-                    if in_summary {
-                        return Err(self.err(
+                    if c.data_end.is_some() {
+                        return Err(c.err(
                             Damage::Corrupt,
                             format!("second Data End record at offset {pos}"),
                         ));
                     }
-                    in_summary = true;
-                    self.data_end = Some(pos);
+                    c.data_end = Some(pos);
                     if next < end - FOOTER_LEN {
-                        self.summary_start = Some(next);
+                        c.summary_start = Some(next);
                     }
                 }
                 op::FOOTER => {
                     if next != end {
-                        return Err(self.err(
+                        return Err(c.err(
                             Damage::Corrupt,
                             format!("Footer record at offset {pos} is not the last record"),
                         ));
                     }
-                    let footer = match crate::mcaplog::bounds::parse_record(opcode, body) {
+                    let footer = match crate::mcaplog::bounds::parse_record(opcode, rec.body) {
                         Ok(Record::Footer(f)) => f,
                         _ => {
-                            return Err(self.err(
+                            return Err(c.err(
                                 Damage::Corrupt,
                                 format!("malformed Footer record at offset {pos}"),
                             ));
                         }
                     };
-                    self.footer = Some((pos, footer));
+                    c.footer = Some((pos, footer));
                 }
+                _ if c.data_end.is_some() => c.summary_recs.push(OwnedRec {
+                    pos,
+                    opcode,
+                    body: rec.body.to_vec(),
+                }),
                 _ => {}
             }
-            if let Some(prev) = self.recs.last() {
-                self.prev_ops.insert(pos, prev.opcode);
+            Ok(())
+        })?;
+        match ended {
+            Ok(()) => {}
+            Err((_, mcap::McapError::BadDataCrc { saved, calculated })) => {
+                self.data_crc_mismatch = Some((saved, calculated));
+                return Ok(());
             }
-            self.recs.push(rec);
-            pos = next;
+            Err((_, mcap::McapError::BadSummaryCrc { saved, calculated })) => {
+                let start = self.summary_start.unwrap_or(0);
+                return Err(self.err(
+                    Damage::Crc,
+                    format!(
+                        "summary section CRC mismatch (stored {saved:08x}, computed \
+                         {calculated:08x}, section at offset {start}): the summary is damaged; \
+                         {REDO}"
+                    ),
+                ));
+            }
+            Err((pos, e)) => return Err(self.framing_err(pos, e)?),
         }
         if self.footer.is_none() {
             return Err(self.err(
@@ -151,41 +250,72 @@ impl<'a> Checker<'a> {
         Ok(())
     }
 
+    /// What the reader's error at the record starting at `pos` means.
+    fn framing_err(&mut self, pos: u64, e: mcap::McapError) -> Result<LogError, LogError> {
+        let end = self.len - MAGIC.len() as u64;
+        if pos + OPCODE_LEN as u64 > end {
+            return Ok(self.err(
+                Damage::Corrupt,
+                format!(
+                    "record at offset {pos} is cut off by the end magic: the file is corrupt; \
+                     {REDO}"
+                ),
+            ));
+        }
+        let head = self.read_at(pos, OPCODE_LEN)?;
+        let mut len_bytes = [0u8; 8];
+        len_bytes.copy_from_slice(&head[1..OPCODE_LEN]);
+        let len = u64::from_le_bytes(len_bytes);
+        let avail = end - pos - OPCODE_LEN as u64;
+        let name = op_name(head[0]);
+        Ok(if len > avail {
+            self.err(
+                Damage::Corrupt,
+                format!(
+                    "{name} record at offset {pos} claims {len} bytes but only {avail} remain: the \
+                     file is corrupt; {REDO}"
+                ),
+            )
+        } else if len > MAX_RECORD_BYTES {
+            self.err(
+                Damage::Corrupt,
+                format!(
+                    "{name} record at offset {pos} claims {len} bytes, more than the {} MiB a \
+                     record of a grp log may have (MAX_RECORD_BYTES): the file is corrupt; {REDO}",
+                    MAX_RECORD_BYTES >> 20
+                ),
+            )
+        } else {
+            self.err(
+                Damage::Corrupt,
+                format!("{name} record at offset {pos}: {e}: the file is corrupt; {REDO}"),
+            )
+        })
+    }
+
+    /// After the first pass: the data-section CRC mismatch it found, located in a chunk when
+    /// the damage is in one (a third pass, decoding the chunks), and the summary's bounds.
     pub(super) fn check_crcs(&mut self) -> Result<(), LogError> {
         let data_end = self.data_end.unwrap_or(0);
-        let rec = self.recs.iter().find(|r| r.pos == data_end).copied();
-        let saved = match rec.map(|r| crate::mcaplog::bounds::parse_record(r.opcode, r.body)) {
-            Some(Ok(Record::DataEnd(d))) => d.data_section_crc,
-            _ => {
-                return Err(self.err(
-                    Damage::Corrupt,
-                    format!("malformed Data End record at offset {data_end}"),
-                ));
-            }
-        };
-        if saved != 0 {
-            let calculated = crc32(&self.bytes[..data_end]);
-            if calculated != saved {
-                // Name the damaged chunk when the damage is in one.
-                let chunks: Vec<Rec<'a>> = self
-                    .recs
-                    .iter()
-                    .filter(|r| r.opcode == op::CHUNK)
-                    .copied()
-                    .collect();
-                for r in chunks {
-                    let header = self.chunk_header(&r)?;
-                    self.decode_chunk(&r, &header, |_, _, _| Ok(()))?;
+        if let Some((saved, calculated)) = self.data_crc_mismatch {
+            let options = LinearReaderOptions::default();
+            let ended = self.pass(options, |c, rec| {
+                if rec.opcode == op::CHUNK {
+                    let header = c.chunk_header(rec)?;
+                    c.decode_chunk(rec, &header, |_, _, _| Ok(()))?;
                 }
-                return Err(self.err(
-                    Damage::Crc,
-                    format!(
-                        "data section CRC mismatch (stored {saved:08x}, computed \
-                         {calculated:08x}): a byte outside the chunks, before offset {data_end}, \
-                         is damaged; {REDO}"
-                    ),
-                ));
+                Ok(())
+            })?;
+            if let Err((pos, e)) = ended {
+                return Err(self.framing_err(pos, e)?);
             }
+            return Err(self.err(
+                Damage::Crc,
+                format!(
+                    "data section CRC mismatch (stored {saved:08x}, computed {calculated:08x}): \
+                     a byte outside the chunks, before offset {data_end}, is damaged; {REDO}"
+                ),
+            ));
         }
         if let Some((fpos, footer)) = &self.footer
             && footer.summary_crc != 0
@@ -201,22 +331,20 @@ impl<'a> Checker<'a> {
                     ),
                 ));
             }
-            let calculated = crc32(&self.bytes[start..stop]);
-            if calculated != footer.summary_crc {
-                return Err(self.err(
-                    Damage::Crc,
-                    format!(
-                        "summary section CRC mismatch (stored {:08x}, computed {calculated:08x}, \
-                         section at offset {start}): the summary is damaged; {REDO}",
-                        footer.summary_crc
-                    ),
-                ));
-            }
         }
         Ok(())
     }
 
-    pub(super) fn parse(&self, rec: &Rec<'a>) -> Result<Record<'a>, LogError> {
+    /// The second pass: every record in order ([`record`](Self::record)).
+    pub(super) fn check_records(&mut self) -> Result<(), LogError> {
+        let ended = self.pass(LinearReaderOptions::default(), |c, rec| c.record(rec))?;
+        match ended {
+            Ok(()) => Ok(()),
+            Err((pos, e)) => Err(self.framing_err(pos, e)?),
+        }
+    }
+
+    pub(super) fn parse<'r>(&self, rec: &Rec<'r>) -> Result<Record<'r>, LogError> {
         crate::mcaplog::bounds::parse_record(rec.opcode, rec.body).map_err(|e| {
             self.err(
                 Damage::Corrupt,
@@ -229,7 +357,7 @@ impl<'a> Checker<'a> {
         })
     }
 
-    pub(super) fn chunk_header(&self, rec: &Rec<'a>) -> Result<records::ChunkHeader, LogError> {
+    pub(super) fn chunk_header(&self, rec: &Rec<'_>) -> Result<records::ChunkHeader, LogError> {
         match self.parse(rec)? {
             Record::Chunk { header, .. } => Ok(header),
             _ => Err(self.err(
@@ -243,7 +371,7 @@ impl<'a> Checker<'a> {
     /// each record inside it (offset in the decompressed data).
     pub(super) fn decode_chunk(
         &self,
-        rec: &Rec<'a>,
+        rec: &Rec<'_>,
         header: &records::ChunkHeader,
         mut f: impl FnMut(u8, &[u8], u64) -> Result<(), LogError>,
     ) -> Result<(), LogError> {
@@ -281,7 +409,9 @@ impl<'a> Checker<'a> {
                 header.uncompressed_size, header.compressed_size
             )));
         }
-        let whole = &self.bytes[pos..pos + OPCODE_LEN + rec.body.len()];
+        let mut prefix = [0u8; OPCODE_LEN];
+        prefix[0] = rec.opcode;
+        prefix[1..].copy_from_slice(&(rec.body.len() as u64).to_le_bytes());
         let mut reader = LinearReader::new_with_options(
             LinearReaderOptions::default()
                 .with_skip_start_magic(true)
@@ -291,16 +421,22 @@ impl<'a> Checker<'a> {
                 .with_validate_chunk_crcs(true)
                 .with_record_length_limit(MAX_CHUNK_BYTES as usize),
         );
-        let mut remaining = whole;
+        let mut prefix: &[u8] = &prefix;
+        let mut remaining = rec.body;
         let mut offset = 0u64;
         let mut inner_records = 0u64;
         while let Some(event) = reader.next_event() {
             match event {
                 Ok(LinearReadEvent::ReadRequest(n)) => {
-                    let n = n.min(remaining.len());
-                    reader.insert(n).copy_from_slice(&remaining[..n]);
+                    let from = if prefix.is_empty() {
+                        &mut remaining
+                    } else {
+                        &mut prefix
+                    };
+                    let n = n.min(from.len());
+                    reader.insert(n).copy_from_slice(&from[..n]);
                     reader.notify_read(n);
-                    remaining = &remaining[n..];
+                    *from = &from[n..];
                 }
                 Ok(LinearReadEvent::Record { opcode, data }) => {
                     inner_records += 1;

@@ -4,11 +4,6 @@
 use super::*;
 
 impl<'a> Checker<'a> {
-    /// Opcode of the record just before offset `pos`.
-    pub(super) fn recs_before(&self, pos: usize) -> Option<u8> {
-        self.prev_ops.get(&pos).copied()
-    }
-
     pub(super) fn check_chunks_indexes_follow(&self) -> Result<(), LogError> {
         for c in &self.chunks {
             let with_messages: HashSet<u16> = c.messages.keys().copied().collect();
@@ -72,14 +67,15 @@ impl<'a> Checker<'a> {
         Ok(())
     }
 
-    pub(super) fn check_summary(&self, recs: &[Rec<'a>]) -> Result<(), LogError> {
+    /// The summary (`recs`: its records, in file order) against what was read.
+    pub(super) fn check_summary(&self, recs: &[Rec<'_>]) -> Result<(), LogError> {
         let idx = |what: String| self.err(Damage::Index, format!("{what}; {REDO}"));
         let (footer_pos, footer) = match &self.footer {
             Some((p, f)) => (*p, *f),
             None => return Err(idx("no footer".into())),
         };
         // Where the summary section starts, per the footer and per the records.
-        let summary: Vec<&Rec<'a>> = recs
+        let summary: Vec<&Rec<'_>> = recs
             .iter()
             .filter(|r| self.data_end.is_some_and(|d| r.pos > d) && r.pos < footer_pos)
             .collect();
@@ -380,7 +376,7 @@ impl<'a> Checker<'a> {
         });
         InspectReport {
             path: self.path.to_owned(),
-            file_size: self.bytes.len() as u64,
+            file_size: self.len,
             profile: header.profile,
             library: header.library,
             chunk_count: self.chunks.len() as u64,
