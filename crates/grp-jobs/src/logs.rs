@@ -76,15 +76,7 @@ fn target_msg(swing: u32, t_s: f64, t: &TargetTerms) -> TargetMsg {
     TargetMsg {
         swing,
         t_s,
-        phase: f64::from(t.phase.as_u8()),
-        hip_torque_nm: t.hip_nm,
-        knee_torque_nm: t.knee_nm,
-        knee_flex_nm: t.knee_flex_nm,
-        knee_hold_nm: t.knee_hold_nm,
-        knee_stop_nm: t.knee_stop_nm,
-        knee_ext_nm: t.knee_ext_nm,
-        hip_pd_nm: t.hip_pd_nm,
-        hip_comp_nm: t.hip_comp_nm,
+        terms: *t,
     }
 }
 

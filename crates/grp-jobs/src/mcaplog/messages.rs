@@ -38,21 +38,36 @@ pub struct StateMsg {
     pub knee_torque_nm: f64,
 }
 
-/// `/swingleg/target`: the target controller's torques and each of their terms, in N·m
-/// (schema `swingleg.Target`).
+/// `/swingleg/target`: one step of the target controller (schema `swingleg.Target`): the
+/// simulator's own [`TargetTerms`], written through [`TargetTermsDef`] after the swing and time.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct TargetMsg {
     /// Index of the swing in this file.
     pub swing: u32,
     /// Time since the swing began (s).
     pub t_s: f64,
-    /// Controller phase variable.
-    pub phase: f64,
+    /// The controller's torques and each of their terms (N·m), and its phase.
+    #[serde(flatten, with = "TargetTermsDef")]
+    pub terms: TargetTerms,
+}
+
+pub use swingleg_sim::{Phase, TargetTerms};
+
+/// How [`TargetTerms`] is written on `/swingleg/target`: its fields under the schema's names
+/// and in its order, the phase as its number (1.0–4.0). A `serde(remote)` definition: the
+/// compiler checks it field for field against the simulator's type, so the two cannot drift.
+#[derive(Serialize, Deserialize)]
+#[serde(remote = "TargetTerms")]
+pub struct TargetTermsDef {
+    /// Controller phase, as its number.
+    #[serde(serialize_with = "phase_number", deserialize_with = "phase_of_number")]
+    pub phase: Phase,
     /// Total hip torque (N·m).
-    pub hip_torque_nm: f64,
+    #[serde(rename = "hip_torque_nm")]
+    pub hip_nm: f64,
     /// Total knee torque (N·m).
-    pub knee_torque_nm: f64,
+    #[serde(rename = "knee_torque_nm")]
+    pub knee_nm: f64,
     /// Knee flexion term (N·m).
     pub knee_flex_nm: f64,
     /// Knee hold term (N·m).
@@ -65,6 +80,18 @@ pub struct TargetMsg {
     pub hip_pd_nm: f64,
     /// Hip compensation term (N·m).
     pub hip_comp_nm: f64,
+}
+
+fn phase_number<S: serde::Serializer>(p: &Phase, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_f64(f64::from(p.as_u8()))
+}
+
+fn phase_of_number<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Phase, D::Error> {
+    let v = f64::deserialize(d)?;
+    [Phase::Flex, Phase::Hold, Phase::Stop, Phase::Extend]
+        .into_iter()
+        .find(|p| f64::from(p.as_u8()) == v)
+        .ok_or_else(|| serde::de::Error::custom(format!("phase {v} is not one of 1, 2, 3, 4")))
 }
 
 /// One GRP layer k of a joint's output.
@@ -97,17 +124,12 @@ pub struct GrpMsg {
     pub target_nm: Option<f64>,
 }
 
-/// Which joint a [`GrpMsg`] belongs to; selects `/grp/hip` or `/grp/knee`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Joint {
-    /// The hip, on `/grp/hip`.
-    Hip,
-    /// The knee, on `/grp/knee`.
-    Knee,
-}
+/// Which joint a [`GrpMsg`] belongs to: the jobs' own [`crate::jobs::Joint`], one type for
+/// the models and the logs.
+pub use crate::jobs::Joint;
 
 impl Joint {
-    /// The joint's topic.
+    /// The joint's topic: `/grp/hip` or `/grp/knee`.
     pub fn topic(self) -> &'static str {
         match self {
             Joint::Hip => super::TOPIC_GRP_HIP,

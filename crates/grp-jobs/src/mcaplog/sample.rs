@@ -76,15 +76,21 @@ pub fn write_sample(path: &Path, swings: u32, steps: u32) -> Result<(), LogError
             log.target(&TargetMsg {
                 swing: k,
                 t_s,
-                phase: t_s,
-                hip_torque_nm: hip_torque,
-                knee_torque_nm: knee_torque,
-                knee_flex_nm: -1.0,
-                knee_hold_nm: 0.0,
-                knee_stop_nm: 0.0,
-                knee_ext_nm: t_s,
-                hip_pd_nm: 1.5 * (1.0 - t_s),
-                hip_comp_nm: 0.5 * (1.0 - t_s),
+                terms: TargetTerms {
+                    phase: if t_s < 0.5 {
+                        Phase::Flex
+                    } else {
+                        Phase::Extend
+                    },
+                    hip_nm: hip_torque,
+                    knee_nm: knee_torque,
+                    knee_flex_nm: -1.0,
+                    knee_hold_nm: 0.0,
+                    knee_stop_nm: 0.0,
+                    knee_ext_nm: t_s,
+                    hip_pd_nm: 1.5 * (1.0 - t_s),
+                    hip_comp_nm: 0.5 * (1.0 - t_s),
+                },
             })?;
             log.grp(
                 Joint::Hip,

@@ -373,3 +373,34 @@ fn the_background_writer_writes_the_same_bytes_and_reports_its_errors() {
     assert!(!bad.exists());
     assert!(!crate::output::visible_temp_path(&bad).exists());
 }
+
+/// `/swingleg/target` written from the simulator's `TargetTerms` has the bytes the
+/// field-by-field copy it replaced wrote (same names, order and number formats), and reads back.
+#[test]
+fn a_target_message_keeps_its_bytes() {
+    let msg = TargetMsg {
+        swing: 3,
+        t_s: 0.25,
+        terms: TargetTerms {
+            phase: Phase::Hold,
+            knee_flex_nm: 0.0,
+            knee_hold_nm: -2.0,
+            knee_stop_nm: -0.25,
+            knee_ext_nm: 0.0,
+            hip_pd_nm: 2.0,
+            hip_comp_nm: -0.5,
+            hip_nm: 1.5,
+            knee_nm: -2.25,
+        },
+    };
+    let json = serde_json::to_string(&msg).unwrap();
+    assert_eq!(
+        json,
+        "{\"swing\":3,\"t_s\":0.25,\"phase\":2.0,\"hip_torque_nm\":1.5,\
+         \"knee_torque_nm\":-2.25,\"knee_flex_nm\":0.0,\"knee_hold_nm\":-2.0,\
+         \"knee_stop_nm\":-0.25,\"knee_ext_nm\":0.0,\"hip_pd_nm\":2.0,\"hip_comp_nm\":-0.5}"
+    );
+    assert_eq!(serde_json::from_str::<TargetMsg>(&json).unwrap(), msg);
+    let bad = json.replace("\"phase\":2.0", "\"phase\":2.5");
+    assert!(serde_json::from_str::<TargetMsg>(&bad).is_err());
+}
