@@ -2,17 +2,106 @@
 
 use super::*;
 
-/// "yes" when at least half the test swings have exactly `want` active layers, "partly" when
-/// some do, "no" when none does.
-pub(super) fn active_verdict(t: &Trained, want: usize) -> Verdict {
-    let n = t.active.count_per_swing.len();
-    let hits = t.active.swings_by_count.get(want).copied().unwrap_or(0);
+// The verdict rules, one per kind of claim, on plain numbers (known-answer tests in
+// `claims/tests.rs`); `claims` below only picks their inputs out of the results.
+
+/// `yes` when `holds`, else `no`.
+fn yes_if(holds: bool) -> Verdict {
+    if holds { Verdict::Yes } else { Verdict::No }
+}
+
+/// C1, C5 (inverted), C6: a fit overlaps / fits well / matches when its RMSE is at most
+/// `criteria.fit_well_max_fraction` × the RMS of the target torque.
+pub(super) fn fits_well(rmse_over_target_rms: f64, c: &Criteria) -> bool {
+    rmse_over_target_rms <= c.fit_well_max_fraction
+}
+
+/// C2: "RP ≡ 1" holds when the smallest π^1 along the test swings is at least
+/// `criteria.rp_one_min`.
+pub(super) fn rp_one_verdict(min_responsibility: f64, c: &Criteria) -> Verdict {
+    yes_if(min_responsibility >= c.rp_one_min)
+}
+
+/// C3: the model with more layers fits better when its RMSE is strictly smaller.
+pub(super) fn fits_better_verdict(rmse_more_layers: f64, rmse_fewer_layers: f64) -> Verdict {
+    yes_if(rmse_more_layers < rmse_fewer_layers)
+}
+
+/// C4, C9, C10: "yes" when at least half the test swings have exactly `want` active layers,
+/// "partly" when some do, "no" when none does.
+pub(super) fn active_verdict(active: &ActiveLayers, want: usize) -> Verdict {
+    let n = active.count_per_swing.len();
+    let hits = active.swings_by_count.get(want).copied().unwrap_or(0);
     if n > 0 && 2 * hits >= n {
         Verdict::Yes
     } else if hits > 0 {
         Verdict::Partly
     } else {
         Verdict::No
+    }
+}
+
+/// C7: the active-layer verdict, but "partly" at best when the figure swing has no switch (the
+/// claim is about switching between the controllers).
+pub(super) fn controllers_verdict(active: Verdict, figure_swing_switches: usize) -> Verdict {
+    if figure_swing_switches == 0 && active == Verdict::Yes {
+        Verdict::Partly
+    } else {
+        active
+    }
+}
+
+/// C8: RMSEs in order of more layers: "yes" when each fits better than the one before,
+/// "partly" when every one fits better than the first, "no" otherwise.
+pub(super) fn more_layers_verdict(rmse: &[f64]) -> Verdict {
+    if rmse.windows(2).all(|w| w[1] < w[0]) {
+        Verdict::Yes
+    } else if rmse
+        .get(1..)
+        .unwrap_or_default()
+        .iter()
+        .all(|&x| x < rmse[0])
+    {
+        Verdict::Partly
+    } else {
+        Verdict::No
+    }
+}
+
+/// C11: the switches coincide ("yes") when at least `criteria.switch_match_min_fraction` of
+/// them have a counterpart, "partly" when some do, "no" when none does or neither switches.
+pub(super) fn switch_match_verdict(fraction: Option<f64>, c: &Criteria) -> Verdict {
+    match fraction {
+        Some(f) if f >= c.switch_match_min_fraction => Verdict::Yes,
+        Some(f) if f > 0.0 => Verdict::Partly,
+        _ => Verdict::No,
+    }
+}
+
+/// C12, C14, C16: the landing error as the paper's: "yes" when every swing lands and the
+/// learned mean and max are at most the paper's, "partly" when the mean is, "no" otherwise.
+pub(super) fn landing_verdict(learned: &ControllerSummary, p: &Paper) -> Verdict {
+    match (learned.mean_deg, learned.max_deg) {
+        (Some(mean), Some(max))
+            if all_touchdown(learned) && mean <= p.learned_mean_deg && max <= p.learned_max_deg =>
+        {
+            Verdict::Yes
+        }
+        (Some(mean), _) if mean <= p.learned_mean_deg => Verdict::Partly,
+        _ => Verdict::No,
+    }
+}
+
+/// C13, C15, C17: "yes" when every learned swing lands and the learned mean is at most
+/// `criteria.target_margin_deg` above the target controller's, "no" otherwise.
+pub(super) fn margin_verdict(
+    learned: &ControllerSummary,
+    target: &ControllerSummary,
+    c: &Criteria,
+) -> Verdict {
+    match (learned.mean_deg, target.mean_deg) {
+        (Some(lm), Some(tm)) => yes_if(all_touchdown(learned) && lm <= tm + c.target_margin_deg),
+        _ => Verdict::No,
     }
 }
 
@@ -62,16 +151,6 @@ pub(super) fn closed_claims(
 ) -> Vec<Claim> {
     let p = &r.paper;
     let (l, t) = (&set.report.learned, &set.report.target);
-    let all = all_touchdown(l);
-    let v = match (l.mean_deg, l.max_deg) {
-        (Some(mean), Some(max))
-            if all && mean <= p.learned_mean_deg && max <= p.learned_max_deg =>
-        {
-            Verdict::Yes
-        }
-        (Some(mean), _) if mean <= p.learned_mean_deg => Verdict::Partly,
-        _ => Verdict::No,
-    };
     let summary = |c: &ControllerSummary| {
         format!(
             "mean {}°, max {}°, {}/{} touchdowns",
@@ -80,10 +159,6 @@ pub(super) fn closed_claims(
             c.touchdowns,
             set.swings
         )
-    };
-    let margin = match (l.mean_deg, t.mean_deg) {
-        (Some(lm), Some(tm)) if all && lm <= tm + r.criteria.target_margin_deg => Verdict::Yes,
-        _ => Verdict::No,
     };
     vec![
         Claim {
@@ -94,7 +169,7 @@ pub(super) fn closed_claims(
                 two_decimals(p.learned_max_deg)
             ),
             ours: format!("learned: {}", summary(l)),
-            verdict: v,
+            verdict: landing_verdict(l, p),
         },
         Claim {
             id: format!("C{}", id + 1),
@@ -105,43 +180,71 @@ pub(super) fn closed_claims(
                 two_decimals(p.target_max_deg)
             ),
             ours: format!("target: {}; learned: {}", summary(t), summary(l)),
-            verdict: margin,
+            verdict: margin_verdict(l, t, &r.criteria),
         },
     ]
 }
 
-/// The paper's claims (`docs/spec.md#claims`) beside our result, with verdicts under
-/// [`Results::criteria`].
-pub fn claims(r: &Results) -> Vec<Claim> {
-    let c = &r.criteria;
-    let p = &r.paper;
-    let name = experiment_name;
-    let get = |j, m| r.trained(&name(j, m));
-    let mut out = Vec::new();
-    let mut push = |paper: String, res: Option<(String, Verdict)>| {
+/// The claims under construction: each is numbered in the order it is pushed.
+struct ClaimList<'a> {
+    r: &'a Results,
+    out: Vec<Claim>,
+}
+
+impl<'a> ClaimList<'a> {
+    /// The configuration `joint`-`layers`, when it trained.
+    fn get(&self, joint: Joint, layers: usize) -> Option<&'a Trained> {
+        self.r.trained(&experiment_name(joint, layers))
+    }
+
+    /// The next claim: our result and its verdict, or "not tested" when a configuration it
+    /// needs failed (`None`).
+    fn push(&mut self, paper: String, res: Option<(String, Verdict)>) {
         let (ours, verdict) =
             res.unwrap_or_else(|| ("a configuration failed to train".into(), Verdict::NotTested));
-        out.push(Claim {
-            id: format!("C{}", out.len() + 1),
+        self.out.push(Claim {
+            id: format!("C{}", self.out.len() + 1),
             paper,
             ours,
             verdict,
         });
-    };
-    let fit_ok = |t: &Trained| t.rmse_over_target_rms <= c.fit_well_max_fraction;
+    }
 
-    push(
+    /// The two rows of a closed-loop pair or set that was not evaluated, as not tested.
+    fn untested(&mut self, id: usize, what: &str, why: &str) {
+        for (i, claim) in [
+            "landing error as the paper's",
+            "learned close to the target",
+        ]
+        .iter()
+        .enumerate()
+        {
+            self.out.push(Claim {
+                id: format!("C{}", id + i),
+                paper: format!("Closed loop, {what}: {claim}"),
+                ours: why.to_string(),
+                verdict: Verdict::NotTested,
+            });
+        }
+    }
+}
+
+/// C1–C4: the hip models (1 and 3 layers), open loop.
+fn hip_claims(cl: &mut ClaimList<'_>) {
+    let (r, c, p) = (cl.r, &cl.r.criteria, &cl.r.paper);
+    let (hip1, hip3) = (cl.get(Joint::Hip, 1), cl.get(Joint::Hip, 3));
+    cl.push(
         format!("Hip, {} layer: the output overlaps the target", 1),
-        get(Joint::Hip, 1).map(|t| {
+        hip1.map(|t| {
             (
                 fit_text(r, t, Joint::Hip),
-                if fit_ok(t) { Verdict::Yes } else { Verdict::No },
+                yes_if(fits_well(t.rmse_over_target_rms, c)),
             )
         }),
     );
-    push(
+    cl.push(
         format!("Hip, {} layer: RP ≡ 1", 1),
-        get(Joint::Hip, 1).map(|t| {
+        hip1.map(|t| {
             let min = t.test_responsibility_min.first().copied().unwrap_or(0.0);
             (
                 format!(
@@ -149,17 +252,13 @@ pub fn claims(r: &Results) -> Vec<Claim> {
                     three_decimals(t.fit.mean_responsibility.first().copied().unwrap_or(0.0)),
                     three_decimals(min)
                 ),
-                if min >= c.rp_one_min {
-                    Verdict::Yes
-                } else {
-                    Verdict::No
-                },
+                rp_one_verdict(min, c),
             )
         }),
     );
-    push(
+    cl.push(
         format!("Hip, {} layers fit slightly better than {}", 3, 1),
-        get(Joint::Hip, 1).zip(get(Joint::Hip, 3)).map(|(a, b)| {
+        hip1.zip(hip3).map(|(a, b)| {
             (
                 format!(
                     "RMSE {} N·m ({} layers) vs {} N·m ({} layer); with r_RP: {} vs {} N·m",
@@ -170,55 +269,57 @@ pub fn claims(r: &Results) -> Vec<Claim> {
                     two_decimals(b.fit.rmse_reference),
                     two_decimals(a.fit.rmse_reference)
                 ),
-                if b.fit.rmse < a.fit.rmse {
-                    Verdict::Yes
-                } else {
-                    Verdict::No
-                },
+                fits_better_verdict(b.fit.rmse, a.fit.rmse),
             )
         }),
     );
-    push(
+    cl.push(
         format!(
             "Hip, {} layers: only {} of {} layers active on a test swing",
             3, p.hip3_active, 3
         ),
-        get(Joint::Hip, 3).map(|t| {
+        hip3.map(|t| {
             (
                 active_text(r, t, p.hip3_active),
-                active_verdict(t, p.hip3_active),
+                active_verdict(&t.active, p.hip3_active),
             )
         }),
     );
-    push(
+}
+
+/// C5–C10: the knee models (1, 3, 5 and 7 layers), open loop.
+fn knee_claims(cl: &mut ClaimList<'_>) {
+    let (r, c, p) = (cl.r, &cl.r.criteria, &cl.r.paper);
+    let knee = |m| cl.get(Joint::Knee, m);
+    let (knee1, knee3, knee5, knee7) = (knee(1), knee(3), knee(5), knee(7));
+    cl.push(
         format!("Knee, {} layer cannot match the target", 1),
-        get(Joint::Knee, 1).map(|t| {
+        knee1.map(|t| {
             (
                 fit_text(r, t, Joint::Knee),
-                if fit_ok(t) { Verdict::No } else { Verdict::Yes },
+                yes_if(!fits_well(t.rmse_over_target_rms, c)),
             )
         }),
     );
-    push(
+    cl.push(
         format!("Knee, {} layers fits well", 3),
-        get(Joint::Knee, 3).map(|t| {
+        knee3.map(|t| {
             (
                 fit_text(r, t, Joint::Knee),
-                if fit_ok(t) { Verdict::Yes } else { Verdict::No },
+                yes_if(fits_well(t.rmse_over_target_rms, c)),
             )
         }),
     );
-    push(
+    cl.push(
         format!(
             "Knee, {} layers: {} controllers, switching between them",
             3, p.knee3_active
         ),
-        get(Joint::Knee, 3).map(|t| {
+        knee3.map(|t| {
             let switches = t
                 .switch_times_s
                 .get(r.data.figure_swing)
                 .map_or(0, Vec::len);
-            let v = active_verdict(t, p.knee3_active);
             (
                 format!(
                     "{}; {} switches on test swing {}",
@@ -226,70 +327,46 @@ pub fn claims(r: &Results) -> Vec<Claim> {
                     switches,
                     r.data.figure_swing
                 ),
-                if switches == 0 && v == Verdict::Yes {
-                    Verdict::Partly
-                } else {
-                    v
-                },
+                controllers_verdict(active_verdict(&t.active, p.knee3_active), switches),
             )
         }),
     );
-    let knees: Vec<Option<&Trained>> = [1, 3, 5, 7].iter().map(|&m| get(Joint::Knee, m)).collect();
-    push(
+    let knees: Option<Vec<&Trained>> = [knee1, knee3, knee5, knee7].into_iter().collect();
+    cl.push(
         format!(
             "More knee layers fit better ({} → {} → {} → {} layers)",
             1, 3, 5, 7
         ),
-        knees.iter().copied().collect::<Option<Vec<_>>>().map(|ks| {
+        knees.map(|ks| {
             let rm: Vec<f64> = ks.iter().map(|t| t.fit.rmse).collect();
             let rr: Vec<f64> = ks.iter().map(|t| t.fit.rmse_reference).collect();
-            let monotone = rm.windows(2).all(|w| w[1] < w[0]);
-            let all_better = rm[1..].iter().all(|&x| x < rm[0]);
             (
                 format!(
                     "RMSE {} N·m; with r_RP: {} N·m",
                     list(&rm, two_decimals),
                     list(&rr, two_decimals)
                 ),
-                if monotone {
-                    Verdict::Yes
-                } else if all_better {
-                    Verdict::Partly
-                } else {
-                    Verdict::No
-                },
+                more_layers_verdict(&rm),
             )
         }),
     );
-    push(
-        format!("Knee, {} layers: {} active", 5, p.knee5_active),
-        get(Joint::Knee, 5).map(|t| {
-            (
-                active_text(r, t, p.knee5_active),
-                active_verdict(t, p.knee5_active),
-            )
-        }),
-    );
-    push(
-        format!("Knee, {} layers: {} active", 7, p.knee7_active),
-        get(Joint::Knee, 7).map(|t| {
-            (
-                active_text(r, t, p.knee7_active),
-                active_verdict(t, p.knee7_active),
-            )
-        }),
-    );
-    push(
+    for (layers, t, want) in [(5, knee5, p.knee5_active), (7, knee7, p.knee7_active)] {
+        cl.push(
+            format!("Knee, {layers} layers: {want} active"),
+            t.map(|t| (active_text(r, t, want), active_verdict(&t.active, want))),
+        );
+    }
+}
+
+/// C11: the switching times of knee-5 and knee-7 compared.
+fn switching_claim(cl: &mut ClaimList<'_>) {
+    let (r, c) = (cl.r, &cl.r.criteria);
+    cl.push(
         format!(
             "Knee, {} and {} layers switch at the same time steps",
             SWITCH_PAIR.0, SWITCH_PAIR.1
         ),
         r.switching.as_ref().map(|s| {
-            let v = match s.fraction {
-                Some(f) if f >= c.switch_match_min_fraction => Verdict::Yes,
-                Some(f) if f > 0.0 => Verdict::Partly,
-                _ => Verdict::No,
-            };
             (
                 format!(
                     "{} of {} switches within {} ms of a switch of the other model over the test swings ({}); on test swing {}: {} at {} s, {} at {} s",
@@ -303,72 +380,50 @@ pub fn claims(r: &Results) -> Vec<Claim> {
                     s.b,
                     times_list(&s.figure_swing_b_s)
                 ),
-                v,
+                switch_match_verdict(s.fraction, c),
             )
         }),
     );
-    // The closed-loop claims have fixed ids whatever ran: C12–C13 the hip-1 + knee-3 pair on
-    // the test swings, C14–C15 on the extra test swings, C16–C17 the default recipe's pair on
-    // the test swings; a pair or set that is missing gives its two rows as not tested.
-    debug_assert_eq!(out.len(), 11, "C1–C11 are always present");
+}
+
+/// C12–C15: the hip-1 + knee-3 pair in closed loop, on the test swings (C12–C13) and the extra
+/// test swings (C14–C15).
+fn closed_loop_claims(cl: &mut ClaimList<'_>) {
+    let r = cl.r;
     let pair = format!(
         "hip {} layer + knee {} layers",
         CLOSED_LOOP_LAYERS.0, CLOSED_LOOP_LAYERS.1
     );
-    let untested = |out: &mut Vec<Claim>, id: usize, what: &str, why: &str| {
-        for (i, claim) in [
-            "landing error as the paper's",
-            "learned close to the target",
-        ]
-        .iter()
-        .enumerate()
-        {
-            out.push(Claim {
-                id: format!("C{}", id + i),
-                paper: format!("Closed loop, {what}: {claim}"),
-                ours: why.to_string(),
-                verdict: Verdict::NotTested,
-            });
+    let Some(loops) = &r.closed_loop else {
+        for (id, label) in [(12, "test swings"), (14, "extra test swings")] {
+            cl.untested(
+                id,
+                &format!("{pair}, {label}"),
+                "hip-1 or knee-3 failed to train",
+            );
         }
+        return;
     };
-    match &r.closed_loop {
-        None => {
-            for (id, label) in [(12, "test swings"), (14, "extra test swings")] {
-                untested(
-                    &mut out,
-                    id,
-                    &format!("{pair}, {label}"),
-                    "hip-1 or knee-3 failed to train",
-                );
-            }
+    let label = format!("{} test swings", loops.test.swings);
+    cl.out
+        .extend(closed_claims(r, &loops.test, 12, (&pair, &label)));
+    match &loops.extra {
+        Some(extra) => {
+            let label = format!("{} extra test swings (seed {})", extra.swings, extra.seed);
+            cl.out.extend(closed_claims(r, extra, 14, (&pair, &label)));
         }
-        Some(cl) => {
-            out.extend(closed_claims(
-                r,
-                &cl.test,
-                12,
-                (&pair, &format!("{} test swings", cl.test.swings)),
-            ));
-            match &cl.extra {
-                Some(extra) => out.extend(closed_claims(
-                    r,
-                    extra,
-                    14,
-                    (
-                        &pair,
-                        &format!("{} extra test swings (seed {})", extra.swings, extra.seed),
-                    ),
-                )),
-                None => untested(
-                    &mut out,
-                    14,
-                    &format!("{pair}, extra test swings"),
-                    "no extra test swings were asked for (--extra-test-swings 0)",
-                ),
-            }
-        }
+        None => cl.untested(
+            14,
+            &format!("{pair}, extra test swings"),
+            "no extra test swings were asked for (--extra-test-swings 0)",
+        ),
     }
-    // The same claims for the default recipe's pair (the model of `grp train`).
+}
+
+/// C16–C17: the same claims for the default recipe's pair (the model of `grp train`) on the
+/// test swings.
+fn default_recipe_claims(cl: &mut ClaimList<'_>) {
+    let r = cl.r;
     let defaults = r.recipes.iter().find(|x| x.name == "defaults");
     let what = "the default recipe's pair";
     match defaults.and_then(|d| d.sets.iter().find(|s| s.set == "test").map(|set| (d, set))) {
@@ -378,10 +433,9 @@ pub fn claims(r: &Results) -> Vec<Claim> {
                 d.hip_layers, d.knee_layers
             );
             let label = format!("{} test swings", set.swings);
-            out.extend(closed_claims(r, set, 16, (&pair, &label)));
+            cl.out.extend(closed_claims(r, set, 16, (&pair, &label)));
         }
-        None => untested(
-            &mut out,
+        None => cl.untested(
             16,
             &format!("{what}, test swings"),
             if defaults.is_some() {
@@ -391,5 +445,23 @@ pub fn claims(r: &Results) -> Vec<Claim> {
             },
         ),
     }
-    out
 }
+
+/// The paper's claims (`docs/spec.md#claims`) beside our result, with verdicts under
+/// [`Results::criteria`]. The ids are fixed whatever ran: C1–C11 the open-loop claims, C12–C13
+/// the hip-1 + knee-3 pair on the test swings, C14–C15 on the extra test swings, C16–C17 the
+/// default recipe's pair on the test swings; a claim whose configuration, pair or set is
+/// missing is "not tested".
+pub fn claims(r: &Results) -> Vec<Claim> {
+    let mut cl = ClaimList { r, out: Vec::new() };
+    hip_claims(&mut cl);
+    knee_claims(&mut cl);
+    switching_claim(&mut cl);
+    debug_assert_eq!(cl.out.len(), 11, "C1–C11 are always present");
+    closed_loop_claims(&mut cl);
+    default_recipe_claims(&mut cl);
+    cl.out
+}
+
+#[cfg(test)]
+mod tests;
