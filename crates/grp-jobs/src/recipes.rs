@@ -203,7 +203,8 @@ pub fn evaluate(
     Ok(out)
 }
 
-fn opt(v: Option<f64>) -> String {
+/// Two decimals, or an en dash where there is no value (the recipes table's own dash).
+fn two_decimals_or_en_dash(v: Option<f64>) -> String {
     v.map_or_else(|| "–".to_string(), |v| format!("{v:.2}"))
 }
 
@@ -253,16 +254,16 @@ pub fn report_section(s: &mut String, recipes: &[RecipeResult]) {
                 set.swings,
                 e.learned.touchdowns,
                 set.swings,
-                opt(e.learned.mean_deg),
-                opt(e.learned.max_deg),
-                opt(e.learned.signed_mean_deg),
-                opt(e.imitation.mean_gap_deg),
-                opt(e.imitation.max_gap_deg),
+                two_decimals_or_en_dash(e.learned.mean_deg),
+                two_decimals_or_en_dash(e.learned.max_deg),
+                two_decimals_or_en_dash(e.learned.signed_mean_deg),
+                two_decimals_or_en_dash(e.imitation.mean_gap_deg),
+                two_decimals_or_en_dash(e.imitation.max_gap_deg),
                 e.fit.hip_rmse_nm,
                 e.fit.knee_rmse_nm,
-                opt(km.map(|m| m.nmi)),
-                opt(km.map(|m| m.mean_active_layers_per_swing)),
-                opt(km.map(|m| m.mean_switches_per_swing)),
+                two_decimals_or_en_dash(km.map(|m| m.nmi)),
+                two_decimals_or_en_dash(km.map(|m| m.mean_active_layers_per_swing)),
+                two_decimals_or_en_dash(km.map(|m| m.mean_switches_per_swing)),
             );
         }
     }

@@ -140,7 +140,9 @@ impl Swing {
     }
 }
 
-pub(crate) fn absurd(s: &State) -> bool {
+/// True when the state has left what the plant can reach: a value not finite, or a joint
+/// faster than [`DIVERGENCE_VELOCITY_RAD_S`] (the swing then ends as diverged).
+pub(crate) fn has_diverged(s: &State) -> bool {
     !s.is_finite()
         || s.hip_velocity_rad_s.abs() > DIVERGENCE_VELOCITY_RAD_S
         || s.knee_velocity_rad_s.abs() > DIVERGENCE_VELOCITY_RAD_S
@@ -203,7 +205,7 @@ fn rollout_loop<C: Controller + ?Sized>(
         });
     }
     let mut s = sc.initial_state(ic);
-    if absurd(&s) {
+    if has_diverged(&s) {
         return Err(SimError::NonFiniteInitialState { state: s });
     }
     let p = *sc.plant();
@@ -270,7 +272,7 @@ fn rollout_loop<C: Controller + ?Sized>(
 
         let next = rk4_step_trig(&p, s, trig, tau, dt);
         steps_done = step + 1;
-        if absurd(&next) {
+        if has_diverged(&next) {
             outcome = Outcome::Diverged;
             final_state = s;
             steps_done = step;

@@ -5,7 +5,7 @@
 use crate::error::SimError;
 use crate::features::{N_FEATURES, features};
 use crate::plant::{Kinematics, PlantParams, Trig, kinematics_trig, rk4_step_trig};
-use crate::rollout::{Outcome, TouchdownDetector, absurd};
+use crate::rollout::{Outcome, TouchdownDetector, has_diverged};
 use crate::scenario::{InitialCondition, Scenario};
 use crate::state::{State, Torque};
 
@@ -61,7 +61,7 @@ impl Leg {
             });
         }
         let s = sc.initial_state(ic);
-        if absurd(&s) {
+        if has_diverged(&s) {
             return Err(SimError::NonFiniteInitialState { state: s });
         }
         let plant = *sc.plant();
@@ -153,7 +153,7 @@ impl Leg {
             });
         }
         let next = rk4_step_trig(&self.plant, self.state, self.trig, tau, self.dt_s);
-        if absurd(&next) {
+        if has_diverged(&next) {
             self.outcome = Some(Outcome::Diverged);
             return Ok(self.outcome);
         }
