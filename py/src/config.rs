@@ -18,27 +18,13 @@ fn config_err(py: Python<'_>, kind: &str, msg: impl std::fmt::Display) -> PyErr 
     raise(py, "ConfigError", format!("{kind}: {msg}"))
 }
 
-/// Deserialises `value` as `T`; on failure, names the first top-level field to blame.
+/// Deserialises `value` as `T`; an error names the dotted path of the field to blame
+/// (`plant.thigh_mass_kg`, `hip_velocity_range_rad_s[1]`).
 pub fn parse<T: DeserializeOwned>(py: Python<'_>, kind: &str, value: &Value) -> PyResult<T> {
-    match serde_json::from_value::<T>(value.clone()) {
-        Ok(t) => Ok(t),
-        Err(e) => {
-            if let Value::Object(map) = value {
-                for (k, v) in map {
-                    let mut one = serde_json::Map::new();
-                    one.insert(k.clone(), v.clone());
-                    if let Err(e1) = serde_json::from_value::<T>(Value::Object(one)) {
-                        let msg = e1.to_string();
-                        if msg.starts_with("unknown field") {
-                            return Err(config_err(py, kind, msg));
-                        }
-                        return Err(config_err(py, kind, format!("field `{k}`: {msg}")));
-                    }
-                }
-            }
-            Err(config_err(py, kind, e))
-        }
-    }
+    grp_core::json_errors::from_value_at(value.clone()).map_err(|(path, msg)| match path {
+        Some(p) => config_err(py, kind, format!("field `{p}`: {msg}")),
+        None => config_err(py, kind, msg),
+    })
 }
 
 fn to_json<T: Serialize>(py: Python<'_>, t: &T) -> PyResult<String> {
@@ -100,6 +86,46 @@ pub fn config_resolve(py: Python<'_>, kind: &str, json: &str) -> PyResult<String
             format!("unknown config kind {other:?}"),
         )),
     }
+}
+
+/// `config_schema(kind)`: the JSON Schema of the config of kind `plant`, `gains`, `scenario`,
+/// `grp` or `run`, with the Rust fields' doc comments and defaults (schemars). The Python config
+/// classes are generated from these schemas (`py/generate_config.py`).
+#[pyfunction]
+pub fn config_schema(py: Python<'_>, kind: &str) -> PyResult<String> {
+    let schema = match kind {
+        "plant" => schemars::schema_for!(PlantParams),
+        "gains" => schemars::schema_for!(ControllerGains),
+        "scenario" => schemars::schema_for!(ScenarioConfig),
+        "grp" => schemars::schema_for!(GrpConfig),
+        "run" => schemars::schema_for!(RunConfig),
+        other => {
+            return Err(config_err(
+                py,
+                "config",
+                format!("unknown config kind {other:?}"),
+            ));
+        }
+    };
+    to_json(py, &schema)
+}
+
+/// `grp_config_recipe(name)`: the named `GrpConfig` recipe of grp-core as JSON: `per_step`
+/// ([`GrpConfig::per_step`]) or `paper` ([`GrpConfig::paper`]).
+#[pyfunction]
+pub fn grp_config_recipe(py: Python<'_>, name: &str) -> PyResult<String> {
+    let c = match name {
+        "per_step" => GrpConfig::per_step(),
+        "paper" => GrpConfig::paper(),
+        other => {
+            return Err(config_err(
+                py,
+                "GrpConfig",
+                format!("unknown recipe {other:?}: give \"per_step\" or \"paper\""),
+            ));
+        }
+    };
+    to_json(py, &c)
 }
 
 /// The run configuration of a TOML document (as `grp train --config` reads it), as JSON.

@@ -24,6 +24,8 @@ fn _grp_model(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::Model>()?;
     m.add_class::<env::LegBatch>()?;
     m.add_function(wrap_pyfunction!(config::config_resolve, m)?)?;
+    m.add_function(wrap_pyfunction!(config::config_schema, m)?)?;
+    m.add_function(wrap_pyfunction!(config::grp_config_recipe, m)?)?;
     m.add_function(wrap_pyfunction!(config::run_config_from_toml, m)?)?;
     m.add_function(wrap_pyfunction!(config::run_config_to_toml, m)?)?;
     m.add_function(wrap_pyfunction!(model::gradient_check, m)?)?;

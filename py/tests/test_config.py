@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import pickle
+from pathlib import Path
+from types import ModuleType
 
 import pytest
 
@@ -145,3 +148,69 @@ def test_the_validation_set_is_part_of_the_scenario() -> None:
     other = ScenarioConfig(validation_swings=5, validation_seed=11)
     assert (other.validation_swings, other.validation_seed) == (5, 11)
     assert ScenarioConfig.from_json(other.to_json()) == other
+
+
+PY_DIR = Path(__file__).resolve().parent.parent
+
+
+def _generator() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("generate_config", PY_DIR / "generate_config.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_checked_in_config_module_is_what_the_generator_emits() -> None:
+    checked_in = (PY_DIR / "python" / "grp_model" / "_config.py").read_text(encoding="utf-8")
+    assert _generator().render(native) == checked_in, (
+        "py/python/grp_model/_config.py differs from the Rust structs: rebuild the wheel and "
+        "run python py/generate_config.py"
+    )
+
+
+@pytest.mark.parametrize("cls", CLASSES)
+def test_every_field_has_the_rust_doc_and_type(cls: type) -> None:
+    schema = json.loads(native.config_schema(cls._kind))
+    assert cls.__name__ == schema["title"]
+    for name, prop in schema["properties"].items():
+        py_name = "lambda_" if name == "lambda" else name
+        doc = getattr(cls, py_name).__doc__
+        first_words = " ".join(prop["description"].split()[:4]).replace("`", "``")
+        assert " ".join(doc.split()).startswith(first_words), (name, doc)
+        value = getattr(cls(), py_name)
+        kind = prop.get("type")
+        if kind == "number":
+            assert isinstance(value, float), name
+        elif kind == "integer":
+            assert isinstance(value, int) and not isinstance(value, bool), name
+        elif kind == "array":
+            assert isinstance(value, tuple) and len(value) == prop["maxItems"], name
+
+
+def test_a_renamed_field_reads_and_replaces_by_its_python_name() -> None:
+    g = GrpConfig().replace(lambda_=1e-5)
+    assert g.lambda_ == 1e-5 and g.to_dict()["lambda"] == 1e-5
+    assert GrpConfig.from_dict({"lambda_": 1e-5}) == g == GrpConfig.from_dict({"lambda": 1e-5})
+    assert "lambda_=1e-05" in repr(g)
+
+
+def test_the_named_recipes_are_the_crates() -> None:
+    assert GrpConfig.per_step().to_dict() == json.loads(native.grp_config_recipe("per_step"))
+    assert GrpConfig.paper().to_dict() == json.loads(native.grp_config_recipe("paper"))
+    p = GrpConfig.paper(gradient="paper", lambda_=0.0)
+    assert (p.gradient, p.lambda_, p.responsibility) == ("paper", 0.0, "sigmoid")
+    assert GrpConfig.per_step().merge_tolerance == 0.0
+    with pytest.raises(grp_model.ConfigError, match="unknown recipe"):
+        native.grp_config_recipe("best")
+
+
+def test_errors_name_the_dotted_path_of_the_field() -> None:
+    with pytest.raises(grp_model.ConfigError, match=r"field `knee\.mu`: invalid type: string"):
+        native.config_resolve("run", '{"knee": {"mu": "fast"}}')
+    with pytest.raises(grp_model.ConfigError, match=r"field `scenario\.plant\.thigh_mass_kg`"):
+        native.config_resolve("run", '{"scenario": {"plant": {"thigh_mass_kg": true}}}')
+    with pytest.raises(grp_model.ConfigError, match=r"field `hip_velocity_range_rad_s\[1\]`"):
+        native.config_resolve("scenario", '{"hip_velocity_range_rad_s": [1.0, "x"]}')
+    with pytest.raises(grp_model.ConfigError, match=r"line 2, column 6, key `knee\.mu`"):
+        RunConfig.from_toml('[knee]\nmu = "fast"\n')

@@ -5,7 +5,9 @@ use serde::{Deserialize, Serialize};
 use crate::GrpError;
 
 /// Which gradient formulas the learner uses.
-#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(
+    Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum GradientRule {
     /// The exact derivatives of the multiplicative unit (default):
@@ -25,7 +27,9 @@ pub enum GradientRule {
 ///
 /// In every rule the RP is trained towards the reference responsibility
 /// `r_RP = softmax_k(−γ |e_G^k|)` with rate `mu_rp` and the same L2 term `λ`.
-#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(
+    Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum ResponsibilityRule {
     /// The paper's rule: `π^k = σ(w b^k)` for each layer independently; output
@@ -57,7 +61,9 @@ pub enum ResponsibilityRule {
 
 /// How the reference responsibilities `r_RP` — which layer each sample trains, and what the
 /// RPs learn to predict — are decided.
-#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(
+    Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum ReferenceRule {
     /// The paper's rule, step by step: `r_RP = softmax_k(−γ |e_G^k|)`, γ annealed by β.
@@ -75,7 +81,9 @@ pub enum ReferenceRule {
 }
 
 /// Input normalisation applied before the units (part of the saved model).
-#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(
+    Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum InputNormalisation {
     /// Inputs used as given (the paper).
@@ -96,7 +104,7 @@ pub enum InputNormalisation {
 /// outputs, μ = 3e-4, μ_RP = 1e-3) and
 /// [`GrpConfig::paper`] the paper's (sigmoid RPs, raw inputs, μ = 1e-5, μ_RP = 1e-2),
 /// both kept selectable for comparison.
-#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct GrpConfig {
     /// Number of layers m (generator + RP pairs), ≥ 1. Default 1.

@@ -342,20 +342,10 @@ impl Grp {
                 )));
             }
         }
-        let raw: RawFile = match serde_json::from_value(v.clone()) {
+        let raw: RawFile = match crate::json_errors::from_value_at(v.clone()) {
             Ok(raw) => raw,
-            Err(e) => {
-                // Name the field: a fresh model's file is the value every other field comes from.
-                let base = GrpConfig::default()
-                    .validate()
-                    .ok()
-                    .and_then(|cfg| serde_json::from_str(&Grp::new(&cfg, 0).to_json()).ok());
-                let at = base
-                    .and_then(|b| crate::json_errors::locate_bad_field::<RawFile>(&v, &b))
-                    .map(|f| format!("field `{f}`: "))
-                    .unwrap_or_else(|| "bad field: ".to_string());
-                return Err(file_err(format!("{at}{e}")));
-            }
+            Err((Some(path), e)) => return Err(file_err(format!("field `{path}`: {e}"))),
+            Err((None, e)) => return Err(file_err(format!("bad field: {e}"))),
         };
         let mut config = raw.config;
         // A file without the key was trained without merging (grp 0.2 and before).

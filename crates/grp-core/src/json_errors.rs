@@ -49,94 +49,30 @@ pub fn json_syntax_cause(text: &str, e: &serde_json::Error) -> String {
     format!("not valid JSON: {e}")
 }
 
-/// The path (`config.layers`, `layers[0].generator[3]`) of the first value of `file` that
-/// makes deserialising it as `T` fail, found by putting the file's values one at a time into
-/// `base`, a value that deserialises. serde's own error for a wrong value (`invalid value:
-/// integer -5, expected usize`) does not say where it is. `None` if no single value is to
-/// blame (e.g. a key missing).
-pub fn locate_bad_field<T: DeserializeOwned>(file: &Value, base: &Value) -> Option<String> {
-    let fails = |v: &Value| serde_json::from_value::<T>(v.clone()).is_err();
-    if fails(base) {
-        return None;
-    }
-    let mut cand = base.clone();
-    let mut path: Vec<String> = Vec::new(); // JSON pointer segments
-    let pointer = |path: &[String]| -> String { path.iter().map(|s| format!("/{s}")).collect() };
-    let mut shown = String::new();
-    loop {
-        let here = pointer(&path);
-        let f = file.pointer(&here)?.clone();
-        let mut found = None;
-        match (&f, cand.pointer(&here).cloned()) {
-            (Value::Object(fm), Some(Value::Object(bm))) => {
-                for (k, fv) in fm {
-                    let Some(bv) = bm.get(k) else { continue };
-                    set(&mut cand, &here, k, fv.clone());
-                    let bad = fails(&cand);
-                    set(&mut cand, &here, k, bv.clone());
-                    if bad {
-                        found = Some((k.clone(), format!(".{k}")));
-                        break;
-                    }
-                }
-            }
-            (Value::Array(fa), Some(Value::Array(ba))) if !ba.is_empty() => {
-                let elem = ba[0].clone();
-                if let Some(n) = cand.pointer_mut(&here) {
-                    *n = Value::Array(vec![elem.clone(); fa.len()]);
-                }
-                for (i, fv) in fa.iter().enumerate() {
-                    let k = i.to_string();
-                    set(&mut cand, &here, &k, fv.clone());
-                    let bad = fails(&cand);
-                    set(&mut cand, &here, &k, elem.clone());
-                    if bad {
-                        found = Some((k, format!("[{i}]")));
-                        break;
-                    }
-                }
-            }
-            _ => {}
-        }
-        match found {
-            Some((seg, show)) => {
-                path.push(seg);
-                shown.push_str(&show);
-            }
-            None => {
-                return (!path.is_empty()).then(|| shown.trim_start_matches('.').to_string());
-            }
-        }
-    }
-}
-
-/// `root[pointer][key] = v` for an object or (with a numeric key) an array at `pointer`.
-fn set(root: &mut Value, pointer: &str, key: &str, v: Value) {
-    match root.pointer_mut(pointer) {
-        Some(Value::Object(m)) => {
-            m.insert(key.to_string(), v);
-        }
-        Some(Value::Array(a)) => {
-            if let Some(slot) = key.parse::<usize>().ok().and_then(|i| a.get_mut(i)) {
-                *slot = v;
-            }
-        }
-        _ => {}
-    }
+/// Deserialises `value` as `T`; an error names the path of the value to blame
+/// (`config.layers`, `layers[0].generator[3]`; serde's own message for a wrong value, `invalid
+/// value: integer -5, expected usize`, does not say where). `Err((path, message))`, the path
+/// `None` when the top level is to blame (e.g. a key missing there).
+pub fn from_value_at<T: DeserializeOwned>(value: Value) -> Result<T, (Option<String>, String)> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        let path = (path != ".").then_some(path);
+        (path, e.into_inner().to_string())
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    #[derive(serde::Deserialize)]
+    #[derive(Debug, serde::Deserialize)]
     #[allow(dead_code)]
     struct Inner {
         layers: usize,
         name: String,
     }
 
-    #[derive(serde::Deserialize)]
+    #[derive(Debug, serde::Deserialize)]
     #[allow(dead_code)]
     struct Outer {
         config: Inner,
@@ -145,17 +81,16 @@ mod tests {
 
     #[test]
     fn the_bad_field_is_named() {
-        let base = serde_json::json!({"config": {"layers": 1, "name": "a"}, "weights": [[0.0]]});
+        let at = |v: Value| from_value_at::<Outer>(v).err().map(|(path, _)| path);
         let file = serde_json::json!({"config": {"layers": -5, "name": "b"}, "weights": [[1.0]]});
-        assert_eq!(
-            locate_bad_field::<Outer>(&file, &base).as_deref(),
-            Some("config.layers")
-        );
+        assert_eq!(at(file), Some(Some("config.layers".into())));
         let file = serde_json::json!({"config": {"layers": 2, "name": "b"}, "weights": [[1.0], [2.0, "x"]]});
-        assert_eq!(
-            locate_bad_field::<Outer>(&file, &base).as_deref(),
-            Some("weights[1][1]")
-        );
+        assert_eq!(at(file), Some(Some("weights[1][1]".into())));
+        let (path, msg) = from_value_at::<Outer>(serde_json::json!({"weights": []})).unwrap_err();
+        assert_eq!(path, None);
+        assert!(msg.contains("missing field `config`"), "{msg}");
+        let ok = serde_json::json!({"config": {"layers": 1, "name": "a"}, "weights": [[0.0]]});
+        assert!(from_value_at::<Outer>(ok).is_ok());
     }
 
     #[test]

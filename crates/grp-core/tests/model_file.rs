@@ -195,6 +195,33 @@ fn unknown_fields_and_bad_configs_are_refused() {
     ));
 }
 
+/// A value of the wrong type anywhere in the file is refused with its dotted path.
+#[test]
+fn a_wrong_type_deep_in_the_file_names_its_path() {
+    let m = trained();
+    let reason = |f: fn(&mut Value)| match Grp::from_json(&edited(&m, f)).unwrap_err() {
+        GrpError::ModelFile { reason } => reason,
+        e => panic!("{e}"),
+    };
+    let r = reason(|v| v["config"]["layers"] = "three".into());
+    assert!(
+        r.starts_with("field `config.layers`: invalid type: string"),
+        "{r}"
+    );
+    let r = reason(|v| v["config"]["layers"] = (-5).into());
+    assert!(
+        r.starts_with("field `config.layers`: invalid value: integer `-5`"),
+        "{r}"
+    );
+    let r = reason(|v| v["layers"][1]["generator"][3] = "x".into());
+    assert!(r.starts_with("field `layers[1].generator[3]`: "), "{r}");
+    let r = reason(|v| v["config"]["gradient"] = "approx".into());
+    assert!(
+        r.starts_with("field `config.gradient`: unknown variant `approx`"),
+        "{r}"
+    );
+}
+
 /// Regression (found by crafting what the fuzz target hinted at, docs/reliability.md): a file
 /// of a few megabytes that claims `inputs = 300000` (with as many input scales) used to reserve
 /// m·n² weights before checking the layers' lengths, and aborted the process on an allocation of

@@ -37,7 +37,7 @@ pub const MAX_SWINGS: usize = 100_000;
 pub const MAX_TRAINING_STEPS: usize = 5_000_000;
 
 /// Everything a training run depends on.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct RunConfig {
     /// Master seed: the hip and knee learners draw their initial weights and episode orders
@@ -114,41 +114,35 @@ pub enum ConfigError {
     },
 }
 
-/// Where a TOML error points to: `line L, column C, key a.b.c`, found from the error's span
-/// in the text (toml reports the span but not the key path, and a wrong type is only useful
-/// when it names the field).
-fn locate(text: &str, span: std::ops::Range<usize>) -> String {
-    let start = span.start.min(text.len());
-    let start = (0..=start)
-        .rev()
-        .find(|&i| text.is_char_boundary(i))
-        .unwrap_or(0);
-    let before = &text[..start];
-    let line_no = before.matches('\n').count() + 1;
-    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-    let col = before[line_start..].chars().count() + 1;
-    let line = text[line_start..].lines().next().unwrap_or("");
-    // The innermost [table] header above the error.
-    let table = before[..line_start]
-        .lines()
-        .rev()
-        .map(str::trim)
-        .find(|l| l.starts_with('[') && !l.starts_with("[["))
-        .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_string());
-    let key = line
-        .split_once('=')
-        .map(|(k, _)| k.trim().trim_matches('"').to_string())
-        .filter(|k| !k.is_empty() && !k.starts_with('['));
-    let path = match (table, key) {
-        (Some(t), Some(k)) => Some(format!("{t}.{k}")),
-        (None, Some(k)) => Some(k),
-        (Some(t), None) => Some(format!("[{t}]")),
-        (None, None) => None,
-    };
-    match path {
-        Some(p) => format!("line {line_no}, column {col}, key `{p}`"),
-        None => format!("line {line_no}, column {col}"),
+/// Where a TOML error points to: `line L, column C, key a.b.c`, the line and column from the
+/// error's span in the text, the key path from the deserialiser (`serde_path_to_error`; toml
+/// reports the span but not the key path, and a wrong type is only useful when it names the
+/// field).
+fn locate(text: &str, span: Option<std::ops::Range<usize>>, path: Option<String>) -> String {
+    let line_col = span.map(|span| {
+        let start = span.start.min(text.len());
+        let start = (0..=start)
+            .rev()
+            .find(|&i| text.is_char_boundary(i))
+            .unwrap_or(0);
+        let before = &text[..start];
+        let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+        (
+            before.matches('\n').count() + 1,
+            before[line_start..].chars().count() + 1,
+        )
+    });
+    match (line_col, path) {
+        (Some((l, c)), Some(p)) => format!("line {l}, column {c}, key `{p}`: "),
+        (Some((l, c)), None) => format!("line {l}, column {c}: "),
+        (None, Some(p)) => format!("key `{p}`: "),
+        (None, None) => String::new(),
     }
+}
+
+fn toml_err(text: &str, e: toml::de::Error, path: Option<String>) -> ConfigError {
+    let what = e.message().trim().replace('\n', "; ");
+    ConfigError::Parse(format!("{}{what}", locate(text, e.span(), path)))
 }
 
 fn run_err(field: &str, value: impl std::fmt::Display, reason: impl Into<String>) -> ConfigError {
@@ -169,12 +163,11 @@ impl RunConfig {
     /// knee, `[hip]` with only `layers = 3` keeps the hip's own rate.
     pub fn from_toml(text: &str) -> Result<RunConfig, ConfigError> {
         // Parsed on its own first, for errors that point into the user's text.
-        toml::from_str::<RunConfig>(text).map_err(|e| {
-            let what = e.message().trim().replace('\n', "; ");
-            ConfigError::Parse(match e.span() {
-                Some(span) => format!("{}: {what}", locate(text, span)),
-                None => what,
-            })
+        let de = toml::Deserializer::parse(text).map_err(|e| toml_err(text, e, None))?;
+        serde_path_to_error::deserialize::<_, RunConfig>(de).map_err(|e| {
+            let path = e.path().to_string();
+            let path = (path != ".").then_some(path);
+            toml_err(text, e.into_inner(), path)
         })?;
         let user: toml::Table =
             toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
@@ -306,5 +299,51 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
                 base.insert(k, v);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse_err(text: &str) -> String {
+        RunConfig::from_toml(text).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn a_wrong_type_deep_in_the_file_names_its_dotted_key_path() {
+        let e = parse_err("seed = 3\n\n[knee]\nlayers = 3\nmu = \"fast\"\n");
+        assert!(e.starts_with("line 5, column 6, key `knee.mu`: "), "{e}");
+        assert!(
+            e.contains("invalid type: string \"fast\", expected f64"),
+            "{e}"
+        );
+        let e = parse_err("[scenario.plant]\nthigh_mass_kg = true\n");
+        assert!(e.contains("key `scenario.plant.thigh_mass_kg`"), "{e}");
+        // Dotted keys and inline tables, which no table header above the line names.
+        let e = parse_err("scenario.gains.kp = \"x\"\n");
+        assert!(
+            e.contains("line 1") && e.contains("key `scenario.gains.kp`"),
+            "{e}"
+        );
+        let e = parse_err("hip = { layers = -2 }\n");
+        assert!(e.contains("key `hip.layers`") && e.contains("-2"), "{e}");
+        let e = parse_err("[scenario]\nalpha_tgt_range_deg = [50, \"x\"]\n");
+        assert!(e.contains("key `scenario.alpha_tgt_range_deg[1]`"), "{e}");
+    }
+
+    #[test]
+    fn an_unknown_key_is_named_with_its_path_and_the_valid_keys() {
+        let e = parse_err("[hip]\nlayerz = 3\n");
+        assert!(e.contains("key `hip.layerz`"), "{e}");
+        assert!(
+            e.contains("unknown field `layerz`") && e.contains("`layers`"),
+            "{e}"
+        );
+        let e = parse_err("seed = 1\nbogus = 3\n");
+        assert!(e.starts_with("line 2, column 1, key `bogus`"), "{e}");
+        // Not TOML at all: the line, no key.
+        let e = parse_err("seed = \n");
+        assert!(e.starts_with("line 1, column"), "{e}");
     }
 }

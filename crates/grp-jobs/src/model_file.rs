@@ -12,7 +12,7 @@
 //! can be extracted and loaded on its own.
 
 use grp_core::Grp;
-use grp_core::json_errors::{json_syntax_cause, locate_bad_field};
+use grp_core::json_errors::{from_value_at, json_syntax_cause};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use sha2::{Digest, Sha256};
@@ -185,22 +185,10 @@ impl ModelPair {
                 )));
             }
         }
-        let raw: Raw = match serde_json::from_value(value.clone()) {
+        let raw: Raw = match from_value_at(value) {
             Ok(raw) => raw,
-            Err(e) => {
-                // Name the field: every other value from a file of the default scenario.
-                let base = serde_json::to_value(Raw {
-                    format: FORMAT.to_string(),
-                    format_version: u64::from(FORMAT_VERSION),
-                    scenario: ScenarioConfig::default(),
-                    hip: Value::Null,
-                    knee: Value::Null,
-                    content_hash: String::new(),
-                })
-                .expect("serialises");
-                let at = locate_bad_field::<Raw>(&value, &base)
-                    .map(|f| format!("field `{f}`: "))
-                    .unwrap_or_default();
+            Err((path, e)) => {
+                let at = path.map(|p| format!("field `{p}`: ")).unwrap_or_default();
                 return Err(ModelFileError::Format(format!("{at}{e}")));
             }
         };

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::SimError;
 
 /// Gains of the target controller. Defaults are the paper's Table I.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerGains {
     /// Hip proportional gain on α_tgt − α, N·m/rad. Default 110.

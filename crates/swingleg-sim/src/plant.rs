@@ -8,7 +8,7 @@ use crate::state::{State, Torque};
 /// Physical parameters of the leg. Defaults are the paper's values.
 ///
 /// Both rods are massless; each segment's mass is a point at the rod's midpoint.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantParams {
     /// Thigh point mass m_t, kg (at the thigh's midpoint). Default 7.3.

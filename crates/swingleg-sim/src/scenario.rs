@@ -41,7 +41,7 @@ pub const MAX_STEPS_PER_SWING: usize = 1_000_000;
 ///
 /// Degrees appear only in the fields whose names end in `_deg`; [`ScenarioConfig::validate`]
 /// turns the config into a [`Scenario`] in radians.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ScenarioConfig {
     /// Plant parameters (paper values by default).
