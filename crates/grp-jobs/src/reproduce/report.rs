@@ -183,10 +183,9 @@ pub(super) fn meaning_section(s: &mut String, r: &Results) {
     );
 }
 
-/// `report.md`, from the numbers of `results.json` only.
-pub fn report_markdown(r: &Results) -> String {
+/// The title, what the run was, which swings each number comes from, and what failed.
+fn intro_section(s: &mut String, r: &Results) {
     use std::fmt::Write as _;
-    let mut s = String::new();
     let cfg = &r.run_config;
     let _ = writeln!(s, "# grp reproduce: the paper's claims beside ours\n");
     let _ = writeln!(
@@ -233,6 +232,11 @@ pub fn report_markdown(r: &Results) -> String {
         }
         s.push('\n');
     }
+}
+
+/// The claims table and the criteria of its verdicts.
+fn claims_section(s: &mut String, r: &Results) {
+    use std::fmt::Write as _;
     let _ = writeln!(s, "## Claims (as docs/spec.md#claims states them)\n");
     let _ = writeln!(s, "| # | Claim (paper) | Our result | Holds |");
     let _ = writeln!(s, "| --- | --- | --- | --- |");
@@ -260,7 +264,11 @@ pub fn report_markdown(r: &Results) -> String {
         two_decimals(k.switch_tolerance_ms),
         two_decimals(k.switch_match_min_fraction)
     );
+}
 
+/// The open-loop table, one row per configuration.
+fn configurations_section(s: &mut String, r: &Results) {
+    use std::fmt::Write as _;
     let _ = writeln!(s, "## Configurations\n");
     let _ = writeln!(
         s,
@@ -307,9 +315,11 @@ pub fn report_markdown(r: &Results) -> String {
             }
         }
     }
+}
 
-    modularity_section(&mut s, r);
-
+/// The closed-loop table: the target controller, the GRP pair and the linear baseline per set.
+fn closed_loop_section(s: &mut String, r: &Results) {
+    use std::fmt::Write as _;
     let _ = writeln!(s, "\n## Closed loop\n");
     match &r.closed_loop {
         None => {
@@ -388,10 +398,11 @@ pub fn report_markdown(r: &Results) -> String {
             row(b, "linear BC", &b.report.learned, true);
         }
     }
-    meaning_section(&mut s, r);
-    s.push('\n');
-    crate::recipes::report_section(&mut s, &r.recipes);
+}
 
+/// The figures with their captions.
+fn figures_section(s: &mut String, r: &Results) {
+    use std::fmt::Write as _;
     let _ = writeln!(s, "\n## Figures\n");
     let fs = r.data.figure_swing;
     let figs = [
@@ -433,5 +444,19 @@ pub fn report_markdown(r: &Results) -> String {
             "![{stem}]({stem}.svg)\n\n{caption} ([PNG]({stem}.png))\n"
         );
     }
+}
+
+/// `report.md`, from the numbers of `results.json` only.
+pub fn report_markdown(r: &Results) -> String {
+    let mut s = String::new();
+    intro_section(&mut s, r);
+    claims_section(&mut s, r);
+    configurations_section(&mut s, r);
+    modularity_section(&mut s, r);
+    closed_loop_section(&mut s, r);
+    meaning_section(&mut s, r);
+    s.push('\n');
+    crate::recipes::report_section(&mut s, &r.recipes);
+    figures_section(&mut s, r);
     s
 }
