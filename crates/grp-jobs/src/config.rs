@@ -119,7 +119,7 @@ pub enum ConfigError {
 /// reports the span but not the key path, and a wrong type is only useful when it names the
 /// field).
 fn locate(text: &str, span: Option<std::ops::Range<usize>>, path: Option<String>) -> String {
-    let line_col = span.map(|span| {
+    let line_col = span.clone().map(|span| {
         let start = span.start.min(text.len());
         let start = (0..=start)
             .rev()
@@ -131,6 +131,22 @@ fn locate(text: &str, span: Option<std::ops::Range<usize>>, path: Option<String>
             before.matches('\n').count() + 1,
             before[line_start..].chars().count() + 1,
         )
+    });
+    // A syntax error has no path (the deserialiser never ran): the key written on the line,
+    // under the innermost [table] header above it.
+    let path = path.or_else(|| {
+        let start = span.as_ref()?.start.min(text.len());
+        let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
+        let (key, _) = text[line_start..].lines().next()?.split_once('=')?;
+        let key = key.trim().trim_matches('"');
+        let table = text[..line_start]
+            .lines()
+            .rev()
+            .map(str::trim)
+            .find(|l| l.starts_with('[') && !l.starts_with("[["))
+            .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_string());
+        (!key.is_empty() && !key.starts_with('['))
+            .then(|| table.map_or_else(|| key.to_string(), |t| format!("{t}.{key}")))
     });
     match (line_col, path) {
         (Some((l, c)), Some(p)) => format!("line {l}, column {c}, key `{p}`: "),
@@ -342,8 +358,13 @@ mod tests {
         );
         let e = parse_err("seed = 1\nbogus = 3\n");
         assert!(e.starts_with("line 2, column 1, key `bogus`"), "{e}");
-        // Not TOML at all: the line, no key.
+        // Not TOML: the line and the key written on it.
         let e = parse_err("seed = \n");
-        assert!(e.starts_with("line 1, column"), "{e}");
+        assert!(e.starts_with("line 1, column 8, key `seed`: "), "{e}");
+        let e = parse_err("[knee]\nmu = 1e-3\nlayers = \n");
+        assert!(
+            e.starts_with("line 3, column 10, key `knee.layers`: "),
+            "{e}"
+        );
     }
 }
