@@ -16,7 +16,8 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-from ._config_base import DEFAULT, _Config, _GrpConfigMethods, _RunConfigMethods
+# `_as_json` is what the native module calls to turn a config argument into JSON.
+from ._config_base import DEFAULT, _as_json, _Config, _GrpConfigMethods, _RunConfigMethods
 
 __all__ = ["DEFAULT", "PlantParams", "ControllerGains", "ScenarioConfig", "GrpConfig", "RunConfig"]
 

@@ -213,3 +213,24 @@ class _RunConfigMethods(_Config):
         """The config as TOML, every field written out (as ``grp train`` writes config.toml)."""
         return str(_native.run_config_to_toml(self.to_json()))
 
+
+def _kinds(cls: type[_Config] = _Config) -> dict[str, type[_Config]]:
+    """Every config class below `cls` by its kind (``plant``, ``grp``, …)."""
+    out: dict[str, type[_Config]] = {}
+    for sub in cls.__subclasses__():
+        if sub._kind:
+            out[sub._kind] = sub
+        out.update(_kinds(sub))
+    return out
+
+
+def _as_json(obj: Any, kind: str) -> str:
+    """The JSON of a config argument: a config object of the kind, or a dict of its fields
+    (called by the native module as ``grp_model._config._as_json``)."""
+    cls = _kinds()[kind]
+    if isinstance(obj, cls):
+        return obj.to_json()
+    if isinstance(obj, dict):
+        return cls.from_dict(obj).to_json()
+    raise TypeError(f"expected a {cls.__name__} or a dict, got {type(obj).__name__}")
+
