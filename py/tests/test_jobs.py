@@ -17,7 +17,8 @@ def test_train_equals_grp_train(
 ) -> None:
     out = tmp_path / "run"
     cfg = tmp_path / "layers.toml"
-    cfg.write_text("[hip]\nlayers = 1\n[knee]\nlayers = 3\n")  # the fixture's small pair
+    # The fixture's small pair, each joint segmented on its own.
+    cfg.write_text("shared_segments = false\n[hip]\nlayers = 1\n[knee]\nlayers = 3\n")
     run_grp(
         grp_bin, "train", "--config", cfg, "--out", out, "--episodes", EPISODES, "--seed", 5,
         "--quiet",

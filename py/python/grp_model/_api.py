@@ -238,14 +238,16 @@ def train(
     cfg = _run_config(config)
     if seed is not None:
         cfg = cfg.replace(seed=seed)
+    # Both learners are replaced at once: a run whose joints are segmented together is only
+    # valid with both changed (e.g. hip_layers and knee_layers).
+    hip, knee = cfg.hip, cfg.knee
     if hip_layers is not None:
-        cfg = cfg.replace(hip=cfg.hip.replace(layers=hip_layers))
+        hip = hip.replace(layers=hip_layers)
     if knee_layers is not None:
-        cfg = cfg.replace(knee=cfg.knee.replace(layers=knee_layers))
+        knee = knee.replace(layers=knee_layers)
     if episodes is not None:
-        cfg = cfg.replace(
-            hip=cfg.hip.replace(episodes=episodes), knee=cfg.knee.replace(episodes=episodes)
-        )
+        hip, knee = hip.replace(episodes=episodes), knee.replace(episodes=episodes)
+    cfg = cfg.replace(hip=hip, knee=knee)
     out = _native.train_run(cfg.to_json(), progress)
     return TrainResult(
         model=out["model"], report=out["report"], config=RunConfig.from_json(out["config"])

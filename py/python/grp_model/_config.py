@@ -549,12 +549,14 @@ class RunConfig(_RunConfigMethods):
         scenario: ScenarioConfig | dict[str, Any] = DEFAULT,
         hip: GrpConfig | dict[str, Any] = DEFAULT,
         knee: GrpConfig | dict[str, Any] = DEFAULT,
+        shared_segments: bool = DEFAULT,
     ) -> None:
         super().__init__(
             seed=seed,
             scenario=scenario,
             hip=hip,
             knee=knee,
+            shared_segments=shared_segments,
         )
 
     @property
@@ -582,3 +584,15 @@ class RunConfig(_RunConfigMethods):
         """The knee learner (default: ``DEFAULT_LAYERS`` layers, μ = ``DEFAULT_KNEE_MU``).
         """
         return self._get("knee")  # type: ignore[no-any-return]
+
+    @property
+    def shared_segments(self) -> bool:
+        """One segmentation for both learners (default true): when both use ``reference =
+        "segments"``, the hip and the knee are segmented, merged and their switches calibrated
+        together, on both joints' errors (``grp_core::SharedTrainer``), so their layers change
+        together, as the target controller's one phase does. They then need the same ``layers``,
+        ``episodes``, ``segment_every``, ``segment_rounds``, ``merge_tolerance``,
+        ``calibrate_switches``, ``responsibility``, ``rp_slope`` and ``input_normalisation``. No
+        effect under the ``per_step`` reference; false: each joint is segmented on its own.
+        """
+        return bool(self._get("shared_segments"))
