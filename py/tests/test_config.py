@@ -124,9 +124,9 @@ def test_bad_values_name_the_field(make: object, field: str) -> None:
 
 
 def test_toml_round_trip() -> None:
-    cfg = RunConfig(seed=9, knee={"layers": 5, "gamma_max": 50.0})
+    cfg = RunConfig(seed=9, shared_segments=False, knee={"layers": 5, "gamma_max": 50.0})
     text = cfg.to_toml()
-    assert "[knee]" in text and "layers = 5" in text
+    assert "[knee]" in text and "layers = 5" in text and "shared_segments = false" in text
     assert RunConfig.from_toml(text) == cfg
     with pytest.raises(grp_model.ConfigError, match="bogus"):
         RunConfig.from_toml("bogus = 1\n")

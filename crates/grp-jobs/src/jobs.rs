@@ -245,8 +245,12 @@ pub fn train_joint(
     })
 }
 
-/// Trains the hip and the knee model of a run in parallel. When one learner fails, the other
-/// stops at the end of its current episode (its result would be thrown away with the error).
+/// Trains the hip and the knee model of a run in parallel: segmented together
+/// ([`train_together`]) when the run says so ([`RunConfig::segmented_together`]), otherwise
+/// each on its own, and then when one learner fails, the other stops at the end of its current
+/// episode (its result would be thrown away with the error).
+///
+/// [`RunConfig::segmented_together`]: crate::config::RunConfig::segmented_together
 pub fn train_pair(
     run: &ValidRun,
     demos: &Demonstrations,
