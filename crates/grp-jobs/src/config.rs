@@ -290,60 +290,46 @@ impl RunConfig {
         }
         if self.segmented_together() {
             let (h, k) = (&self.hip, &self.knee);
-            let differs = [
-                (
-                    "layers",
-                    h.layers != k.layers,
-                    format!("{} and {}", h.layers, k.layers),
-                ),
-                (
-                    "episodes",
-                    h.episodes != k.episodes,
-                    format!("{} and {}", h.episodes, k.episodes),
-                ),
+            let show = |v: &dyn std::fmt::Debug| format!("{v:?}");
+            let both = [
+                ("layers", show(&h.layers), show(&k.layers)),
+                ("episodes", show(&h.episodes), show(&k.episodes)),
                 (
                     "segment_every",
-                    h.segment_every != k.segment_every,
-                    format!("{} and {}", h.segment_every, k.segment_every),
+                    show(&h.segment_every),
+                    show(&k.segment_every),
                 ),
                 (
                     "segment_rounds",
-                    h.segment_rounds != k.segment_rounds,
-                    format!("{} and {}", h.segment_rounds, k.segment_rounds),
+                    show(&h.segment_rounds),
+                    show(&k.segment_rounds),
                 ),
                 (
                     "merge_tolerance",
-                    h.merge_tolerance != k.merge_tolerance,
-                    format!("{} and {}", h.merge_tolerance, k.merge_tolerance),
+                    show(&h.merge_tolerance),
+                    show(&k.merge_tolerance),
                 ),
                 (
                     "calibrate_switches",
-                    h.calibrate_switches != k.calibrate_switches,
-                    format!("{} and {}", h.calibrate_switches, k.calibrate_switches),
+                    show(&h.calibrate_switches),
+                    show(&k.calibrate_switches),
                 ),
                 (
                     "responsibility",
-                    h.responsibility != k.responsibility,
-                    format!("{:?} and {:?}", h.responsibility, k.responsibility),
+                    show(&h.responsibility),
+                    show(&k.responsibility),
                 ),
-                (
-                    "rp_slope",
-                    h.rp_slope != k.rp_slope,
-                    format!("{} and {}", h.rp_slope, k.rp_slope),
-                ),
+                ("rp_slope", show(&h.rp_slope), show(&k.rp_slope)),
                 (
                     "input_normalisation",
-                    h.input_normalisation != k.input_normalisation,
-                    format!(
-                        "{:?} and {:?}",
-                        h.input_normalisation, k.input_normalisation
-                    ),
+                    show(&h.input_normalisation),
+                    show(&k.input_normalisation),
                 ),
             ];
-            if let Some((field, _, both)) = differs.into_iter().find(|d| d.1) {
+            if let Some((field, hip, knee)) = both.into_iter().find(|(_, a, b)| a != b) {
                 return Err(run_err(
                     &format!("knee.{field}"),
-                    both,
+                    format!("{hip} and {knee}"),
                     format!(
                         "the hip and the knee are segmented together (shared_segments = true, \
                          both reference = \"segments\"), so `hip.{field}` and `knee.{field}` must \
