@@ -87,6 +87,6 @@ pub use file::{FORMAT, FORMAT_VERSION};
 pub use fit::{FitReport, fit_report};
 pub use merge::{MAX_REFIT_EPISODES, RETIRED_BIAS};
 pub use model::{Grp, LayerValues};
-pub use shared::SharedTrainer;
+pub use shared::{SharedTrainer, shared_setting_mismatch};
 pub use train::{EpisodeMetrics, Sequence, TrainOutcome, Trainer, UpdateInfo, fit_max_abs, train};
 pub use unit::{MAX_EXPONENT, reference_responsibility};

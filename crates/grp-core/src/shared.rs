@@ -14,7 +14,7 @@
 //! and switch calibration puts each detector where the weighted error is least and gives it to
 //! every learner, so they switch together at run time.
 
-use crate::config::{ReferenceRule, ResponsibilityRule};
+use crate::config::{GrpConfig, ReferenceRule, ResponsibilityRule};
 use crate::error::GrpError;
 use crate::model::Grp;
 use crate::segment;
@@ -26,12 +26,51 @@ pub struct SharedTrainer {
     trainers: Vec<Trainer>,
 }
 
-fn mismatch(field: &'static str, a: impl ToString, b: impl ToString) -> GrpError {
-    GrpError::InvalidConfig {
-        field,
-        value: format!("{} and {}", a.to_string(), b.to_string()),
-        reason: "learners segmented together need the same value".into(),
-    }
+/// The first setting that learners segmented together must share and `a` and `b` do not: its
+/// name and the two values, or `None`. The rest they need (the `segments` reference, the same
+/// inputs after normalisation) [`SharedTrainer::new`] checks on the trainers.
+pub fn shared_setting_mismatch(
+    a: &GrpConfig,
+    b: &GrpConfig,
+) -> Option<(&'static str, String, String)> {
+    let show = |v: &dyn std::fmt::Debug| format!("{v:?}");
+    [
+        ("layers", show(&a.layers), show(&b.layers)),
+        ("episodes", show(&a.episodes), show(&b.episodes)),
+        (
+            "segment_every",
+            show(&a.segment_every),
+            show(&b.segment_every),
+        ),
+        (
+            "segment_rounds",
+            show(&a.segment_rounds),
+            show(&b.segment_rounds),
+        ),
+        (
+            "merge_tolerance",
+            show(&a.merge_tolerance),
+            show(&b.merge_tolerance),
+        ),
+        (
+            "calibrate_switches",
+            show(&a.calibrate_switches),
+            show(&b.calibrate_switches),
+        ),
+        (
+            "responsibility",
+            show(&a.responsibility),
+            show(&b.responsibility),
+        ),
+        ("rp_slope", show(&a.rp_slope), show(&b.rp_slope)),
+        (
+            "input_normalisation",
+            show(&a.input_normalisation),
+            show(&b.input_normalisation),
+        ),
+    ]
+    .into_iter()
+    .find(|(_, x, y)| x != y)
 }
 
 impl SharedTrainer {
@@ -59,53 +98,12 @@ impl SharedTrainer {
                     reason: "learners segmented together need reference = \"segments\"".into(),
                 });
             }
-            let same = [
-                ("layers", c.layers == c0.layers, c.layers, c0.layers),
-                (
-                    "episodes",
-                    c.episodes == c0.episodes,
-                    c.episodes,
-                    c0.episodes,
-                ),
-                (
-                    "segment_every",
-                    c.segment_every == c0.segment_every,
-                    c.segment_every,
-                    c0.segment_every,
-                ),
-                (
-                    "segment_rounds",
-                    c.segment_rounds == c0.segment_rounds,
-                    c.segment_rounds,
-                    c0.segment_rounds,
-                ),
-            ];
-            if let Some((field, _, a, b)) = same.into_iter().find(|s| !s.1) {
-                return Err(mismatch(field, b, a));
-            }
-            if c.merge_tolerance != c0.merge_tolerance {
-                return Err(mismatch(
-                    "merge_tolerance",
-                    c0.merge_tolerance,
-                    c.merge_tolerance,
-                ));
-            }
-            if c.calibrate_switches != c0.calibrate_switches {
-                return Err(mismatch(
-                    "calibrate_switches",
-                    c0.calibrate_switches,
-                    c.calibrate_switches,
-                ));
-            }
-            if c.responsibility != c0.responsibility {
-                return Err(mismatch(
-                    "responsibility",
-                    format!("{:?}", c0.responsibility),
-                    format!("{:?}", c.responsibility),
-                ));
-            }
-            if c.rp_slope != c0.rp_slope {
-                return Err(mismatch("rp_slope", c0.rp_slope, c.rp_slope));
+            if let Some((field, a, b)) = shared_setting_mismatch(&c0, c) {
+                return Err(GrpError::InvalidConfig {
+                    field,
+                    value: format!("{a} and {b}"),
+                    reason: "learners segmented together need the same value".into(),
+                });
             }
             if t.model().episodes_trained != first.model().episodes_trained
                 || t.offsets != first.offsets

@@ -288,56 +288,20 @@ impl RunConfig {
                 ));
             }
         }
-        if self.segmented_together() {
-            let (h, k) = (&self.hip, &self.knee);
-            let show = |v: &dyn std::fmt::Debug| format!("{v:?}");
-            let both = [
-                ("layers", show(&h.layers), show(&k.layers)),
-                ("episodes", show(&h.episodes), show(&k.episodes)),
-                (
-                    "segment_every",
-                    show(&h.segment_every),
-                    show(&k.segment_every),
-                ),
-                (
-                    "segment_rounds",
-                    show(&h.segment_rounds),
-                    show(&k.segment_rounds),
-                ),
-                (
-                    "merge_tolerance",
-                    show(&h.merge_tolerance),
-                    show(&k.merge_tolerance),
-                ),
-                (
-                    "calibrate_switches",
-                    show(&h.calibrate_switches),
-                    show(&k.calibrate_switches),
-                ),
-                (
-                    "responsibility",
-                    show(&h.responsibility),
-                    show(&k.responsibility),
-                ),
-                ("rp_slope", show(&h.rp_slope), show(&k.rp_slope)),
-                (
-                    "input_normalisation",
-                    show(&h.input_normalisation),
-                    show(&k.input_normalisation),
-                ),
-            ];
-            if let Some((field, hip, knee)) = both.into_iter().find(|(_, a, b)| a != b) {
-                return Err(run_err(
-                    &format!("knee.{field}"),
-                    format!("{hip} and {knee}"),
-                    format!(
-                        "the hip and the knee are segmented together (shared_segments = true, \
+        if self.segmented_together()
+            && let Some((field, hip, knee)) =
+                grp_core::shared_setting_mismatch(&self.hip, &self.knee)
+        {
+            return Err(run_err(
+                &format!("knee.{field}"),
+                format!("{hip} and {knee}"),
+                format!(
+                    "the hip and the knee are segmented together (shared_segments = true, \
                          both reference = \"segments\"), so `hip.{field}` and `knee.{field}` must \
                          be equal: set them alike, or shared_segments = false to segment each \
                          joint on its own"
-                    ),
-                ));
-            }
+                ),
+            ));
         }
         let hip = self.hip.validate().map_err(|source| ConfigError::Learner {
             section: "hip",
