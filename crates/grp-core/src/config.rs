@@ -176,6 +176,17 @@ pub struct GrpConfig {
     /// [`Trainer::merge_layers`]: crate::Trainer::merge_layers
     /// [`RETIRED_BIAS`]: crate::RETIRED_BIAS
     pub merge_tolerance: f64,
+    /// Splitting segments that hold two laws (`segments` only): after the merge, each segment
+    /// is tried as two, cut at the half of every sequence's run and refined by hard EM between
+    /// two refitted generators; the split is made when it saves more than this fraction of the
+    /// training squared error, while a retired layer is free (see [`Trainer::split_layers`]).
+    /// In [0, 1], 0 = off. Default 0 (off): on the default demonstrations it finds the target
+    /// controller's phases 3 and 4 but the switch between them is not where the phase changes,
+    /// and it imitates worse (`docs/reproduction.md`, "Splitting segments"). Model files write it
+    /// only when not 0 (a file without it, written before splitting existed, means 0).
+    ///
+    /// [`Trainer::split_layers`]: crate::Trainer::split_layers
+    pub split_tolerance: f64,
 }
 
 impl Default for GrpConfig {
@@ -203,6 +214,7 @@ impl Default for GrpConfig {
             segment_rounds: 8,
             calibrate_switches: true,
             merge_tolerance: 0.03,
+            split_tolerance: 0.0,
         }
     }
 }
@@ -218,6 +230,7 @@ impl GrpConfig {
             reference: ReferenceRule::PerStep,
             responsibility: ResponsibilityRule::Softmax,
             merge_tolerance: 0.0,
+            split_tolerance: 0.0,
             ..Self::default()
         }
     }
@@ -241,6 +254,7 @@ impl GrpConfig {
             responsibility: ResponsibilityRule::Sigmoid,
             reference: ReferenceRule::PerStep,
             merge_tolerance: 0.0,
+            split_tolerance: 0.0,
             ..Self::default()
         }
     }
@@ -369,6 +383,12 @@ impl GrpConfig {
             "merge_tolerance",
             self.merge_tolerance,
             (0.0..=1.0).contains(&self.merge_tolerance),
+            "must be finite and in [0, 1], a fraction of the training squared error (0 = off)",
+        )?;
+        finite_in(
+            "split_tolerance",
+            self.split_tolerance,
+            (0.0..=1.0).contains(&self.split_tolerance),
             "must be finite and in [0, 1], a fraction of the training squared error (0 = off)",
         )?;
         if self.segment_every == 0 {

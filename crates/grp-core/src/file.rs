@@ -30,7 +30,8 @@ pub const FORMAT: &str = "grp-model";
 /// - 1: per-step reference responsibilities only (grp 0.1).
 /// - 2: adds `config.reference`, `switch_penalty`, `segment_every`, `segment_rounds`,
 ///   `calibrate_switches` (written only when false; absent, as in files of grp 0.2, it is
-///   true), `merge_tolerance` (written only when not 0; absent, it is 0), the `latched`
+///   true), `merge_tolerance` and `split_tolerance` (each written only when not 0; absent, it
+///   is 0), the `latched`
 ///   responsibility rule
 ///   and each layer's `rp_bias`.
 ///
@@ -39,13 +40,14 @@ pub const FORMAT: &str = "grp-model";
 pub const FORMAT_VERSION: u32 = 2;
 
 /// The config keys that version 1 files do not have.
-const V2_KEYS: [&str; 6] = [
+const V2_KEYS: [&str; 7] = [
     "reference",
     "switch_penalty",
     "segment_every",
     "segment_rounds",
     "calibrate_switches",
     "merge_tolerance",
+    "split_tolerance",
 ];
 
 /// The version a model's file has: the oldest that can say everything about it.
@@ -70,6 +72,7 @@ mod tests {
         let off = GrpConfig {
             calibrate_switches: false,
             merge_tolerance: 0.01,
+            split_tolerance: 0.02,
             ..GrpConfig::per_step()
         };
         // Version 2 with calibration off and merging on writes every field, in struct order.
@@ -90,9 +93,11 @@ mod tests {
         assert_eq!(map(&view(&on, 2)), want);
         let unmerged = GrpConfig {
             merge_tolerance: 0.0,
+            split_tolerance: 0.0,
             ..on
         };
         want.remove("merge_tolerance");
+        want.remove("split_tolerance");
         assert_eq!(map(&view(&unmerged, 2)), want);
     }
 }
@@ -110,7 +115,7 @@ impl Serialize for ConfigView<'_> {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeStruct;
         let c = self.c;
-        let mut st = s.serialize_struct("GrpConfig", 22)?;
+        let mut st = s.serialize_struct("GrpConfig", 23)?;
         st.serialize_field("layers", &c.layers)?;
         st.serialize_field("inputs", &c.inputs)?;
         st.serialize_field("mu", &c.mu)?;
@@ -137,6 +142,9 @@ impl Serialize for ConfigView<'_> {
             }
             if c.merge_tolerance != 0.0 {
                 st.serialize_field("merge_tolerance", &c.merge_tolerance)?;
+            }
+            if c.split_tolerance != 0.0 {
+                st.serialize_field("split_tolerance", &c.split_tolerance)?;
             }
         }
         st.end()
@@ -352,6 +360,10 @@ impl Grp {
         let cfg_keys = obj.get("config").and_then(|c| c.as_object());
         if !cfg_keys.is_some_and(|c| c.contains_key("merge_tolerance")) {
             config.merge_tolerance = 0.0;
+        }
+        // Nor splitting (files written before it existed).
+        if !cfg_keys.is_some_and(|c| c.contains_key("split_tolerance")) {
+            config.split_tolerance = 0.0;
         }
         if version == 1 {
             // What version 1 meant by a config without these keys.

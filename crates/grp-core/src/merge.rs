@@ -44,7 +44,7 @@ impl Grp {
 
 /// `e[r m + j]`: generator j's squared error summed over the samples whose label `row` maps to
 /// row r (`None`: left out), scaled units; `rows` rows.
-fn table(
+pub(crate) fn table(
     model: &Grp,
     (x, t): (&[f64], &[f64]),
     labels: &[u8],
@@ -69,12 +69,38 @@ fn table(
 /// `k` or `k + 1`: its weights (storage layout) and its squared error there.
 fn refit(
     model: &Grp,
-    (x, t, offsets): Data<'_>,
+    data: Data<'_>,
     labels: &[u8],
     k: u8,
     start: usize,
     seed: u64,
 ) -> Result<Refit, GrpError> {
+    let in_pair = |l: u8| l == k || l == k + 1;
+    let sub = refit_where(
+        model,
+        data,
+        |i| in_pair(labels[i]),
+        start,
+        seed,
+        model.config.episodes,
+    )?;
+    let e = table(&sub, (data.0, data.1), labels, 1, |l| {
+        in_pair(l).then_some(0)
+    })?;
+    Ok((sub.generator_storage(0).to_vec(), e[0]))
+}
+
+/// A one-layer model whose generator, started from generator `start`'s weights, is refitted on
+/// the samples `keep` selects (sequence by sequence, in time order) for `episodes` episodes (at
+/// most [`MAX_REFIT_EPISODES`]), seeded by `seed`.
+pub(crate) fn refit_where(
+    model: &Grp,
+    (x, t, offsets): Data<'_>,
+    keep: impl Fn(usize) -> bool,
+    start: usize,
+    seed: u64,
+    episodes: usize,
+) -> Result<Grp, GrpError> {
     let n = model.inputs();
     let cfg = GrpConfig {
         layers: 1,
@@ -88,8 +114,7 @@ fn refit(
     let mut sub = Grp::new(&cfg, seed);
     sub.set_input_scale(model.input_scale())?;
     sub.set_generator_weights(0, &model.generator_weights(start))?;
-    let in_pair = |l: u8| l == k || l == k + 1;
-    // The pair's samples, sequence by sequence in time order, in physical units.
+    // The samples, sequence by sequence in time order, in physical units.
     let (ts, scale) = (model.target_scale(), model.input_scale());
     let seqs: Vec<Sequence> = offsets
         .windows(2)
@@ -98,7 +123,7 @@ fn refit(
                 inputs: Vec::new(),
                 targets: Vec::new(),
             };
-            for idx in (w[0]..w[1]).filter(|&i| in_pair(labels[i])) {
+            for idx in (w[0]..w[1]).filter(|&i| keep(i)) {
                 let row = &x[idx * n..(idx + 1) * n];
                 s.inputs.extend(row.iter().zip(scale).map(|(v, s)| v * s));
                 s.targets.push(t[idx] * ts);
@@ -107,12 +132,10 @@ fn refit(
         })
         .collect();
     let mut tr = Trainer::with_model(sub, &seqs, seed)?;
-    for _ in 0..model.config.episodes.min(MAX_REFIT_EPISODES) {
+    for _ in 0..episodes.min(MAX_REFIT_EPISODES) {
         tr.run_episode()?;
     }
-    let sub = tr.into_model();
-    let e = table(&sub, (x, t), labels, 1, |l| in_pair(l).then_some(0))?;
-    Ok((sub.generator_storage(0).to_vec(), e[0]))
+    Ok(tr.into_model())
 }
 
 /// A refitted generator (storage layout) and its squared error on the pair's samples.

@@ -53,6 +53,11 @@ pub fn shared_setting_mismatch(
             show(&b.merge_tolerance),
         ),
         (
+            "split_tolerance",
+            show(&a.split_tolerance),
+            show(&b.split_tolerance),
+        ),
+        (
             "calibrate_switches",
             show(&a.calibrate_switches),
             show(&b.calibrate_switches),
@@ -71,6 +76,32 @@ pub fn shared_setting_mismatch(
     ]
     .into_iter()
     .find(|(_, x, y)| x != y)
+}
+
+/// The weights of the module doc from each learner's squared error `own[j]` and its (scaled)
+/// targets: each learner's error as the noise it leaves (maximum likelihood with a noise level
+/// of its own), weight ∝ 1 / E_j, E_j at least a millionth of its target's sum of squares
+/// about its mean. One learner: weight 1.
+pub(crate) fn error_weights(own: &[f64], targets: &[&[f64]]) -> Vec<f64> {
+    let own: Vec<f64> = own
+        .iter()
+        .zip(targets)
+        .map(|(e, t)| e.max(error_floor(t)))
+        .collect();
+    let total: f64 = own.iter().sum();
+    if own.iter().all(|e| *e > 0.0 && e.is_finite()) {
+        own.iter().map(|e| total / (own.len() as f64 * e)).collect()
+    } else {
+        vec![1.0; own.len()]
+    }
+}
+
+/// The least squared error a learner is taken to have: a millionth of its targets' sum of
+/// squares about their mean.
+pub(crate) fn error_floor(targets: &[f64]) -> f64 {
+    let n = targets.len() as f64;
+    let mean = targets.iter().sum::<f64>() / n;
+    1e-6 * targets.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>()
 }
 
 impl SharedTrainer {
@@ -159,6 +190,7 @@ impl SharedTrainer {
             self.resegment()?;
             if last {
                 self.merge_layers()?;
+                self.split_layers()?;
             }
         }
         Ok(())
@@ -183,27 +215,8 @@ impl SharedTrainer {
             );
             tables.push(cost);
         }
-        // Each learner's error as the noise it leaves (maximum likelihood with a noise level of
-        // its own): weight ∝ 1 / E_j, E_j at least a millionth of its target's sum of squares.
-        let floors = self.trainers.iter().map(|t| {
-            let n = t.data_t.len() as f64;
-            let mean = t.data_t.iter().sum::<f64>() / n;
-            1e-6 * t
-                .data_t
-                .iter()
-                .map(|v| (v - mean) * (v - mean))
-                .sum::<f64>()
-        });
-        let own: Vec<f64> = own.iter().zip(floors).map(|(e, f)| e.max(f)).collect();
-        let total: f64 = own.iter().sum();
-        let weights = if own.iter().all(|e| *e > 0.0 && e.is_finite()) {
-            own.iter()
-                .map(|e| total / (self.trainers.len() as f64 * e))
-                .collect()
-        } else {
-            vec![1.0; own.len()]
-        };
-        Ok((tables, weights))
+        let targets: Vec<&[f64]> = self.trainers.iter().map(|t| &t.data_t[..]).collect();
+        Ok((tables, error_weights(&own, &targets)))
     }
 
     /// Re-decides the shared segments with the current generators: the left-to-right
@@ -252,6 +265,21 @@ impl SharedTrainer {
             t.refresh_diagonals();
         }
         Ok(retired)
+    }
+
+    /// Splits the segments that hold two laws for some trainer (see the `split` module doc and
+    /// [`Trainer::split_layers`]), in every trainer alike. Returns how many splits were made.
+    pub fn split_layers(&mut self) -> Result<usize, GrpError> {
+        let tolerance = self.trainers[0].model().config.split_tolerance;
+        if tolerance == 0.0 {
+            return Ok(0);
+        }
+        let mut members: Vec<_> = self.trainers.iter_mut().map(Trainer::parts).collect();
+        let made = crate::split::split(&mut members, tolerance)?;
+        for t in &mut self.trainers {
+            t.refresh_diagonals();
+        }
+        Ok(made)
     }
 
     /// Calibrates the switch detectors on the weighted error of all trainers and gives every

@@ -371,6 +371,26 @@ impl Trainer {
         Ok(retired)
     }
 
+    /// Splits the segments that hold two laws, while a retired layer is free: each segment is
+    /// tried as two and split when that saves more than `split_tolerance` of the training
+    /// squared error (see [`GrpConfig`]'s `split_tolerance` and the `split` module doc; the
+    /// later layers move up). [`Trainer::run_episode`] calls it after the merge. Returns how
+    /// many splits were made; nothing happens under the `per_step` reference or with
+    /// `split_tolerance` 0.
+    ///
+    /// Errors: [`GrpError::Overflow`] if a refit or forward pass overflows.
+    ///
+    /// [`GrpConfig`]: crate::GrpConfig
+    pub fn split_layers(&mut self) -> Result<usize, GrpError> {
+        let tolerance = self.model.config.split_tolerance;
+        if self.labels.is_empty() || tolerance == 0.0 {
+            return Ok(0);
+        }
+        let made = crate::split::split(&mut [self.parts()], tolerance)?;
+        self.refresh_diagonals();
+        Ok(made)
+    }
+
     /// Recomputes the cached diagonals after the weights changed outside an update.
     pub(crate) fn refresh_diagonals(&mut self) {
         let n = self.model.inputs();
@@ -584,6 +604,7 @@ impl Trainer {
             self.resegment()?;
             if last {
                 self.merge_layers()?;
+                self.split_layers()?;
             }
         }
         Ok(metrics)

@@ -1,0 +1,115 @@
+use super::*;
+use crate::config::{GrpConfig, InputNormalisation};
+use crate::merge::RETIRED_BIAS;
+
+/// Six sequences of two inputs whose target follows `law(x, switched)`, switched from step
+/// `at · len` of each sequence on.
+fn data(at: f64, law: impl Fn(&[f64; 2], bool) -> f64) -> (Vec<f64>, Vec<f64>, Vec<usize>) {
+    let (mut x, mut t, mut offsets) = (Vec::new(), Vec::new(), vec![0]);
+    for q in 0..6 {
+        let len = 60 + 5 * q;
+        for i in 0..len {
+            let xi = [
+                0.5 + 0.4 * ((i as f64) * 0.37 + q as f64).sin(),
+                0.4 + 0.3 * ((i as f64) * 0.23 + 2.0 * q as f64).cos(),
+            ];
+            x.extend(xi);
+            t.push(law(&xi, i as f64 >= at * len as f64));
+        }
+        offsets.push(t.len());
+    }
+    (x, t, offsets)
+}
+
+/// A 3-layer model whose first layer is `G = w x₀` and the other two retired, all samples in
+/// segment 0.
+fn one_live_layer(w: f64) -> Grp {
+    let cfg = GrpConfig {
+        layers: 3,
+        inputs: 2,
+        input_normalisation: InputNormalisation::None,
+        target_scale: 1.0,
+        ..GrpConfig::default()
+    }
+    .validate()
+    .unwrap();
+    let mut model = Grp::new(&cfg, 7);
+    model.set_generator_weights(0, &[w, 0.0, 0.0, 0.0]).unwrap();
+    for k in 1..3 {
+        model.set_generator_weights(k, &[0.0; 4]).unwrap();
+        model.rp_bias[k] = RETIRED_BIAS;
+    }
+    assert_eq!(model.live_layers(), 1);
+    model
+}
+
+/// One segment over two laws no single generator fits (`x₀`, then `−x₀`, the change at 30 %
+/// of each sequence, not at the half where the search starts): split in two, the cut moved to
+/// the change, the new layer live with layer 0's detector, the third layer still retired.
+#[test]
+fn a_segment_over_two_laws_is_split_where_the_law_changes() {
+    let (x, t, offsets) = data(0.3, |x, s| if s { -x[0] } else { x[0] });
+    let mut model = one_live_layer(0.0);
+    let mut labels = vec![0u8; t.len()];
+    let made = split(&mut [(&mut model, (&x, &t, &offsets), &mut labels)], 0.03).unwrap();
+    assert_eq!(made, 1);
+    assert_eq!(model.live_layers(), 2);
+    assert_eq!(model.rp_bias[1], model.rp_bias[0]);
+    assert_eq!(model.rp_weights(1), model.rp_weights(0));
+    assert_eq!(model.rp_bias[2], RETIRED_BIAS);
+    let mut agree = 0;
+    for w in offsets.windows(2) {
+        let len = w[1] - w[0];
+        for (i, &l) in labels[w[0]..w[1]].iter().enumerate() {
+            agree += usize::from(l == u8::from(i as f64 >= 0.3 * len as f64));
+        }
+    }
+    assert!(
+        agree as f64 >= 0.95 * t.len() as f64,
+        "{agree} of {}",
+        t.len()
+    );
+    // The two generators learnt the two laws (G⁰ ≈ x₀, G¹ ≈ −x₀ on the inputs' range).
+    let g = |k: usize| model.generator_weights(k)[0];
+    assert!(g(0) > 0.5 && g(1) < -0.5, "{} {}", g(0), g(1));
+}
+
+/// One law throughout, fitted exactly: nothing to save, nothing split, nothing changed.
+#[test]
+fn a_segment_one_generator_fits_is_left_alone() {
+    let (x, t, offsets) = data(0.5, |x, _| 0.8 * x[0]);
+    let mut model = one_live_layer(0.8);
+    let before = model.clone();
+    let mut labels = vec![0u8; t.len()];
+    let made = split(&mut [(&mut model, (&x, &t, &offsets), &mut labels)], 0.03).unwrap();
+    assert_eq!(made, 0);
+    assert!(labels.iter().all(|&l| l == 0));
+    assert_eq!(model.content_hash(), before.content_hash());
+}
+
+/// Without a retired layer there is nothing to split into; with tolerance 0 splitting is off.
+#[test]
+fn no_free_layer_or_tolerance_zero_means_no_split() {
+    let (x, t, offsets) = data(0.3, |x, s| if s { -x[0] } else { x[0] });
+    let mut labels = vec![0u8; t.len()];
+    let mut model = one_live_layer(0.0);
+    assert_eq!(
+        split(&mut [(&mut model, (&x, &t, &offsets), &mut labels)], 0.0).unwrap(),
+        0
+    );
+    let cfg = GrpConfig {
+        layers: 1,
+        inputs: 2,
+        input_normalisation: InputNormalisation::None,
+        target_scale: 1.0,
+        ..GrpConfig::default()
+    }
+    .validate()
+    .unwrap();
+    let mut full = Grp::new(&cfg, 7);
+    assert_eq!(
+        split(&mut [(&mut full, (&x, &t, &offsets), &mut labels)], 0.03).unwrap(),
+        0
+    );
+    assert!(labels.iter().all(|&l| l == 0));
+}
