@@ -275,9 +275,13 @@ def test_foreign_mcap_files(tmp_path: Path) -> None:
     with pytest.raises(grp_model.McapError, match="protobuf") as e:
         grp_model.read_mcap(p)
     assert e.value.kind == "content" and str(p) in str(e.value)
-    # JSON that does not match its own schema: refused, naming the message.
+    # A message that is not JSON, or not a JSON object: refused, naming the message. (A schema
+    # grp does not write is not checked further: grp reads its own messages into their types.)
+    _foreign(p, "jsonschema", b'{"type": "object"}', b"[1, 2")
+    with pytest.raises(grp_model.McapError, match="message 0 on /other .*not valid JSON"):
+        grp_model.read_mcap(p)
     _foreign(p, "jsonschema", b'{"type": "object"}', b"[1, 2]")
-    with pytest.raises(grp_model.McapError, match="does not match its schema"):
+    with pytest.raises(grp_model.McapError, match="/other: message 1: a message is not a JSON object"):
         grp_model.read_mcap(p)
     # A sound JSON log of another program is read like a grp log.
     _foreign(p, "jsonschema", b'{"type": "object"}', b'{"a": 1, "b": {"c": "x"}}')

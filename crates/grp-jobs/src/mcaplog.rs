@@ -13,10 +13,13 @@
 //! | `/tf` | `foxglove.FrameTransform` | step: world→thigh, thigh→shank |
 //! | `/swingleg/scene` | `foxglove.SceneUpdate` | step: the leg, its two masses, the ground |
 //!
-//! The project's schemas are in `crates/grp-jobs/schemas/` (each lists every field in
-//! `required`, except the few documented optional ones, and forbids unknown fields); the
-//! Foxglove ones are the official schemas, copied unchanged. File metadata records hold e.g. the
-//! resolved config (`config`) and the model's hash (`model`).
+//! The project's schemas are in `crates/grp-jobs/schemas/`, generated from the message structs
+//! by schemars (each lists every field in `required`, except the few documented optional ones,
+//! and forbids unknown fields; a test fails when a checked-in file differs from what the
+//! structs generate, and `GRP_BLESS=1` on it rewrites them); the Foxglove ones are the official
+//! schemas, copied unchanged. [`inspect`] checks a message by reading it into the struct of its
+//! schema's name. File metadata records hold e.g. the resolved config (`config`) and the model's
+//! hash (`model`).
 //!
 //! # Time
 //!
@@ -59,7 +62,6 @@ use std::path::PathBuf;
 
 mod bounds;
 mod inspect;
-pub mod jsonschema;
 mod messages;
 mod sample;
 mod writer;

@@ -15,14 +15,14 @@ use crate::state::{State, Torque};
 pub const DIVERGENCE_VELOCITY_RAD_S: f64 = 1e6;
 
 /// How a swing ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Outcome {
     /// The foot reached the ground after the detector was armed.
     Touchdown,
     /// No touchdown within `t_max_s`.
     Timeout,
-    /// The state became non-finite or a joint speed exceeded [`DIVERGENCE_VELOCITY_RAD_S`].
+    /// The state became non-finite or a joint speed exceeded `DIVERGENCE_VELOCITY_RAD_S`.
     Diverged,
 }
 

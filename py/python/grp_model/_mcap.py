@@ -145,8 +145,8 @@ def read_mcap(
     topic.
 
     ``topics`` restricts the result to those topics. The file must first pass every check of
-    ``grp inspect`` (magic, CRCs, summary and indexes, bounded chunk sizes, JSON schemas, time
-    order): a damaged or foreign file raises :class:`~grp_model.McapError` saying what is
+    ``grp inspect`` (magic, CRCs, summary and indexes, bounded chunk sizes, every message read
+    into the type of its schema, time order): a damaged or foreign file raises :class:`~grp_model.McapError` saying what is
     wrong and where (its ``kind`` says what kind of damage). A missing file raises
     ``FileNotFoundError``.
     """

@@ -12,7 +12,8 @@
 //!
 //! Order of checks: magic and footer; record framing; data-section and summary CRCs (a data
 //! CRC mismatch is then located in a chunk when it is there); every record in order (chunk
-//! CRCs, channels and schemas, every message against its schema, time order, message indexes);
+//! CRCs, channels and schemas, every message read into the type of its schema (`typed.rs`),
+//! time order, message indexes);
 //! then the summary (statistics, chunk, metadata and attachment indexes, summary offsets)
 //! against what was read; then the swings' time spans.
 
@@ -25,8 +26,7 @@ use mcap::records::{self, Record, op};
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use serde_json::Value;
 
-use super::jsonschema;
-use super::messages::SwingMsg;
+use super::messages::{FoxgloveTime, SwingMsg};
 use super::{Damage, LogError, TOPIC_SWING};
 
 mod report;
@@ -34,6 +34,7 @@ pub use report::*;
 mod contents;
 mod framing;
 mod summary;
+mod typed;
 
 /// Largest decompressed chunk accepted (bytes). The writer's chunks are about 1 MiB; a bigger
 /// declared size is treated as corruption rather than allocated.
@@ -240,7 +241,6 @@ struct Checker<'a> {
     footer: Option<(usize, records::Footer)>,
     header: Option<records::Header>,
     schemas: HashMap<u16, SchemaRec>,
-    parsed_schemas: HashMap<u16, Value>,
     channels: HashMap<u16, ChannelRec>,
     chunks: Vec<ChunkInfo>,
     metadata: Vec<(usize, u64, String, BTreeMap<String, String>)>,
@@ -268,7 +268,6 @@ impl<'a> Checker<'a> {
             footer: None,
             header: None,
             schemas: HashMap::new(),
-            parsed_schemas: HashMap::new(),
             channels: HashMap::new(),
             chunks: Vec::new(),
             metadata: Vec::new(),

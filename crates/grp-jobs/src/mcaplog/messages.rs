@@ -1,18 +1,27 @@
 //! Message bodies: the project's channels and the few Foxglove well-known types it uses.
 //!
-//! Every struct mirrors its JSON schema field for field (the schemas are in
-//! `crates/grp-jobs/schemas/`); optional fields are omitted, never `null`.
+//! The project's schemas (`crates/grp-jobs/schemas/swingleg.*.json`, `grp.Joint.json`) are
+//! generated from these structs by schemars, their doc comments becoming the descriptions (a
+//! test fails when a checked-in file differs from what the structs generate). The Foxglove
+//! structs are the subset of the official schemas that grp writes. Every struct refuses unknown
+//! fields when read, as `grp inspect` reads each message; optional fields are omitted, never
+//! `null`, and a `null` is refused.
 
-use serde::{Deserialize, Serialize};
+use schemars::JsonSchema;
+use serde::{Deserialize, Deserializer, Serialize};
 
-/// `/swingleg/state`: the state at the start of one integration step and the torques applied
-/// during it (schema `swingleg.State`). Sim frame: x forward, y up; angles in rad.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// Swing-leg state at the start of one integration step, and the torques applied during it,
+/// on `/swingleg/state`. Angles in rad, velocities in rad/s, positions in m (sim frame: x
+/// forward, y up), torques in N·m.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(title = "swingleg.State")]
 pub struct StateMsg {
-    /// Index of the swing in this file.
+    /// Index of the swing in this file; each swing occupies its own contiguous span of log
+    /// time.
     pub swing: u32,
     /// Time since the swing began (s).
+    #[schemars(range(min = 0))]
     pub t_s: f64,
     /// Hip (thigh) angle (rad).
     pub hip_angle_rad: f64,
@@ -22,7 +31,7 @@ pub struct StateMsg {
     pub hip_velocity_rad_s: f64,
     /// Knee angular velocity (rad/s).
     pub knee_velocity_rad_s: f64,
-    /// Leg angle, the direction of the hip→foot line (rad).
+    /// Leg angle: direction of the hip→foot line (rad).
     pub leg_angle_rad: f64,
     /// Hip→foot distance (m).
     pub leg_length_m: f64,
@@ -38,13 +47,18 @@ pub struct StateMsg {
     pub knee_torque_nm: f64,
 }
 
-/// `/swingleg/target`: one step of the target controller (schema `swingleg.Target`): the
-/// simulator's own [`TargetTerms`], written through [`TargetTermsDef`] after the swing and time.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// The target (brain) controller's torques and each of their terms (N·m), and its phase, on
+/// `/swingleg/target` when the target controller runs or is the reference: the simulator's
+/// own `TargetTerms`, written after the swing and time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(title = "swingleg.Target")]
 pub struct TargetMsg {
-    /// Index of the swing in this file.
+    /// Index of the swing in this file; each swing occupies its own contiguous span of log
+    /// time.
     pub swing: u32,
     /// Time since the swing began (s).
+    #[schemars(range(min = 0))]
     pub t_s: f64,
     /// The controller's torques and each of their terms (N·m), and its phase.
     #[serde(flatten, with = "TargetTermsDef")]
@@ -56,11 +70,12 @@ pub use swingleg_sim::{Phase, TargetTerms};
 /// How [`TargetTerms`] is written on `/swingleg/target`: its fields under the schema's names
 /// and in its order, the phase as its number (1.0–4.0). A `serde(remote)` definition: the
 /// compiler checks it field for field against the simulator's type, so the two cannot drift.
-#[derive(Serialize, Deserialize)]
+#[derive(Serialize, Deserialize, JsonSchema)]
 #[serde(remote = "TargetTerms")]
 pub struct TargetTermsDef {
-    /// Controller phase, as its number.
+    /// Controller phase: 1 flex, 2 hold, 3 stop, 4 extend.
     #[serde(serialize_with = "phase_number", deserialize_with = "phase_of_number")]
+    #[schemars(schema_with = "phase_schema")]
     pub phase: Phase,
     /// Total hip torque (N·m).
     #[serde(rename = "hip_torque_nm")]
@@ -86,41 +101,70 @@ fn phase_number<S: serde::Serializer>(p: &Phase, s: S) -> Result<S::Ok, S::Error
     s.serialize_f64(f64::from(p.as_u8()))
 }
 
-fn phase_of_number<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Phase, D::Error> {
+/// Every phase, in order.
+const PHASES: [Phase; 4] = [Phase::Flex, Phase::Hold, Phase::Stop, Phase::Extend];
+
+fn phase_of_number<'de, D: Deserializer<'de>>(d: D) -> Result<Phase, D::Error> {
     let v = f64::deserialize(d)?;
-    [Phase::Flex, Phase::Hold, Phase::Stop, Phase::Extend]
+    PHASES
         .into_iter()
         .find(|p| f64::from(p.as_u8()) == v)
         .ok_or_else(|| serde::de::Error::custom(format!("phase {v} is not one of 1, 2, 3, 4")))
 }
 
-/// One GRP layer k of a joint's output.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+fn phase_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+    let numbers: Vec<f64> = PHASES.iter().map(|p| f64::from(p.as_u8())).collect();
+    schemars::json_schema!({ "type": "number", "enum": numbers })
+}
+
+/// An optional number: absent is `None`, `null` is refused (the writer never writes one: it
+/// leaves the field out).
+fn some_number<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    f64::deserialize(d).map(Some)
+}
+
+/// One GRP layer k.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(title = "grp.Layer")]
 pub struct LayerMsg {
     /// Generator output G^k (N·m).
     pub generator_nm: f64,
     /// Responsibility π^k.
     pub responsibility: f64,
-    /// Reference responsibility r_RP^k; `None` (omitted) when no reference exists.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Reference responsibility r_RP^k; omitted when no reference exists.
+    #[serde(
+        default,
+        deserialize_with = "some_number",
+        skip_serializing_if = "Option::is_none"
+    )]
+    #[schemars(with = "f64")]
     pub reference_responsibility: Option<f64>,
 }
 
-/// `/grp/hip` and `/grp/knee`: one joint's GRP output at one step (schema `grp.Joint`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// One joint's GRP output per step, on `/grp/hip` and `/grp/knee`: each layer's generator
+/// G^k, responsibility π^k (and r_RP^k when a reference exists), and the total torque (N·m).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(title = "grp.Joint")]
 pub struct GrpMsg {
-    /// Index of the swing in this file.
+    /// Index of the swing in this file; each swing occupies its own contiguous span of log
+    /// time.
     pub swing: u32,
     /// Time since the swing began (s).
+    #[schemars(range(min = 0))]
     pub t_s: f64,
     /// Layers k = 1..M, in order.
     pub layers: Vec<LayerMsg>,
-    /// The joint's total torque (N·m).
+    /// Total torque of this joint (N·m).
     pub total_nm: f64,
-    /// The target controller's torque for this joint (N·m); `None` (omitted) without a reference.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Target controller's torque for this joint (N·m); omitted when no reference exists.
+    #[serde(
+        default,
+        deserialize_with = "some_number",
+        skip_serializing_if = "Option::is_none"
+    )]
+    #[schemars(with = "f64")]
     pub target_nm: Option<f64>,
 }
 
@@ -142,12 +186,29 @@ impl Joint {
 /// `diverged`.
 pub use swingleg_sim::Outcome;
 
-/// `/swingleg/swing`: one message per swing, written at its end (schema `swingleg.Swing`).
-/// `alpha_end_deg` and `error_deg` are present exactly when `outcome` is touchdown.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// One message per swing on `/swingleg/swing`, at its end: initial conditions, controller and
+/// outcome. `alpha_end_deg` and `error_deg` are present exactly when the outcome is touchdown.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(
+    title = "swingleg.Swing",
+    extend("oneOf" = [
+        {
+            "properties": { "outcome": { "const": "touchdown" } },
+            "required": ["alpha_end_deg", "error_deg"]
+        },
+        {
+            "properties": {
+                "outcome": { "enum": ["timeout", "diverged"] },
+                "alpha_end_deg": false,
+                "error_deg": false
+            }
+        }
+    ])
+)]
 pub struct SwingMsg {
-    /// Index of the swing in this file.
+    /// Index of the swing in this file; each swing occupies its own contiguous span of log
+    /// time.
     pub swing: u32,
     /// Target leg angle at touchdown (deg).
     pub alpha_tgt_deg: f64,
@@ -155,18 +216,45 @@ pub struct SwingMsg {
     pub hip_velocity_rad_s: f64,
     /// Initial knee angular velocity (rad/s).
     pub knee_velocity_rad_s: f64,
-    /// Controller that ran: `"target"` or the learned model's name.
+    /// Controller that ran: "target" or the learned model's name.
     pub controller: String,
     /// How the swing ended.
     pub outcome: Outcome,
-    /// Leg angle at touchdown (deg); only with [`Outcome::Touchdown`].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Leg angle at touchdown (deg); only with outcome touchdown.
+    #[serde(
+        default,
+        deserialize_with = "some_number",
+        skip_serializing_if = "Option::is_none"
+    )]
+    #[schemars(with = "f64")]
     pub alpha_end_deg: Option<f64>,
-    /// `alpha_end_deg − alpha_tgt_deg` (deg); only with [`Outcome::Touchdown`].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// alpha_end_deg − alpha_tgt_deg (deg); only with outcome touchdown.
+    #[serde(
+        default,
+        deserialize_with = "some_number",
+        skip_serializing_if = "Option::is_none"
+    )]
+    #[schemars(with = "f64")]
     pub error_deg: Option<f64>,
     /// Swing duration (s); the message is logged at this time of the swing.
+    #[schemars(range(min = 0))]
     pub duration_s: f64,
+}
+
+impl SwingMsg {
+    /// `alpha_end_deg` or `error_deg` when it is given without a touchdown or missing with
+    /// one (both are present exactly when the outcome is touchdown); `None` when both are
+    /// where they belong.
+    pub fn misplaced_touchdown_field(&self) -> Option<&'static str> {
+        let touchdown = self.outcome == Outcome::Touchdown;
+        [
+            ("alpha_end_deg", self.alpha_end_deg),
+            ("error_deg", self.error_deg),
+        ]
+        .into_iter()
+        .find(|(_, v)| v.is_some() != touchdown)
+        .map(|(field, _)| field)
+    }
 }
 
 /// A point in the sim's sagittal plane (m): x forward, y up.
@@ -203,14 +291,31 @@ pub struct LegPose {
     pub ground_y: f64,
 }
 
-// ---- Foxglove well-known types (JSON, mirroring the official schemas) ----
+// ---- Foxglove well-known types: the subset of the official schemas grp writes ----
+//
+// Read with unknown fields refused, and with the official schemas' ranges (nanoseconds below
+// 10⁹, the three line types): `grp inspect` checks a `/tf` or `/swingleg/scene` message by
+// reading it into these structs.
+
+/// Nanoseconds of a Foxglove time or duration: 0..=999 999 999, as the official schemas say.
+fn nanos<'de, D: Deserializer<'de>>(d: D) -> Result<u32, D::Error> {
+    let n = u32::deserialize(d)?;
+    if n > 999_999_999 {
+        return Err(serde::de::Error::custom(format!(
+            "nsec = {n} is not below 1 000 000 000"
+        )));
+    }
+    Ok(n)
+}
 
 /// Foxglove `time`: seconds and nanoseconds since the epoch (here: since the log's origin).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct FoxgloveTime {
     /// Whole seconds.
     pub sec: u64,
     /// Nanoseconds, 0..=999 999 999.
+    #[serde(deserialize_with = "nanos")]
     pub nsec: u32,
 }
 
@@ -226,15 +331,18 @@ impl FoxgloveTime {
 
 /// Foxglove `duration`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct FoxgloveDuration {
     /// Whole seconds.
     pub sec: i64,
     /// Nanoseconds, 0..=999 999 999.
+    #[serde(deserialize_with = "nanos")]
     pub nsec: u32,
 }
 
 /// `foxglove.Vector3`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Vector3 {
     /// x component.
     pub x: f64,
@@ -246,6 +354,7 @@ pub struct Vector3 {
 
 /// `foxglove.Quaternion`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Quaternion {
     /// x value.
     pub x: f64,
@@ -281,6 +390,7 @@ impl Quaternion {
 
 /// `foxglove.Pose`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Pose {
     /// Position.
     pub position: Vector3,
@@ -302,6 +412,7 @@ impl Pose {
 
 /// `foxglove.Color`, components in 0..=1.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Color {
     /// Red.
     pub r: f64,
@@ -315,6 +426,7 @@ pub struct Color {
 
 /// `foxglove.FrameTransform` (on `/tf`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct FrameTransform {
     /// Equal to the message's log time.
     pub timestamp: FoxgloveTime,
@@ -330,6 +442,7 @@ pub struct FrameTransform {
 
 /// `foxglove.KeyValuePair`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct KeyValuePair {
     /// Key.
     pub key: String,
@@ -339,6 +452,7 @@ pub struct KeyValuePair {
 
 /// `foxglove.SpherePrimitive`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SpherePrimitive {
     /// Centre and orientation.
     pub pose: Pose,
@@ -358,11 +472,22 @@ pub mod line_type {
     pub const LINE_LIST: u8 = 2;
 }
 
+fn known_line_type<'de, D: Deserializer<'de>>(d: D) -> Result<u8, D::Error> {
+    let t = u8::deserialize(d)?;
+    if t > line_type::LINE_LIST {
+        return Err(serde::de::Error::custom(format!(
+            "line type {t} is not one of 0 (LINE_STRIP), 1 (LINE_LOOP), 2 (LINE_LIST)"
+        )));
+    }
+    Ok(t)
+}
+
 /// `foxglove.LinePrimitive`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LinePrimitive {
     /// One of [`line_type`].
-    #[serde(rename = "type")]
+    #[serde(rename = "type", deserialize_with = "known_line_type")]
     pub line_type: u8,
     /// Origin of the points.
     pub pose: Pose,
@@ -380,9 +505,30 @@ pub struct LinePrimitive {
     pub indices: Vec<u32>,
 }
 
+/// An element of a list grp always writes empty (the primitive kinds it does not draw, scene
+/// deletions): there is none, and reading one is an error saying so.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Undrawn {}
+
+impl Serialize for Undrawn {
+    fn serialize<S: serde::Serializer>(&self, _: S) -> Result<S::Ok, S::Error> {
+        match *self {}
+    }
+}
+
+impl<'de> Deserialize<'de> for Undrawn {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        serde::de::IgnoredAny::deserialize(d)?;
+        Err(serde::de::Error::custom(
+            "grp writes this list empty (it draws no such primitive and deletes no entity)",
+        ))
+    }
+}
+
 /// `foxglove.SceneEntity`. Primitive kinds this project does not draw are kept as always-empty
 /// arrays (the official schema requires them).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SceneEntity {
     /// Equal to the message's log time.
     pub timestamp: FoxgloveTime,
@@ -397,28 +543,29 @@ pub struct SceneEntity {
     /// User metadata.
     pub metadata: Vec<KeyValuePair>,
     /// Arrows (unused, empty).
-    pub arrows: Vec<serde_json::Value>,
+    pub arrows: Vec<Undrawn>,
     /// Cubes (unused, empty).
-    pub cubes: Vec<serde_json::Value>,
+    pub cubes: Vec<Undrawn>,
     /// Spheres.
     pub spheres: Vec<SpherePrimitive>,
     /// Cylinders (unused, empty).
-    pub cylinders: Vec<serde_json::Value>,
+    pub cylinders: Vec<Undrawn>,
     /// Lines.
     pub lines: Vec<LinePrimitive>,
     /// Triangles (unused, empty).
-    pub triangles: Vec<serde_json::Value>,
+    pub triangles: Vec<Undrawn>,
     /// Texts (unused, empty).
-    pub texts: Vec<serde_json::Value>,
+    pub texts: Vec<Undrawn>,
     /// Models (unused, empty).
-    pub models: Vec<serde_json::Value>,
+    pub models: Vec<Undrawn>,
 }
 
 /// `foxglove.SceneUpdate` (on `/swingleg/scene`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SceneUpdate {
     /// Deletions (unused, empty).
-    pub deletions: Vec<serde_json::Value>,
+    pub deletions: Vec<Undrawn>,
     /// Entities to add or replace.
     pub entities: Vec<SceneEntity>,
 }

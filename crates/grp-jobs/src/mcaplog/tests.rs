@@ -2,7 +2,8 @@
 //!
 //! A sample log with two swings over every channel is written, read back both by [`inspect`]
 //! and independently with the mcap crate's `MessageStream` (chunk CRCs on), and every message
-//! is checked against its channel's schema. Then the file is truncated, flipped, emptied and
+//! reads into its channel's type and writes back to the same bytes (`tests/schemas.rs`: the
+//! schema files against the structs, and each kind of bad field). Then the file is truncated, flipped, emptied and
 //! replaced by random bytes: each must give a `Damaged` error, never a panic. The writer's
 //! atomicity (nothing left behind when dropped unfinished), its refusal of non-finite numbers
 //! and of out-of-order times are pinned too, and the `/tf` geometry is checked by composing
@@ -16,6 +17,7 @@ use serde_json::Value;
 use super::*;
 
 mod damage;
+mod schemas;
 
 const STEPS: u32 = 50;
 
@@ -41,6 +43,36 @@ fn state(swing: u32, t_s: f64) -> StateMsg {
         hip_torque_nm: 1.0,
         knee_torque_nm: -1.0,
     }
+}
+
+/// A log written with the raw mcap writer: one channel on `topic` with `schema`, its messages
+/// given as JSON values with their log times.
+fn raw(
+    encoding: &str,
+    schema: SchemaDef,
+    topic: &str,
+    messages: &[(u64, Value)],
+    opts: mcap::WriteOptions,
+) -> Vec<u8> {
+    let mut w = opts.create(std::io::Cursor::new(Vec::new())).unwrap();
+    let sid = w
+        .add_schema(schema.name, "jsonschema", schema.json.as_bytes())
+        .unwrap();
+    let cid = w
+        .add_channel(sid, topic, encoding, &BTreeMap::new())
+        .unwrap();
+    for (i, (t, v)) in messages.iter().enumerate() {
+        let header = mcap::records::MessageHeader {
+            channel_id: cid,
+            sequence: i as u32,
+            log_time: *t,
+            publish_time: *t,
+        };
+        w.write_to_known_channel(&header, &serde_json::to_vec(v).unwrap())
+            .unwrap();
+    }
+    w.finish().unwrap();
+    w.into_inner().into_inner()
 }
 
 fn dir_is_empty(dir: &Path) -> bool {
@@ -135,9 +167,17 @@ fn a_log_spanning_minutes_reads_back() {
     assert_eq!(r.swing_spans.len(), 500);
 }
 
-/// Reads the file with the mcap crate alone and checks every message against its schema.
+/// Reads the file with the mcap crate alone: every channel has its schema record, and every
+/// message reads into its channel's type (unknown fields refused) and is exactly the bytes
+/// that type writes back, so the types (and the schemas generated from them) describe all that
+/// the writer emits.
 #[test]
-fn every_message_matches_its_schema_read_independently() {
+fn every_message_is_its_type_read_independently() {
+    fn same<T: serde::Serialize + serde::de::DeserializeOwned>(topic: &str, data: &[u8]) {
+        let msg: T = serde_json::from_slice(data)
+            .unwrap_or_else(|e| panic!("{topic}: {e}: {}", String::from_utf8_lossy(data)));
+        assert_eq!(serde_json::to_vec(&msg).unwrap(), data, "{topic}");
+    }
     let dir = tempfile::tempdir().unwrap();
     let path = sample(dir.path(), 2);
     let bytes = std::fs::read(&path).unwrap();
@@ -162,12 +202,19 @@ fn every_message_matches_its_schema_read_independently() {
             .1;
         assert_eq!(schema.name, def.name);
         assert_eq!(&*schema.data, def.json.as_bytes());
-        let schema: Value = serde_json::from_slice(&schema.data).unwrap();
-        let value: Value = serde_json::from_slice(&m.data).unwrap();
-        jsonschema::validate(&schema, &value)
-            .unwrap_or_else(|e| panic!("{} {}: {e}", m.channel.topic, value));
+        let topic = m.channel.topic.as_str();
+        match topic {
+            TOPIC_STATE => same::<StateMsg>(topic, &m.data),
+            TOPIC_TARGET => same::<TargetMsg>(topic, &m.data),
+            TOPIC_GRP_HIP | TOPIC_GRP_KNEE => same::<GrpMsg>(topic, &m.data),
+            TOPIC_SWING => same::<SwingMsg>(topic, &m.data),
+            TOPIC_TF => same::<FrameTransform>(topic, &m.data),
+            TOPIC_SCENE => same::<SceneUpdate>(topic, &m.data),
+            other => panic!("unexpected topic {other}"),
+        }
         assert!(m.log_time >= last && m.log_time == m.publish_time);
         last = m.log_time;
+        let value: Value = serde_json::from_slice(&m.data).unwrap();
         if let Some(ts) = value.get("timestamp") {
             let ns = ts["sec"].as_u64().unwrap() * 1_000_000_000 + ts["nsec"].as_u64().unwrap();
             assert_eq!(ns, m.log_time);
@@ -175,42 +222,7 @@ fn every_message_matches_its_schema_read_independently() {
         *counts.entry(m.channel.topic.clone()).or_default() += 1;
     }
     assert_eq!(counts[TOPIC_TF], 4 * u64::from(STEPS));
-}
-
-#[test]
-fn project_schemas_require_every_field() {
-    for (topic, def) in CHANNELS {
-        let schema: Value = serde_json::from_str(def.json).unwrap();
-        assert_eq!(schema["title"], def.name, "{topic}");
-        if def.name.starts_with("foxglove.") {
-            continue;
-        }
-        let props: Vec<&String> = schema["properties"].as_object().unwrap().keys().collect();
-        let required: Vec<&str> = schema["required"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_str().unwrap())
-            .collect();
-        let optional = ["target_nm", "alpha_end_deg", "error_deg"];
-        for p in props {
-            assert!(
-                required.contains(&p.as_str()) || optional.contains(&p.as_str()),
-                "{topic}: {p} not required"
-            );
-        }
-        assert_eq!(schema["additionalProperties"], false);
-    }
-    // A swing summary must carry the touchdown fields exactly on touchdown.
-    let schema: Value = serde_json::from_str(SCHEMA_SWING.json).unwrap();
-    let mut msg = serde_json::json!({"swing": 0, "alpha_tgt_deg": 20.0, "hip_velocity_rad_s": 1.0,
-        "knee_velocity_rad_s": 0.0, "controller": "target", "outcome": "timeout", "duration_s": 1.0});
-    assert!(jsonschema::validate(&schema, &msg).is_ok());
-    msg["error_deg"] = 0.1.into();
-    msg["alpha_end_deg"] = 20.1.into();
-    assert!(jsonschema::validate(&schema, &msg).is_err());
-    msg["outcome"] = "touchdown".into();
-    assert!(jsonschema::validate(&schema, &msg).is_ok());
+    assert_eq!(counts.len(), CHANNELS.len());
 }
 
 /// Composing world→thigh→shank and going 1 shank length down the shank's −z gives the foot.

@@ -1,6 +1,7 @@
-//! Every record in order: schemas, channels, messages against their schemas and in time order,
-//! chunks and their message indexes.
+//! Every record in order: schemas, channels, messages read into their schemas' types and in time
+//! order, chunks and their message indexes.
 
+use super::typed::{self, Typed};
 use super::*;
 
 impl<'a> Checker<'a> {
@@ -48,13 +49,17 @@ impl<'a> Checker<'a> {
                 format!("schema `{}` (offset {pos}) is not valid JSON: {e}", s.name),
             )
         })?;
-        jsonschema::check_schema(&value).map_err(|e| {
-            self.err(
+        if !(value.is_object() || value.is_boolean()) {
+            return Err(self.err(
                 Damage::Content,
-                format!("schema `{}` (offset {pos}): {e}", s.name),
-            )
-        })?;
-        self.parsed_schemas.insert(header.id, value);
+                format!(
+                    "schema `{}` (offset {pos}) is not a JSON Schema: one is an object or a \
+                     boolean, this is {}",
+                    s.name,
+                    json_kind(&value)
+                ),
+            ));
+        }
         self.schemas.insert(header.id, s);
         Ok(())
     }
@@ -163,42 +168,35 @@ impl<'a> Checker<'a> {
         }
         let value: Value = serde_json::from_slice(data)
             .map_err(|e| self.err(Damage::Content, format!("{}: not valid JSON: {e}", here())))?;
-        let (schema_name, schema) = match (
-            self.schemas.get(&schema_id),
-            self.parsed_schemas.get(&schema_id),
-        ) {
-            (Some(s), Some(v)) => (s.name.clone(), v),
-            _ => {
+        let Some(schema_name) = self.schemas.get(&schema_id).map(|s| s.name.clone()) else {
+            return Err(self.err(
+                Damage::Content,
+                format!("{}: its channel has no schema", here()),
+            ));
+        };
+        let mut swing_msg = None;
+        match typed::check(&schema_name, &value) {
+            Err(e) => {
                 return Err(self.err(
                     Damage::Content,
-                    format!("{}: its channel has no schema", here()),
+                    format!("{}: does not match its schema `{schema_name}`: {e}", here()),
                 ));
             }
-        };
-        jsonschema::validate(schema, &value).map_err(|e| {
-            self.err(
-                Damage::Content,
-                format!("{}: does not match its schema `{schema_name}`: {e}", here()),
-            )
-        })?;
-        if schema_name.starts_with("foxglove.") {
-            let mut stamps: Vec<&Value> = value.get("timestamp").into_iter().collect();
-            if let Some(Value::Array(entities)) = value.get("entities") {
-                stamps.extend(entities.iter().filter_map(|e| e.get("timestamp")));
-            }
-            for s in stamps {
-                let ns = s
-                    .get("sec")
-                    .and_then(Value::as_u64)
-                    .zip(s.get("nsec").and_then(Value::as_u64))
-                    .and_then(|(sec, nsec)| sec.checked_mul(1_000_000_000)?.checked_add(nsec));
-                if ns != Some(t) {
+            Ok(Typed::Swing(m)) => swing_msg = Some(m),
+            Ok(Typed::Stamps(stamps)) => {
+                if let Some(s) = stamps.iter().find(|s| **s != FoxgloveTime::from_ns(t)) {
                     return Err(self.err(
                         Damage::Content,
-                        format!("{}: its timestamp {s} is not its log time", here()),
+                        format!(
+                            "{}: its timestamp {{\"sec\":{},\"nsec\":{}}} is not its log time",
+                            here(),
+                            s.sec,
+                            s.nsec
+                        ),
                     ));
                 }
             }
+            Ok(Typed::Done) => {}
         }
         if let Some(swing) = value.get("swing").and_then(Value::as_u64) {
             let swing = u32::try_from(swing).map_err(|_| {
@@ -218,12 +216,15 @@ impl<'a> Checker<'a> {
             span.message_count += 1;
         }
         if topic == TOPIC_SWING {
-            let msg: SwingMsg = serde_json::from_value(value.clone()).map_err(|e| {
-                self.err(
-                    Damage::Content,
-                    format!("{}: not a swing summary: {e}", here()),
-                )
-            })?;
+            let msg = match swing_msg {
+                Some(m) => m,
+                None => serde_json::from_value(value.clone()).map_err(|e| {
+                    self.err(
+                        Damage::Content,
+                        format!("{}: not a swing summary: {e}", here()),
+                    )
+                })?,
+            };
             self.swings.push(msg);
         }
         let acc = self.topic_acc.entry(header.channel_id).or_default();
@@ -444,5 +445,17 @@ impl<'a> Checker<'a> {
         }
         chunk.index_len += rec.total_len();
         Ok(())
+    }
+}
+
+/// What kind of JSON value `v` is, for messages.
+fn json_kind(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
     }
 }

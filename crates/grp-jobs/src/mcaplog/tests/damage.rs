@@ -317,33 +317,6 @@ fn times_out_of_order_or_span_are_refused() {
 /// Files written with the raw mcap writer that break the project's conventions.
 #[test]
 fn content_that_breaks_the_conventions_is_named() {
-    fn raw(
-        encoding: &str,
-        schema: SchemaDef,
-        topic: &str,
-        messages: &[(u64, Value)],
-        opts: mcap::WriteOptions,
-    ) -> Vec<u8> {
-        let mut w = opts.create(std::io::Cursor::new(Vec::new())).unwrap();
-        let sid = w
-            .add_schema(schema.name, "jsonschema", schema.json.as_bytes())
-            .unwrap();
-        let cid = w
-            .add_channel(sid, topic, encoding, &BTreeMap::new())
-            .unwrap();
-        for (i, (t, v)) in messages.iter().enumerate() {
-            let header = mcap::records::MessageHeader {
-                channel_id: cid,
-                sequence: i as u32,
-                log_time: *t,
-                publish_time: *t,
-            };
-            w.write_to_known_channel(&header, &serde_json::to_vec(v).unwrap())
-                .unwrap();
-        }
-        w.finish().unwrap();
-        w.into_inner().into_inner()
-    }
     let good = serde_json::to_value(state(0, 0.0)).unwrap();
     let opts = || mcap::WriteOptions::new().compression_threads(0);
     let ok = raw(

@@ -103,21 +103,15 @@ impl SwingEncoder {
     /// Logs a swing's summary on `/swingleg/swing`, at `t_s = duration_s` of that swing.
     /// `alpha_end_deg` and `error_deg` must be given exactly when the outcome is touchdown.
     pub fn swing(&mut self, msg: &SwingMsg) -> Result<(), LogError> {
-        let touchdown = msg.outcome == Outcome::Touchdown;
-        for (field, v) in [
-            ("alpha_end_deg", msg.alpha_end_deg),
-            ("error_deg", msg.error_deg),
-        ] {
-            if v.is_some() != touchdown {
-                return Err(LogError::Invalid {
-                    channel: TOPIC_SWING,
-                    problem: format!(
-                        "swing {}: `{field}` must be given exactly when the outcome is \
-                         touchdown (outcome: {})",
-                        msg.swing, msg.outcome
-                    ),
-                });
-            }
+        if let Some(field) = msg.misplaced_touchdown_field() {
+            return Err(LogError::Invalid {
+                channel: TOPIC_SWING,
+                problem: format!(
+                    "swing {}: `{field}` must be given exactly when the outcome is touchdown \
+                     (outcome: {})",
+                    msg.swing, msg.outcome
+                ),
+            });
         }
         self.write_msg(TOPIC_SWING, msg.swing, msg.duration_s, msg)
     }
