@@ -3,9 +3,9 @@
 //! The project's schemas (`crates/grp-jobs/schemas/swingleg.*.json`, `grp.Joint.json`) are
 //! generated from these structs by schemars, their doc comments becoming the descriptions (a
 //! test fails when a checked-in file differs from what the structs generate). The Foxglove
-//! structs are the subset of the official schemas that grp writes. Every struct refuses unknown
-//! fields when read, as `grp inspect` reads each message; optional fields are omitted, never
-//! `null`, and a `null` is refused.
+//! structs are the subset of the official schemas that grp writes. Every message struct, and
+//! each struct inside one, refuses unknown fields when read, as `grp inspect` reads each
+//! message; optional fields are omitted, never `null`, and a `null` is refused.
 
 use schemars::JsonSchema;
 use serde::{Deserialize, Deserializer, Serialize};

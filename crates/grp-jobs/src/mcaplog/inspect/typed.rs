@@ -1,11 +1,12 @@
 //! Each message read into the type grp writes under its schema's name (`swingleg.State` into
 //! [`StateMsg`], `foxglove.SceneUpdate` into [`SceneUpdate`], …): a field unknown to the type,
 //! a missing field or a value of the wrong type is refused, naming the field's path
-//! (`layers[1].responsibility`). The project's schema files are generated from the same types,
-//! so the check and the schema in the file cannot disagree; the few constraints a type does
-//! not carry (times at or above 0, the touchdown fields) are checked here, as the schemas state
-//! them. Messages whose schema grp does not write (another program's log) are only required to
-//! be JSON.
+//! (`layers[1].responsibility`). The project's schema files, which grp writes as the schema
+//! records, are generated from the same types, so the check and the schemas cannot drift apart;
+//! the few constraints a type does not carry (times at or above 0, the touchdown fields) are
+//! checked here, as the schemas state them. The schema record in the file is not compared with
+//! grp's (a log of an earlier grp, whose schema text differs, is read the same); messages whose
+//! schema grp does not write (another program's log) are only required to be JSON.
 
 use serde::de::DeserializeOwned;
 use serde_json::Value;
