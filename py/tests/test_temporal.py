@@ -89,3 +89,11 @@ def test_merging_retires_layers_and_a_retired_layer_is_never_in_charge() -> None
         pi = merged.predict_layers(xs)["responsibility"]
         assert not pi[:, merged.live_layers :].any()
     assert grp_model.Grp.from_json(merged.to_json()).live_layers == merged.live_layers
+    # Splitting (off by default) takes retired layers back for segments that hold two laws.
+    assert grp_model.GrpConfig().split_tolerance == 0.0
+    split_cfg = cfg.replace(split_tolerance=0.01)
+    split, _ = grp_model.Grp.train(x, y, config=split_cfg, seed=1)
+    assert merged.live_layers <= split.live_layers <= 5
+    back = grp_model.Grp.from_json(split.to_json())
+    assert back.config.split_tolerance == 0.01
+    assert back.live_layers == split.live_layers

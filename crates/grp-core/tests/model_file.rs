@@ -264,29 +264,43 @@ fn calibrate_switches_is_written_only_when_false() {
     }
 }
 
-/// `merge_tolerance` is written only when not 0, and a file without it (grp 0.2 and before,
-/// trained without merging) loads as 0, not as today's default.
+/// `merge_tolerance` and `split_tolerance` are written only when not 0, and a file without one
+/// (written before merging or splitting existed) loads as 0, not as today's default.
 #[test]
-fn merge_tolerance_is_written_only_when_not_zero_and_absent_means_zero() {
+fn merge_and_split_tolerances_are_written_only_when_not_zero_and_absent_means_zero() {
     let data = common::random_sequences(3, 30, 8, 4);
-    for tol in [0.01, 0.0] {
-        let cfg = common::cfg(GrpConfig {
+    for (key, tol) in [
+        ("merge_tolerance", 0.01),
+        ("merge_tolerance", 0.0),
+        ("split_tolerance", 0.02),
+        ("split_tolerance", 0.0),
+    ] {
+        let mut c = GrpConfig {
             layers: 2,
             episodes: 2,
-            merge_tolerance: tol,
+            merge_tolerance: 0.0,
+            split_tolerance: 0.0,
             ..GrpConfig::default()
-        });
+        };
+        *(if key == "merge_tolerance" {
+            &mut c.merge_tolerance
+        } else {
+            &mut c.split_tolerance
+        }) = tol;
+        let cfg = common::cfg(c);
         let m = grp_core::train(&cfg, &data, 1, &mut |_| std::ops::ControlFlow::Continue(()))
             .unwrap()
             .model;
         let v: Value = serde_json::from_str(&m.to_json()).unwrap();
-        assert_eq!(
-            v["config"].get("merge_tolerance").is_some(),
-            tol != 0.0,
-            "{tol}"
-        );
+        assert_eq!(v["config"].get(key).is_some(), tol != 0.0, "{key} {tol}");
         let back = Grp::from_json(&m.to_json()).unwrap();
-        assert_eq!(back.config().merge_tolerance, tol);
+        let c = back.config();
+        let got = if key == "merge_tolerance" {
+            c.merge_tolerance
+        } else {
+            c.split_tolerance
+        };
+        assert_eq!(got, tol, "{key}");
         assert_eq!(back.content_hash(), m.content_hash());
     }
 }

@@ -394,6 +394,16 @@ fn merging_retires_the_layer_the_regimes_do_not_need() {
             assert_ne!(v.latched, 2, "a retired layer is never in charge");
         }
     }
+    // Each regime is one law: no split saves anything, so splitting changes nothing.
+    let split_on = trained(
+        GrpConfig {
+            split_tolerance: 0.01,
+            ..three(0.01)
+        },
+        &data,
+    );
+    assert_eq!(split_on.live_layers(), 2);
+    assert_eq!(split_on.generator_weights(0), model.generator_weights(0));
     let unmerged = trained(three(0.0), &data);
     assert_eq!(unmerged.live_layers(), 3);
     let (merged_rmse, two) = (

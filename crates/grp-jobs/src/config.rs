@@ -51,10 +51,10 @@ pub struct RunConfig {
     /// The knee learner (default: [`DEFAULT_LAYERS`] layers, μ = [`DEFAULT_KNEE_MU`]).
     pub knee: GrpConfig,
     /// One segmentation for both learners (default true): when both use
-    /// `reference = "segments"`, the hip and the knee are segmented, merged and their switches
+    /// `reference = "segments"`, the hip and the knee are segmented, merged, split and their switches
     /// calibrated together, on both joints' errors (`grp_core::SharedTrainer`), so their layers
     /// change together, as the target controller's one phase does. They then need the same
-    /// `layers`, `episodes`, `segment_every`, `segment_rounds`, `merge_tolerance`,
+    /// `layers`, `episodes`, `segment_every`, `segment_rounds`, `merge_tolerance`, `split_tolerance`,
     /// `calibrate_switches`, `responsibility`, `rp_slope` and `input_normalisation`. No effect
     /// under the `per_step` reference; false: each joint is segmented on its own.
     pub shared_segments: bool,

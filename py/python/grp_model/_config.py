@@ -347,6 +347,7 @@ class GrpConfig(_GrpConfigMethods):
         segment_rounds: int = DEFAULT,
         calibrate_switches: bool = DEFAULT,
         merge_tolerance: float = DEFAULT,
+        split_tolerance: float = DEFAULT,
         **extra: Any,
     ) -> None:
         super().__init__(
@@ -372,6 +373,7 @@ class GrpConfig(_GrpConfigMethods):
             segment_rounds=segment_rounds,
             calibrate_switches=calibrate_switches,
             merge_tolerance=merge_tolerance,
+            split_tolerance=split_tolerance,
             **extra,
         )
 
@@ -527,6 +529,19 @@ class GrpConfig(_GrpConfigMethods):
         """
         return float(self._get("merge_tolerance"))
 
+    @property
+    def split_tolerance(self) -> float:
+        """Splitting segments that hold two laws (``segments`` only): after the merge, each segment
+        is tried as two, cut at the half of every sequence's run and refined by hard EM between
+        two refitted generators; the split is made when it saves more than this fraction of the
+        training squared error, while a retired layer is free (see ``Trainer::split_layers``). In
+        [0, 1], 0 = off. Default 0 (off): on the default demonstrations it finds the target
+        controller's phases 3 and 4 but the switch between them is not where the phase changes,
+        and it imitates worse (``docs/reproduction.md``, "Splitting segments"). Model files write
+        it only when not 0 (a file without it, written before splitting existed, means 0).
+        """
+        return float(self._get("split_tolerance"))
+
 
 class RunConfig(_RunConfigMethods):
     """Everything a training run depends on.
@@ -588,11 +603,12 @@ class RunConfig(_RunConfigMethods):
     @property
     def shared_segments(self) -> bool:
         """One segmentation for both learners (default true): when both use ``reference =
-        "segments"``, the hip and the knee are segmented, merged and their switches calibrated
-        together, on both joints' errors (``grp_core::SharedTrainer``), so their layers change
-        together, as the target controller's one phase does. They then need the same ``layers``,
-        ``episodes``, ``segment_every``, ``segment_rounds``, ``merge_tolerance``,
-        ``calibrate_switches``, ``responsibility``, ``rp_slope`` and ``input_normalisation``. No
-        effect under the ``per_step`` reference; false: each joint is segmented on its own.
+        "segments"``, the hip and the knee are segmented, merged, split and their switches
+        calibrated together, on both joints' errors (``grp_core::SharedTrainer``), so their
+        layers change together, as the target controller's one phase does. They then need the
+        same ``layers``, ``episodes``, ``segment_every``, ``segment_rounds``,
+        ``merge_tolerance``, ``split_tolerance``, ``calibrate_switches``, ``responsibility``,
+        ``rp_slope`` and ``input_normalisation``. No effect under the ``per_step`` reference;
+        false: each joint is segmented on its own.
         """
         return bool(self._get("shared_segments"))
