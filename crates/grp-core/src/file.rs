@@ -85,27 +85,26 @@ mod tests {
         let v1 = view(&off, 1);
         assert_eq!(map(&v1), want);
         assert!(full_of(&off).starts_with(&v1[..v1.len() - 1]));
-        // Version 2 with calibration on (the default): without that key; without
-        // `merge_tolerance` too when merging is off.
         let on = GrpConfig::default();
         let mut want = map(&full_of(&on));
+        // Version 2 with calibration on and splitting off (the defaults): without those keys;
+        // without `merge_tolerance` too when merging is off.
         want.remove("calibrate_switches");
+        want.remove("split_tolerance");
         assert_eq!(map(&view(&on, 2)), want);
         let unmerged = GrpConfig {
             merge_tolerance: 0.0,
-            split_tolerance: 0.0,
             ..on
         };
         want.remove("merge_tolerance");
-        want.remove("split_tolerance");
         assert_eq!(map(&view(&unmerged, 2)), want);
     }
 }
 
 /// The config as a model file of `version` writes it, in struct order: version 1 every field
 /// but [`V2_KEYS`]; version 2 every field, `calibrate_switches` only when false and
-/// `merge_tolerance` only when not 0 (files of grp 0.2 had neither: a model trained as grp 0.2
-/// trained keeps their bytes and hash).
+/// `merge_tolerance` and `split_tolerance` only when not 0 (files of grp 0.2 had none of them:
+/// a model trained as grp 0.2 trained keeps their bytes and hash).
 struct ConfigView<'a> {
     c: &'a GrpConfig,
     version: u32,

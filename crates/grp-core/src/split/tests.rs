@@ -21,11 +21,10 @@ fn data(at: f64, law: impl Fn(&[f64; 2], bool) -> f64) -> (Vec<f64>, Vec<f64>, V
     (x, t, offsets)
 }
 
-/// A 3-layer model whose first layer is `G = w x₀` and the other two retired, all samples in
-/// segment 0.
-fn one_live_layer(w: f64) -> Grp {
+/// A fresh `layers`-layer model of two raw inputs, targets unscaled.
+fn fresh(layers: usize) -> Grp {
     let cfg = GrpConfig {
-        layers: 3,
+        layers,
         inputs: 2,
         input_normalisation: InputNormalisation::None,
         target_scale: 1.0,
@@ -33,7 +32,13 @@ fn one_live_layer(w: f64) -> Grp {
     }
     .validate()
     .unwrap();
-    let mut model = Grp::new(&cfg, 7);
+    Grp::new(&cfg, 7)
+}
+
+/// A 3-layer model whose first layer is `G = w x₀` and the other two retired, all samples in
+/// segment 0.
+fn one_live_layer(w: f64) -> Grp {
+    let mut model = fresh(3);
     model.set_generator_weights(0, &[w, 0.0, 0.0, 0.0]).unwrap();
     for k in 1..3 {
         model.set_generator_weights(k, &[0.0; 4]).unwrap();
@@ -97,16 +102,7 @@ fn no_free_layer_or_tolerance_zero_means_no_split() {
         split(&mut [(&mut model, (&x, &t, &offsets), &mut labels)], 0.0).unwrap(),
         0
     );
-    let cfg = GrpConfig {
-        layers: 1,
-        inputs: 2,
-        input_normalisation: InputNormalisation::None,
-        target_scale: 1.0,
-        ..GrpConfig::default()
-    }
-    .validate()
-    .unwrap();
-    let mut full = Grp::new(&cfg, 7);
+    let mut full = fresh(1);
     assert_eq!(
         split(&mut [(&mut full, (&x, &t, &offsets), &mut labels)], 0.03).unwrap(),
         0
