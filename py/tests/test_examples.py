@@ -19,6 +19,7 @@ EXPECTED = {
     "train_and_plot.py": r"^trained hip \d+ / knee \d+ layers for \d+ episodes: learned mean error (\d+\.\d+°|-), touchdowns \d+/\d+",
     "read_log.py": r"^\S+\.mcap: \d+ topics, /swingleg/state \d+ steps, outcome \w+",
     # A caption line, then a markdown table (checked row by row in test_behaviour_cloning).
+    "phase_cuts.py": r"^phase cuts on \d+ demonstrations, \d+ episodes: joining phases 3 and 4 costs the hip -?\d+\.\d+ % and the knee -?\d+\.\d+ % .* label \d+\.\d+ % of their steps as the phases$",
     "behaviour_cloning.py": r"^behaviour cloning on \d+ demonstrations \(\d+ samples\); GRP \d+ episodes",
 }
 
@@ -50,6 +51,12 @@ def run_example(
 @pytest.mark.parametrize("name", ["simulate_swing.py", "custom_controller.py"])
 def test_example(name: str) -> None:
     run_example(name)
+
+
+def test_phase_cuts() -> None:
+    line = run_example("phase_cuts.py", "--episodes", "20", "--demos", "6", "--rounds", "1")
+    agree = float(re.search(r"label (\d+\.\d+) %", line).group(1))  # type: ignore[union-attr]
+    assert 50.0 <= agree <= 100.0, line
 
 
 def test_train_and_plot(tmp_path: Path) -> None:
