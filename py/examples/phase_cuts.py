@@ -46,7 +46,11 @@ def parts(s: gm.Swing, join_34: bool) -> NDArray[np.int64]:
     return lab
 
 
-def fit(xs: list[NDArray[np.float64]], ys: list[NDArray[np.float64]], joint: int, seed: int, episodes: int) -> gm.Grp:
+Arrays = list[NDArray[np.float64]]
+
+
+def fit(xs: Arrays, ys: Arrays, joint: int, seed: int, episodes: int) -> gm.Grp:
+    """One GRP generator (one layer) trained on the given pieces of swings."""
     cfg = gm.GrpConfig(
         layers=1, mu=MU[joint], reference="per_step", responsibility="softmax", episodes=episodes
     )
@@ -54,12 +58,23 @@ def fit(xs: list[NDArray[np.float64]], ys: list[NDArray[np.float64]], joint: int
     return model
 
 
-def sse(model: gm.Grp, xs: list[NDArray[np.float64]], ys: list[NDArray[np.float64]]) -> float:
+def pieces(
+    swings: list[tuple[NDArray[np.float64], NDArray[np.float64]]],
+    masks: list[NDArray[np.bool_]],
+    joint: int,
+) -> tuple[Arrays, Arrays]:
+    """The masked steps of each (features, torques) swing that has any, and that joint's torque."""
+    kept = [(x[m], y[m, joint]) for (x, y), m in zip(swings, masks) if m.any()]
+    return [np.ascontiguousarray(x) for x, _ in kept], [np.ascontiguousarray(y) for _, y in kept]
+
+
+def sse(model: gm.Grp, xs: Arrays, ys: Arrays) -> float:
     return float(sum(((np.asarray(model.predict(x)).ravel() - y) ** 2).sum() for x, y in zip(xs, ys)))
 
 
 def joined_cost(demos: list[gm.Swing], episodes: int, seed: int) -> list[float]:
     """Per joint: the squared error added by joining phases 3 and 4, as a share of the error."""
+    swings = [(s.features, s.torque) for s in demos]
     out = []
     for joint in (0, 1):
         total = {}
@@ -67,8 +82,7 @@ def joined_cost(demos: list[gm.Swing], episodes: int, seed: int) -> list[float]:
             labs = [parts(s, join) for s in demos]
             e = 0.0
             for k in sorted(set(np.concatenate(labs).tolist())):
-                xs = [np.ascontiguousarray(s.features[lab == k]) for s, lab in zip(demos, labs) if (lab == k).any()]
-                ys = [np.ascontiguousarray(s.torque[lab == k, joint]) for s, lab in zip(demos, labs) if (lab == k).any()]
+                xs, ys = pieces(swings, [lab == k for lab in labs], joint)
                 e += sse(fit(xs, ys, joint, seed, episodes), xs, ys)
             total[join] = e
         out.append(total[True] / total[False] - 1.0)
@@ -77,40 +91,34 @@ def joined_cost(demos: list[gm.Swing], episodes: int, seed: int) -> list[float]:
 
 def left_to_right(cost: NDArray[np.float64], penalty: float) -> NDArray[np.int64]:
     """Labels 0 then 1 (one switch at most) minimising Σ cost + penalty · switches."""
-    stay0 = np.cumsum(cost[:, 0])
-    rest1 = np.cumsum(cost[::-1, 1])[::-1]
-    # Switch at step t (t = len: never): cost of 0 before t, 1 from t on.
-    before = np.concatenate([[0.0], stay0])
-    after = np.concatenate([rest1, [0.0]])
+    before = np.concatenate([[0.0], np.cumsum(cost[:, 0])])  # label 0 on steps < t
+    after = np.concatenate([np.cumsum(cost[::-1, 1])[::-1], [0.0]])  # label 1 on steps ≥ t
     total = before + after + penalty * (np.arange(len(cost) + 1) < len(cost))
-    t = int(np.argmin(total))
-    return (np.arange(len(cost)) >= t).astype(np.int64)
+    return (np.arange(len(cost)) >= int(np.argmin(total))).astype(np.int64)
 
 
 def halves_agreement(demos: list[gm.Swing], episodes: int, seed: int, rounds: int) -> float:
-    runs = [(np.ascontiguousarray(s.features[s.phase >= 3]), s.torque[s.phase >= 3], s.phase[s.phase >= 3]) for s in demos]
-    side = [(2 * np.arange(len(x)) >= len(x)).astype(np.int64) for x, _, _ in runs]
-    for r in range(rounds + 1):
+    """Share of the phase 3 + 4 steps whose refined half is their phase."""
+    runs = [(s.features[s.phase >= 3], s.torque[s.phase >= 3]) for s in demos]
+    phase4 = [s.phase[s.phase >= 3] == 4 for s in demos]
+    side = [(2 * np.arange(len(x)) >= len(x)).astype(np.int64) for x, _ in runs]
+    for _ in range(rounds):
         units = [
-            [
-                fit(
-                    [np.ascontiguousarray(x[sd == h]) for (x, _, _), sd in zip(runs, side) if (sd == h).any()],
-                    [np.ascontiguousarray(y[sd == h, j]) for (_, y, _), sd in zip(runs, side) if (sd == h).any()],
-                    j,
-                    seed + h,
-                    episodes,
-                )
-                for h in (0, 1)
-            ]
+            [fit(*pieces(runs, [sd == h for sd in side], j), j, seed + h, episodes) for h in (0, 1)]
             for j in (0, 1)
         ]
-        if r == rounds:
-            break
-        pred = [[[np.asarray(units[j][h].predict(x)).ravel() for h in (0, 1)] for j in (0, 1)] for x, _, _ in runs]
+        # pred[q][j][h]: generator h of joint j along swing q's run.
+        pred = [
+            [[np.asarray(units[j][h].predict(np.ascontiguousarray(x))).ravel() for h in (0, 1)] for j in (0, 1)]
+            for x, _ in runs
+        ]
         # Each joint's squared error under the current cut, and the weights E / (2 E_j).
         own = np.array(
             [
-                sum(((np.where(sd == 0, p[j][0], p[j][1]) - y[:, j]) ** 2).sum() for p, (_, y, _), sd in zip(pred, runs, side))
+                sum(
+                    ((np.where(sd == 0, p[j][0], p[j][1]) - y[:, j]) ** 2).sum()
+                    for p, (_, y), sd in zip(pred, runs, side)
+                )
                 for j in (0, 1)
             ]
         )
@@ -120,10 +128,9 @@ def halves_agreement(demos: list[gm.Swing], episodes: int, seed: int, rounds: in
                 np.stack([sum(w[j] * (p[j][h] - y[:, j]) ** 2 for j in (0, 1)) for h in (0, 1)], 1),
                 PENALTY * w.sum(),
             )
-            for p, (_, y, _) in zip(pred, runs)
+            for p, (_, y) in zip(pred, runs)
         ]
-    agree = np.concatenate([sd == (ph == 4) for sd, (_, _, ph) in zip(side, runs)])
-    return float(agree.mean())
+    return float(np.concatenate([sd == p4 for sd, p4 in zip(side, phase4)]).mean())
 
 
 def main() -> None:
