@@ -51,9 +51,10 @@ pub(crate) fn split(members: &mut [Member<'_>], tolerance: f64) -> Result<usize,
     if tolerance <= 0.0 || live == m {
         return Ok(0);
     }
+    let errors = Errors::of(members)?;
     let mut found = Vec::new();
     for k in 0..live {
-        found.extend(candidate(members, k, tolerance)?);
+        found.extend(candidate(members, &errors, k, tolerance)?);
     }
     found.sort_by(|a, b| b.gain.total_cmp(&a.gain));
     found.truncate(m - live);
@@ -82,13 +83,52 @@ struct Candidate {
     generators: Vec<[Vec<f64>; 2]>,
 }
 
+/// What every candidate is measured against, from the segmentation before any split: each
+/// member's training squared error (at least its floor), the weights of the shared
+/// segmentation and their weighted switch penalty.
+struct Errors {
+    totals: Vec<f64>,
+    weights: Vec<f64>,
+    penalty: f64,
+}
+
+impl Errors {
+    fn of(members: &[Member<'_>]) -> Result<Errors, GrpError> {
+        let m = members[0].0.layers();
+        let mut totals = Vec::with_capacity(members.len());
+        for (model, (x, t, _), labels) in members {
+            let e = table(model, (x, t), labels, m, |l| Some(usize::from(l)))?;
+            let total = (0..m).map(|l| e[l * m + l]).sum::<f64>();
+            totals.push(total.max(error_floor(t)));
+        }
+        let targets: Vec<&[f64]> = members.iter().map(|(_, (_, t, _), _)| *t).collect();
+        let weights = error_weights(&totals, &targets);
+        let penalty = members
+            .iter()
+            .zip(&weights)
+            .map(|((model, _, _), w)| w * model.config.switch_penalty)
+            .sum();
+        Ok(Errors {
+            totals,
+            weights,
+            penalty,
+        })
+    }
+}
+
 /// Segment k tried as two: the split, if it is worth making.
 fn candidate(
     members: &[Member<'_>],
+    errors: &Errors,
     k: usize,
     tolerance: f64,
 ) -> Result<Option<Candidate>, GrpError> {
-    let (m, offsets) = (members[0].0.layers(), members[0].1.2);
+    let offsets = members[0].1.2;
+    let Errors {
+        totals,
+        weights,
+        penalty,
+    } = errors;
     let labels = &members[0].2;
     // The run of label k in every sequence (labels only advance: one run per sequence).
     let runs: Vec<(usize, usize)> = offsets
@@ -111,19 +151,6 @@ fn candidate(
             *s = u8::from(2 * t >= hi - lo);
         }
     }
-    // Each member's training squared error, and the weights of the shared segmentation.
-    let mut totals = Vec::with_capacity(members.len());
-    for (model, (x, t, _), labels) in members.iter() {
-        let e = table(model, (x, t), labels, m, |l| Some(usize::from(l)))?;
-        totals.push((0..m).map(|l| e[l * m + l]).sum::<f64>());
-    }
-    let targets: Vec<&[f64]> = members.iter().map(|(_, (_, t, _), _)| *t).collect();
-    let weights = error_weights(&totals, &targets);
-    let penalty: f64 = members
-        .iter()
-        .zip(&weights)
-        .map(|((model, _, _), w)| w * model.config.switch_penalty)
-        .sum();
     let episodes = members[0].0.config.episodes.min(SPLIT_REFIT_EPISODES);
     let refit_halves = |side: &[u8]| -> Result<Vec<[Grp; 2]>, GrpError> {
         members
@@ -142,7 +169,7 @@ fn candidate(
         for &(lo, hi) in &runs {
             cost.clear();
             cost.resize(2 * (hi - lo), 0.0);
-            for (((_, (x, t, _), _), pair), w) in members.iter().zip(&halves).zip(&weights) {
+            for (((_, (x, t, _), _), pair), w) in members.iter().zip(&halves).zip(weights) {
                 for (h, sub) in pair.iter().enumerate() {
                     let e = sq_errors(sub, x, t, lo..hi)?;
                     for (c, e) in cost[h..].iter_mut().step_by(2).zip(e) {
@@ -150,7 +177,7 @@ fn candidate(
                     }
                 }
             }
-            segment::left_to_right(&cost, 2, penalty, &mut dp, &mut side[lo..hi]);
+            segment::left_to_right(&cost, 2, *penalty, &mut dp, &mut side[lo..hi]);
         }
         // Either half a sliver (at most one generator serves the segment): nothing to split.
         let second = side.iter().filter(|&&s| s == 1).count();
@@ -162,7 +189,7 @@ fn candidate(
     }
     // The reference: generator k refitted alone on the whole segment, as long.
     let mut gain = f64::NEG_INFINITY;
-    for (((model, data, labels), pair), total) in members.iter().zip(&halves).zip(&totals) {
+    for (((model, data, labels), pair), total) in members.iter().zip(&halves).zip(totals) {
         let seed = model.episodes_trained as u64;
         let one = refit_where(model, *data, |i| side[i] < 2, k, seed, episodes)?;
         let (x, t, _) = *data;
@@ -179,7 +206,7 @@ fn candidate(
                     .sum::<f64>();
             }
         }
-        gain = gain.max((e_one - e_two) / total.max(error_floor(t)));
+        gain = gain.max((e_one - e_two) / total);
     }
     Ok((gain > tolerance).then(|| Candidate {
         k,
