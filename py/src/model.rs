@@ -292,6 +292,45 @@ impl Grp {
         self.weights(py, k, true)
     }
 
+    /// The intercept c^k of layer k's switch detector `σ(w b^k + c^k)` (latched rule; 0 under
+    /// the other rules).
+    fn rp_bias(&self, k: usize) -> PyResult<f64> {
+        self.layer_index(k)?;
+        Ok(self.inner.rp_bias(k))
+    }
+
+    /// A copy of the model with layer k's responsibility predictor replaced: weights R^k,
+    /// shape (n, n), over the normalised inputs (see `input_scale`), and intercept c^k. For
+    /// what-if analyses of the switches, e.g. a hand-written switch rule: under the latched
+    /// rule, layer k takes over from layer k − 1 at the first step where `σ(w b^k + c^k) > 0.5`.
+    /// A diagonal R^k makes b^k linear in the inputs: `b^k = Σ_i R^k_ii x_i / input_scale_i`.
+    fn with_detector(
+        &self,
+        py: Python<'_>,
+        k: usize,
+        rp_weights: &Bound<'_, PyAny>,
+        rp_bias: f64,
+    ) -> PyResult<Grp> {
+        self.layer_index(k)?;
+        let n = self.inner.inputs();
+        let a = arg_array(rp_weights, "rp_weights")?;
+        if a.shape != [n, n] {
+            return Err(shape_err(
+                py,
+                "rp_weights",
+                &format!("({n}, {n})"),
+                &a.shape,
+            ));
+        }
+        check_finite(py, "rp_weights", &a)?;
+        let mut inner = self.inner.clone();
+        inner
+            .set_rp_weights(k, &a.data)
+            .and_then(|()| inner.set_rp_bias(k, rp_bias))
+            .map_err(|e| grp_err(py, "with_detector", &e))?;
+        Ok(Grp { inner })
+    }
+
     /// Number of layers m.
     #[getter]
     fn layers(&self) -> usize {
@@ -369,13 +408,20 @@ impl Grp {
 }
 
 impl Grp {
-    fn weights<'py>(&self, py: Python<'py>, k: usize, rp: bool) -> PyResult<Bound<'py, PyAny>> {
-        let (m, n) = (self.inner.layers(), self.inner.inputs());
+    /// Refuses a layer index the model does not have (`IndexError`).
+    fn layer_index(&self, k: usize) -> PyResult<()> {
+        let m = self.inner.layers();
         if k >= m {
             return Err(PyIndexError::new_err(format!(
                 "layer {k} out of range: the model has {m} layers (0..{m})"
             )));
         }
+        Ok(())
+    }
+
+    fn weights<'py>(&self, py: Python<'py>, k: usize, rp: bool) -> PyResult<Bound<'py, PyAny>> {
+        self.layer_index(k)?;
+        let n = self.inner.inputs();
         let w = if rp {
             self.inner.rp_weights(k)
         } else {

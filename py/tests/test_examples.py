@@ -20,6 +20,7 @@ EXPECTED = {
     "read_log.py": r"^\S+\.mcap: \d+ topics, /swingleg/state \d+ steps, outcome \w+",
     # A caption line, then a markdown table (checked row by row in test_behaviour_cloning).
     "phase_cuts.py": r"^phase cuts on \d+ demonstrations, \d+ episodes: joining phases 3 and 4 costs the hip -?\d+\.\d+ % and the knee -?\d+\.\d+ % .* label \d+\.\d+ % of their steps as the phases$",
+    "phase_switch.py": r"^phase 4's switch on \d+ validation swings \(seed \d+\), .*: calibrated NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\); α̇ ≥ 0 by hand NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\)$",
     "behaviour_cloning.py": r"^behaviour cloning on \d+ demonstrations \(\d+ samples\); GRP \d+ episodes",
 }
 
@@ -51,6 +52,12 @@ def run_example(
 @pytest.mark.parametrize("name", ["simulate_swing.py", "custom_controller.py"])
 def test_example(name: str) -> None:
     run_example(name)
+
+
+def test_phase_switch() -> None:
+    line = run_example("phase_switch.py", "--episodes", "60", "--swings", "4")
+    nmi = re.search(EXPECTED["phase_switch.py"], line)
+    assert nmi is not None and all(0.0 <= float(v) <= 1.0 for v in nmi.groups()), line
 
 
 def test_phase_cuts() -> None:

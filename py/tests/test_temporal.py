@@ -97,3 +97,35 @@ def test_merging_retires_layers_and_a_retired_layer_is_never_in_charge() -> None
     back = grp_model.Grp.from_json(split.to_json())
     assert back.config.split_tolerance == 0.01
     assert back.live_layers == split.live_layers
+
+
+def test_a_hand_written_detector_takes_over_where_its_rule_says(latched: grp_model.Model) -> None:
+    """`Grp.with_detector`: layer 1's detector replaced by "α̇ ≥ 0" (diagonal weights on the
+    four velocity inputs) hands over at the first step of the swing with α̇ > 0, layer 2's
+    silenced; the original model is unchanged and bad arguments are refused."""
+    knee = latched.knee
+    n, s = knee.inputs, knee.input_scale
+    r = np.zeros((n, n))
+    # α̇ = Φ̇_h − Φ̇_k / 2 = x3 − x4 − (x6 − x7) / 2, over the normalised inputs x_i / s_i.
+    for i, c in ((3, 1.0), (4, -1.0), (6, -0.5), (7, 0.5)):
+        r[i, i] = c * s[i] / knee.config.rp_slope
+    edited = knee.with_detector(1, r, 0.0).with_detector(2, np.zeros((n, n)), -50.0)
+    assert edited.rp_bias(1) == 0.0 and edited.rp_bias(2) == -50.0
+    np.testing.assert_array_equal(edited.rp_weights(1), r)
+    assert knee.rp_bias(2) != -50.0 and edited.content_hash != knee.content_hash
+    sw = grp_model.simulate(alpha_tgt_deg=70.0, hip_velocity=-3.0, knee_velocity=-4.0)
+    f = sw.features
+    alpha_dot = f[:, 3] - f[:, 4] - 0.5 * (f[:, 6] - f[:, 7])
+    layer = np.argmax(edited.predict_layers(f)["responsibility"], axis=1)
+    first = int(np.argmax(alpha_dot > 0))
+    assert alpha_dot[0] < 0 < alpha_dot[first]
+    np.testing.assert_array_equal(layer, np.where(np.arange(len(layer)) < first, 0, 1))
+    with pytest.raises(IndexError):
+        knee.with_detector(knee.layers, r, 0.0)
+    with pytest.raises(grp_model.ShapeError):
+        knee.with_detector(1, r[:, :3], 0.0)
+    r[0, 0] = np.nan
+    with pytest.raises(grp_model.NonFiniteError, match="rp_weights"):
+        knee.with_detector(1, r, 0.0)
+    with pytest.raises(grp_model.NonFiniteError, match="intercept"):
+        knee.with_detector(1, np.zeros((n, n)), float("inf"))

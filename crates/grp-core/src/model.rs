@@ -313,6 +313,29 @@ impl Grp {
         self.set_weights(true, k, w)
     }
 
+    /// Sets the intercept c^k of layer k's switch detector `σ(w b^k + c^k)` (finite); with
+    /// [`Grp::set_rp_weights`] it replaces a detector, e.g. by a hand-written switch rule.
+    pub fn set_rp_bias(&mut self, k: usize, c: f64) -> Result<(), GrpError> {
+        if k >= self.layers() {
+            return Err(GrpError::ShapeMismatch {
+                what: format!("layer index {k} (model has {} layers)", self.layers()),
+                expected: self.layers(),
+                found: k,
+            });
+        }
+        if !c.is_finite() {
+            return Err(GrpError::NonFinite {
+                what: "intercept given to set_rp_bias".into(),
+                episode: None,
+                sample: None,
+                layer: Some(k),
+                hint: "the intercept must be finite",
+            });
+        }
+        self.rp_bias[k] = c;
+        Ok(())
+    }
+
     /// Sets γ (finite, > 0), e.g. to continue training or to evaluate reference
     /// responsibilities at a chosen sharpness.
     pub fn set_gamma(&mut self, gamma: f64) -> Result<(), GrpError> {
