@@ -304,6 +304,7 @@ impl Grp {
     /// what-if analyses of the switches, e.g. a hand-written switch rule: under the latched
     /// rule, layer k takes over from layer k − 1 at the first step where `σ(w b^k + c^k) > 0.5`.
     /// A diagonal R^k makes b^k linear in the inputs: `b^k = Σ_i R^k_ii x_i / input_scale_i`.
+    /// Only the latched rule has intercepts: under the others `rp_bias` must be 0.
     fn with_detector(
         &self,
         py: Python<'_>,

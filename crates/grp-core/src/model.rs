@@ -313,8 +313,9 @@ impl Grp {
         self.set_weights(true, k, w)
     }
 
-    /// Sets the intercept c^k of layer k's switch detector `σ(w b^k + c^k)` (finite); with
-    /// [`Grp::set_rp_weights`] it replaces a detector, e.g. by a hand-written switch rule.
+    /// Sets the intercept c^k of layer k's switch detector `σ(w b^k + c^k)` (finite; only the
+    /// latched rule has intercepts, the others take 0); with [`Grp::set_rp_weights`] it
+    /// replaces a detector, e.g. by a hand-written switch rule.
     pub fn set_rp_bias(&mut self, k: usize, c: f64) -> Result<(), GrpError> {
         if k >= self.layers() {
             return Err(GrpError::ShapeMismatch {
@@ -330,6 +331,17 @@ impl Grp {
                 sample: None,
                 layer: Some(k),
                 hint: "the intercept must be finite",
+            });
+        }
+        let rule = self.config.responsibility;
+        if rule != crate::ResponsibilityRule::Latched && c != 0.0 {
+            return Err(GrpError::InvalidData {
+                sequence: None,
+                reason: format!(
+                    "intercept {c} for layer {k}: only the latched responsibility rule has \
+                     intercepts; this model's rule is {}",
+                    serde_json::to_string(&rule).unwrap_or_default()
+                ),
             });
         }
         self.rp_bias[k] = c;

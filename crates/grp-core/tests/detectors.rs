@@ -49,4 +49,16 @@ fn a_hand_written_detector_switches_where_its_rule_says() {
         Err(GrpError::NonFinite { .. })
     ));
     assert_eq!(model, before);
+
+    // The other rules have no intercepts.
+    let per_step = GrpConfig {
+        layers: 2,
+        ..GrpConfig::per_step()
+    };
+    let mut softmax = Grp::new(&per_step.validate().unwrap(), 1);
+    assert!(matches!(
+        softmax.set_rp_bias(1, 0.5),
+        Err(GrpError::InvalidData { .. })
+    ));
+    softmax.set_rp_bias(1, 0.0).unwrap();
 }

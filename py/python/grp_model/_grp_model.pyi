@@ -81,7 +81,8 @@ class Grp:
     def rp_bias(self, k: int) -> float: ...
     def with_detector(self, k: int, rp_weights: ArrayLike, rp_bias: float) -> Grp:
         """A copy with layer k's responsibility predictor replaced (weights ``(n, n)`` over
-        the normalised inputs, intercept ``rp_bias``): e.g. a hand-written switch rule."""
+        the normalised inputs, intercept ``rp_bias``, which only the latched rule has): e.g. a
+        hand-written switch rule."""
     @property
     def layers(self) -> int: ...
     @property
