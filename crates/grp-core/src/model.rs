@@ -279,7 +279,8 @@ impl Grp {
         &self.rp_w[k * nn..(k + 1) * nn]
     }
 
-    fn set_weights(&mut self, rp: bool, k: usize, w: &[f64]) -> Result<(), GrpError> {
+    /// Refuses a layer index the model does not have.
+    fn check_layer(&self, k: usize) -> Result<(), GrpError> {
         if k >= self.layers() {
             return Err(GrpError::ShapeMismatch {
                 what: format!("layer index {k} (model has {} layers)", self.layers()),
@@ -287,6 +288,11 @@ impl Grp {
                 found: k,
             });
         }
+        Ok(())
+    }
+
+    fn set_weights(&mut self, rp: bool, k: usize, w: &[f64]) -> Result<(), GrpError> {
+        self.check_layer(k)?;
         let nn = self.nn();
         check_len("weight matrix", nn, w.len())?;
         if w.iter().any(|v| !v.is_finite()) {
@@ -317,13 +323,7 @@ impl Grp {
     /// latched rule has intercepts, the others take 0); with [`Grp::set_rp_weights`] it
     /// replaces a detector, e.g. by a hand-written switch rule.
     pub fn set_rp_bias(&mut self, k: usize, c: f64) -> Result<(), GrpError> {
-        if k >= self.layers() {
-            return Err(GrpError::ShapeMismatch {
-                what: format!("layer index {k} (model has {} layers)", self.layers()),
-                expected: self.layers(),
-                found: k,
-            });
-        }
+        self.check_layer(k)?;
         if !c.is_finite() {
             return Err(GrpError::NonFinite {
                 what: "intercept given to set_rp_bias".into(),
