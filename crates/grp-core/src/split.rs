@@ -28,6 +28,7 @@ use crate::merge::{Member, refit_where, table};
 use crate::model::Grp;
 use crate::segment;
 use crate::shared::{error_floor, error_weights};
+use crate::train::sample_costs;
 
 /// Episodes of each refit of a split candidate (fewer when the training has fewer): enough for
 /// the two halves' generators to move apart, short beside the training.
@@ -163,7 +164,7 @@ fn candidate(
             .collect()
     };
     let mut halves = refit_halves(&side)?;
-    let mut cost = Vec::new();
+    let (mut cost, mut e) = (Vec::new(), Vec::new());
     let mut dp = segment::Scratch::default();
     for _ in 0..SPLIT_ROUNDS {
         for &(lo, hi) in &runs {
@@ -171,8 +172,8 @@ fn candidate(
             cost.resize(2 * (hi - lo), 0.0);
             for (((_, (x, t, _), _), pair), w) in members.iter().zip(&halves).zip(weights) {
                 for (h, sub) in pair.iter().enumerate() {
-                    let e = sq_errors(sub, x, t, lo..hi)?;
-                    for (c, e) in cost[h..].iter_mut().step_by(2).zip(e) {
+                    sample_costs(sub, (x, t), lo..hi, 1, &mut e)?;
+                    for (c, e) in cost[h..].iter_mut().step_by(2).zip(&e) {
                         *c += w * e;
                     }
                 }
@@ -199,7 +200,7 @@ fn candidate(
         let mut e_two = 0.0;
         for &(lo, hi) in &runs {
             for (h, sub) in pair.iter().enumerate() {
-                let e = sq_errors(sub, x, t, lo..hi)?;
+                sample_costs(sub, (x, t), lo..hi, 1, &mut e)?;
                 e_two += (e.iter().zip(&side[lo..hi]))
                     .filter(|(_, s)| usize::from(**s) == h)
                     .map(|(e, _)| e)
@@ -217,32 +218,6 @@ fn candidate(
             .map(|[a, b]| [a, b].map(|g| g.generator_storage(0).to_vec()))
             .collect(),
     }))
-}
-
-/// Generator 0's squared error on the samples `range` (scaled units).
-fn sq_errors(
-    model: &Grp,
-    x: &[f64],
-    t: &[f64],
-    range: std::ops::Range<usize>,
-) -> Result<Vec<f64>, GrpError> {
-    let n = model.inputs();
-    let (mut g, mut b, mut sig, mut pi) = ([0.0], [0.0], [0.0], [0.0]);
-    let mut exps = vec![0.0; 2 * n];
-    range
-        .map(|idx| {
-            model.forward_scaled(
-                &x[idx * n..(idx + 1) * n],
-                &mut exps,
-                &mut g,
-                &mut b,
-                &mut sig,
-                &mut pi,
-                &mut 0,
-            )?;
-            Ok((t[idx] - g[0]) * (t[idx] - g[0]))
-        })
-        .collect()
 }
 
 impl Grp {

@@ -301,26 +301,14 @@ impl Trainer {
     }
 
     /// `cost[(idx − lo) live + k]`: generator k's squared error on sample idx (scaled units),
-    /// for the samples `range` and the first `live` layers.
+    /// for the samples `range` and the first `live` layers (see [`sample_costs`]).
     pub(crate) fn segment_costs(
         &self,
         range: std::ops::Range<usize>,
         live: usize,
         cost: &mut Vec<f64>,
     ) -> Result<(), GrpError> {
-        let (m, n) = (self.model.layers(), self.model.inputs());
-        let (mut g, mut b, mut sig, mut pi) =
-            (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
-        let mut exps = vec![0.0; 2 * n];
-        cost.clear();
-        for idx in range {
-            let x = &self.data_x[idx * n..(idx + 1) * n];
-            self.model
-                .forward_scaled(x, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
-            let t = self.data_t[idx];
-            cost.extend(g[..live].iter().map(|g| (t - g) * (t - g)));
-        }
-        Ok(())
+        sample_costs(&self.model, (&self.data_x, &self.data_t), range, live, cost)
     }
 
     /// The normalised data, the sequence offsets and the labels, beside the model.
@@ -653,4 +641,27 @@ pub fn train(
         history,
         stopped_early,
     })
+}
+
+/// `cost[(idx − lo) live + k]`: `model`'s generator k's squared error on sample idx of the
+/// normalised inputs `x` and scaled targets `t` (scaled units), for the samples `range` and
+/// the first `live` layers.
+pub(crate) fn sample_costs(
+    model: &Grp,
+    (x, t): (&[f64], &[f64]),
+    range: std::ops::Range<usize>,
+    live: usize,
+    cost: &mut Vec<f64>,
+) -> Result<(), GrpError> {
+    let (m, n) = (model.layers(), model.inputs());
+    let (mut g, mut b, mut sig, mut pi) = (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+    let mut exps = vec![0.0; 2 * n];
+    cost.clear();
+    for idx in range {
+        let xs = &x[idx * n..(idx + 1) * n];
+        model.forward_scaled(xs, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
+        let ti = t[idx];
+        cost.extend(g[..live].iter().map(|g| (ti - g) * (ti - g)));
+    }
+    Ok(())
 }
