@@ -12,6 +12,14 @@ demonstrations (``grp_model.demonstrations()``):
    generators (the left-to-right segmentation of both joints' squared errors, each weighted by
    its own error, as ``split_tolerance`` does): on how many of those steps do the two labels
    agree with phases 3 and 4?
+3. Within the phase 3 + 4 runs, what do two refitted generators save each joint, against one,
+   with the cut at the phase change and with the cut where τ_hold changes case in phase 3
+   (the first step with Φ̇_k ≤ 0)? The split search judges cuts so, with refits of
+   ``split_refit_episodes``: which cut a joint prefers depends on how long they are.
+4. What NMI against the phases does a segmentation into the target's torque laws score? A
+   learner that finds every law exactly, with a layer each, scores this, not 1: the parts above
+   (phase 2 cut at its case change), and every phase cut at its first case change of τ_flex
+   (α̇ < 0) or τ_hold (Φ̇_k ≤ 0, Φ̇_k > −α̇). No training; the demonstrations' phases only.
 
 Run: python py/examples/phase_cuts.py [--episodes 1000] [--demos 40] [--rounds 2] [--seed 1]
 (The pytest runs a small size. Same seed, same line.)
@@ -22,7 +30,7 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 import grp_model as gm
 
@@ -44,6 +52,60 @@ def parts(s: gm.Swing, join_34: bool) -> NDArray[np.int64]:
     if join_34:
         lab[lab == 8] = 6
     return lab
+
+
+def run_cuts(demos: list[gm.Swing], episodes: int, seed: int) -> dict[str, list[float]]:
+    """Per cut of the phase 3 + 4 runs ("3 | 4", "hold"), per joint: the share of one
+    refitted generator's squared error that two, one either side of the cut, save."""
+    runs = [(s.features[s.phase >= 3], s.torque[s.phase >= 3]) for s in demos]
+    phase = [s.phase[s.phase >= 3] for s in demos]
+    knee_v = [s.state[s.phase >= 3, 3] for s in demos]
+    hold = []
+    for p, v in zip(phase, knee_v):
+        first = np.flatnonzero((p == 3) & (v <= 0))
+        hold.append(np.arange(len(p)) >= (first[0] if len(first) else len(p)))
+    cuts = {"3 | 4": [p == 4 for p in phase], "hold": hold}
+    one = [np.ones(len(p), dtype=bool) for p in phase]
+    out: dict[str, list[float]] = {}
+    for joint in (0, 1):
+        xs, ys = pieces(runs, one, joint)
+        joined = sse(fit(xs, ys, joint, seed, episodes), xs, ys)
+        for name, side in cuts.items():
+            e = 0.0
+            for mask in (side, [~m for m in side]):
+                xs, ys = pieces(runs, mask, joint)
+                e += sse(fit(xs, ys, joint, seed, episodes), xs, ys)
+            out.setdefault(name, []).append(1.0 - e / joined)
+    return out
+
+
+def every_law(s: gm.Swing) -> NDArray[np.int64]:
+    """The part of each step, 0..7: 2 (p − 1) for the steps of phase p before its first change
+    of term case (τ_flex's α̇ < 0, τ_hold's Φ̇_k ≤ 0 and Φ̇_k > −α̇), 2 (p − 1) + 1 from it on."""
+    p = s.phase.astype(np.int64)
+    knee_v = s.state[:, 3]
+    alpha_v = s.state[:, 2] - knee_v / 2
+    case = (alpha_v < 0) * 4 + (knee_v <= 0) * 2 + (knee_v > -alpha_v)
+    lab = 2 * (p - 1)
+    for q in range(1, 5):
+        steps = np.flatnonzero(p == q)
+        if len(steps):
+            changed = np.flatnonzero(case[steps] != case[steps[0]])
+            if len(changed):
+                lab[steps[changed[0] :]] += 1
+    return lab
+
+
+def law_nmi(demos: list[gm.Swing]) -> tuple[float, float]:
+    """NMI against the phases of the parts of question 1 and of ``every_law``: what a learner
+    with one layer per law, switching exactly where the laws change, would score."""
+    phases: list[ArrayLike] = [s.phase for s in demos]
+    five: list[ArrayLike] = [np.searchsorted([2, 4, 5, 6, 8], parts(s, False)) for s in demos]
+    every: list[ArrayLike] = [every_law(s) for s in demos]
+    return (
+        float(gm.modularity(five, phases, layers=5)["nmi"]),
+        float(gm.modularity(every, phases, layers=8)["nmi"]),
+    )
 
 
 Arrays = list[NDArray[np.float64]]
@@ -143,11 +205,17 @@ def main() -> None:
     demos = gm.demonstrations(n=a.demos)
     hip, knee = joined_cost(demos, a.episodes, a.seed)
     agree = halves_agreement(demos, a.episodes, a.seed, a.rounds)
+    cuts = run_cuts(demos, a.episodes, a.seed)
+    five, every = law_nmi(demos)
     print(
         f"phase cuts on {len(demos)} demonstrations, {a.episodes} episodes: joining phases 3 and 4 "
         f"costs the hip {100 * hip:.2f} % and the knee {100 * knee:.2f} % of their squared error; "
         f"the 3 + 4 runs cut at their halves and refined {a.rounds} times label "
-        f"{100 * agree:.1f} % of their steps as the phases"
+        f"{100 * agree:.1f} % of their steps as the phases; within those runs two generators "
+        f"instead of one save the hip {100 * cuts['3 | 4'][0]:.1f} % and the knee "
+        f"{100 * cuts['3 | 4'][1]:.1f} % cut at 3 | 4, {100 * cuts['hold'][0]:.1f} % and "
+        f"{100 * cuts['hold'][1]:.1f} % cut where τ_hold changes case; the laws as layers score NMI "
+        f"{five:.3f} (phase 2 cut) and {every:.3f} (every phase cut at its first case change)"
     )
 
 

@@ -19,7 +19,7 @@ EXPECTED = {
     "train_and_plot.py": r"^trained hip \d+ / knee \d+ layers for \d+ episodes: learned mean error (\d+\.\d+°|-), touchdowns \d+/\d+",
     "read_log.py": r"^\S+\.mcap: \d+ topics, /swingleg/state \d+ steps, outcome \w+",
     # A caption line, then a markdown table (checked row by row in test_behaviour_cloning).
-    "phase_cuts.py": r"^phase cuts on \d+ demonstrations, \d+ episodes: joining phases 3 and 4 costs the hip -?\d+\.\d+ % and the knee -?\d+\.\d+ % .* label \d+\.\d+ % of their steps as the phases$",
+    "phase_cuts.py": r"^phase cuts on \d+ demonstrations, \d+ episodes: joining phases 3 and 4 costs the hip -?\d+\.\d+ % and the knee -?\d+\.\d+ % .* label \d+\.\d+ % of their steps as the phases; within those runs two generators instead of one save the hip -?\d+\.\d+ % and the knee -?\d+\.\d+ % cut at 3 \| 4, -?\d+\.\d+ % and -?\d+\.\d+ % cut where τ_hold changes case; the laws as layers score NMI (\d\.\d+) \(phase 2 cut\) and (\d\.\d+) \(every phase cut at its first case change\)$",
     "phase_switch.py": r"^phase 4's switch on \d+ validation swings \(seed \d+\), .*: calibrated NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\); α̇ ≥ 0 by hand NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\)$",
     "behaviour_cloning.py": r"^behaviour cloning on \d+ demonstrations \(\d+ samples\); GRP \d+ episodes",
 }
@@ -64,6 +64,10 @@ def test_phase_cuts() -> None:
     line = run_example("phase_cuts.py", "--episodes", "20", "--demos", "6", "--rounds", "1")
     agree = float(re.search(r"label (\d+\.\d+) %", line).group(1))  # type: ignore[union-attr]
     assert 50.0 <= agree <= 100.0, line
+    # The laws split phases 2 and 3 (and phase 1 in some swings), so neither segmentation is
+    # the phases (NMI 1) and both stay close to them.
+    five, every = (float(v) for v in re.search(EXPECTED["phase_cuts.py"], line).groups())  # type: ignore[union-attr]
+    assert 0.8 < five < 1.0 and 0.8 < every < 1.0 and five != every, line
 
 
 def test_train_and_plot(tmp_path: Path) -> None:

@@ -97,6 +97,12 @@ def test_merging_retires_layers_and_a_retired_layer_is_never_in_charge() -> None
     back = grp_model.Grp.from_json(split.to_json())
     assert back.config.split_tolerance == 0.01
     assert back.live_layers == split.live_layers
+    # The split search's refits: 200 episodes by default (at most `episodes`), a setting.
+    assert grp_model.GrpConfig().split_refit_episodes == 200
+    short, _ = grp_model.Grp.train(x, y, config=split_cfg.replace(split_refit_episodes=5), seed=1)
+    assert grp_model.Grp.from_json(short.to_json()).config.split_refit_episodes == 5
+    with pytest.raises(grp_model.ConfigError, match="split_refit_episodes"):
+        split_cfg.replace(split_refit_episodes=0)
 
 
 def test_a_hand_written_detector_takes_over_where_its_rule_says(latched: grp_model.Model) -> None:

@@ -187,6 +187,14 @@ pub struct GrpConfig {
     ///
     /// [`Trainer::split_layers`]: crate::Trainer::split_layers
     pub split_tolerance: f64,
+    /// Episodes of each refit in the split search (`split_tolerance` > 0; fewer when
+    /// `episodes` is smaller), ≥ 1. Default 200: enough for two halves' generators to move
+    /// apart, short beside the training. Longer refits judge a cut more as the training would
+    /// (on the default demonstrations, 200-episode refits make the knee prefer a cut inside
+    /// phase 3 to the 3 | 4 change, 1000-episode refits the change; `docs/reproduction.md`,
+    /// "Splitting segments"), at a cost of 7 refits per live segment and learner. Model files write
+    /// it only when not 200 (a file without it, written before it was a setting, means 200).
+    pub split_refit_episodes: usize,
 }
 
 impl Default for GrpConfig {
@@ -215,9 +223,13 @@ impl Default for GrpConfig {
             calibrate_switches: true,
             merge_tolerance: 0.03,
             split_tolerance: 0.0,
+            split_refit_episodes: SPLIT_REFIT_EPISODES,
         }
     }
 }
+
+/// The default [`GrpConfig::split_refit_episodes`].
+pub const SPLIT_REFIT_EPISODES: usize = 200;
 
 impl GrpConfig {
     /// The project's defaults before segment references (grp 0.1): per-step reference
@@ -393,6 +405,13 @@ impl GrpConfig {
         )?;
         if self.segment_every == 0 {
             return Err(bad("segment_every", 0, "must be at least 1 (try 50)"));
+        }
+        if self.split_refit_episodes == 0 {
+            return Err(bad(
+                "split_refit_episodes",
+                0,
+                "must be at least 1 (try 200)",
+            ));
         }
         if self.responsibility == ResponsibilityRule::Latched
             && self.reference != ReferenceRule::Segments

@@ -31,7 +31,7 @@ pub const FORMAT: &str = "grp-model";
 /// - 2: adds `config.reference`, `switch_penalty`, `segment_every`, `segment_rounds`,
 ///   `calibrate_switches` (written only when false; absent, as in files of grp 0.2, it is
 ///   true), `merge_tolerance` and `split_tolerance` (each written only when not 0; absent, it
-///   is 0), the `latched`
+///   is 0), `split_refit_episodes` (written only when not 200; absent, it is 200), the `latched`
 ///   responsibility rule
 ///   and each layer's `rp_bias`.
 ///
@@ -40,7 +40,7 @@ pub const FORMAT: &str = "grp-model";
 pub const FORMAT_VERSION: u32 = 2;
 
 /// The config keys that version 1 files do not have.
-const V2_KEYS: [&str; 7] = [
+const V2_KEYS: [&str; 8] = [
     "reference",
     "switch_penalty",
     "segment_every",
@@ -48,6 +48,7 @@ const V2_KEYS: [&str; 7] = [
     "calibrate_switches",
     "merge_tolerance",
     "split_tolerance",
+    "split_refit_episodes",
 ];
 
 /// The version a model's file has: the oldest that can say everything about it.
@@ -73,6 +74,7 @@ mod tests {
             calibrate_switches: false,
             merge_tolerance: 0.01,
             split_tolerance: 0.02,
+            split_refit_episodes: 800,
             ..GrpConfig::per_step()
         };
         // Version 2 with calibration off and merging on writes every field, in struct order.
@@ -91,6 +93,7 @@ mod tests {
         // without `merge_tolerance` too when merging is off.
         want.remove("calibrate_switches");
         want.remove("split_tolerance");
+        want.remove("split_refit_episodes");
         assert_eq!(map(&view(&on, 2)), want);
         let unmerged = GrpConfig {
             merge_tolerance: 0.0,
@@ -103,8 +106,9 @@ mod tests {
 
 /// The config as a model file of `version` writes it, in struct order: version 1 every field
 /// but [`V2_KEYS`]; version 2 every field, `calibrate_switches` only when false and
-/// `merge_tolerance` and `split_tolerance` only when not 0 (files of grp 0.2 had none of them:
-/// a model trained as grp 0.2 trained keeps their bytes and hash).
+/// `merge_tolerance` and `split_tolerance` only when not 0 and `split_refit_episodes` only when
+/// not 200 (files of grp 0.2 had none of them: a model trained as grp 0.2 trained keeps their
+/// bytes and hash).
 struct ConfigView<'a> {
     c: &'a GrpConfig,
     version: u32,
@@ -114,7 +118,7 @@ impl Serialize for ConfigView<'_> {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeStruct;
         let c = self.c;
-        let mut st = s.serialize_struct("GrpConfig", 23)?;
+        let mut st = s.serialize_struct("GrpConfig", 24)?;
         st.serialize_field("layers", &c.layers)?;
         st.serialize_field("inputs", &c.inputs)?;
         st.serialize_field("mu", &c.mu)?;
@@ -144,6 +148,9 @@ impl Serialize for ConfigView<'_> {
             }
             if c.split_tolerance != 0.0 {
                 st.serialize_field("split_tolerance", &c.split_tolerance)?;
+            }
+            if c.split_refit_episodes != crate::config::SPLIT_REFIT_EPISODES {
+                st.serialize_field("split_refit_episodes", &c.split_refit_episodes)?;
             }
         }
         st.end()

@@ -81,7 +81,8 @@ mod train;
 mod unit;
 
 pub use config::{
-    GradientRule, GrpConfig, InputNormalisation, ReferenceRule, ResponsibilityRule, ValidConfig,
+    GradientRule, GrpConfig, InputNormalisation, ReferenceRule, ResponsibilityRule,
+    SPLIT_REFIT_EPISODES, ValidConfig,
 };
 pub use error::GrpError;
 pub use file::{FORMAT, FORMAT_VERSION};
@@ -89,6 +90,6 @@ pub use fit::{FitReport, fit_report};
 pub use merge::{MAX_REFIT_EPISODES, RETIRED_BIAS};
 pub use model::{Grp, LayerValues};
 pub use shared::{SharedTrainer, shared_setting_mismatch};
-pub use split::{MIN_SPLIT_SHARE, SPLIT_REFIT_EPISODES, SPLIT_ROUNDS};
+pub use split::{MIN_SPLIT_SHARE, SPLIT_ROUNDS};
 pub use train::{EpisodeMetrics, Sequence, TrainOutcome, Trainer, UpdateInfo, fit_max_abs, train};
 pub use unit::{MAX_EXPONENT, reference_responsibility};

@@ -58,6 +58,11 @@ pub fn shared_setting_mismatch(
             show(&b.split_tolerance),
         ),
         (
+            "split_refit_episodes",
+            show(&a.split_refit_episodes),
+            show(&b.split_refit_episodes),
+        ),
+        (
             "calibrate_switches",
             show(&a.calibrate_switches),
             show(&b.calibrate_switches),

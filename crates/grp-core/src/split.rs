@@ -6,7 +6,7 @@
 //! term starts from zero, so the torque does not jump where it switches on). After the merge,
 //! every live segment k is therefore tried as two: in every sequence its run of steps is cut at
 //! the half; two generators, started from generator k, are refitted on the two halves
-//! ([`SPLIT_REFIT_EPISODES`] episodes each); the cut of each run is re-decided between the two
+//! (`split_refit_episodes` episodes each); the cut of each run is re-decided between the two
 //! by the left-to-right segmentation of their (weighted) errors, and the two are refitted on
 //! the new halves ([`SPLIT_ROUNDS`] times). A candidate whose smaller half holds less than
 //! [`MIN_SPLIT_SHARE`] of the segment is dropped. Generator k refitted alone on the whole
@@ -29,10 +29,6 @@ use crate::model::Grp;
 use crate::segment;
 use crate::shared::{error_floor, error_weights};
 use crate::train::sample_costs;
-
-/// Episodes of each refit of a split candidate (fewer when the training has fewer): enough for
-/// the two halves' generators to move apart, short beside the training.
-pub const SPLIT_REFIT_EPISODES: usize = 200;
 
 /// Times the cut of a split candidate is re-decided between its two halves' generators.
 pub const SPLIT_ROUNDS: usize = 2;
@@ -152,7 +148,8 @@ fn candidate(
             *s = u8::from(2 * t >= hi - lo);
         }
     }
-    let episodes = members[0].0.config.episodes.min(SPLIT_REFIT_EPISODES);
+    let config = &members[0].0.config;
+    let episodes = config.episodes.min(config.split_refit_episodes);
     let refit_halves = |side: &[u8]| -> Result<Vec<[Grp; 2]>, GrpError> {
         members
             .iter()

@@ -304,3 +304,30 @@ fn merge_and_split_tolerances_are_written_only_when_not_zero_and_absent_means_ze
         assert_eq!(back.content_hash(), m.content_hash());
     }
 }
+
+/// `split_refit_episodes` is written only when not 200, a file without it (written before it
+/// was a setting, or at 200) loads as 200, and 0 is refused naming the key.
+#[test]
+fn split_refit_episodes_is_written_only_when_not_200_and_absent_means_200() {
+    let data = common::random_sequences(3, 30, 8, 4);
+    for refit in [800, grp_core::SPLIT_REFIT_EPISODES] {
+        let cfg = common::cfg(GrpConfig {
+            layers: 2,
+            episodes: 2,
+            split_refit_episodes: refit,
+            ..GrpConfig::default()
+        });
+        let m = grp_core::train(&cfg, &data, 1, &mut |_| std::ops::ControlFlow::Continue(()))
+            .unwrap()
+            .model;
+        let mut v: Value = serde_json::from_str(&m.to_json()).unwrap();
+        let written = v["config"].get("split_refit_episodes").is_some();
+        assert_eq!(written, refit != 200, "{refit}");
+        let back = Grp::from_json(&m.to_json()).unwrap();
+        assert_eq!(back.config().split_refit_episodes, refit);
+        assert_eq!(back.content_hash(), m.content_hash());
+        v["config"]["split_refit_episodes"] = Value::from(0);
+        let err = Grp::from_json(&v.to_string()).unwrap_err().to_string();
+        assert!(err.contains("split_refit_episodes"), "{err}");
+    }
+}

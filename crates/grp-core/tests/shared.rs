@@ -168,6 +168,20 @@ fn learners_that_differ_are_refused_naming_the_setting() {
     .unwrap_err()
     .to_string();
     assert!(err.contains("`layers` = 3 and 2"), "{err}");
+    let longer = common::cfg(GrpConfig {
+        split_refit_episodes: 800,
+        ..cfg()
+    });
+    let err = SharedTrainer::new(vec![
+        Trainer::new(&c, &a, 3).unwrap(),
+        Trainer::new(&longer, &b, 4).unwrap(),
+    ])
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("`split_refit_episodes` = 200 and 800"),
+        "{err}"
+    );
     let per_step = common::cfg(GrpConfig {
         reference: ReferenceRule::PerStep,
         responsibility: ResponsibilityRule::Softmax,

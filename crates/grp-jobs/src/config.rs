@@ -55,7 +55,8 @@ pub struct RunConfig {
     /// calibrated together, on both joints' errors (`grp_core::SharedTrainer`), so their layers
     /// change together, as the target controller's one phase does. They then need the same
     /// `layers`, `episodes`, `segment_every`, `segment_rounds`, `merge_tolerance`, `split_tolerance`,
-    /// `calibrate_switches`, `responsibility`, `rp_slope` and `input_normalisation`. No effect
+    /// `split_refit_episodes`, `calibrate_switches`, `responsibility`, `rp_slope` and
+    /// `input_normalisation`. No effect
     /// under the `per_step` reference; false: each joint is segmented on its own.
     pub shared_segments: bool,
 }

@@ -348,6 +348,7 @@ class GrpConfig(_GrpConfigMethods):
         calibrate_switches: bool = DEFAULT,
         merge_tolerance: float = DEFAULT,
         split_tolerance: float = DEFAULT,
+        split_refit_episodes: int = DEFAULT,
         **extra: Any,
     ) -> None:
         super().__init__(
@@ -374,6 +375,7 @@ class GrpConfig(_GrpConfigMethods):
             calibrate_switches=calibrate_switches,
             merge_tolerance=merge_tolerance,
             split_tolerance=split_tolerance,
+            split_refit_episodes=split_refit_episodes,
             **extra,
         )
 
@@ -542,6 +544,18 @@ class GrpConfig(_GrpConfigMethods):
         """
         return float(self._get("split_tolerance"))
 
+    @property
+    def split_refit_episodes(self) -> int:
+        """Episodes of each refit in the split search (``split_tolerance`` > 0; fewer when
+        ``episodes`` is smaller), ≥ 1. Default 200: enough for two halves' generators to move
+        apart, short beside the training. Longer refits judge a cut more as the training would
+        (on the default demonstrations, 200-episode refits make the knee prefer a cut inside
+        phase 3 to the 3 | 4 change, 1000-episode refits the change; ``docs/reproduction.md``,
+        "Splitting segments"), at a cost of about 7 refits per live segment. Model files write it
+        only when not 200 (a file without it, written before it was a setting, means 200).
+        """
+        return int(self._get("split_refit_episodes"))
+
 
 class RunConfig(_RunConfigMethods):
     """Everything a training run depends on.
@@ -607,8 +621,8 @@ class RunConfig(_RunConfigMethods):
         calibrated together, on both joints' errors (``grp_core::SharedTrainer``), so their
         layers change together, as the target controller's one phase does. They then need the
         same ``layers``, ``episodes``, ``segment_every``, ``segment_rounds``,
-        ``merge_tolerance``, ``split_tolerance``, ``calibrate_switches``, ``responsibility``,
-        ``rp_slope`` and ``input_normalisation``. No effect under the ``per_step`` reference;
-        false: each joint is segmented on its own.
+        ``merge_tolerance``, ``split_tolerance``, ``split_refit_episodes``,
+        ``calibrate_switches``, ``responsibility``, ``rp_slope`` and ``input_normalisation``. No
+        effect under the ``per_step`` reference; false: each joint is segmented on its own.
         """
         return bool(self._get("shared_segments"))

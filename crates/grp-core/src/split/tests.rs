@@ -23,12 +23,17 @@ fn data(at: f64, law: impl Fn(&[f64; 2], bool) -> f64) -> (Vec<f64>, Vec<f64>, V
 
 /// A fresh `layers`-layer model of two raw inputs, targets unscaled.
 fn fresh(layers: usize) -> Grp {
+    fresh_with(layers, GrpConfig::default())
+}
+
+/// The same from `base`'s other settings.
+fn fresh_with(layers: usize, base: GrpConfig) -> Grp {
     let cfg = GrpConfig {
         layers,
         inputs: 2,
         input_normalisation: InputNormalisation::None,
         target_scale: 1.0,
-        ..GrpConfig::default()
+        ..base
     }
     .validate()
     .unwrap();
@@ -38,7 +43,12 @@ fn fresh(layers: usize) -> Grp {
 /// A 3-layer model whose first layer is `G = w x₀` and the other two retired, all samples in
 /// segment 0.
 fn one_live_layer(w: f64) -> Grp {
-    let mut model = fresh(3);
+    one_live_layer_with(w, GrpConfig::default())
+}
+
+/// The same from `base`'s other settings.
+fn one_live_layer_with(w: f64, base: GrpConfig) -> Grp {
+    let mut model = fresh_with(3, base);
     model.set_generator_weights(0, &[w, 0.0, 0.0, 0.0]).unwrap();
     for k in 1..3 {
         model.set_generator_weights(k, &[0.0; 4]).unwrap();
@@ -108,4 +118,22 @@ fn no_free_layer_or_tolerance_zero_means_no_split() {
         0
     );
     assert!(labels.iter().all(|&l| l == 0));
+}
+
+/// The refits are `split_refit_episodes` long: with one episode each, the halves' generators
+/// leave layer 0's (G = 0) less than half way towards the two laws (with the default 200 they
+/// pass it: the test above).
+#[test]
+fn the_refits_are_split_refit_episodes_long() {
+    let (x, t, offsets) = data(0.3, |x, s| if s { -x[0] } else { x[0] });
+    let short = GrpConfig {
+        split_refit_episodes: 1,
+        ..GrpConfig::default()
+    };
+    let mut model = one_live_layer_with(0.0, short);
+    let mut labels = vec![0u8; t.len()];
+    let made = split(&mut [(&mut model, (&x, &t, &offsets), &mut labels)], 0.03).unwrap();
+    assert_eq!(made, 1);
+    let g = |k: usize| model.generator_weights(k)[0];
+    assert!(g(0).abs() < 0.5 && g(1).abs() < 0.5, "{} {}", g(0), g(1));
 }
