@@ -6,13 +6,14 @@ takes the layer in charge of phase 4 (of the layers after the first, the one in 
 most phase-4 steps along the demonstrations: the phases only score, the learner never sees
 them) and replaces its switch detector, in both joints, with the target controller's own rule
 α̇ ≥ 0 (``Grp.with_detector``: diagonal weights on the four velocity inputs, since
-α̇ = Φ̇_h⁺ − Φ̇_h⁻ − (Φ̇_k⁺ − Φ̇_k⁻)/2). Then it compares the two pairs on validation swings: the
-knee's NMI against the phases and the closed-loop imitation gap.
+α̇ = Φ̇_h⁺ − Φ̇_h⁻ − (Φ̇_k⁺ − Φ̇_k⁻)/2). Then it compares the two pairs on validation swings
+(``--swings 20 --swings-seed 20240002`` for the test swings): the knee's NMI against the
+phases and the closed-loop imitation gap.
 
 Run: python py/examples/phase_switch.py [--episodes 1000] [--seed 1] [--swings 60]
-[--swings-seed 31337] [--split 0.03], or ``--model model.json`` to take a trained pair instead
-(e.g. ``grp train --config split.toml``, the toml setting ``split_tolerance = 0.03`` under
-``[hip]`` and ``[knee]``).
+[--swings-seed 31337] [--split 0.03] [--refit 200], or ``--model model.json`` to take a trained
+pair instead (e.g. ``grp train --config split.toml``, the toml setting ``split_tolerance = 0.03``
+and ``split_refit_episodes`` under ``[hip]`` and ``[knee]``).
 (The pytest runs a small size. Same seed, same line.)
 """
 
@@ -62,6 +63,7 @@ def main() -> None:
     ap.add_argument("--swings", type=int, default=60)
     ap.add_argument("--swings-seed", type=int, default=31337)
     ap.add_argument("--split", type=float, default=0.03)
+    ap.add_argument("--refit", type=int, default=200, help="split_refit_episodes")
     ap.add_argument("--model", help="a trained model.json instead of training one")
     a = ap.parse_args()
     if a.model:
@@ -69,7 +71,7 @@ def main() -> None:
         trained = f"model {a.model}"
     else:
         cfg = gm.RunConfig()
-        split = dict(split_tolerance=a.split)
+        split = dict(split_tolerance=a.split, split_refit_episodes=a.refit)
         cfg = cfg.replace(hip=cfg.hip.replace(**split), knee=cfg.knee.replace(**split))
         model = gm.train(cfg, seed=a.seed, episodes=a.episodes).model
         trained = f"{a.episodes} episodes"
@@ -80,7 +82,7 @@ def main() -> None:
     swings = [gm.simulate(**ic) for ic in gm.sample_initial_conditions(a.swings, seed=a.swings_seed)]
     (n0, g0, t0), (n1, g1, t1) = (scores(m, swings, a.swings_seed) for m in (model, by_hand))
     print(
-        f"phase 4's switch on {len(swings)} validation swings (seed {a.swings_seed}), "
+        f"phase 4's switch on {len(swings)} swings (seed {a.swings_seed}), "
         f"{trained}, layer {k} of {model.knee.live_layers} live: "
         f"calibrated NMI {n0:.3f}, gap {g0:.3f}° ({t0} touchdowns); "
         f"α̇ ≥ 0 by hand NMI {n1:.3f}, gap {g1:.3f}° ({t1} touchdowns)"

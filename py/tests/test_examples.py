@@ -20,7 +20,7 @@ EXPECTED = {
     "read_log.py": r"^\S+\.mcap: \d+ topics, /swingleg/state \d+ steps, outcome \w+",
     # A caption line, then a markdown table (checked row by row in test_behaviour_cloning).
     "phase_cuts.py": r"^phase cuts on \d+ demonstrations, \d+ episodes: joining phases 3 and 4 costs the hip -?\d+\.\d+ % and the knee -?\d+\.\d+ % .* label \d+\.\d+ % of their steps as the phases; within those runs two generators instead of one save the hip -?\d+\.\d+ % and the knee -?\d+\.\d+ % cut at 3 \| 4, -?\d+\.\d+ % and -?\d+\.\d+ % cut where τ_hold changes case; the laws as layers score NMI (\d\.\d+) \(phase 2 cut\) and (\d\.\d+) \(every phase cut at its first case change\)$",
-    "phase_switch.py": r"^phase 4's switch on \d+ validation swings \(seed \d+\), .*: calibrated NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\); α̇ ≥ 0 by hand NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\)$",
+    "phase_switch.py": r"^phase 4's switch on \d+ swings \(seed \d+\), .*: calibrated NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\); α̇ ≥ 0 by hand NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\)$",
     "behaviour_cloning.py": r"^behaviour cloning on \d+ demonstrations \(\d+ samples\); GRP \d+ episodes",
 }
 
