@@ -551,8 +551,9 @@ class GrpConfig(_GrpConfigMethods):
         apart, short beside the training. Longer refits judge a cut more as the training would
         (on the default demonstrations, 200-episode refits make the knee prefer a cut inside
         phase 3 to the 3 | 4 change, 1000-episode refits the change; ``docs/reproduction.md``,
-        "Splitting segments"), at a cost of about 7 refits per live segment. Model files write it
-        only when not 200 (a file without it, written before it was a setting, means 200).
+        "The split's refit length"), at a cost of 7 refits per live segment and learner. Model
+        files write it only when not 200 (a file without it, written before it was a setting,
+        means 200).
         """
         return int(self._get("split_refit_episodes"))
 
