@@ -19,7 +19,8 @@ demonstrations (``grp_model.demonstrations()``):
 4. What NMI against the phases does a segmentation into the target's torque laws score? A
    learner that finds every law exactly, with a layer each, scores this, not 1: the parts above
    (phase 2 cut at its case change), and every phase cut at its first case change of τ_flex
-   (α̇ < 0) or τ_hold (Φ̇_k ≤ 0, Φ̇_k > −α̇). No training; the demonstrations' phases only.
+   (α̇ < 0, phase 1) or τ_hold (Φ̇_k ≤ 0, Φ̇_k > −α̇, phases 2–4). No training; the
+   demonstrations' phases only.
 
 Run: python py/examples/phase_cuts.py [--episodes 1000] [--demos 40] [--rounds 2] [--seed 1]
 (The pytest runs a small size. Same seed, same line.)
@@ -81,11 +82,14 @@ def run_cuts(demos: list[gm.Swing], episodes: int, seed: int) -> dict[str, list[
 
 def every_law(s: gm.Swing) -> NDArray[np.int64]:
     """The part of each step, 0..7: 2 (p − 1) for the steps of phase p before its first change
-    of term case (τ_flex's α̇ < 0, τ_hold's Φ̇_k ≤ 0 and Φ̇_k > −α̇), 2 (p − 1) + 1 from it on."""
+    of term case (τ_flex's α̇ < 0 in phase 1, τ_hold's Φ̇_k ≤ 0 and Φ̇_k > −α̇ after it),
+    2 (p − 1) + 1 from it on."""
     p = s.phase.astype(np.int64)
     knee_v = s.state[:, 3]
     alpha_v = s.state[:, 2] - knee_v / 2
-    case = (alpha_v < 0) * 4 + (knee_v <= 0) * 2 + (knee_v > -alpha_v)
+    flex = (p == 1) & (alpha_v < 0)
+    hold = (p > 1) * ((knee_v <= 0) * 2 + (knee_v > -alpha_v))
+    case = flex * 4 + hold
     lab = 2 * (p - 1)
     for q in range(1, 5):
         steps = np.flatnonzero(p == q)
