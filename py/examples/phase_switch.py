@@ -56,6 +56,15 @@ def scores(model: gm.Model, swings: list[gm.Swing], seed: int) -> tuple[float, f
     return float(nmi), float(e["imitation"]["mean_gap_deg"]), int(e["learned"]["touchdowns"])
 
 
+def split_pair(episodes: int, seed: int, split: float, refit: int) -> gm.Model:
+    """The pair ``grp train`` trains, with ``split_tolerance`` and ``split_refit_episodes`` set
+    in both joints."""
+    cfg = gm.RunConfig()
+    both = dict(split_tolerance=split, split_refit_episodes=refit)
+    cfg = cfg.replace(hip=cfg.hip.replace(**both), knee=cfg.knee.replace(**both))
+    return gm.train(cfg, seed=seed, episodes=episodes).model
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=1000)
@@ -70,10 +79,7 @@ def main() -> None:
         model = gm.Model.load(a.model)
         trained = f"model {a.model}"
     else:
-        cfg = gm.RunConfig()
-        split = dict(split_tolerance=a.split, split_refit_episodes=a.refit)
-        cfg = cfg.replace(hip=cfg.hip.replace(**split), knee=cfg.knee.replace(**split))
-        model = gm.train(cfg, seed=a.seed, episodes=a.episodes).model
+        model = split_pair(a.episodes, a.seed, a.split, a.refit)
         trained = f"{a.episodes} episodes"
     k = phase4_layer(model.knee, gm.demonstrations())
     by_hand = gm.Model(

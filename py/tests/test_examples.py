@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+import grp_model
+
 from conftest import EXAMPLES, run_grp
 
 EXPECTED = {
@@ -21,6 +23,7 @@ EXPECTED = {
     # A caption line, then a markdown table (checked row by row in test_behaviour_cloning).
     "phase_cuts.py": r"^phase cuts on \d+ demonstrations, \d+ episodes: joining phases 3 and 4 costs the hip -?\d+\.\d+ % and the knee -?\d+\.\d+ % .* label \d+\.\d+ % of their steps as the phases; within those runs two generators instead of one save the hip -?\d+\.\d+ % and the knee -?\d+\.\d+ % cut at 3 \| 4, -?\d+\.\d+ % and -?\d+\.\d+ % cut where τ_hold changes case; the laws as layers score NMI (\d\.\d+) \(phase 2 cut\) and (\d\.\d+) \(every phase cut at its first case change\)$",
     "phase_switch.py": r"^phase 4's switch on \d+ swings \(seed \d+\), .*: calibrated NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\); α̇ ≥ 0 by hand NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\)$",
+    "closed_loop_switch.py": r"^switches chosen by closed loop on \d+ training swings, .*, \d+ angles \(.*\): training gap (\d+\.\d+)° -> (\d+\.\d+)°; on \d+ swings \(seed \d+\): calibrated NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\); chosen NMI (\d\.\d+), gap (\d+\.\d+)° \(\d+ touchdowns\)$",
     "behaviour_cloning.py": r"^behaviour cloning on \d+ demonstrations \(\d+ samples\); GRP \d+ episodes",
 }
 
@@ -58,6 +61,22 @@ def test_phase_switch() -> None:
     line = run_example("phase_switch.py", "--episodes", "60", "--swings", "4")
     nmi = re.search(EXPECTED["phase_switch.py"], line)
     assert nmi is not None and all(0.0 <= float(v) <= 1.0 for v in nmi.groups()), line
+
+
+def test_closed_loop_switch(tmp_path: Path) -> None:
+    out = tmp_path / "chosen.json"
+    line = run_example(
+        "closed_loop_switch.py", "--episodes", "60", "--angles", "4", "--swings", "4", "--out", str(out)
+    )
+    before, after, nmi0, nmi1, _ = (float(v) for v in re.search(EXPECTED["closed_loop_switch.py"], line).groups())  # type: ignore[union-attr]
+    # A candidate is kept only when it lands the training swings closer.
+    assert after <= before, line
+    assert 0.0 <= nmi0 <= 1.0 and 0.0 <= nmi1 <= 1.0, line
+    # --out wrote the chosen pair: it has the training gap the line reports.
+    chosen = grp_model.Model.load(out)
+    sc = chosen.scenario
+    e = grp_model.evaluate(chosen, swings=sc.train_swings, seed=sc.train_seed)
+    assert f"{e['imitation']['mean_gap_deg']:.3f}" == f"{after:.3f}", line
 
 
 def test_phase_cuts() -> None:

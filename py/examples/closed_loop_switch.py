@@ -1,0 +1,104 @@
+"""Switch detectors chosen by the closed loop on the training swings (docs/reproduction.md,
+"Switches chosen by closed loop").
+
+Takes a trained pair (``--model``, e.g. ``grp train --config split.toml`` with
+``split_tolerance = 0.03`` and ``split_refit_episodes = 1000`` under ``[hip]`` and ``[knee]``;
+without it, trains that pair itself) and re-chooses its switch detectors one after the other,
+k = 1 … live − 1, the same in both joints. The candidates for detector k are the calibrated one
+and the zero crossings of ``cos φ Φ̇_h / a + sin φ Φ̇_k / b`` for ``--angles`` angles φ (a, b the
+two velocities' input scales, so that both count alike): layer k takes over at the first step
+where that sum turns positive. Each candidate pair is run in closed loop from the training
+swings' initial conditions (the learner's own data: no phase is used), and the one that lands
+closest to where the target lands (mean gap, every swing a touchdown) is kept; the calibrated
+detector stays unless a candidate is strictly better. Then both pairs are scored on validation
+swings: the knee's NMI against the phases (the phases only score) and the mean gap.
+
+Run: python py/examples/closed_loop_switch.py [--model model.json] [--angles 64] [--swings 60]
+[--swings-seed 31337] [--out chosen.json] (without ``--model``: [--episodes 1000] [--seed 1]
+[--split 0.03] [--refit 1000]). ``--out`` writes the pair with the chosen switches, for
+``grp eval``. (The pytest runs a small size. Same seed, same line.)
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+import grp_model as gm
+from phase_switch import scores, split_pair
+
+#: The velocity inputs: Φ̇_h⁺, Φ̇_h⁻, Φ̇_k⁺, Φ̇_k⁻.
+HIP_V, KNEE_V = (3, 4), (6, 7)
+
+
+def zero_crossing(g: gm.Grp, k: int, phi: float) -> gm.Grp:
+    """``g`` with layer k taking over where ``cos φ Φ̇_h / a + sin φ Φ̇_k / b`` turns positive."""
+    s = g.input_scale
+    a, b = max(s[i] for i in HIP_V), max(s[i] for i in KNEE_V)
+    r = np.zeros((g.inputs, g.inputs))
+    for (plus, minus), c in ((HIP_V, np.cos(phi) / a), (KNEE_V, np.sin(phi) / b)):
+        r[plus, plus], r[minus, minus] = c * s[plus], -c * s[minus]
+    return g.with_detector(k, r / g.config.rp_slope, 0.0)
+
+
+def training_gap(model: gm.Model) -> float:
+    """The mean closed-loop gap (°) on the training swings; infinite unless all touch down."""
+    sc = model.scenario
+    e = gm.evaluate(model, swings=sc.train_swings, seed=sc.train_seed)
+    done = e["learned"]["touchdowns"] == sc.train_swings
+    return float(e["imitation"]["mean_gap_deg"]) if done else float("inf")
+
+
+def choose(model: gm.Model, angles: int) -> tuple[gm.Model, list[str], float]:
+    """The pair with each detector re-chosen in turn, what was chosen for each and the chosen
+    pair's training gap."""
+    chosen = []
+    best = training_gap(model)
+    for k in range(1, model.knee.live_layers):
+        keep = model
+        for q in range(angles):
+            phi = 2 * np.pi * q / angles
+            hip, knee = zero_crossing(keep.hip, k, phi), zero_crossing(keep.knee, k, phi)
+            m = gm.Model(hip, knee, scenario=model.scenario)
+            gap = training_gap(m)
+            if gap < best:
+                best, model, pick = gap, m, f"{np.degrees(phi):.0f}°"
+        chosen.append(f"{k}: {pick if model is not keep else 'calibrated'}")
+    return model, chosen, best
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--model", help="a trained model.json instead of training one")
+    ap.add_argument("--angles", type=int, default=64)
+    ap.add_argument("--swings", type=int, default=60)
+    ap.add_argument("--swings-seed", type=int, default=31337)
+    ap.add_argument("--episodes", type=int, default=1000)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--split", type=float, default=0.03)
+    ap.add_argument("--refit", type=int, default=1000, help="split_refit_episodes")
+    ap.add_argument("--out", help="write the pair with the chosen switches here (a model.json)")
+    a = ap.parse_args()
+    if a.model:
+        model, trained = gm.Model.load(a.model), f"model {a.model}"
+    else:
+        model, trained = split_pair(a.episodes, a.seed, a.split, a.refit), f"{a.episodes} episodes"
+    before = training_gap(model)
+    picked, chosen, after = choose(model, a.angles)
+    if a.out:
+        picked.save(a.out)
+    swings = [gm.simulate(**ic) for ic in gm.sample_initial_conditions(a.swings, seed=a.swings_seed)]
+    (n0, g0, t0), (n1, g1, t1) = (scores(m, swings, a.swings_seed) for m in (model, picked))
+    sc = model.scenario
+    print(
+        f"switches chosen by closed loop on {sc.train_swings} training swings, {trained}, "
+        f"{a.angles} angles ({'; '.join(chosen)}): training gap {before:.3f}° -> {after:.3f}°; "
+        f"on {len(swings)} swings (seed {a.swings_seed}): "
+        f"calibrated NMI {n0:.3f}, gap {g0:.3f}° ({t0} touchdowns); "
+        f"chosen NMI {n1:.3f}, gap {g1:.3f}° ({t1} touchdowns)"
+    )
+
+
+if __name__ == "__main__":
+    main()
