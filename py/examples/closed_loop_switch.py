@@ -11,7 +11,10 @@ where that sum turns positive. Each candidate pair is run in closed loop from th
 swings' initial conditions (the learner's own data: no phase is used), and the one that lands
 closest to where the target lands (mean gap, every swing a touchdown) is kept; the calibrated
 detector stays unless a candidate is strictly better. Then both pairs are scored on validation
-swings: the knee's NMI against the phases (the phases only score) and the mean gap.
+swings: the knee's NMI against the phases (the phases only score), the mean gap and the knee's
+torque RMSE along the swings. The landing alone is a weak judge: on the default demonstrations
+the chosen switches land closer but fit the torques several times worse
+(docs/reproduction.md).
 
 Run: python py/examples/closed_loop_switch.py [--model model.json] [--angles 64] [--swings 60]
 [--swings-seed 31337] [--out chosen.json] (without ``--model``: [--episodes 1000] [--seed 1]
@@ -89,14 +92,14 @@ def main() -> None:
     if a.out:
         picked.save(a.out)
     swings = [gm.simulate(**ic) for ic in gm.sample_initial_conditions(a.swings, seed=a.swings_seed)]
-    (n0, g0, t0), (n1, g1, t1) = (scores(m, swings, a.swings_seed) for m in (model, picked))
+    (n0, g0, t0, r0), (n1, g1, t1, r1) = (scores(m, swings, a.swings_seed) for m in (model, picked))
     sc = model.scenario
     print(
         f"switches chosen by closed loop on {sc.train_swings} training swings, {trained}, "
         f"{a.angles} angles ({'; '.join(chosen)}): training gap {before:.3f}° -> {after:.3f}°; "
         f"on {len(swings)} swings (seed {a.swings_seed}): "
-        f"calibrated NMI {n0:.3f}, gap {g0:.3f}° ({t0} touchdowns); "
-        f"chosen NMI {n1:.3f}, gap {g1:.3f}° ({t1} touchdowns)"
+        f"calibrated NMI {n0:.3f}, gap {g0:.3f}° ({t0} touchdowns), knee RMSE {r0:.2f} N·m; "
+        f"chosen NMI {n1:.3f}, gap {g1:.3f}° ({t1} touchdowns), knee RMSE {r1:.2f} N·m"
     )
 
 

@@ -47,13 +47,19 @@ def alpha_dot_rule(g: gm.Grp, k: int) -> gm.Grp:
     return g.with_detector(k, r, 0.0)
 
 
-def scores(model: gm.Model, swings: list[gm.Swing], seed: int) -> tuple[float, float, int]:
-    """The knee's NMI along the swings, the mean closed-loop gap (°) and the touchdowns."""
+def scores(model: gm.Model, swings: list[gm.Swing], seed: int) -> tuple[float, float, int, float]:
+    """The knee's NMI along the swings, the mean closed-loop gap (°), the touchdowns and the
+    knee's torque RMSE along the swings (N·m, open loop)."""
     g = model.knee
     labels = [np.argmax(g.predict_layers(s.features)["responsibility"], axis=1) for s in swings]
     nmi = gm.modularity(labels, [s.phase for s in swings], layers=g.layers)["nmi"]
     e = gm.evaluate(model, swings=len(swings), seed=seed)
-    return float(nmi), float(e["imitation"]["mean_gap_deg"]), int(e["learned"]["touchdowns"])
+    return (
+        float(nmi),
+        float(e["imitation"]["mean_gap_deg"]),
+        int(e["learned"]["touchdowns"]),
+        float(e["fit"]["knee_rmse_nm"]),
+    )
 
 
 def split_pair(episodes: int, seed: int, split: float, refit: int) -> gm.Model:
@@ -86,7 +92,7 @@ def main() -> None:
         alpha_dot_rule(model.hip, k), alpha_dot_rule(model.knee, k), scenario=model.scenario
     )
     swings = [gm.simulate(**ic) for ic in gm.sample_initial_conditions(a.swings, seed=a.swings_seed)]
-    (n0, g0, t0), (n1, g1, t1) = (scores(m, swings, a.swings_seed) for m in (model, by_hand))
+    (n0, g0, t0, _), (n1, g1, t1, _) = (scores(m, swings, a.swings_seed) for m in (model, by_hand))
     print(
         f"phase 4's switch on {len(swings)} swings (seed {a.swings_seed}), "
         f"{trained}, layer {k} of {model.knee.live_layers} live: "

@@ -23,7 +23,7 @@ EXPECTED = {
     # A caption line, then a markdown table (checked row by row in test_behaviour_cloning).
     "phase_cuts.py": r"^phase cuts on \d+ demonstrations, \d+ episodes: joining phases 3 and 4 costs the hip -?\d+\.\d+ % and the knee -?\d+\.\d+ % .* label \d+\.\d+ % of their steps as the phases; within those runs two generators instead of one save the hip -?\d+\.\d+ % and the knee -?\d+\.\d+ % cut at 3 \| 4, -?\d+\.\d+ % and -?\d+\.\d+ % cut where τ_hold changes case; the laws as layers score NMI (\d\.\d+) \(phase 2 cut\) and (\d\.\d+) \(every phase cut at its first case change\)$",
     "phase_switch.py": r"^phase 4's switch on \d+ swings \(seed \d+\), .*: calibrated NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\); α̇ ≥ 0 by hand NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\)$",
-    "closed_loop_switch.py": r"^switches chosen by closed loop on \d+ training swings, .*, \d+ angles \(.*\): training gap (\d+\.\d+)° -> (\d+\.\d+)°; on \d+ swings \(seed \d+\): calibrated NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\); chosen NMI (\d\.\d+), gap (\d+\.\d+)° \(\d+ touchdowns\)$",
+    "closed_loop_switch.py": r"^switches chosen by closed loop on \d+ training swings, .*, \d+ angles \(.*\): training gap (\d+\.\d+)° -> (\d+\.\d+)°; on \d+ swings \(seed \d+\): calibrated NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\), knee RMSE \d+\.\d+ N·m; chosen NMI (\d\.\d+), gap (\d+\.\d+)° \(\d+ touchdowns\), knee RMSE \d+\.\d+ N·m$",
     "behaviour_cloning.py": r"^behaviour cloning on \d+ demonstrations \(\d+ samples\); GRP \d+ episodes",
 }
 
