@@ -53,11 +53,11 @@ def training_gap(model: gm.Model) -> float:
     return float(e["imitation"]["mean_gap_deg"]) if done else float("inf")
 
 
-def choose(model: gm.Model, angles: int) -> tuple[gm.Model, list[str], float]:
-    """The pair with each detector re-chosen in turn, what was chosen for each and the chosen
-    pair's training gap."""
+def choose(model: gm.Model, angles: int) -> tuple[gm.Model, list[str], float, float]:
+    """The pair with each detector re-chosen in turn, what was chosen for each, and the training
+    gap before and after."""
     chosen = []
-    best = training_gap(model)
+    before = best = training_gap(model)
     for k in range(1, model.knee.live_layers):
         keep = model
         for q in range(angles):
@@ -68,7 +68,7 @@ def choose(model: gm.Model, angles: int) -> tuple[gm.Model, list[str], float]:
             if gap < best:
                 best, model, pick = gap, m, f"{np.degrees(phi):.0f}°"
         chosen.append(f"{k}: {pick if model is not keep else 'calibrated'}")
-    return model, chosen, best
+    return model, chosen, before, best
 
 
 def main() -> None:
@@ -87,8 +87,7 @@ def main() -> None:
         model, trained = gm.Model.load(a.model), f"model {a.model}"
     else:
         model, trained = split_pair(a.episodes, a.seed, a.split, a.refit), f"{a.episodes} episodes"
-    before = training_gap(model)
-    picked, chosen, after = choose(model, a.angles)
+    picked, chosen, before, after = choose(model, a.angles)
     if a.out:
         picked.save(a.out)
     swings = [gm.simulate(**ic) for ic in gm.sample_initial_conditions(a.swings, seed=a.swings_seed)]
