@@ -23,7 +23,7 @@ EXPECTED = {
     # A caption line, then a markdown table (checked row by row in test_behaviour_cloning).
     "phase_cuts.py": r"^phase cuts on \d+ demonstrations, \d+ episodes: joining phases 3 and 4 costs the hip -?\d+\.\d+ % and the knee -?\d+\.\d+ % .* label \d+\.\d+ % of their steps as the phases; within those runs two generators instead of one save the hip -?\d+\.\d+ % and the knee -?\d+\.\d+ % cut at 3 \| 4, -?\d+\.\d+ % and -?\d+\.\d+ % cut where τ_hold changes case; the laws as layers score NMI (\d\.\d+) \(phase 2 cut\) and (\d\.\d+) \(every phase cut at its first case change\)$",
     "phase_switch.py": r"^phase 4's switch on \d+ swings \(seed \d+\), .*: calibrated NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\); α̇ ≥ 0 by hand NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\)$",
-    "closed_loop_switch.py": r"^switches chosen by closed loop on \d+ training swings, .*, \d+ angles \(.*\): training gap (\d+\.\d+)° -> (\d+\.\d+)°; on \d+ swings \(seed \d+\): calibrated NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\), knee RMSE \d+\.\d+ N·m; chosen NMI (\d\.\d+), gap (\d+\.\d+)° \(\d+ touchdowns\), knee RMSE \d+\.\d+ N·m$",
+    "closed_loop_switch.py": r"^switches chosen by closed loop on \d+ training swings, .*, \d+ angles, torque fit within \+(\d+|inf) % \(.*\): training gap (\d+\.\d+)° -> (\d+\.\d+)°; on \d+ swings \(seed \d+\): calibrated NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\), knee RMSE \d+\.\d+ N·m; chosen NMI (\d\.\d+), gap (\d+\.\d+)° \(\d+ touchdowns\), knee RMSE \d+\.\d+ N·m$",
     "behaviour_cloning.py": r"^behaviour cloning on \d+ demonstrations \(\d+ samples\); GRP \d+ episodes",
 }
 
@@ -64,19 +64,28 @@ def test_phase_switch() -> None:
 
 
 def test_closed_loop_switch(tmp_path: Path) -> None:
-    out = tmp_path / "chosen.json"
+    sys.path.insert(0, str(EXAMPLES))
+    from phase_switch import split_pair
+
+    trained, out = tmp_path / "trained.json", tmp_path / "chosen.json"
+    split_pair(60, 1, 0.03, 60).save(trained)
     line = run_example(
-        "closed_loop_switch.py", "--episodes", "60", "--angles", "4", "--swings", "4", "--out", str(out)
+        "closed_loop_switch.py", "--model", str(trained), "--angles", "8", "--swings", "4",
+        "--fit-tolerance", "0.5", "--out", str(out),
     )
-    before, after, nmi0, nmi1, _ = (float(v) for v in re.search(EXPECTED["closed_loop_switch.py"], line).groups())  # type: ignore[union-attr]
-    # A candidate is kept only when it lands the training swings closer.
-    assert after <= before, line
+    found = re.search(EXPECTED["closed_loop_switch.py"], line)
+    assert found is not None, line
+    before, after, nmi0, nmi1 = (float(v) for v in found.group(2, 3, 4, 5))
     assert 0.0 <= nmi0 <= 1.0 and 0.0 <= nmi1 <= 1.0, line
-    # --out wrote the chosen pair: it has the training gap the line reports.
-    chosen = grp_model.Model.load(out)
-    sc = chosen.scenario
-    e = grp_model.evaluate(chosen, swings=sc.train_swings, seed=sc.train_seed)
-    assert f"{e['imitation']['mean_gap_deg']:.3f}" == f"{after:.3f}", line
+    # --out wrote the chosen pair: it lands the training swings as the line says, at least as
+    # close as the calibrated pair, and neither joint's torque fit is more than 50 % worse.
+    e0, e1 = (
+        grp_model.evaluate(m, swings=m.scenario.train_swings, seed=m.scenario.train_seed)
+        for m in map(grp_model.Model.load, (trained, out))
+    )
+    assert f"{e1['imitation']['mean_gap_deg']:.3f}" == f"{after:.3f}" and after <= before, line
+    for joint in ("hip_rmse_nm", "knee_rmse_nm"):
+        assert e1["fit"][joint] <= 1.5 * e0["fit"][joint], (joint, line)
 
 
 def test_phase_cuts() -> None:
