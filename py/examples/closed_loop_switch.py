@@ -30,7 +30,7 @@ import argparse
 import numpy as np
 
 import grp_model as gm
-from phase_switch import scores, split_pair
+from phase_switch import add_pair_arguments, linear_detector, pair_from, scores
 
 #: The velocity inputs: Φ̇_h⁺, Φ̇_h⁻, Φ̇_k⁺, Φ̇_k⁻.
 HIP_V, KNEE_V = (3, 4), (6, 7)
@@ -40,10 +40,9 @@ def zero_crossing(g: gm.Grp, k: int, phi: float) -> gm.Grp:
     """``g`` with layer k taking over where ``cos φ Φ̇_h / a + sin φ Φ̇_k / b`` turns positive."""
     s = g.input_scale
     a, b = max(s[i] for i in HIP_V), max(s[i] for i in KNEE_V)
-    r = np.zeros((g.inputs, g.inputs))
-    for (plus, minus), c in ((HIP_V, np.cos(phi) / a), (KNEE_V, np.sin(phi) / b)):
-        r[plus, plus], r[minus, minus] = c * s[plus], -c * s[minus]
-    return g.with_detector(k, r / g.config.rp_slope, 0.0)
+    ch, ck = np.cos(phi) / a, np.sin(phi) / b
+    (hp, hm), (kp, km) = HIP_V, KNEE_V
+    return linear_detector(g, k, [(hp, ch), (hm, -ch), (kp, ck), (km, -ck)])
 
 
 def on_training_swings(model: gm.Model) -> tuple[float, float, float]:
@@ -79,7 +78,7 @@ def choose(model: gm.Model, angles: int, fit_tolerance: float) -> tuple[gm.Model
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--model", help="a trained model.json instead of training one")
+    add_pair_arguments(ap, refit=1000)
     ap.add_argument("--angles", type=int, default=64)
     ap.add_argument(
         "--fit-tolerance",
@@ -87,18 +86,9 @@ def main() -> None:
         default=0.2,
         help="how much worse (a fraction) each joint's training torque RMSE may get; inf: any",
     )
-    ap.add_argument("--swings", type=int, default=60)
-    ap.add_argument("--swings-seed", type=int, default=31337)
-    ap.add_argument("--episodes", type=int, default=1000)
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--split", type=float, default=0.03)
-    ap.add_argument("--refit", type=int, default=1000, help="split_refit_episodes")
     ap.add_argument("--out", help="write the pair with the chosen switches here (a model.json)")
     a = ap.parse_args()
-    if a.model:
-        model, trained = gm.Model.load(a.model), f"model {a.model}"
-    else:
-        model, trained = split_pair(a.episodes, a.seed, a.split, a.refit), f"{a.episodes} episodes"
+    model, trained = pair_from(a)
     picked, chosen, before, after = choose(model, a.angles, a.fit_tolerance)
     if a.out:
         picked.save(a.out)

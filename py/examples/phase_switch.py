@@ -20,6 +20,7 @@ and ``split_refit_episodes`` under ``[hip]`` and ``[knee]``).
 from __future__ import annotations
 
 import argparse
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -38,13 +39,19 @@ def phase4_layer(g: gm.Grp, swings: list[gm.Swing]) -> int:
     return 1 + int(np.argmax(counts[1:]))
 
 
+def linear_detector(g: gm.Grp, k: int, coefficients: Iterable[tuple[int, float]]) -> gm.Grp:
+    """``g`` with layer k taking over at the first step where ``Σ c_i x_i > 0`` (``(i, c_i)`` in
+    ``coefficients``, x the raw inputs): diagonal detector weights, intercept 0."""
+    r = np.zeros((g.inputs, g.inputs))
+    for i, c in coefficients:
+        r[i, i] = c * g.input_scale[i] / g.config.rp_slope
+    return g.with_detector(k, r, 0.0)
+
+
 def alpha_dot_rule(g: gm.Grp, k: int) -> gm.Grp:
     """``g`` with layer k taking over at the first step with α̇ > 0 (the target's α̇ ≥ 0; α̇ = 0
     exactly has measure zero)."""
-    r = np.zeros((g.inputs, g.inputs))
-    for i, c in ALPHA_DOT:
-        r[i, i] = c * g.input_scale[i] / g.config.rp_slope
-    return g.with_detector(k, r, 0.0)
+    return linear_detector(g, k, ALPHA_DOT)
 
 
 def scores(model: gm.Model, swings: list[gm.Swing], seed: int) -> tuple[float, float, int, float]:
@@ -71,22 +78,30 @@ def split_pair(episodes: int, seed: int, split: float, refit: int) -> gm.Model:
     return gm.train(cfg, seed=seed, episodes=episodes).model
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_pair_arguments(ap: argparse.ArgumentParser, refit: int) -> None:
+    """The arguments of a pair to take (``--model``) or train (``--episodes``, ``--seed``,
+    ``--split``, ``--refit`` with default ``refit``) and of the swings that score it."""
+    ap.add_argument("--model", help="a trained model.json instead of training one")
     ap.add_argument("--episodes", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--split", type=float, default=0.03)
+    ap.add_argument("--refit", type=int, default=refit, help="split_refit_episodes")
     ap.add_argument("--swings", type=int, default=60)
     ap.add_argument("--swings-seed", type=int, default=31337)
-    ap.add_argument("--split", type=float, default=0.03)
-    ap.add_argument("--refit", type=int, default=200, help="split_refit_episodes")
-    ap.add_argument("--model", help="a trained model.json instead of training one")
-    a = ap.parse_args()
+
+
+def pair_from(a: argparse.Namespace) -> tuple[gm.Model, str]:
+    """The pair ``add_pair_arguments`` describes, and how it was had (for the summary line)."""
     if a.model:
-        model = gm.Model.load(a.model)
-        trained = f"model {a.model}"
-    else:
-        model = split_pair(a.episodes, a.seed, a.split, a.refit)
-        trained = f"{a.episodes} episodes"
+        return gm.Model.load(a.model), f"model {a.model}"
+    return split_pair(a.episodes, a.seed, a.split, a.refit), f"{a.episodes} episodes"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_pair_arguments(ap, refit=200)
+    a = ap.parse_args()
+    model, trained = pair_from(a)
     k = phase4_layer(model.knee, gm.demonstrations())
     by_hand = gm.Model(
         alpha_dot_rule(model.hip, k), alpha_dot_rule(model.knee, k), scenario=model.scenario
