@@ -33,6 +33,7 @@ KINDS = [
     ("gains", "swingleg_sim::ControllerGains", "_Config"),
     ("scenario", "swingleg_sim::ScenarioConfig", "_Config"),
     ("grp", "grp_core::GrpConfig", "_GrpConfigMethods"),
+    ("switch_choice", "grp_jobs::config::SwitchChoice", "_Config"),
     ("run", "grp_jobs::config::RunConfig", "_RunConfigMethods"),
 ]
 

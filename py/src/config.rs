@@ -5,7 +5,7 @@
 //! complete object back, so that defaults and rules live only in the crates.
 
 use grp_core::GrpConfig;
-use grp_jobs::config::RunConfig;
+use grp_jobs::config::{RunConfig, SwitchChoice};
 use pyo3::prelude::*;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
@@ -75,6 +75,11 @@ pub fn config_resolve(py: Python<'_>, kind: &str, json: &str) -> PyResult<String
             c.validate().map_err(|e| config_err(py, "GrpConfig", e))?;
             to_json(py, &c)
         }
+        "switch_choice" => {
+            let c: SwitchChoice = parse(py, "SwitchChoice", &v)?;
+            c.check().map_err(|e| config_err(py, "SwitchChoice", e))?;
+            to_json(py, &c)
+        }
         "run" => {
             let c: RunConfig = parse(py, "RunConfig", &v)?;
             c.validate().map_err(|e| config_err(py, "RunConfig", e))?;
@@ -89,7 +94,7 @@ pub fn config_resolve(py: Python<'_>, kind: &str, json: &str) -> PyResult<String
 }
 
 /// `config_schema(kind)`: the JSON Schema of the config of kind `plant`, `gains`, `scenario`,
-/// `grp` or `run`, with the Rust fields' doc comments and defaults (schemars). The Python config
+/// `grp`, `switch_choice` or `run`, with the Rust fields' doc comments and defaults (schemars). The Python config
 /// classes are generated from these schemas (`py/generate_config.py`).
 #[pyfunction]
 pub fn config_schema(py: Python<'_>, kind: &str) -> PyResult<String> {
@@ -98,6 +103,7 @@ pub fn config_schema(py: Python<'_>, kind: &str) -> PyResult<String> {
         "gains" => schemars::schema_for!(ControllerGains),
         "scenario" => schemars::schema_for!(ScenarioConfig),
         "grp" => schemars::schema_for!(GrpConfig),
+        "switch_choice" => schemars::schema_for!(SwitchChoice),
         "run" => schemars::schema_for!(RunConfig),
         other => {
             return Err(config_err(

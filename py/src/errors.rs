@@ -85,6 +85,7 @@ pub fn job_err(py: Python<'_>, e: &JobError) -> PyErr {
             raise(py, grp_class(source), e.to_string())
         }
         JobError::Demonstrations { .. } => raise(py, "SimulationError", e.to_string()),
+        JobError::SwitchChoice(_) => raise(py, "ConfigError", e.to_string()),
         JobError::Interrupted => raise(py, "GrpError", e.to_string()),
     }
 }

@@ -5,8 +5,10 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use grp_core::EpisodeMetrics;
-use grp_jobs::config::RunConfig;
-use grp_jobs::jobs::{Demonstrations, Joint, evaluate as eval_job, train_pair};
+use grp_jobs::config::{RunConfig, SwitchChoice};
+use grp_jobs::jobs::{
+    Demonstrations, Joint, choose_switches as choose_job, evaluate as eval_job, train_pair,
+};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict};
 use swingleg_sim::sample_initial_conditions;
@@ -80,6 +82,36 @@ pub fn train_run<'py>(
         serde_json::to_string(&run.config).map_err(|e| raise(py, "GrpError", e.to_string()))?,
     )?;
     Ok(d)
+}
+
+/// The switch choice of `[switch_choice]` on a trained pair, on the demonstrations of its own
+/// scenario's training set: returns `(model, report)`, the report as in train.json.
+#[pyfunction]
+#[pyo3(signature = (model, *, angles, fit_tolerance))]
+pub fn choose_switches<'py>(
+    py: Python<'py>,
+    model: &Bound<'py, Model>,
+    angles: usize,
+    fit_tolerance: f64,
+) -> PyResult<(Model, Bound<'py, PyAny>)> {
+    let choice = SwitchChoice {
+        enabled: true,
+        angles,
+        fit_tolerance,
+    };
+    choice
+        .check()
+        .map_err(|e| raise(py, "ConfigError", e.to_string()))?;
+    let pair = &model.get().pair;
+    let sc = pair.scenario.validate().map_err(|e| sim_err(py, &e))?;
+    let result = no_panic(py, "choose_switches", || {
+        Ok(py.detach(|| {
+            let demos = Demonstrations::generate(&sc, &sc.training_set())?;
+            choose_job(&sc, &choice, &demos, pair)
+        }))
+    })?;
+    let (pair, report) = result.map_err(|e| job_err(py, &e))?;
+    Ok((Model { pair }, ser_to_py(py, &report)?))
 }
 
 /// The closed-loop evaluation of `grp eval`: returns the content of eval.json as a dict.

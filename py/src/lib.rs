@@ -37,6 +37,7 @@ fn _grp_model(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::kinematics_py, m)?)?;
     m.add_function(wrap_pyfunction!(jobs::train_run, m)?)?;
     m.add_function(wrap_pyfunction!(jobs::evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(jobs::choose_switches, m)?)?;
     m.add_function(wrap_pyfunction!(mcap::read_mcap_columns, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep_plan, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep_local, m)?)?;

@@ -18,9 +18,10 @@ from grp_model import (
     PlantParams,
     RunConfig,
     ScenarioConfig,
+    SwitchChoice,
 )
 
-CLASSES = [PlantParams, ControllerGains, ScenarioConfig, GrpConfig, RunConfig]
+CLASSES = [PlantParams, ControllerGains, ScenarioConfig, GrpConfig, SwitchChoice, RunConfig]
 
 
 @pytest.mark.parametrize("cls", CLASSES)

@@ -23,7 +23,7 @@ EXPECTED = {
     # A caption line, then a markdown table (checked row by row in test_behaviour_cloning).
     "phase_cuts.py": r"^phase cuts on \d+ demonstrations, \d+ episodes: joining phases 3 and 4 costs the hip -?\d+\.\d+ % and the knee -?\d+\.\d+ % .* label \d+\.\d+ % of their steps as the phases; within those runs two generators instead of one save the hip -?\d+\.\d+ % and the knee -?\d+\.\d+ % cut at 3 \| 4, -?\d+\.\d+ % and -?\d+\.\d+ % cut where τ_hold changes case; the laws as layers score NMI (\d\.\d+) \(phase 2 cut\) and (\d\.\d+) \(every phase cut at its first case change\)$",
     "phase_switch.py": r"^phase 4's switch on \d+ swings \(seed \d+\), .*: calibrated NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\); α̇ ≥ 0 by hand NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\)$",
-    "closed_loop_switch.py": r"^switches chosen by closed loop on \d+ training swings, .*, \d+ angles, torque fit within \+(\d+|inf) % \(.*\): training gap (\d+\.\d+)° -> (\d+\.\d+)°; on \d+ swings \(seed \d+\): calibrated NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\), knee RMSE \d+\.\d+ N·m; chosen NMI (\d\.\d+), gap (\d+\.\d+)° \(\d+ touchdowns\), knee RMSE \d+\.\d+ N·m$",
+    "closed_loop_switch.py": r"^switches chosen by closed loop on \d+ training swings, .*, \d+ angles, torque fit within \+(\d+|inf) % \(.*\): training gap (\d+\.\d+°|none) -> (\d+\.\d+)°; on \d+ swings \(seed \d+\): calibrated NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\), knee RMSE \d+\.\d+ N·m; chosen NMI (\d\.\d+), gap (\d+\.\d+)° \(\d+ touchdowns\), knee RMSE \d+\.\d+ N·m$",
     "behaviour_cloning.py": r"^behaviour cloning on \d+ demonstrations \(\d+ samples\); GRP \d+ episodes",
 }
 
@@ -75,7 +75,8 @@ def test_closed_loop_switch(tmp_path: Path) -> None:
     )
     found = re.search(EXPECTED["closed_loop_switch.py"], line)
     assert found is not None, line
-    before, after, nmi0, nmi1 = (float(v) for v in found.group(2, 3, 4, 5))
+    before = float(found.group(2).rstrip("°")) if found.group(2) != "none" else float("inf")
+    after, nmi0, nmi1 = (float(v) for v in found.group(3, 4, 5))
     assert 0.0 <= nmi0 <= 1.0 and 0.0 <= nmi1 <= 1.0, line
     # --out wrote the chosen pair: it lands the training swings as the line says, at least as
     # close as the calibrated pair, and neither joint's torque fit is more than 50 % worse.

@@ -223,7 +223,7 @@ pub(crate) fn merge(members: &mut [Member<'_>], tolerance: f64) -> Result<usize,
 impl Grp {
     /// Layer k + 1 merged into k: generator k becomes `w` (storage layout), the layers after
     /// k + 1 move down by one with their switch detectors, and the last layer is retired.
-    fn merge_into(&mut self, k: usize, w: &[f64]) {
+    pub(crate) fn merge_into(&mut self, k: usize, w: &[f64]) {
         let (m, nn) = (self.layers(), self.inputs().pow(2));
         self.gen_w[k * nn..(k + 1) * nn].copy_from_slice(w);
         self.gen_w.copy_within((k + 2) * nn..m * nn, (k + 1) * nn);

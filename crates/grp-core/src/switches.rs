@@ -20,11 +20,20 @@
 //! rising or falling (`±x_i`, a unit whose only weight is the diagonal `R_ii = ±1/w`); the
 //! detector keeps the trained weights unless a single input does strictly better. The
 //! generators are not touched. Detectors are calibrated in order, twice over (coordinate
-//! descent: `C` never increases). Deterministic.
+//! descent: `C` never increases). Then a layer the latch keeps in charge for at most
+//! [`BLIP_STEPS`] steps of every sequence (or never reaches) is retired as a merge retires one
+//! (the later layers move down, the generator before it stays) and the calibration starts
+//! again. Deterministic.
 
 use crate::error::GrpError;
 use crate::merge::Member;
 use crate::unit::sigmoid;
+
+/// A layer that calibration leaves in charge for at most this many steps of every sequence is
+/// retired: it stands between two others for the step where one law jumps to the next, fitted
+/// to that step alone, and doubles what a step too early or too late costs there (its own
+/// switch and the next one are both that close to the jump).
+const BLIP_STEPS: usize = 2;
 
 /// The narrowest interval between two record highs a threshold is put in (relative to the
 /// values, at least 1): far above the rounding of `w b + c`, far below a step's change.
@@ -271,6 +280,31 @@ pub(crate) fn calibrate(members: &mut [Member<'_>], weights: &[f64]) -> Result<u
             model.rp_bias[k] = bias[k];
         }
     }
+    // A layer the calibrated latch keeps in charge for at most BLIP_STEPS steps of every
+    // sequence is no module: retire it (the later layers move down) and calibrate again.
+    let mut most = vec![0usize; live];
+    for w in offsets.windows(2) {
+        let (mut l, mut run) = (0, vec![0usize; live]);
+        for idx in w[0]..w[1] {
+            if fires(&z, &bias, l, idx) {
+                l += 1;
+            }
+            run[l] += 1;
+        }
+        for (m, r) in most.iter_mut().zip(run) {
+            *m = (*m).max(r);
+        }
+    }
+    if let Some(k) = (1..live).find(|&k| most[k] <= BLIP_STEPS) {
+        for (model, _, labels) in members.iter_mut() {
+            let w = model.generator_storage(k - 1).to_vec();
+            model.merge_into(k - 1, &w);
+            for l in labels.iter_mut().filter(|l| usize::from(**l) >= k) {
+                *l -= 1;
+            }
+        }
+        return Ok(changed + calibrate(members, weights)?);
+    }
     Ok(changed)
 }
 
@@ -310,6 +344,61 @@ mod tests {
         model.set_rp_weights(1, &[1.0, 0.0, 0.0, 0.0]).unwrap(); // reads x₀ only
         model.set_rp_weights(2, &[0.0, 0.0, 0.0, 0.0]).unwrap(); // never fires at c = 0
         model.rp_bias = vec![0.0, 0.3, -1.0];
+        let (x, t, offsets) = ramp_switches();
+        let before = latched_sq_error(&model, &x, &t, &offsets);
+        assert!(before > 1.0, "{before}");
+        assert!(calibrate_one(&mut model, &x, &t, &offsets) >= 1);
+        assert_eq!(latched_sq_error(&model, &x, &t, &offsets), 0.0);
+        let r = model.rp_weights(1);
+        assert_eq!(r.iter().filter(|w| **w != 0.0).count(), 1, "{r:?}");
+        assert!(r[3] > 0.0, "the diagonal weight of x₁, rising: {r:?}");
+        // The last layer would only make things worse: it is never reached, and retired.
+        assert_eq!(model.live_layers(), 2);
+        // A second calibration finds nothing to improve.
+        let again = model.clone();
+        calibrate_one(&mut model, &x, &t, &offsets);
+        assert_eq!(latched_sq_error(&model, &x, &t, &offsets), 0.0);
+        assert_eq!(model.rp_weights(1), again.rp_weights(1));
+    }
+
+    /// Layers 1 and 2 fit the same law, so calibration is indifferent to when layer 2 takes
+    /// over from layer 1 and puts its switch one step after layer 1's: a layer in charge for
+    /// one step of every sequence, which is retired (layer 2 moves down to 1, generator 0
+    /// stays); the recalibrated pair of laws still fits exactly.
+    #[test]
+    fn a_layer_in_charge_for_one_step_is_retired() {
+        let cfg = GrpConfig {
+            layers: 3,
+            inputs: 2,
+            responsibility: ResponsibilityRule::Latched,
+            input_normalisation: InputNormalisation::None,
+            target_scale: 1.0,
+            ..GrpConfig::default()
+        }
+        .validate()
+        .unwrap();
+        let mut model = Grp::new(&cfg, 1);
+        for (k, w) in [(0, 1.0), (1, -1.0), (2, -1.0)] {
+            model.set_generator_weights(k, &[w, 0.0, 0.0, 0.0]).unwrap();
+        }
+        let (x, t, offsets) = ramp_switches();
+        let mut labels = Vec::new();
+        for w in offsets.windows(2) {
+            let len = w[1] - w[0];
+            labels.extend((0..len).map(|i| (3 * i / len) as u8));
+        }
+        let mut m = model.clone();
+        calibrate(&mut [(&mut m, (&x, &t, &offsets), &mut labels)], &[1.0]).unwrap();
+        assert_eq!(m.live_layers(), 2);
+        assert_eq!(m.generator_weights(0), model.generator_weights(0));
+        assert_eq!(m.generator_weights(1), model.generator_weights(2));
+        assert_eq!(latched_sq_error(&m, &x, &t, &offsets), 0.0);
+        // The labels follow: none is left on the retired layer.
+        assert_eq!(labels.iter().copied().max(), Some(1));
+    }
+
+    /// Five sequences that switch from `x₀` to `−x₀` when the ramp `x₁` passes 0.5.
+    fn ramp_switches() -> (Vec<f64>, Vec<f64>, Vec<usize>) {
         let (mut x, mut t, mut offsets) = (Vec::new(), Vec::new(), vec![0]);
         for q in 0..5 {
             let steps = 40 + 7 * q;
@@ -321,20 +410,7 @@ mod tests {
             }
             offsets.push(t.len());
         }
-        let before = latched_sq_error(&model, &x, &t, &offsets);
-        assert!(before > 1.0, "{before}");
-        assert!(calibrate_one(&mut model, &x, &t, &offsets) >= 1);
-        assert_eq!(latched_sq_error(&model, &x, &t, &offsets), 0.0);
-        let r = model.rp_weights(1);
-        assert_eq!(r.iter().filter(|w| **w != 0.0).count(), 1, "{r:?}");
-        assert!(r[3] > 0.0, "the diagonal weight of x₁, rising: {r:?}");
-        // The last layer would only make things worse: it stays out of charge.
-        assert!(model.rp_bias[2] < -1.0 || model.rp_weights(2).iter().all(|w| *w == 0.0));
-        // A second calibration finds nothing to improve.
-        let again = model.clone();
-        calibrate_one(&mut model, &x, &t, &offsets);
-        assert_eq!(latched_sq_error(&model, &x, &t, &offsets), 0.0);
-        assert_eq!(model.rp_weights(1), again.rp_weights(1));
+        (x, t, offsets)
     }
 
     fn calibrate_one(model: &mut Grp, x: &[f64], t: &[f64], offsets: &[usize]) -> usize {

@@ -59,6 +59,45 @@ pub struct RunConfig {
     /// `input_normalisation`. No effect
     /// under the `per_step` reference; false: each joint is segmented on its own.
     pub shared_segments: bool,
+    /// Switch detectors re-chosen by closed loop after training (default off; see
+    /// [`SwitchChoice`]).
+    pub switch_choice: SwitchChoice,
+}
+
+/// Most angles [`SwitchChoice::angles`] may ask for: each is one closed-loop run of the training
+/// swings per detector.
+pub const MAX_SWITCH_ANGLES: usize = 3600;
+
+/// After training, re-choose the switch detectors of a latched pair by closed loop
+/// (`[switch_choice]`, [`crate::jobs::choose_switches`]): for each detector k = 1 … live − 1 in
+/// turn, the same in both joints, the candidates are the calibrated detector and the zero
+/// crossings of `cos φ Φ̇_h / a + sin φ Φ̇_k / b` for `angles` angles φ (a, b the models' input
+/// scales of the two velocities); the one whose pair lands the training swings closest to where
+/// the target controller lands (mean imitation gap, every swing a touchdown) is kept, among the
+/// candidates whose torque fit along the training swings (each joint's RMSE) is at most
+/// `fit_tolerance` worse than the trained pair's. Only the training swings are used; the
+/// target's phases are not.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct SwitchChoice {
+    /// Re-choose the switches (default false). Needs both joints on the latched responsibility
+    /// rule and segmented together.
+    pub enabled: bool,
+    /// Zero-crossing directions tried for each detector, φ = 360° q / angles (default 64).
+    pub angles: usize,
+    /// How much worse, as a fraction, each joint's torque RMSE on the training swings may get
+    /// (default 0.2, chosen on validation swings; `docs/reproduction.md`).
+    pub fit_tolerance: f64,
+}
+
+impl Default for SwitchChoice {
+    fn default() -> Self {
+        SwitchChoice {
+            enabled: false,
+            angles: 64,
+            fit_tolerance: 0.2,
+        }
+    }
 }
 
 impl Default for RunConfig {
@@ -77,6 +116,7 @@ impl Default for RunConfig {
                 ..GrpConfig::default()
             },
             shared_segments: true,
+            switch_choice: SwitchChoice::default(),
         }
     }
 }
@@ -304,6 +344,7 @@ impl RunConfig {
                 ),
             ));
         }
+        self.check_switch_choice()?;
         let hip = self.hip.validate().map_err(|source| ConfigError::Learner {
             section: "hip",
             source: Box::new(source),
@@ -321,6 +362,49 @@ impl RunConfig {
             hip,
             knee,
         })
+    }
+}
+
+impl SwitchChoice {
+    /// Checks `angles` and `fit_tolerance`.
+    pub fn check(&self) -> Result<(), ConfigError> {
+        if self.angles == 0 || self.angles > MAX_SWITCH_ANGLES {
+            return Err(run_err(
+                "switch_choice.angles",
+                self.angles,
+                format!("must be in 1..={MAX_SWITCH_ANGLES} (default 64)"),
+            ));
+        }
+        if !(self.fit_tolerance.is_finite() && self.fit_tolerance >= 0.0) {
+            return Err(run_err(
+                "switch_choice.fit_tolerance",
+                self.fit_tolerance,
+                "must be finite and at least 0 (default 0.2: each joint's training torque RMSE \
+                 may get 20 % worse)",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl RunConfig {
+    /// What [`SwitchChoice`] needs of the run.
+    fn check_switch_choice(&self) -> Result<(), ConfigError> {
+        self.switch_choice.check()?;
+        let latched = [&self.hip, &self.knee]
+            .iter()
+            .all(|g| g.responsibility == grp_core::ResponsibilityRule::Latched);
+        if self.switch_choice.enabled && !(latched && self.segmented_together()) {
+            return Err(run_err(
+                "switch_choice.enabled",
+                true,
+                "the switches are re-chosen in both joints at once, so both need \
+                 responsibility = \"latched\" and the two must be segmented together \
+                 (shared_segments = true, both reference = \"segments\"): set those, or \
+                 enabled = false",
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -397,6 +481,52 @@ mod tests {
         let e = parse_err("[knee]\nmu = 1e-3\nlayers = \n");
         assert!(
             e.starts_with("line 3, column 10, key `knee.layers`: "),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn the_switch_choice_is_checked_with_what_it_needs() {
+        let cfg = RunConfig::from_toml("[switch_choice]\nenabled = true\nangles = 16\n").unwrap();
+        assert!(cfg.switch_choice.enabled && cfg.switch_choice.angles == 16);
+        assert_eq!(cfg.switch_choice.fit_tolerance, 0.2);
+        cfg.validate().unwrap();
+        assert_eq!(RunConfig::from_toml(&cfg.to_toml()).unwrap(), cfg);
+        let err = |text: &str| {
+            RunConfig::from_toml(text)
+                .unwrap()
+                .validate()
+                .unwrap_err()
+                .to_string()
+        };
+        let e = err("[switch_choice]\nangles = 0\n");
+        assert!(
+            e.contains("`switch_choice.angles` = 0") && e.contains("1..=3600"),
+            "{e}"
+        );
+        let e = err("[switch_choice]\nfit_tolerance = -0.1\n");
+        assert!(
+            e.contains("`switch_choice.fit_tolerance`") && e.contains("at least 0"),
+            "{e}"
+        );
+        let e = err("[switch_choice]\nfit_tolerance = nan\n");
+        assert!(e.contains("finite"), "{e}");
+        let e = err("shared_segments = false\n[switch_choice]\nenabled = true\n");
+        assert!(
+            e.contains("`switch_choice.enabled`") && e.contains("segmented together"),
+            "{e}"
+        );
+        let e = err(
+            "[hip]\nresponsibility = \"softmax\"\n[knee]\nresponsibility = \"softmax\"\n\
+             [switch_choice]\nenabled = true\n",
+        );
+        assert!(e.contains("latched"), "{e}");
+        // Off, it asks nothing of the learners.
+        let cfg = RunConfig::from_toml("shared_segments = false\n").unwrap();
+        cfg.validate().unwrap();
+        let e = parse_err("[switch_choice]\nangle = 3\n");
+        assert!(
+            e.contains("key `switch_choice.angle`") && e.contains("`angles`"),
             "{e}"
         );
     }

@@ -33,7 +33,9 @@ use crate::model_file::ModelPair;
 use crate::policy::{LearnedController, PolicyStep};
 
 mod eval;
+mod switch_choice;
 pub use eval::*;
+pub use switch_choice::*;
 #[cfg(test)]
 mod tests;
 
@@ -102,6 +104,9 @@ pub enum JobError {
         /// Index of the first failed swing.
         first: usize,
     },
+    /// The switch choice cannot run on this pair ([`choose_switches`]).
+    #[error("choosing the switches by closed loop: {0}")]
+    SwitchChoice(String),
     /// The run was interrupted before anything was finished.
     #[error("interrupted")]
     Interrupted,
@@ -180,6 +185,9 @@ pub struct TrainedPair {
     pub knee_history: Vec<EpisodeMetrics>,
     /// True when an observer asked to stop before the configured episode count.
     pub stopped_early: bool,
+    /// What the switch choice did (`[switch_choice]`; `None` when it is off or training
+    /// stopped early).
+    pub switch_choice: Option<SwitchChoiceReport>,
 }
 
 impl TrainedPair {
@@ -202,6 +210,7 @@ impl TrainedPair {
             model_hash: self.models.content_hash(),
             hip: joint(Joint::Hip, &self.models.hip, &self.hip_history)?,
             knee: joint(Joint::Knee, &self.models.knee, &self.knee_history)?,
+            switch_choice: self.switch_choice.clone(),
         })
     }
 }
@@ -217,6 +226,9 @@ pub struct TrainReport {
     pub hip: JointReport,
     /// The knee learner.
     pub knee: JointReport,
+    /// What the switch choice did, when the run asked for it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub switch_choice: Option<SwitchChoiceReport>,
 }
 
 /// One learner's part of a [`TrainReport`].
@@ -248,7 +260,10 @@ pub fn train_joint(
 /// Trains the hip and the knee model of a run in parallel: segmented together
 /// ([`train_together`]) when the run says so ([`RunConfig::segmented_together`]), otherwise
 /// each on its own, and then when one learner fails, the other stops at the end of its current
-/// episode (its result would be thrown away with the error).
+/// episode (its result would be thrown away with the error). Then, when the run asks for it
+/// and training ran to its end, the switches are re-chosen by closed loop
+/// ([`choose_switches`]; the observer is not called during it, so a stop asked for then takes
+/// effect after it).
 ///
 /// [`RunConfig::segmented_together`]: crate::config::RunConfig::segmented_together
 pub fn train_pair(
@@ -289,15 +304,26 @@ pub fn train_pair(
         let (hip, knee) = rayon::join(|| one(&run.hip, Joint::Hip), || one(&run.knee, Joint::Knee));
         (hip?, knee?)
     };
+    let stopped_early = hip.stopped_early || knee.stopped_early;
+    let mut models = ModelPair {
+        scenario: run.config.scenario.clone(),
+        hip: hip.model,
+        knee: knee.model,
+    };
+    let choice = &run.config.switch_choice;
+    let switch_choice = if choice.enabled && !stopped_early {
+        let (chosen, report) = choose_switches(&run.scenario, choice, demos, &models)?;
+        models = chosen;
+        Some(report)
+    } else {
+        None
+    };
     Ok(TrainedPair {
-        stopped_early: hip.stopped_early || knee.stopped_early,
-        models: ModelPair {
-            scenario: run.config.scenario.clone(),
-            hip: hip.model,
-            knee: knee.model,
-        },
+        stopped_early,
+        models,
         hip_history: hip.history,
         knee_history: knee.history,
+        switch_choice,
     })
 }
 

@@ -8,7 +8,8 @@ The wheel exposes the project's Rust crates (``swingleg-sim``, ``grp-core`` and 
   :func:`mechanical_energy`, :func:`kinematics`;
 - :class:`Grp` (one GRP model: train, predict per sample and per layer, save/load the model
   file) and :class:`Model` (the hip + knee pair of model.json);
-- :func:`train` and :func:`evaluate`, doing what ``grp train`` and ``grp eval`` do;
+- :func:`train` and :func:`evaluate`, doing what ``grp train`` and ``grp eval`` do, and
+  :func:`choose_switches`, the closed-loop switch choice of ``grp train`` on a trained pair;
   :func:`sweep`, what ``grp sweep`` does (here or as Ray tasks), and
   :func:`grp_model.tune.trainable` for Ray Tune (the ``ray`` extra);
 - :func:`read_mcap` for the CLI's logs (numpy columns, DataFrames with pandas or polars);
@@ -16,7 +17,7 @@ The wheel exposes the project's Rust crates (``swingleg-sim``, ``grp-core`` and 
 - ``grp_model.envs`` (with gymnasium installed): the Gymnasium environment
   ``grp_model/SwingLeg-v0`` and its vectorised version;
 - the config types :class:`ScenarioConfig`, :class:`PlantParams`, :class:`ControllerGains`,
-  :class:`GrpConfig`, :class:`RunConfig`;
+  :class:`GrpConfig`, :class:`SwitchChoice`, :class:`RunConfig`;
 - one base exception, :class:`GrpError`, with subclasses.
 
 Units are SI with angles in radians, except where a name ends in ``_deg``.
@@ -53,11 +54,13 @@ from ._config import (
     PlantParams,
     RunConfig,
     ScenarioConfig,
+    SwitchChoice,
 )
 from ._api import (
     InitialCondition,
     Swing,
     TrainResult,
+    choose_switches,
     demonstrations,
     evaluate,
     gradient_check,
@@ -98,9 +101,11 @@ __all__ = [
     "ShapeError",
     "SimulationError",
     "Swing",
+    "SwitchChoice",
     "TrainResult",
     "TrainingError",
     "__version__",
+    "choose_switches",
     "demonstrations",
     "evaluate",
     "gradient_check",

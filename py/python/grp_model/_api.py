@@ -276,6 +276,31 @@ def evaluate(
     return result
 
 
+def choose_switches(
+    model: Model | str | os.PathLike[str], *, angles: int = 64, fit_tolerance: float = 0.2
+) -> tuple[Model, dict[str, Any]]:
+    """Re-chooses a trained latched pair's switch detectors by closed loop, as ``grp train``
+    does with ``[switch_choice] enabled = true`` (same code; ``RunConfig.switch_choice``).
+
+    For each detector k = 1 … live − 1 in turn, the same in both joints, the candidates are the
+    calibrated detector and the zero crossings of ``cos φ Φ̇_h / a + sin φ Φ̇_k / b`` for
+    ``angles`` angles φ (a, b the velocities' input scales); the one whose pair lands the
+    model scenario's training swings closest to the target controller (mean imitation gap,
+    every swing a touchdown) is kept, among those whose torque RMSE along the training swings
+    is in each joint at most ``fit_tolerance`` worse than the trained pair's. Returns the pair
+    with the chosen switches and the report train.json keeps under ``switch_choice``
+    (``detectors``: ``layer`` and ``angle_deg``, None where the calibrated one stayed;
+    ``training_gap_before_deg``, ``training_gap_after_deg``, ``fit_before``, ``fit_after``,
+    ``candidates``). Raises :class:`ConfigError` for a pair that is not latched or whose joints
+    differ in layers, or for ``angles`` outside 1..=3600 or a negative or non-finite
+    ``fit_tolerance``. Runs in parallel with the GIL released.
+    """
+    chosen, report = _native.choose_switches(
+        _model_arg(model), angles=angles, fit_tolerance=fit_tolerance
+    )
+    return chosen, report
+
+
 def modularity(
     labels: list[ArrayLike],
     phases: list[ArrayLike],

@@ -19,7 +19,7 @@ from typing import Any, ClassVar
 # `_as_json` is what the native module calls to turn a config argument into JSON.
 from ._config_base import DEFAULT, _as_json, _Config, _GrpConfigMethods, _RunConfigMethods
 
-__all__ = ["DEFAULT", "PlantParams", "ControllerGains", "ScenarioConfig", "GrpConfig", "RunConfig"]
+__all__ = ["DEFAULT", "PlantParams", "ControllerGains", "ScenarioConfig", "GrpConfig", "SwitchChoice", "RunConfig"]
 
 
 class PlantParams(_Config):
@@ -558,6 +558,57 @@ class GrpConfig(_GrpConfigMethods):
         return int(self._get("split_refit_episodes"))
 
 
+class SwitchChoice(_Config):
+    """After training, re-choose the switch detectors of a latched pair by closed loop
+    (``[switch_choice]``, ``crate::jobs::choose_switches``): for each detector k = 1 … live − 1
+    in turn, the same in both joints, the candidates are the calibrated detector and the zero
+    crossings of ``cos φ Φ̇_h / a + sin φ Φ̇_k / b`` for ``angles`` angles φ (a, b the models'
+    input scales of the two velocities); the one whose pair lands the training swings closest to
+    where the target controller lands (mean imitation gap, every swing a touchdown) is kept,
+    among the candidates whose torque fit along the training swings (each joint's RMSE) is at
+    most ``fit_tolerance`` worse than the trained pair's. Only the training swings are used; the
+    target's phases are not.
+
+    The Rust struct ``grp_jobs::config::SwitchChoice``.
+    """
+
+    _kind = "switch_choice"
+    __slots__ = ()
+
+    def __init__(
+        self,
+        *,
+        enabled: bool = DEFAULT,
+        angles: int = DEFAULT,
+        fit_tolerance: float = DEFAULT,
+    ) -> None:
+        super().__init__(
+            enabled=enabled,
+            angles=angles,
+            fit_tolerance=fit_tolerance,
+        )
+
+    @property
+    def enabled(self) -> bool:
+        """Re-choose the switches (default false). Needs both joints on the latched responsibility
+        rule and segmented together.
+        """
+        return bool(self._get("enabled"))
+
+    @property
+    def angles(self) -> int:
+        """Zero-crossing directions tried for each detector, φ = 360° q / angles (default 64).
+        """
+        return int(self._get("angles"))
+
+    @property
+    def fit_tolerance(self) -> float:
+        """How much worse, as a fraction, each joint's torque RMSE on the training swings may get
+        (default 0.2, chosen on validation swings; ``docs/reproduction.md``).
+        """
+        return float(self._get("fit_tolerance"))
+
+
 class RunConfig(_RunConfigMethods):
     """Everything a training run depends on.
 
@@ -569,6 +620,7 @@ class RunConfig(_RunConfigMethods):
         "scenario": ScenarioConfig,
         "hip": GrpConfig,
         "knee": GrpConfig,
+        "switch_choice": SwitchChoice,
     }
     __slots__ = ()
 
@@ -580,6 +632,7 @@ class RunConfig(_RunConfigMethods):
         hip: GrpConfig | dict[str, Any] = DEFAULT,
         knee: GrpConfig | dict[str, Any] = DEFAULT,
         shared_segments: bool = DEFAULT,
+        switch_choice: SwitchChoice | dict[str, Any] = DEFAULT,
     ) -> None:
         super().__init__(
             seed=seed,
@@ -587,6 +640,7 @@ class RunConfig(_RunConfigMethods):
             hip=hip,
             knee=knee,
             shared_segments=shared_segments,
+            switch_choice=switch_choice,
         )
 
     @property
@@ -627,3 +681,10 @@ class RunConfig(_RunConfigMethods):
         effect under the ``per_step`` reference; false: each joint is segmented on its own.
         """
         return bool(self._get("shared_segments"))
+
+    @property
+    def switch_choice(self) -> SwitchChoice:
+        """Switch detectors re-chosen by closed loop after training (default off; see
+        ``SwitchChoice``).
+        """
+        return self._get("switch_choice")  # type: ignore[no-any-return]

@@ -210,3 +210,82 @@ fn the_defaults_train_the_joints_together_and_reproduce_trains_the_same_pair() {
     assert_eq!(alone.knee, knee_alone.model);
     assert_ne!(alone.knee, pair.knee);
 }
+
+/// The switch choice after training: each detector it reports as chosen is the zero crossing
+/// of its angle, the others are the calibrated pair's; the chosen pair lands the training
+/// swings as the report says (checked by a separate evaluation), no farther than before, and
+/// fits neither joint worse than the bound; the result does not depend on the thread count.
+#[test]
+fn the_switch_choice_is_what_it_reports() {
+    let mut cfg = RunConfig::default();
+    cfg.scenario.train_swings = 10;
+    cfg.hip.episodes = 150;
+    cfg.knee.episodes = 150;
+    cfg.switch_choice.angles = 8;
+    cfg.switch_choice.fit_tolerance = 0.5;
+    let plain = cfg.validate().unwrap();
+    cfg.switch_choice.enabled = true;
+    let run = cfg.validate().unwrap();
+    let sc = &run.scenario;
+    let demos = Demonstrations::generate(sc, &sc.training_set()).unwrap();
+    let go = &|_: Joint, _: &EpisodeMetrics| ControlFlow::Continue(());
+    let calibrated = train_pair(&plain, &demos, go).unwrap();
+    assert!(calibrated.switch_choice.is_none());
+    let trained = train_pair(&run, &demos, go).unwrap();
+    let report = trained.switch_choice.clone().unwrap();
+    let (c, chosen) = (&calibrated.models, &trained.models);
+    let live = c.knee.live_layers();
+    assert_eq!(
+        report.detectors.iter().map(|d| d.layer).collect::<Vec<_>>(),
+        (1..live).collect::<Vec<_>>()
+    );
+    assert_eq!(report.candidates, 8 * (live - 1));
+    assert!(
+        report.detectors.iter().any(|d| d.angle_deg.is_some()),
+        "{report:?}"
+    );
+    for d in &report.detectors {
+        for (before, after) in [(&c.hip, &chosen.hip), (&c.knee, &chosen.knee)] {
+            let want = match d.angle_deg {
+                Some(a) => zero_crossing_detector(before, d.layer, a.to_radians()).unwrap(),
+                None => before.clone(),
+            };
+            assert_eq!(after.rp_weights(d.layer), want.rp_weights(d.layer));
+            assert_eq!(after.rp_bias(d.layer), want.rp_bias(d.layer));
+        }
+        assert_eq!(
+            chosen.hip.generator_weights(d.layer),
+            c.hip.generator_weights(d.layer)
+        );
+    }
+    let on_training = |p: &ModelPair| {
+        evaluate(sc, &p.hip, &p.knee, &sc.training_set())
+            .unwrap()
+            .report
+    };
+    let (e0, e1) = (on_training(c), on_training(chosen));
+    assert!(all_touchdown(&e1.learned));
+    assert_eq!(e0.imitation.mean_gap_deg, report.training_gap_before_deg);
+    assert_eq!(e1.imitation.mean_gap_deg, report.training_gap_after_deg);
+    assert!(
+        e1.imitation.mean_gap_deg < e0.imitation.mean_gap_deg,
+        "{report:?}"
+    );
+    assert_eq!((&e0.fit, &e1.fit), (&report.fit_before, &report.fit_after));
+    assert!(e1.fit.hip_rmse_nm <= 1.5 * e0.fit.hip_rmse_nm);
+    assert!(e1.fit.knee_rmse_nm <= 1.5 * e0.fit.knee_rmse_nm);
+    // One thread gives the same pair.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let alone = pool.install(|| choose_switches(sc, &run.config.switch_choice, &demos, c));
+    let (alone, alone_report) = alone.unwrap();
+    assert_eq!(alone.content_hash(), chosen.content_hash());
+    assert_eq!(alone_report, report);
+    // A pair that is not latched is refused, naming what it needs.
+    let mut soft = c.clone();
+    soft.knee = Grp::new(&grp_core::GrpConfig::per_step().validate().unwrap(), 1);
+    let e = choose_switches(sc, &run.config.switch_choice, &demos, &soft).unwrap_err();
+    assert!(e.to_string().contains("latched"), "{e}");
+}

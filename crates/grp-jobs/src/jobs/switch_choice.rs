@@ -1,0 +1,178 @@
+//! Switch detectors re-chosen by closed loop after training (`[switch_choice]` of the run,
+//! [`SwitchChoice`]; `docs/reproduction.md`, "Switches chosen by closed loop").
+//!
+//! Calibration (`calibrate_switches`) puts each latched switch where the torque error along the
+//! demonstrations is least. The landing is decided in closed loop, where a switch a few steps
+//! off can change the rest of the swing; this step judges candidate switches by the landing,
+//! with the torque fit bounded so that the landing alone (one number per swing, which many
+//! torque histories reach) cannot pick a switch that fits the torques badly.
+
+use crate::config::SwitchChoice;
+
+use super::*;
+
+/// The velocity inputs of the hip (Φ̇_h⁺, Φ̇_h⁻) and of the knee (Φ̇_k⁺, Φ̇_k⁻).
+const HIP_V: [usize; 2] = [3, 4];
+const KNEE_V: [usize; 2] = [6, 7];
+
+/// One detector's choice (`train.json` → `switch_choice.detectors`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ChosenDetector {
+    /// The layer whose take-over the detector decides (1 … live − 1).
+    pub layer: usize,
+    /// The angle φ of the zero crossing chosen, degrees; null where the calibrated detector
+    /// stayed.
+    pub angle_deg: Option<f64>,
+}
+
+/// What the switch choice did (`train.json` → `switch_choice`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SwitchChoiceReport {
+    /// Per detector, in order.
+    pub detectors: Vec<ChosenDetector>,
+    /// Mean imitation gap over the training swings before the choice, degrees (null unless the
+    /// trained pair touched down on every one).
+    pub training_gap_before_deg: Option<f64>,
+    /// The same after the choice.
+    pub training_gap_after_deg: Option<f64>,
+    /// Torque fit along the training swings before the choice.
+    pub fit_before: TorqueFit,
+    /// The same after the choice.
+    pub fit_after: TorqueFit,
+    /// Candidate pairs run in closed loop over the training swings.
+    pub candidates: usize,
+}
+
+/// `g` with layer k taking over at the first step where `cos φ Φ̇_h / a + sin φ Φ̇_k / b` turns
+/// positive (a, b: the largest input scale of each velocity's two parts): diagonal detector
+/// weights `R_ii = c_i s_i / w` (so that `w b^k = Σ c_i x_i` on the raw inputs), intercept 0.
+pub fn zero_crossing_detector(g: &Grp, k: usize, phi: f64) -> Result<Grp, GrpError> {
+    let s = g.input_scale();
+    let scale = |v: [usize; 2]| s[v[0]].max(s[v[1]]);
+    let (ch, ck) = (phi.cos() / scale(HIP_V), phi.sin() / scale(KNEE_V));
+    let n = g.inputs();
+    let mut r = vec![0.0; n * n];
+    for (i, c) in [
+        (HIP_V[0], ch),
+        (HIP_V[1], -ch),
+        (KNEE_V[0], ck),
+        (KNEE_V[1], -ck),
+    ] {
+        r[i * n + i] = c * s[i] / g.config().rp_slope;
+    }
+    let mut g = g.clone();
+    g.set_rp_weights(k, &r)?;
+    g.set_rp_bias(k, 0.0)?;
+    Ok(g)
+}
+
+/// A pair's closed-loop mean gap over the demonstrations' initial conditions (infinite unless
+/// it touched down on every one) and its torque fit along them.
+fn on_training_swings(
+    sc: &Scenario,
+    demos: &Demonstrations,
+    hip: &Grp,
+    knee: &Grp,
+) -> Result<(f64, TorqueFit), JobError> {
+    let runs = demos
+        .swings
+        .par_iter()
+        .enumerate()
+        .map(|(i, target)| {
+            let learned = rollout(sc, &target.initial, &mut LearnedController::new(hip, knee))
+                .map_err(|source| JobError::Sim {
+                    stage: format!("training swing {i} in closed loop (switch choice)"),
+                    source: Box::new(source),
+                })?;
+            let gap = gap_deg(&SwingResult::of(target), &SwingResult::of(&learned));
+            let torques = torques_along(hip, knee, target)?;
+            Ok((gap, learned.outcome == Outcome::Touchdown, torques))
+        })
+        .collect::<Result<Vec<_>, JobError>>()?;
+    let fit = TorqueFit::of(demos.swings.iter().zip(&runs).map(|(s, r)| (s, &r.2[..])));
+    let gap = Imitation::of(runs.iter().map(|r| r.0))
+        .mean_gap_deg
+        .filter(|_| runs.iter().all(|r| r.1))
+        .unwrap_or(f64::INFINITY);
+    Ok((gap, fit))
+}
+
+/// Re-chooses the switch detectors of a trained latched pair (see [`SwitchChoice`]) on the
+/// demonstrations it was trained on: detectors k = 1 … live − 1 one after the other, the same
+/// in both joints, each kept calibrated unless a zero crossing lands the training swings
+/// strictly closer while each joint's training torque RMSE stays within `1 + fit_tolerance`
+/// times the trained pair's. The candidates of one detector run in parallel; the result does
+/// not depend on the thread count. `choice.enabled` is not consulted; a pair that is not
+/// latched, or whose joints differ in layers, is refused ([`JobError::SwitchChoice`]).
+pub fn choose_switches(
+    sc: &Scenario,
+    choice: &SwitchChoice,
+    demos: &Demonstrations,
+    pair: &ModelPair,
+) -> Result<(ModelPair, SwitchChoiceReport), JobError> {
+    let (hip, knee) = (&pair.hip, &pair.knee);
+    let latched = |g: &Grp| g.config().responsibility == grp_core::ResponsibilityRule::Latched;
+    if !(latched(hip) && latched(knee)) || hip.layers() != knee.layers() {
+        return Err(JobError::SwitchChoice(format!(
+            "it needs a hip and a knee model with the latched responsibility rule and as many \
+             layers, trained segmented together; these have {} and {} layers and the {} and {} \
+             rules",
+            hip.layers(),
+            knee.layers(),
+            serde_json::to_string(&hip.config().responsibility).unwrap_or_default(),
+            serde_json::to_string(&knee.config().responsibility).unwrap_or_default(),
+        )));
+    }
+    let model_err = |source| JobError::Model {
+        stage: "a candidate switch detector".into(),
+        source: Box::new(source),
+    };
+    let (before, fit_before) = on_training_swings(sc, demos, &pair.hip, &pair.knee)?;
+    let bound = 1.0 + choice.fit_tolerance;
+    let within = |f: &TorqueFit| {
+        f.hip_rmse_nm <= bound * fit_before.hip_rmse_nm
+            && f.knee_rmse_nm <= bound * fit_before.knee_rmse_nm
+    };
+    let (mut best, mut fit_after, mut chosen) = (before, fit_before.clone(), pair.clone());
+    let mut detectors = Vec::new();
+    let mut candidates = 0;
+    for k in 1..pair.knee.live_layers() {
+        let angle = |q: usize| 360.0 * q as f64 / choice.angles as f64;
+        let scored = (0..choice.angles)
+            .into_par_iter()
+            .map(|q| {
+                let phi = angle(q).to_radians();
+                let hip = zero_crossing_detector(&chosen.hip, k, phi).map_err(model_err)?;
+                let knee = zero_crossing_detector(&chosen.knee, k, phi).map_err(model_err)?;
+                let (gap, fit) = on_training_swings(sc, demos, &hip, &knee)?;
+                Ok((gap, fit, hip, knee))
+            })
+            .collect::<Result<Vec<_>, JobError>>()?;
+        candidates += scored.len();
+        let mut pick = None;
+        for (q, (gap, fit, hip, knee)) in scored.into_iter().enumerate() {
+            if gap < best && within(&fit) {
+                (best, fit_after, pick) = (gap, fit, Some((angle(q), hip, knee)));
+            }
+        }
+        detectors.push(ChosenDetector {
+            layer: k,
+            angle_deg: pick.as_ref().map(|p| p.0),
+        });
+        if let Some((_, hip, knee)) = pick {
+            (chosen.hip, chosen.knee) = (hip, knee);
+        }
+    }
+    let finite = |g: f64| g.is_finite().then_some(g);
+    Ok((
+        chosen,
+        SwitchChoiceReport {
+            detectors,
+            training_gap_before_deg: finite(before),
+            training_gap_after_deg: finite(best),
+            fit_before,
+            fit_after,
+            candidates,
+        },
+    ))
+}
