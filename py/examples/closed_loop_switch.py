@@ -1,9 +1,9 @@
 """Switch detectors chosen by closed loop on the training swings (docs/reproduction.md,
 "Switches chosen by closed loop").
 
-Takes a trained pair (``--model``, e.g. ``grp train --config split.toml`` with
-``split_tolerance = 0.03`` and ``split_refit_episodes = 1000`` under ``[hip]`` and ``[knee]``;
-without it, trains that pair itself) and re-chooses its switch detectors with
+Takes a trained pair with its switches as calibrated (``--model``, e.g. ``grp train --config
+calibrated.toml`` with ``[switch_choice] enabled = false``; without it, trains that pair
+itself) and re-chooses its switch detectors with
 ``grp_model.choose_switches``, the step ``grp train`` runs after training with
 ``[switch_choice] enabled = true``: one detector after the other, k = 1 … live − 1, the same in
 both joints, the candidates being the calibrated one and the zero crossings of

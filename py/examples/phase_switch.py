@@ -1,7 +1,8 @@
 """What a switch at the target's own phase change would give (docs/reproduction.md, "The switch
 between phases 3 and 4").
 
-Trains the pair as ``grp train`` does with splitting on (``split_tolerance`` on both joints),
+Trains the pair as ``grp train`` does with its switches as calibrated (``[switch_choice]
+enabled = false``; ``split_tolerance`` on both joints),
 takes the layer in charge of phase 4 (of the layers after the first, the one in charge of the
 most phase-4 steps along the demonstrations: the phases only score, the learner never sees
 them) and replaces its switch detector, in both joints, with the target controller's own rule
@@ -70,9 +71,10 @@ def scores(model: gm.Model, swings: list[gm.Swing], seed: int) -> tuple[float, f
 
 
 def split_pair(episodes: int, seed: int, split: float, refit: int) -> gm.Model:
-    """The pair ``grp train`` trains, with ``split_tolerance`` and ``split_refit_episodes`` set
-    in both joints."""
-    cfg = gm.RunConfig()
+    """The pair ``grp train`` trains with its switch detectors as calibrated (``[switch_choice]
+    enabled = false``), with ``split_tolerance`` and ``split_refit_episodes`` set in both
+    joints."""
+    cfg = gm.RunConfig(switch_choice=gm.SwitchChoice(enabled=False))
     both = dict(split_tolerance=split, split_refit_episodes=refit)
     cfg = cfg.replace(hip=cfg.hip.replace(**both), knee=cfg.knee.replace(**both))
     return gm.train(cfg, seed=seed, episodes=episodes).model

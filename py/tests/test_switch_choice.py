@@ -26,7 +26,9 @@ def small_run(**switch_choice: Any) -> gm.RunConfig:
 
 @pytest.fixture(scope="module")
 def calibrated() -> gm.Model:
-    return gm.train(small_run()).model
+    trained = gm.train(small_run(enabled=False))
+    assert "switch_choice" not in trained.report
+    return trained.model
 
 
 def zero_crossing(g: gm.Grp, k: int, phi: float) -> gm.Grp:
@@ -71,14 +73,13 @@ def test_the_training_step_is_choose_switches_and_chooses_what_the_reference_doe
     calibrated: gm.Model,
 ) -> None:
     chosen, report = gm.choose_switches(calibrated, angles=ANGLES, fit_tolerance=TOLERANCE)
-    trained = gm.train(small_run(enabled=True))
+    trained = gm.train(small_run())  # on by default
     assert trained.report["switch_choice"] == report
     assert trained.model.content_hash == chosen.content_hash
     picks, gap = reference_choice(calibrated)
     assert [d["angle_deg"] for d in report["detectors"]] == picks
     assert any(p is not None for p in picks), report
     assert report["training_gap_after_deg"] == pytest.approx(gap, rel=1e-9)
-    assert "switch_choice" not in gm.train(small_run()).report
 
 
 def test_what_the_choice_cannot_take_is_refused(calibrated: gm.Model) -> None:
@@ -89,5 +90,3 @@ def test_what_the_choice_cannot_take_is_refused(calibrated: gm.Model) -> None:
     softmax = gm.Grp(gm.GrpConfig(responsibility="softmax", reference="per_step"), seed=1)
     with pytest.raises(gm.ConfigError, match="latched"):
         gm.choose_switches(gm.Model(calibrated.hip, softmax, scenario=calibrated.scenario))
-    with pytest.raises(gm.ConfigError, match="switch_choice.enabled"):
-        gm.train(small_run(enabled=True).replace(shared_segments=False))

@@ -16,6 +16,14 @@ pub const DEFAULT_KNEE_MU: f64 = 1e-2;
 /// changes of law inside them; the labels a joint does not need are never reached.
 pub const DEFAULT_LAYERS: usize = 6;
 
+/// Each learner's default `split_tolerance`: after the merge a segment is split in two where
+/// that saves more than 3 % of a learner's training error, which is how the learner finds the
+/// target's 3 → 4 phase change (`docs/reproduction.md`, "The split's refit length").
+pub const DEFAULT_SPLIT_TOLERANCE: f64 = 0.03;
+/// Each learner's default `split_refit_episodes`: refits long enough for the split to cut at
+/// the 3 → 4 change at every learner seed tried (with 200, at one of five).
+pub const DEFAULT_SPLIT_REFIT_EPISODES: usize = 1000;
+
 /// Default master seed of a run (learner initial weights and episode shuffling).
 pub const DEFAULT_SEED: u64 = 1;
 
@@ -59,7 +67,7 @@ pub struct RunConfig {
     /// `input_normalisation`. No effect
     /// under the `per_step` reference; false: each joint is segmented on its own.
     pub shared_segments: bool,
-    /// Switch detectors re-chosen by closed loop after training (default off; see
+    /// Switch detectors re-chosen by closed loop after training (default on; see
     /// [`SwitchChoice`]).
     pub switch_choice: SwitchChoice,
 }
@@ -80,8 +88,8 @@ pub const MAX_SWITCH_ANGLES: usize = 3600;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SwitchChoice {
-    /// Re-choose the switches (default false). Needs both joints on the latched responsibility
-    /// rule and segmented together.
+    /// Re-choose the switches (default true). No effect unless both joints are on the latched
+    /// responsibility rule and segmented together ([`RunConfig::chooses_switches`]).
     pub enabled: bool,
     /// Zero-crossing directions tried for each detector, φ = 360° q / angles (default 64).
     pub angles: usize,
@@ -93,7 +101,7 @@ pub struct SwitchChoice {
 impl Default for SwitchChoice {
     fn default() -> Self {
         SwitchChoice {
-            enabled: false,
+            enabled: true,
             angles: 64,
             fit_tolerance: 0.2,
         }
@@ -108,11 +116,15 @@ impl Default for RunConfig {
             hip: GrpConfig {
                 layers: DEFAULT_LAYERS,
                 mu: DEFAULT_HIP_MU,
+                split_tolerance: DEFAULT_SPLIT_TOLERANCE,
+                split_refit_episodes: DEFAULT_SPLIT_REFIT_EPISODES,
                 ..GrpConfig::default()
             },
             knee: GrpConfig {
                 layers: DEFAULT_LAYERS,
                 mu: DEFAULT_KNEE_MU,
+                split_tolerance: DEFAULT_SPLIT_TOLERANCE,
+                split_refit_episodes: DEFAULT_SPLIT_REFIT_EPISODES,
                 ..GrpConfig::default()
             },
             shared_segments: true,
@@ -344,7 +356,7 @@ impl RunConfig {
                 ),
             ));
         }
-        self.check_switch_choice()?;
+        self.switch_choice.check()?;
         let hip = self.hip.validate().map_err(|source| ConfigError::Learner {
             section: "hip",
             source: Box::new(source),
@@ -388,23 +400,14 @@ impl SwitchChoice {
 }
 
 impl RunConfig {
-    /// What [`SwitchChoice`] needs of the run.
-    fn check_switch_choice(&self) -> Result<(), ConfigError> {
-        self.switch_choice.check()?;
-        let latched = [&self.hip, &self.knee]
-            .iter()
-            .all(|g| g.responsibility == grp_core::ResponsibilityRule::Latched);
-        if self.switch_choice.enabled && !(latched && self.segmented_together()) {
-            return Err(run_err(
-                "switch_choice.enabled",
-                true,
-                "the switches are re-chosen in both joints at once, so both need \
-                 responsibility = \"latched\" and the two must be segmented together \
-                 (shared_segments = true, both reference = \"segments\"): set those, or \
-                 enabled = false",
-            ));
-        }
-        Ok(())
+    /// Whether the switches are re-chosen after training: `switch_choice.enabled`, and both
+    /// joints latched and segmented together ([`RunConfig::segmented_together`]).
+    pub fn chooses_switches(&self) -> bool {
+        self.switch_choice.enabled
+            && self.segmented_together()
+            && [&self.hip, &self.knee]
+                .iter()
+                .all(|g| g.responsibility == grp_core::ResponsibilityRule::Latched)
     }
 }
 
@@ -486,8 +489,8 @@ mod tests {
     }
 
     #[test]
-    fn the_switch_choice_is_checked_with_what_it_needs() {
-        let cfg = RunConfig::from_toml("[switch_choice]\nenabled = true\nangles = 16\n").unwrap();
+    fn the_switch_choice_is_checked_and_applies_to_latched_joints_segmented_together() {
+        let cfg = RunConfig::from_toml("[switch_choice]\nangles = 16\n").unwrap();
         assert!(cfg.switch_choice.enabled && cfg.switch_choice.angles == 16);
         assert_eq!(cfg.switch_choice.fit_tolerance, 0.2);
         cfg.validate().unwrap();
@@ -511,19 +514,17 @@ mod tests {
         );
         let e = err("[switch_choice]\nfit_tolerance = nan\n");
         assert!(e.contains("finite"), "{e}");
-        let e = err("shared_segments = false\n[switch_choice]\nenabled = true\n");
-        assert!(
-            e.contains("`switch_choice.enabled`") && e.contains("segmented together"),
-            "{e}"
-        );
-        let e = err(
-            "[hip]\nresponsibility = \"softmax\"\n[knee]\nresponsibility = \"softmax\"\n\
-             [switch_choice]\nenabled = true\n",
-        );
-        assert!(e.contains("latched"), "{e}");
-        // Off, it asks nothing of the learners.
-        let cfg = RunConfig::from_toml("shared_segments = false\n").unwrap();
-        cfg.validate().unwrap();
+        // It applies to latched joints segmented together only, as the defaults are.
+        assert!(RunConfig::default().chooses_switches());
+        for text in [
+            "shared_segments = false\n",
+            "[hip]\nresponsibility = \"softmax\"\n[knee]\nresponsibility = \"softmax\"\n",
+            "[switch_choice]\nenabled = false\n",
+        ] {
+            let cfg = RunConfig::from_toml(text).unwrap();
+            cfg.validate().unwrap();
+            assert!(!cfg.chooses_switches(), "{text}");
+        }
         let e = parse_err("[switch_choice]\nangle = 3\n");
         assert!(
             e.contains("key `switch_choice.angle`") && e.contains("`angles`"),

@@ -310,8 +310,8 @@ pub fn train_pair(
         hip: hip.model,
         knee: knee.model,
     };
-    let choice = &run.config.switch_choice;
-    let switch_choice = if choice.enabled && !stopped_early {
+    let switch_choice = if run.config.chooses_switches() && !stopped_early {
+        let choice = &run.config.switch_choice;
         let (chosen, report) = choose_switches(&run.scenario, choice, demos, &models)?;
         models = chosen;
         Some(report)

@@ -9,8 +9,8 @@
 use grp_core::{Grp, GrpConfig};
 use serde::{Deserialize, Serialize};
 
-use crate::config::RunConfig;
-use crate::jobs::{EvalReport, Joint, learner_seed, values_along};
+use crate::config::{RunConfig, SwitchChoice};
+use crate::jobs::{Demonstrations, EvalReport, Joint, choose_switches, learner_seed, values_along};
 use crate::model_file::ModelPair;
 use crate::reproduce::{
     ClosedLoopSet, Experiment, Modularity, ReproduceError, argmax_layers, modularity_of,
@@ -33,6 +33,9 @@ pub struct Recipe {
     /// The two are segmented together, as `grp train` would (the recipe's `shared_segments`,
     /// when both learners use `segments` and the run gives them the same episodes).
     pub together: bool,
+    /// The switch choice after training, when the recipe's pair is trained together and its
+    /// run config chooses switches ([`RunConfig::chooses_switches`]), as `grp train` would.
+    pub switch_choice: Option<SwitchChoice>,
 }
 
 /// The three recipes with the run's scenario, master seed and episode counts.
@@ -70,10 +73,13 @@ pub fn recipes(run: &RunConfig) -> Result<Vec<Recipe>, ReproduceError> {
                     seed: learner_seed(run.seed, joint),
                 })
             };
+            let together = cfg.segmented_together() && run.hip.episodes == run.knee.episodes;
             Ok(Recipe {
                 name,
                 source,
-                together: cfg.segmented_together() && run.hip.episodes == run.knee.episodes,
+                together,
+                switch_choice: (together && cfg.chooses_switches())
+                    .then(|| cfg.switch_choice.clone()),
                 learners: [
                     learner(Joint::Hip, &cfg.hip, run.hip.episodes)?,
                     learner(Joint::Knee, &cfg.knee, run.knee.episodes)?,
@@ -122,6 +128,8 @@ impl RecipeResult {
 pub struct Context<'a> {
     /// The scenario of the run.
     pub scenario: &'a swingleg_sim::Scenario,
+    /// The demonstrations the recipes were trained on (for the switch choice).
+    pub demos: &'a Demonstrations,
     /// The closed-loop sets: (name, seed, initial conditions).
     pub sets: &'a [(&'static str, u64, Vec<swingleg_sim::InitialCondition>)],
     /// The target controller's test swings.
@@ -132,7 +140,8 @@ pub struct Context<'a> {
     pub min_steps: usize,
 }
 
-/// Evaluates one recipe whose learners trained (or failed) as `hip` and `knee`.
+/// Evaluates one recipe whose learners trained (or failed) as `hip` and `knee`, after the
+/// recipe's switch choice when it has one.
 pub fn evaluate(
     recipe: &Recipe,
     hip: Result<Grp, String>,
@@ -184,6 +193,18 @@ pub fn evaluate(
             cx.phases,
             cx.min_steps,
         )?)
+    };
+    let (hip, knee) = match &recipe.switch_choice {
+        Some(choice) => {
+            let pair = ModelPair {
+                scenario: cx.scenario.config().clone(),
+                hip,
+                knee,
+            };
+            let (chosen, _) = choose_switches(cx.scenario, choice, cx.demos, &pair)?;
+            (chosen.hip, chosen.knee)
+        }
+        None => (hip, knee),
     };
     out.hip_modularity = Some(modularity(&hip)?);
     out.knee_modularity = Some(modularity(&knee)?);
@@ -304,6 +325,8 @@ mod tests {
             [false, false, true],
             "only the defaults segment the joints together"
         );
+        let chooses: Vec<_> = r.iter().map(|r| r.switch_choice.is_some()).collect();
+        assert_eq!(chooses, together, "only the defaults choose their switches");
         assert_eq!(r[2].learners[1].seed, learner_seed(7, Joint::Knee));
     }
 }

@@ -39,7 +39,7 @@ pub struct SwitchChoiceReport {
     pub fit_before: TorqueFit,
     /// The same after the choice.
     pub fit_after: TorqueFit,
-    /// Candidate pairs run in closed loop over the training swings.
+    /// Candidate pairs tried (angles × detectors).
     pub candidates: usize,
 }
 
@@ -66,43 +66,65 @@ pub fn zero_crossing_detector(g: &Grp, k: usize, phi: f64) -> Result<Grp, GrpErr
     Ok(g)
 }
 
-/// A pair's closed-loop mean gap over the demonstrations' initial conditions (infinite unless
-/// it touched down on every one) and its torque fit along them.
-fn on_training_swings(
+/// A pair's torque fit along the demonstrations (open loop).
+fn fit_on(demos: &Demonstrations, hip: &Grp, knee: &Grp) -> Result<TorqueFit, JobError> {
+    let torques = demos
+        .swings
+        .par_iter()
+        .map(|s| torques_along(hip, knee, s))
+        .collect::<Result<Vec<_>, JobError>>()?;
+    Ok(TorqueFit::of(
+        demos.swings.iter().zip(&torques).map(|(s, t)| (s, &t[..])),
+    ))
+}
+
+/// A pair's mean closed-loop gap over the demonstrations' initial conditions, or `None` once
+/// it is sure to be no less than `limit` (a swing without touchdown, or gaps that already sum
+/// to `limit` times the swings the target landed): the swings run one after the other, so a
+/// candidate that cannot win stops early. [`Imitation`]'s mean, bit for bit, when it runs out.
+fn gap_on(
     sc: &Scenario,
     demos: &Demonstrations,
     hip: &Grp,
     knee: &Grp,
-) -> Result<(f64, TorqueFit), JobError> {
-    let runs = demos
+    limit: f64,
+) -> Result<Option<f64>, JobError> {
+    let landed = demos
         .swings
-        .par_iter()
-        .enumerate()
-        .map(|(i, target)| {
-            let learned = rollout(sc, &target.initial, &mut LearnedController::new(hip, knee))
-                .map_err(|source| JobError::Sim {
-                    stage: format!("training swing {i} in closed loop (switch choice)"),
-                    source: Box::new(source),
-                })?;
-            let gap = gap_deg(&SwingResult::of(target), &SwingResult::of(&learned));
-            let torques = torques_along(hip, knee, target)?;
-            Ok((gap, learned.outcome == Outcome::Touchdown, torques))
-        })
-        .collect::<Result<Vec<_>, JobError>>()?;
-    let fit = TorqueFit::of(demos.swings.iter().zip(&runs).map(|(s, r)| (s, &r.2[..])));
-    let gap = Imitation::of(runs.iter().map(|r| r.0))
-        .mean_gap_deg
-        .filter(|_| runs.iter().all(|r| r.1))
-        .unwrap_or(f64::INFINITY);
-    Ok((gap, fit))
+        .iter()
+        .filter(|s| s.outcome == Outcome::Touchdown)
+        .count();
+    // The margin keeps the sum's rounding from dropping a candidate that would tie the limit.
+    let most = limit * landed as f64 * (1.0 + 1e-12);
+    let mut gaps = Vec::with_capacity(demos.swings.len());
+    for (i, target) in demos.swings.iter().enumerate() {
+        let mut ctrl = LearnedController::new(hip, knee);
+        let learned = rollout(sc, &target.initial, &mut ctrl).map_err(|source| JobError::Sim {
+            stage: format!("training swing {i} in closed loop (switch choice)"),
+            source: Box::new(source),
+        })?;
+        if learned.outcome != Outcome::Touchdown {
+            return Ok(None);
+        }
+        gaps.push(gap_deg(
+            &SwingResult::of(target),
+            &SwingResult::of(&learned),
+        ));
+        if gaps.iter().flatten().sum::<f64>() > most {
+            return Ok(None);
+        }
+    }
+    Ok(Imitation::of(gaps).mean_gap_deg)
 }
 
 /// Re-chooses the switch detectors of a trained latched pair (see [`SwitchChoice`]) on the
 /// demonstrations it was trained on: detectors k = 1 … live − 1 one after the other, the same
 /// in both joints, each kept calibrated unless a zero crossing lands the training swings
 /// strictly closer while each joint's training torque RMSE stays within `1 + fit_tolerance`
-/// times the trained pair's. The candidates of one detector run in parallel; the result does
-/// not depend on the thread count. `choice.enabled` is not consulted; a pair that is not
+/// times the trained pair's. The candidates of one detector run in parallel, each dropped as
+/// soon as it cannot win (outside the fit bound, a swing without touchdown, or gaps that
+/// already sum to more than the best mean allows); the result does not depend on the thread
+/// count. `choice.enabled` is not consulted; a pair that is not
 /// latched, or whose joints differ in layers, is refused ([`JobError::SwitchChoice`]).
 pub fn choose_switches(
     sc: &Scenario,
@@ -127,7 +149,8 @@ pub fn choose_switches(
         stage: "a candidate switch detector".into(),
         source: Box::new(source),
     };
-    let (before, fit_before) = on_training_swings(sc, demos, &pair.hip, &pair.knee)?;
+    let fit_before = fit_on(demos, hip, knee)?;
+    let before = gap_on(sc, demos, hip, knee, f64::INFINITY)?.unwrap_or(f64::INFINITY);
     let bound = 1.0 + choice.fit_tolerance;
     let within = |f: &TorqueFit| {
         f.hip_rmse_nm <= bound * fit_before.hip_rmse_nm
@@ -138,20 +161,28 @@ pub fn choose_switches(
     let mut candidates = 0;
     for k in 1..pair.knee.live_layers() {
         let angle = |q: usize| 360.0 * q as f64 / choice.angles as f64;
+        // Each candidate is dropped as soon as it cannot beat the best before this detector:
+        // outside the fit bound (open loop, cheap), or landing no closer.
+        let limit = best;
         let scored = (0..choice.angles)
             .into_par_iter()
             .map(|q| {
                 let phi = angle(q).to_radians();
                 let hip = zero_crossing_detector(&chosen.hip, k, phi).map_err(model_err)?;
                 let knee = zero_crossing_detector(&chosen.knee, k, phi).map_err(model_err)?;
-                let (gap, fit) = on_training_swings(sc, demos, &hip, &knee)?;
-                Ok((gap, fit, hip, knee))
+                let fit = fit_on(demos, &hip, &knee)?;
+                if !within(&fit) {
+                    return Ok(None);
+                }
+                Ok(gap_on(sc, demos, &hip, &knee, limit)?.map(|gap| (gap, fit, hip, knee)))
             })
             .collect::<Result<Vec<_>, JobError>>()?;
         candidates += scored.len();
         let mut pick = None;
-        for (q, (gap, fit, hip, knee)) in scored.into_iter().enumerate() {
-            if gap < best && within(&fit) {
+        for (q, c) in scored.into_iter().enumerate() {
+            if let Some((gap, fit, hip, knee)) = c
+                && gap < best
+            {
                 (best, fit_after, pick) = (gap, fit, Some((angle(q), hip, knee)));
             }
         }

@@ -223,6 +223,7 @@ fn the_switch_choice_is_what_it_reports() {
     cfg.knee.episodes = 150;
     cfg.switch_choice.angles = 8;
     cfg.switch_choice.fit_tolerance = 0.5;
+    cfg.switch_choice.enabled = false;
     let plain = cfg.validate().unwrap();
     cfg.switch_choice.enabled = true;
     let run = cfg.validate().unwrap();

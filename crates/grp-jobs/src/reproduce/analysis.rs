@@ -189,6 +189,7 @@ pub fn run_study(
     let phases = phase_labels(&study.test_swings)?;
     let cx = crate::recipes::Context {
         scenario: sc,
+        demos: &demos,
         sets: &closed_loop_sets(plan),
         test_swings: &study.test_swings,
         phases: &phases,
