@@ -590,8 +590,8 @@ class SwitchChoice(_Config):
 
     @property
     def enabled(self) -> bool:
-        """Re-choose the switches (default false). Needs both joints on the latched responsibility
-        rule and segmented together.
+        """Re-choose the switches (default true). No effect unless both joints are on the latched
+        responsibility rule and segmented together (``RunConfig::chooses_switches``).
         """
         return bool(self._get("enabled"))
 
@@ -684,7 +684,7 @@ class RunConfig(_RunConfigMethods):
 
     @property
     def switch_choice(self) -> SwitchChoice:
-        """Switch detectors re-chosen by closed loop after training (default off; see
+        """Switch detectors re-chosen by closed loop after training (default on; see
         ``SwitchChoice``).
         """
         return self._get("switch_choice")  # type: ignore[no-any-return]
