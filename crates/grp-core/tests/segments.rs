@@ -404,8 +404,17 @@ fn merging_retires_the_layer_the_regimes_do_not_need() {
     );
     assert_eq!(split_on.live_layers(), 2);
     assert_eq!(split_on.generator_weights(0), model.generator_weights(0));
-    let unmerged = trained(three(0.0), &data);
+    // Without merging the third layer stays live, unless calibration retires it: the latch
+    // passes through it in at most two steps of every sequence.
+    let unmerged = trained(
+        GrpConfig {
+            calibrate_switches: false,
+            ..three(0.0)
+        },
+        &data,
+    );
     assert_eq!(unmerged.live_layers(), 3);
+    assert_eq!(trained(three(0.0), &data).live_layers(), 2);
     let (merged_rmse, two) = (
         rmse(&model, &data),
         rmse(

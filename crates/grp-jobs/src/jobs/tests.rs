@@ -163,7 +163,8 @@ fn the_gap_needs_two_touchdowns() {
 }
 
 /// With the defaults the hip and the knee are segmented together: `train_pair` gives what
-/// `train_together` (the path of `grp reproduce`'s `defaults` recipe) gives, both models keep
+/// `train_together` and then `choose_switches` (the path of `grp reproduce`'s `defaults`
+/// recipe) give, both models keep
 /// the same layers with the same switch detectors, and `shared_segments = false` gives
 /// another pair, the one each joint trained alone gives.
 #[test]
@@ -186,9 +187,17 @@ fn the_defaults_train_the_joints_together_and_reproduce_trains_the_same_pair() {
         go,
     )
     .unwrap();
-    assert_eq!(
-        (hip.model, knee.model),
-        (pair.hip.clone(), pair.knee.clone())
+    // …then the switch choice, which `train_pair` runs and reproduce runs on the recipe.
+    let together = ModelPair {
+        scenario: run.config.scenario.clone(),
+        hip: hip.model,
+        knee: knee.model,
+    };
+    let (chosen, _) =
+        choose_switches(&run.scenario, &run.config.switch_choice, &demos, &together).unwrap();
+    assert!(
+        chosen.content_hash() == pair.content_hash(),
+        "train_pair is train_together and then choose_switches"
     );
     assert_eq!(pair.hip.live_layers(), pair.knee.live_layers());
     for k in 1..pair.hip.live_layers() {
