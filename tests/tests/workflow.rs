@@ -79,6 +79,18 @@ fn default_train_then_eval_simulate_inspect() {
     let model = json(&run.join("model.json"));
     assert_eq!(model["format"], "grp-swingleg-model");
     assert_eq!(train["model_hash"], model["content_hash"]);
+    // The switches were chosen after training, and the summary says what that did.
+    let choice = &train["switch_choice"];
+    assert_eq!(
+        choice["candidates"].as_u64(),
+        Some(64 * (choice["detectors"].as_array().unwrap().len() as u64))
+    );
+    assert!(
+        r.stdout
+            .contains("switches chosen by closed loop on the training swings: "),
+        "{}",
+        r.stdout
+    );
     assert_summary(&json(&run.join("eval.json")), 20);
     // The resolved config repeats the run.
     let cfg = std::fs::read_to_string(run.join("config.toml")).unwrap();

@@ -89,6 +89,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     bar.set_position(ics.len() as u64);
     bar.finish();
 
+    let (choosing, episodes) = (run.config.chooses_switches(), run.knee.config().episodes);
     let hip_bar = progress.bar("hip episodes", run.hip.config().episodes as u64);
     let knee_bar = progress.bar("knee episodes", run.knee.config().episodes as u64);
     let observer = |joint: Joint, m: &grp_core::EpisodeMetrics| {
@@ -99,7 +100,16 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         bar.set_position(m.episode as u64 + 1);
         // The RMSE of this episode's online predictions (each made before its update), not
         // the final models' fit that the summary line gives.
-        bar.set_message(format!("online RMSE {:.2} N·m, γ {:.3e}", m.rmse, m.gamma));
+        // After the last episode the switches are chosen by closed loop, which takes a while.
+        let next = if choosing && m.episode + 1 == episodes {
+            "; choosing the switches by closed loop"
+        } else {
+            ""
+        };
+        bar.set_message(format!(
+            "online RMSE {:.2} N·m, γ {:.3e}{next}",
+            m.rmse, m.gamma
+        ));
         // Stop at the end of this episode on Ctrl-C (`train_pair` also stops a learner when the
         // other one has failed).
         if interrupt::requested() {
@@ -149,6 +159,24 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         report.hip.fit.rmse, report.knee.fit.rmse
     ));
 
+    if let Some(c) = &report.switch_choice {
+        let moved: Vec<String> = c
+            .detectors
+            .iter()
+            .filter_map(|d| d.angle_deg.map(|a| format!("{} at {a:.0}°", d.layer)))
+            .collect();
+        let gap = |g: Option<f64>| g.map_or_else(|| "none".to_string(), |g| format!("{g:.3}°"));
+        progress.println(format_args!(
+            "switches chosen by closed loop on the training swings: {}; training gap {} -> {}",
+            if moved.is_empty() {
+                "all kept as calibrated".to_string()
+            } else {
+                format!("re-chose detector {}", moved.join(", "))
+            },
+            gap(c.training_gap_before_deg),
+            gap(c.training_gap_after_deg)
+        ));
+    }
     if interrupted {
         let staging = out.dir().to_path_buf();
         let dir = out.commit().code(Code::Output)?;
