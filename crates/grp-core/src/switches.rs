@@ -321,17 +321,7 @@ mod tests {
     /// latched model reproduces the targets exactly.
     #[test]
     fn a_useless_detector_becomes_the_input_that_decides() {
-        let cfg = GrpConfig {
-            layers: 3,
-            inputs: 2,
-            responsibility: ResponsibilityRule::Latched,
-            input_normalisation: InputNormalisation::None,
-            target_scale: 1.0,
-            ..GrpConfig::default()
-        }
-        .validate()
-        .unwrap();
-        let mut model = Grp::new(&cfg, 1);
+        let mut model = three_layers();
         model
             .set_generator_weights(0, &[1.0, 0.0, 0.0, 0.0])
             .unwrap();
@@ -367,17 +357,7 @@ mod tests {
     /// stays); the recalibrated pair of laws still fits exactly.
     #[test]
     fn a_layer_in_charge_for_one_step_is_retired() {
-        let cfg = GrpConfig {
-            layers: 3,
-            inputs: 2,
-            responsibility: ResponsibilityRule::Latched,
-            input_normalisation: InputNormalisation::None,
-            target_scale: 1.0,
-            ..GrpConfig::default()
-        }
-        .validate()
-        .unwrap();
-        let mut model = Grp::new(&cfg, 1);
+        let mut model = three_layers();
         for (k, w) in [(0, 1.0), (1, -1.0), (2, -1.0)] {
             model.set_generator_weights(k, &[w, 0.0, 0.0, 0.0]).unwrap();
         }
@@ -395,6 +375,19 @@ mod tests {
         assert_eq!(latched_sq_error(&m, &x, &t, &offsets), 0.0);
         // The labels follow: none is left on the retired layer.
         assert_eq!(labels.iter().copied().max(), Some(1));
+    }
+
+    /// A latched model of 3 layers on 2 raw inputs.
+    fn three_layers() -> Grp {
+        let cfg = GrpConfig {
+            layers: 3,
+            inputs: 2,
+            responsibility: ResponsibilityRule::Latched,
+            input_normalisation: InputNormalisation::None,
+            target_scale: 1.0,
+            ..GrpConfig::default()
+        };
+        Grp::new(&cfg.validate().unwrap(), 1)
     }
 
     /// Five sequences that switch from `x₀` to `−x₀` when the ramp `x₁` passes 0.5.
