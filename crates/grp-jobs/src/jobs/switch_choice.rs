@@ -124,8 +124,8 @@ fn gap_on(
 /// times the trained pair's. The candidates of one detector run in parallel, each dropped as
 /// soon as it cannot win (outside the fit bound, a swing without touchdown, or gaps that
 /// already sum to more than the best mean allows); the result does not depend on the thread
-/// count. `choice.enabled` is not consulted; a pair that is not
-/// latched, or whose joints differ in layers, is refused ([`JobError::SwitchChoice`]).
+/// count. `choice.enabled` is not consulted; a pair that is not latched, or whose joints
+/// differ in layers, is refused ([`JobError::SwitchChoice`]).
 pub fn choose_switches(
     sc: &Scenario,
     choice: &SwitchChoice,
