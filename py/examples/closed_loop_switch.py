@@ -29,6 +29,11 @@ import grp_model as gm
 from phase_switch import add_pair_arguments, pair_from, scores
 
 
+def gap(g: float | None) -> str:
+    """A training gap, or "none" when not every swing touched down."""
+    return "none" if g is None else f"{g:.3f}°"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_pair_arguments(ap, refit=1000)
@@ -52,9 +57,6 @@ def main() -> None:
     swings = [gm.simulate(**ic) for ic in gm.sample_initial_conditions(a.swings, seed=a.swings_seed)]
     (n0, g0, t0, r0), (n1, g1, t1, r1) = (scores(m, swings, a.swings_seed) for m in (model, picked))
     sc = model.scenario
-    def gap(g: float | None) -> str:
-        return "none" if g is None else f"{g:.3f}°"  # None: not every swing touched down
-
     print(
         f"switches chosen by closed loop on {sc.train_swings} training swings, {trained}, "
         f"{a.angles} angles, torque fit within +{100 * a.fit_tolerance:.0f} % ({chosen}): "

@@ -21,7 +21,6 @@ and ``split_refit_episodes`` under ``[hip]`` and ``[knee]``).
 from __future__ import annotations
 
 import argparse
-from collections.abc import Iterable
 
 import numpy as np
 
@@ -40,19 +39,14 @@ def phase4_layer(g: gm.Grp, swings: list[gm.Swing]) -> int:
     return 1 + int(np.argmax(counts[1:]))
 
 
-def linear_detector(g: gm.Grp, k: int, coefficients: Iterable[tuple[int, float]]) -> gm.Grp:
-    """``g`` with layer k taking over at the first step where ``Σ c_i x_i > 0`` (``(i, c_i)`` in
-    ``coefficients``, x the raw inputs): diagonal detector weights, intercept 0."""
-    r = np.zeros((g.inputs, g.inputs))
-    for i, c in coefficients:
-        r[i, i] = c * g.input_scale[i] / g.config.rp_slope
-    return g.with_detector(k, r, 0.0)
-
-
 def alpha_dot_rule(g: gm.Grp, k: int) -> gm.Grp:
     """``g`` with layer k taking over at the first step with α̇ > 0 (the target's α̇ ≥ 0; α̇ = 0
-    exactly has measure zero)."""
-    return linear_detector(g, k, ALPHA_DOT)
+    exactly has measure zero): diagonal detector weights ``c_i s_i / w`` on the velocity inputs,
+    so that ``w b^k`` is α̇ on the raw inputs, intercept 0."""
+    r = np.zeros((g.inputs, g.inputs))
+    for i, c in ALPHA_DOT:
+        r[i, i] = c * g.input_scale[i] / g.config.rp_slope
+    return g.with_detector(k, r, 0.0)
 
 
 def scores(model: gm.Model, swings: list[gm.Swing], seed: int) -> tuple[float, float, int, float]:

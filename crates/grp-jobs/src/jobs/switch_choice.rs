@@ -96,7 +96,7 @@ fn gap_on(
         .count();
     // The margin keeps the sum's rounding from dropping a candidate that would tie the limit.
     let most = limit * landed as f64 * (1.0 + 1e-12);
-    let mut gaps = Vec::with_capacity(demos.swings.len());
+    let (mut gaps, mut sum) = (Vec::with_capacity(demos.swings.len()), 0.0);
     for (i, target) in demos.swings.iter().enumerate() {
         let mut ctrl = LearnedController::new(hip, knee);
         let learned = rollout(sc, &target.initial, &mut ctrl).map_err(|source| JobError::Sim {
@@ -106,13 +106,12 @@ fn gap_on(
         if learned.outcome != Outcome::Touchdown {
             return Ok(None);
         }
-        gaps.push(gap_deg(
-            &SwingResult::of(target),
-            &SwingResult::of(&learned),
-        ));
-        if gaps.iter().flatten().sum::<f64>() > most {
+        let gap = gap_deg(&SwingResult::of(target), &SwingResult::of(&learned));
+        sum += gap.unwrap_or(0.0);
+        if sum > most {
             return Ok(None);
         }
+        gaps.push(gap);
     }
     Ok(Imitation::of(gaps).mean_gap_deg)
 }
