@@ -5,7 +5,7 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use grp_core::EpisodeMetrics;
-use grp_jobs::config::{RunConfig, SwitchChoice};
+use grp_jobs::config::{MAX_SWITCH_ANGLES, RunConfig, SwitchChoice};
 use grp_jobs::jobs::{
     Demonstrations, Joint, choose_switches as choose_job, evaluate as eval_job, train_pair,
 };
@@ -91,12 +91,12 @@ pub fn train_run<'py>(
 pub fn choose_switches<'py>(
     py: Python<'py>,
     model: &Bound<'py, Model>,
-    angles: usize,
+    angles: &Bound<'py, PyAny>,
     fit_tolerance: f64,
 ) -> PyResult<(Model, Bound<'py, PyAny>)> {
     let choice = SwitchChoice {
         enabled: true,
-        angles,
+        angles: arg_count(angles, "switch_choice.angles", 1, MAX_SWITCH_ANGLES as u64)?,
         fit_tolerance,
     };
     choice

@@ -83,8 +83,9 @@ def test_the_training_step_is_choose_switches_and_chooses_what_the_reference_doe
 
 
 def test_what_the_choice_cannot_take_is_refused(calibrated: gm.Model) -> None:
-    with pytest.raises(gm.ConfigError, match="switch_choice.angles"):
-        gm.choose_switches(calibrated, angles=0)
+    for angles in (0, -1, 3601, 2.5):
+        with pytest.raises(gm.ConfigError, match="switch_choice.angles"):
+            gm.choose_switches(calibrated, angles=angles)  # type: ignore[arg-type]
     with pytest.raises(gm.ConfigError, match="switch_choice.fit_tolerance"):
         gm.choose_switches(calibrated, fit_tolerance=math.nan)
     softmax = gm.Grp(gm.GrpConfig(responsibility="softmax", reference="per_step"), seed=1)
