@@ -1,13 +1,16 @@
-"""What the torques say about the target controller's phases 3 and 4 (docs/reproduction.md,
-"Splitting segments").
+"""What the torques say about the target controller's phases (docs/reproduction.md,
+"Splitting segments" and "Five layers for four phases").
 
-Uses the phases, which the learner never sees, to score two questions about the
+Uses the phases, which the learner never sees, to score four questions about the
 demonstrations (``grp_model.demonstrations()``):
 
 1. With one GRP generator refitted per part (``Grp.train``, one layer, the default learners'
-   rates), what does joining phases 3 and 4 cost each joint? The parts are the target's phases,
-   phase 2 cut where its hold term changes case (the first step with Φ̇_k > 0), as the learned
-   segmentation cuts it.
+   rates), what does joining two neighbouring parts cost each joint: phases 3 and 4, and
+   phase 2's two laws? The parts are the target's phases, phase 2 cut where τ_hold's braking
+   branch switches on (the first step with Φ̇_k > 0 and Φ̇_k > −α̇), as the learned
+   segmentation cuts it: before it, τ_hold is −k2 Φ̇_k or 0, which is k2 times the knee's
+   negative-velocity input, one term of the unit; after it, the braking
+   min(0, −k2 Φ̇_k (α − α_tgt)(Φ̇_k + α̇)).
 2. Cut every swing's phase 3 + 4 run at its half, then re-decide the cut between two refitted
    generators (the left-to-right segmentation of both joints' squared errors, each weighted by
    its own error, as ``split_tolerance`` does): on how many of those steps do the two labels
@@ -18,7 +21,7 @@ demonstrations (``grp_model.demonstrations()``):
    ``split_refit_episodes``: which cut a joint prefers depends on how long they are.
 4. What NMI against the phases does a segmentation into the target's torque laws score? A
    learner that finds every law exactly, with a layer each, scores this, not 1: the parts above
-   (phase 2 cut at its case change), and every phase cut at its first case change of τ_flex
+   (phase 2 cut where braking starts), and every phase cut at its first case change of τ_flex
    (α̇ < 0, phase 1) or τ_hold (Φ̇_k ≤ 0, Φ̇_k > −α̇, phases 2–4). No training; the
    demonstrations' phases only.
 
@@ -41,17 +44,16 @@ MU = (3e-3, 1e-2)
 PENALTY = 0.01 * 100.0**2
 
 
-def parts(s: gm.Swing, join_34: bool) -> NDArray[np.int64]:
-    """The part of each step: 2 (phase 1), 4 and 5 (phase 2 before and after its case change),
-    6 (phase 3) and 8 (phase 4; 6 when ``join_34``)."""
+def parts(s: gm.Swing) -> NDArray[np.int64]:
+    """The part of each step: 2 (phase 1), 4 and 5 (phase 2 before and after braking starts),
+    6 (phase 3) and 8 (phase 4)."""
     p = s.phase.astype(np.int64)
     lab = p * 2  # 2, 4, 6, 8
     in2 = np.flatnonzero(p == 2)
-    flexing = np.flatnonzero(s.state[in2, 3] > 0)
-    if len(flexing):
-        lab[in2[flexing[0]] : in2[-1] + 1] = 5
-    if join_34:
-        lab[lab == 8] = 6
+    knee_v = s.state[in2, 3]
+    braking = np.flatnonzero((knee_v > 0) & (knee_v > knee_v / 2 - s.state[in2, 2]))
+    if len(braking):
+        lab[in2[braking[0]] : in2[-1] + 1] = 5
     return lab
 
 
@@ -104,7 +106,7 @@ def law_nmi(demos: list[gm.Swing]) -> tuple[float, float]:
     """NMI against the phases of the parts of question 1 and of ``every_law``: what a learner
     with one layer per law, switching exactly where the laws change, would score."""
     phases: list[ArrayLike] = [s.phase for s in demos]
-    five: list[ArrayLike] = [np.searchsorted([2, 4, 5, 6, 8], parts(s, False)) for s in demos]
+    five: list[ArrayLike] = [np.searchsorted([2, 4, 5, 6, 8], parts(s)) for s in demos]
     every: list[ArrayLike] = [every_law(s) for s in demos]
     return (
         float(gm.modularity(five, phases, layers=5)["nmi"]),
@@ -138,20 +140,26 @@ def sse(model: gm.Grp, xs: Arrays, ys: Arrays) -> float:
     return float(sum(((np.asarray(model.predict(x)).ravel() - y) ** 2).sum() for x, y in zip(xs, ys)))
 
 
-def joined_cost(demos: list[gm.Swing], episodes: int, seed: int) -> list[float]:
-    """Per joint: the squared error added by joining phases 3 and 4, as a share of the error."""
+#: The joins of question 1: phases 3 and 4, phase 2's two laws (parts of ``parts``).
+JOINS = {"3 + 4": (6, 8), "2": (4, 5)}
+
+
+def joined_cost(demos: list[gm.Swing], episodes: int, seed: int) -> dict[str, list[float]]:
+    """Per join of ``JOINS``, per joint: the squared error one generator refitted on both parts
+    adds to the two parts' own, as a share of all parts' error (the merge's measure)."""
     swings = [(s.features, s.torque) for s in demos]
-    out = []
+    labs = [parts(s) for s in demos]
+    out: dict[str, list[float]] = {}
     for joint in (0, 1):
-        total = {}
-        for join in (False, True):
-            labs = [parts(s, join) for s in demos]
-            e = 0.0
-            for k in sorted(set(np.concatenate(labs).tolist())):
-                xs, ys = pieces(swings, [lab == k for lab in labs], joint)
-                e += sse(fit(xs, ys, joint, seed, episodes), xs, ys)
-            total[join] = e
-        out.append(total[True] / total[False] - 1.0)
+
+        def refit(keep: tuple[int, ...]) -> float:
+            xs, ys = pieces(swings, [np.isin(lab, keep) for lab in labs], joint)
+            return sse(fit(xs, ys, joint, seed, episodes), xs, ys)
+
+        own = {k: refit((k,)) for k in sorted(set(np.concatenate(labs).tolist()))}
+        total = sum(own.values())
+        for name, (a, b) in JOINS.items():
+            out.setdefault(name, []).append((refit((a, b)) - own[a] - own[b]) / total)
     return out
 
 
@@ -207,13 +215,15 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     a = ap.parse_args()
     demos = gm.demonstrations(n=a.demos)
-    hip, knee = joined_cost(demos, a.episodes, a.seed)
+    joined = joined_cost(demos, a.episodes, a.seed)
     agree = halves_agreement(demos, a.episodes, a.seed, a.rounds)
     cuts = run_cuts(demos, a.episodes, a.seed)
     five, every = law_nmi(demos)
     print(
         f"phase cuts on {len(demos)} demonstrations, {a.episodes} episodes: joining phases 3 and 4 "
-        f"costs the hip {100 * hip:.2f} % and the knee {100 * knee:.2f} % of their squared error; "
+        f"costs the hip {100 * joined['3 + 4'][0]:.2f} % and the knee {100 * joined['3 + 4'][1]:.2f} % "
+        f"of their squared error, joining phase 2's two laws {100 * joined['2'][0]:.2f} % and "
+        f"{100 * joined['2'][1]:.2f} %; "
         f"the 3 + 4 runs cut at their halves and refined {a.rounds} times label "
         f"{100 * agree:.1f} % of their steps as the phases; within those runs two generators "
         f"instead of one save the hip {100 * cuts['3 | 4'][0]:.1f} % and the knee "
