@@ -5,12 +5,12 @@ Uses the phases, which the learner never sees, to score four questions about the
 demonstrations (``grp_model.demonstrations()``):
 
 1. With one GRP generator refitted per part (``Grp.train``, one layer, the default learners'
-   rates), what does joining two neighbouring parts cost each joint: phases 3 and 4, and
-   phase 2's two laws? The parts are the target's phases, phase 2 cut where τ_hold's braking
-   branch switches on (the first step with Φ̇_k > 0 and Φ̇_k > −α̇), as the learned
-   segmentation cuts it: before it, τ_hold is −k2 Φ̇_k or 0, which is k2 times the knee's
-   negative-velocity input, one term of the unit; after it, the braking
-   min(0, −k2 Φ̇_k (α − α_tgt)(Φ̇_k + α̇)).
+   rates), what does joining two neighbouring parts cost each joint, and what NMI against the
+   phases do the four parts left score? The parts are the target's phases, phase 2 cut where
+   τ_hold's braking branch switches on (the first step with Φ̇_k > 0 and Φ̇_k > −α̇), as the
+   learned segmentation cuts it: 1, 2a, 2b, 3, 4. In 2a, τ_hold is −k2 Φ̇_k or 0, which is k2
+   times the knee's negative-velocity input, one term of the unit; in 2b, the braking
+   min(0, −k2 Φ̇_k (α − α_tgt)(Φ̇_k + α̇)). Joining 2a and 2b leaves the phases (NMI 1).
 2. Cut every swing's phase 3 + 4 run at its half, then re-decide the cut between two refitted
    generators (the left-to-right segmentation of both joints' squared errors, each weighted by
    its own error, as ``split_tolerance`` does): on how many of those steps do the two labels
@@ -102,6 +102,19 @@ def every_law(s: gm.Swing) -> NDArray[np.int64]:
     return lab
 
 
+def joined_nmi(demos: list[gm.Swing]) -> dict[str, float]:
+    """Per join of ``JOINS``: the NMI against the phases of the four parts left."""
+    phases: list[ArrayLike] = [s.phase for s in demos]
+    out = {}
+    for name, (a, b) in JOINS.items():
+        four: list[ArrayLike] = []
+        for s in demos:
+            lab = parts(s)
+            four.append(np.searchsorted([k for k in (2, 4, 5, 6, 8) if k != b], np.where(lab == b, a, lab)))
+        out[name] = float(gm.modularity(four, phases, layers=4)["nmi"])
+    return out
+
+
 def law_nmi(demos: list[gm.Swing]) -> tuple[float, float]:
     """NMI against the phases of the parts of question 1 and of ``every_law``: what a learner
     with one layer per law, switching exactly where the laws change, would score."""
@@ -140,8 +153,8 @@ def sse(model: gm.Grp, xs: Arrays, ys: Arrays) -> float:
     return float(sum(((np.asarray(model.predict(x)).ravel() - y) ** 2).sum() for x, y in zip(xs, ys)))
 
 
-#: The joins of question 1: phases 3 and 4, phase 2's two laws (parts of ``parts``).
-JOINS = {"3 + 4": (6, 8), "2": (4, 5)}
+#: The joins of question 1: every two neighbouring parts of ``parts``.
+JOINS = {"1+2a": (2, 4), "2a+2b": (4, 5), "2b+3": (5, 6), "3+4": (6, 8)}
 
 
 def joined_cost(demos: list[gm.Swing], episodes: int, seed: int) -> dict[str, list[float]]:
@@ -216,17 +229,20 @@ def main() -> None:
     a = ap.parse_args()
     demos = gm.demonstrations(n=a.demos)
     joined = joined_cost(demos, a.episodes, a.seed)
+    nmi4 = joined_nmi(demos)
     agree = halves_agreement(demos, a.episodes, a.seed, a.rounds)
     cuts = run_cuts(demos, a.episodes, a.seed)
     five, every = law_nmi(demos)
+    joins = "; ".join(
+        f"{name} {100 * hip:.2f} % / {100 * knee:.2f} %, NMI {nmi4[name]:.3f}"
+        for name, (hip, knee) in joined.items()
+    )
     print(
-        f"phase cuts on {len(demos)} demonstrations, {a.episodes} episodes: joining phases 3 and 4 "
-        f"costs the hip {100 * joined['3 + 4'][0]:.2f} % and the knee {100 * joined['3 + 4'][1]:.2f} % "
-        f"of their squared error, joining phase 2's two laws {100 * joined['2'][0]:.2f} % and "
-        f"{100 * joined['2'][1]:.2f} %; "
-        f"the 3 + 4 runs cut at their halves and refined {a.rounds} times label "
-        f"{100 * agree:.1f} % of their steps as the phases; within those runs two generators "
-        f"instead of one save the hip {100 * cuts['3 | 4'][0]:.1f} % and the knee "
+        f"phase cuts on {len(demos)} demonstrations, {a.episodes} episodes: joining two "
+        f"neighbouring parts costs the hip / the knee (% of their squared error) and leaves four "
+        f"parts scoring NMI: {joins}; the 3 + 4 runs cut at their halves and refined {a.rounds} "
+        f"times label {100 * agree:.1f} % of their steps as the phases; within those runs two "
+        f"generators instead of one save the hip {100 * cuts['3 | 4'][0]:.1f} % and the knee "
         f"{100 * cuts['3 | 4'][1]:.1f} % cut at 3 | 4, {100 * cuts['hold'][0]:.1f} % and "
         f"{100 * cuts['hold'][1]:.1f} % cut where τ_hold changes case; the laws as layers score NMI "
         f"{five:.3f} (phase 2 cut) and {every:.3f} (every phase cut at its first case change)"

@@ -21,7 +21,7 @@ EXPECTED = {
     "train_and_plot.py": r"^trained hip \d+ / knee \d+ layers for \d+ episodes: learned mean error (\d+\.\d+°|-), touchdowns \d+/\d+",
     "read_log.py": r"^\S+\.mcap: \d+ topics, /swingleg/state \d+ steps, outcome \w+",
     # A caption line, then a markdown table (checked row by row in test_behaviour_cloning).
-    "phase_cuts.py": r"^phase cuts on \d+ demonstrations, \d+ episodes: joining phases 3 and 4 costs the hip -?\d+\.\d+ % and the knee -?\d+\.\d+ % of their squared error, joining phase 2's two laws -?\d+\.\d+ % and (-?\d+\.\d+) %; .* label \d+\.\d+ % of their steps as the phases; within those runs two generators instead of one save the hip -?\d+\.\d+ % and the knee -?\d+\.\d+ % cut at 3 \| 4, -?\d+\.\d+ % and -?\d+\.\d+ % cut where τ_hold changes case; the laws as layers score NMI (\d\.\d+) \(phase 2 cut\) and (\d\.\d+) \(every phase cut at its first case change\)$",
+    "phase_cuts.py": r"^phase cuts on \d+ demonstrations, \d+ episodes: joining two neighbouring parts costs the hip / the knee \(% of their squared error\) and leaves four parts scoring NMI: 1\+2a -?\d+\.\d+ % / -?\d+\.\d+ %, NMI (\d\.\d+); 2a\+2b -?\d+\.\d+ % / (-?\d+\.\d+) %, NMI (\d\.\d+); 2b\+3 -?\d+\.\d+ % / -?\d+\.\d+ %, NMI (\d\.\d+); 3\+4 -?\d+\.\d+ % / -?\d+\.\d+ %, NMI (\d\.\d+); the 3 \+ 4 runs cut at their halves and refined \d+ times label \d+\.\d+ % of their steps as the phases; within those runs two generators instead of one save the hip -?\d+\.\d+ % and the knee -?\d+\.\d+ % cut at 3 \| 4, -?\d+\.\d+ % and -?\d+\.\d+ % cut where τ_hold changes case; the laws as layers score NMI (\d\.\d+) \(phase 2 cut\) and (\d\.\d+) \(every phase cut at its first case change\)$",
     "phase_switch.py": r"^phase 4's switch on \d+ swings \(seed \d+\), .*: calibrated NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\); α̇ ≥ 0 by hand NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\)$",
     "closed_loop_switch.py": r"^switches chosen by closed loop on \d+ training swings, .*, \d+ angles, torque fit within \+(\d+|inf) % \(.*\): training gap (\d+\.\d+°|none) -> (\d+\.\d+)°; on \d+ swings \(seed \d+\): calibrated NMI (\d\.\d+), gap \d+\.\d+° \(\d+ touchdowns\), knee RMSE \d+\.\d+ N·m; chosen NMI (\d\.\d+), gap (\d+\.\d+)° \(\d+ touchdowns\), knee RMSE \d+\.\d+ N·m$",
     "behaviour_cloning.py": r"^behaviour cloning on \d+ demonstrations \(\d+ samples\); GRP \d+ episodes",
@@ -93,13 +93,17 @@ def test_phase_cuts() -> None:
     line = run_example("phase_cuts.py", "--episodes", "20", "--demos", "6", "--rounds", "1")
     agree = float(re.search(r"label (\d+\.\d+) %", line).group(1))  # type: ignore[union-attr]
     assert 50.0 <= agree <= 100.0, line
+    m = re.search(EXPECTED["phase_cuts.py"], line)
+    assert m, line
+    nmi_1_2a, knee_2, nmi_2, nmi_2b_3, nmi_3_4, five, every = (float(v) for v in m.groups())
     # The laws split phases 2 and 3 (and phase 1 in some swings), so neither segmentation is
     # the phases (NMI 1) and both stay close to them.
-    knee_2, five, every = (float(v) for v in re.search(EXPECTED["phase_cuts.py"], line).groups())  # type: ignore[union-attr]
     assert 0.8 < five < 1.0 and 0.8 < every < 1.0 and five != every, line
     # Phase 2's damping and braking laws are two for the knee: one generator cannot fit both
-    # (it adds about as much as all the parts' error at this size, several times it at full size).
-    assert knee_2 > 50.0, line
+    # (it adds about as much as all the parts' error at this size, several times it at full
+    # size). Joined, the parts are the phases; any other join leaves parts further from them.
+    assert knee_2 > 50.0 and nmi_2 == 1.0, line
+    assert max(nmi_1_2a, nmi_2b_3, nmi_3_4) < five, line
 
 
 def test_train_and_plot(tmp_path: Path) -> None:
