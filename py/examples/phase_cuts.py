@@ -57,6 +57,10 @@ def parts(s: gm.Swing) -> NDArray[np.int64]:
     return lab
 
 
+#: The joins of question 1: every two neighbouring parts of ``parts``.
+JOINS = {"1+2a": (2, 4), "2a+2b": (4, 5), "2b+3": (5, 6), "3+4": (6, 8)}
+
+
 def run_cuts(demos: list[gm.Swing], episodes: int, seed: int) -> dict[str, list[float]]:
     """Per cut of the phase 3 + 4 runs ("3 | 4", "hold"), per joint: the share of one
     refitted generator's squared error that two, one either side of the cut, save."""
@@ -105,12 +109,11 @@ def every_law(s: gm.Swing) -> NDArray[np.int64]:
 def joined_nmi(demos: list[gm.Swing]) -> dict[str, float]:
     """Per join of ``JOINS``: the NMI against the phases of the four parts left."""
     phases: list[ArrayLike] = [s.phase for s in demos]
+    labs = [parts(s) for s in demos]
     out = {}
     for name, (a, b) in JOINS.items():
-        four: list[ArrayLike] = []
-        for s in demos:
-            lab = parts(s)
-            four.append(np.searchsorted([k for k in (2, 4, 5, 6, 8) if k != b], np.where(lab == b, a, lab)))
+        left = [k for k in (2, 4, 5, 6, 8) if k != b]
+        four: list[ArrayLike] = [np.searchsorted(left, np.where(lab == b, a, lab)) for lab in labs]
         out[name] = float(gm.modularity(four, phases, layers=4)["nmi"])
     return out
 
@@ -151,10 +154,6 @@ def pieces(
 
 def sse(model: gm.Grp, xs: Arrays, ys: Arrays) -> float:
     return float(sum(((np.asarray(model.predict(x)).ravel() - y) ** 2).sum() for x, y in zip(xs, ys)))
-
-
-#: The joins of question 1: every two neighbouring parts of ``parts``.
-JOINS = {"1+2a": (2, 4), "2a+2b": (4, 5), "2b+3": (5, 6), "3+4": (6, 8)}
 
 
 def joined_cost(demos: list[gm.Swing], episodes: int, seed: int) -> dict[str, list[float]]:
@@ -239,7 +238,7 @@ def main() -> None:
     )
     print(
         f"phase cuts on {len(demos)} demonstrations, {a.episodes} episodes: joining two "
-        f"neighbouring parts costs the hip / the knee (% of their squared error) and leaves four "
+        "neighbouring parts costs the hip / the knee (% of their squared error) and leaves four "
         f"parts scoring NMI: {joins}; the 3 + 4 runs cut at their halves and refined {a.rounds} "
         f"times label {100 * agree:.1f} % of their steps as the phases; within those runs two "
         f"generators instead of one save the hip {100 * cuts['3 | 4'][0]:.1f} % and the knee "
