@@ -270,6 +270,16 @@ impl RunConfig {
             && self.knee.reference == ReferenceRule::Segments
     }
 
+    /// Whether the switches are re-chosen after training: `switch_choice.enabled`, and both
+    /// joints latched and segmented together ([`RunConfig::segmented_together`]).
+    pub fn chooses_switches(&self) -> bool {
+        self.switch_choice.enabled
+            && self.segmented_together()
+            && [&self.hip, &self.knee]
+                .iter()
+                .all(|g| g.responsibility == grp_core::ResponsibilityRule::Latched)
+    }
+
     /// Validates every section once: the scenario and the learners on their own, then what a
     /// swing-leg run needs of them together (8 inputs, equal settings where they are segmented together, at least one swing and one episode, and
     /// sizes that fit in memory: [`MAX_LAYERS`], [`MAX_EPISODES`], [`MAX_SWINGS`],
@@ -396,18 +406,6 @@ impl SwitchChoice {
             ));
         }
         Ok(())
-    }
-}
-
-impl RunConfig {
-    /// Whether the switches are re-chosen after training: `switch_choice.enabled`, and both
-    /// joints latched and segmented together ([`RunConfig::segmented_together`]).
-    pub fn chooses_switches(&self) -> bool {
-        self.switch_choice.enabled
-            && self.segmented_together()
-            && [&self.hip, &self.knee]
-                .iter()
-                .all(|g| g.responsibility == grp_core::ResponsibilityRule::Latched)
     }
 }
 
