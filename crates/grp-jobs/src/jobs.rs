@@ -24,8 +24,9 @@ use grp_core::{EpisodeMetrics, Grp, GrpError, LayerValues, Sequence, TrainOutcom
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use swingleg_sim::{
-    InitialCondition, Outcome, PhaseMachine, Scenario, SimError, Swing, TargetController,
-    TargetTerms, Torque, kinematics, rollout, rollout_batch, target_terms,
+    InitialCondition, Outcome, PhaseMachine, Scenario, SimError, Swing, SwingDisturbance,
+    TargetController, TargetTerms, Torque, kinematics, rollout, rollout_batch, rollout_disturbed,
+    target_terms,
 };
 
 use crate::config::{ValidRun, derive_seed};

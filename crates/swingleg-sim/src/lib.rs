@@ -137,10 +137,11 @@
 #![deny(missing_docs)]
 
 // Layers, each importing only those above it in this list: state (State, Torque), error,
-// plant, features, gains, scenario (with InitialCondition), control (Observation, the
+// plant, features, gains, scenario (with InitialCondition), disturbance, control (Observation, the
 // Controller trait), then controller (the target controller), rollout and step.
 mod control;
 mod controller;
+mod disturbance;
 mod error;
 mod features;
 mod gains;
@@ -152,6 +153,10 @@ mod step;
 
 pub use control::{Controller, Observation};
 pub use controller::{Phase, PhaseMachine, TargetController, TargetTerms, target_terms};
+pub use disturbance::{
+    DEFAULT_DISTURBANCE_SEED, DisturbanceConfig, MAX_NOISE, MAX_PLANT_SCALE, MAX_PUSH_NM, Noise,
+    NoiseConfig, PlantScale, Push, PushConfig, PushSign, SwingDisturbance,
+};
 pub use error::{ControlError, SimError};
 pub use features::{FEATURE_NAMES, FEATURE_NAMES_ASCII, FEATURE_UNITS, N_FEATURES, features};
 pub use gains::{ControllerGains, MAX_GAIN, MAX_RATE_RAD_S};
@@ -161,6 +166,7 @@ pub use plant::{
 };
 pub use rollout::{
     DIVERGENCE_VELOCITY_RAD_S, Outcome, Summary, Swing, TouchdownDetector, rollout, rollout_batch,
+    rollout_disturbed,
 };
 pub use scenario::{
     DEFAULT_TEST_SEED, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED, InitialCondition,

@@ -5,9 +5,10 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::control::{Controller, Observation};
+use crate::disturbance::{NoiseStream, SwingDisturbance};
 use crate::error::SimError;
 use crate::features::{N_FEATURES, features};
-use crate::plant::{Kinematics, Trig, kinematics_trig, rk4_step_trig};
+use crate::plant::{Kinematics, Trig, kinematics, kinematics_trig, rk4_step_trig};
 use crate::scenario::{InitialCondition, Scenario};
 use crate::state::{State, Torque};
 
@@ -92,9 +93,11 @@ impl TouchdownDetector {
 
 /// The record of one swing.
 ///
-/// `states[i]` is the state at the start of step i, at `t_s[i] = i · dt`; `torques[i]` was
-/// held during step i, `phases[i]` is the controller's phase for it and `features[i]` the
-/// features of `states[i]`. `final_state` is the state after the last step (at `t_end_s`):
+/// `states[i]` is the state at the start of step i, at `t_s[i] = i · dt`; `torques[i]` is the
+/// torque the controller commanded for step i, `phases[i]` is the controller's phase for it and
+/// `features[i]` the features the controller saw: those of `states[i]`, or of `observed[i]`
+/// under sensor noise. Under a push the torque held during step i is
+/// `torques[i] + disturbance.push_at(i)`. `final_state` is the state after the last step (at `t_end_s`):
 /// the touchdown state, or the state at `t_max` on timeout. On divergence the offending
 /// state is dropped and `final_state` is the last finite, checked state (= the last entry of
 /// `states`), so a record never holds a non-finite number.
@@ -120,6 +123,12 @@ pub struct Swing {
     pub outcome: Outcome,
     /// Leg angle α of the touchdown state, rad; `None` unless `outcome` is touchdown.
     pub alpha_end_rad: Option<f64>,
+    /// What disturbed the swing (nothing for [`rollout`]).
+    #[serde(default, skip_serializing_if = "SwingDisturbance::is_none")]
+    pub disturbance: SwingDisturbance,
+    /// The noisy state the controller saw at each step; empty without sensor noise.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub observed: Vec<State>,
 }
 
 impl Swing {
@@ -171,24 +180,40 @@ pub fn rollout<C: Controller + ?Sized>(
     ic: &InitialCondition,
     ctrl: &mut C,
 ) -> Result<Swing, SimError> {
+    rollout_disturbed(sc, ic, ctrl, &SwingDisturbance::default())
+}
+
+/// [`rollout`] under a disturbance ([`DisturbanceConfig::draw`](crate::DisturbanceConfig::draw)):
+/// the push is added to the commanded torque over its steps, the controller sees the state with
+/// the noise of the swing's stream (one draw per step, in step order) and the kinematics of that
+/// state computed with the scenario's plant, and the leg moves, and touches down, as the
+/// disturbance's plant (if any) does. With a disturbance that disturbs nothing this is
+/// [`rollout`], bit for bit.
+pub fn rollout_disturbed<C: Controller + ?Sized>(
+    sc: &Scenario,
+    ic: &InitialCondition,
+    ctrl: &mut C,
+    dist: &SwingDisturbance,
+) -> Result<Swing, SimError> {
     static ARCH: std::sync::OnceLock<pulp::Arch> = std::sync::OnceLock::new();
     // Detected once per process, not per swing.
     ARCH.get_or_init(pulp::Arch::new)
-        .dispatch(Rollout { sc, ic, ctrl })
+        .dispatch(Rollout { sc, ic, ctrl, dist })
 }
 
-/// One [`rollout`] as an operation for [`pulp::Arch::dispatch`].
+/// One [`rollout_disturbed`] as an operation for [`pulp::Arch::dispatch`].
 struct Rollout<'a, C: ?Sized> {
     sc: &'a Scenario,
     ic: &'a InitialCondition,
     ctrl: &'a mut C,
+    dist: &'a SwingDisturbance,
 }
 
 impl<C: Controller + ?Sized> pulp::WithSimd for Rollout<'_, C> {
     type Output = Result<Swing, SimError>;
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) -> Self::Output {
-        rollout_loop(self.sc, self.ic, self.ctrl)
+        rollout_loop(self.sc, self.ic, self.ctrl, self.dist)
     }
 }
 
@@ -197,6 +222,7 @@ fn rollout_loop<C: Controller + ?Sized>(
     sc: &Scenario,
     ic: &InitialCondition,
     ctrl: &mut C,
+    dist: &SwingDisturbance,
 ) -> Result<Swing, SimError> {
     let alpha_tgt = ic.alpha_tgt_rad;
     if !(alpha_tgt.is_finite() && alpha_tgt > 0.0 && alpha_tgt < std::f64::consts::PI) {
@@ -208,7 +234,11 @@ fn rollout_loop<C: Controller + ?Sized>(
     if has_diverged(&s) {
         return Err(SimError::NonFiniteInitialState { state: s });
     }
-    let p = *sc.plant();
+    // The controller's model of the leg, and the leg that moves.
+    let p_seen = *sc.plant();
+    let p = dist.plant.unwrap_or(p_seen);
+    let mut noise = dist.noise.as_ref().map(NoiseStream::new);
+    let mut observed = Vec::new();
     let dt = sc.dt_s();
     let n_max = sc.max_steps();
     let mut detector = TouchdownDetector::for_scenario(sc);
@@ -232,12 +262,21 @@ fn rollout_loop<C: Controller + ?Sized>(
     let mut steps_done = 0;
     for step in 0..n_max {
         let t = step as f64 * dt;
-        let x = features(&s, alpha_tgt, &kin);
+        let (seen, seen_kin) = match noise.as_mut() {
+            Some(n) => {
+                let o = n.observe(&s);
+                observed.push(o);
+                (o, kinematics(&p_seen, &o))
+            }
+            None if dist.plant.is_some() => (s, kinematics(&p_seen, &s)),
+            None => (s, kin),
+        };
+        let x = features(&seen, alpha_tgt, &seen_kin);
         let obs = Observation {
             step,
             t_s: t,
-            state: s,
-            kinematics: kin,
+            state: seen,
+            kinematics: seen_kin,
             alpha_tgt_rad: alpha_tgt,
             features: x,
             scenario: sc,
@@ -270,7 +309,17 @@ fn rollout_loop<C: Controller + ?Sized>(
         phases.push(ctrl.phase());
         feats.push(x);
 
-        let next = rk4_step_trig(&p, s, trig, tau, dt);
+        let held = match dist.push {
+            Some(push) => {
+                let f = push.at(step);
+                Torque {
+                    hip_nm: tau.hip_nm + f.hip_nm,
+                    knee_nm: tau.knee_nm + f.knee_nm,
+                }
+            }
+            None => tau,
+        };
+        let next = rk4_step_trig(&p, s, trig, held, dt);
         steps_done = step + 1;
         if has_diverged(&next) {
             outcome = Outcome::Diverged;
@@ -288,6 +337,8 @@ fn rollout_loop<C: Controller + ?Sized>(
             break;
         }
     }
+    // A swing cut short by its controller's divergence observed one state it did not record.
+    observed.truncate(states.len());
     Ok(Swing {
         initial: *ic,
         t_s,
@@ -299,6 +350,8 @@ fn rollout_loop<C: Controller + ?Sized>(
         t_end_s: steps_done as f64 * dt,
         outcome,
         alpha_end_rad: alpha_end,
+        disturbance: *dist,
+        observed,
     })
 }
 

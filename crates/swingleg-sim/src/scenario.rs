@@ -5,6 +5,7 @@ use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::disturbance::DisturbanceConfig;
 use crate::error::SimError;
 use crate::gains::{ControllerGains, MAX_RATE_RAD_S};
 use crate::plant::PlantParams;
@@ -79,6 +80,16 @@ pub struct ScenarioConfig {
     /// Seed of the validation set; must differ from `train_seed` and `test_seed`. Default
     /// [`DEFAULT_VALIDATION_SEED`] = 20240004.
     pub validation_seed: u64,
+    /// What disturbs the swings controllers are scored on: pushes, sensor noise, a changed
+    /// plant (`[scenario.disturbance]`; nothing by default). Never applied to the
+    /// demonstrations. Written out only when it is not the default, so that configs and model
+    /// files without it keep their content.
+    #[serde(skip_serializing_if = "is_default")]
+    pub disturbance: DisturbanceConfig,
+}
+
+fn is_default(d: &DisturbanceConfig) -> bool {
+    *d == DisturbanceConfig::default()
 }
 
 impl Default for ScenarioConfig {
@@ -100,6 +111,7 @@ impl Default for ScenarioConfig {
             test_seed: DEFAULT_TEST_SEED,
             validation_swings: 20,
             validation_seed: DEFAULT_VALIDATION_SEED,
+            disturbance: DisturbanceConfig::default(),
         }
     }
 }
@@ -235,7 +247,7 @@ impl ScenarioConfig {
         }
         let initial_hip_angle_rad = self.initial_hip_angle_deg.to_radians();
         let initial_knee_angle_rad = self.initial_knee_angle_deg.to_radians();
-        Ok(Scenario {
+        let sc = Scenario {
             config: self.clone(),
             plant: self.plant,
             gains: self.gains,
@@ -247,7 +259,9 @@ impl ScenarioConfig {
             initial_hip_angle_rad,
             initial_knee_angle_rad,
             alpha_tgt_range_rad: [alo.to_radians(), ahi.to_radians()],
-        })
+        };
+        self.disturbance.validate(&sc)?;
+        Ok(sc)
     }
 }
 
@@ -321,6 +335,18 @@ impl Scenario {
     /// Range of α_tgt, rad.
     pub fn alpha_tgt_range_rad(&self) -> [f64; 2] {
         self.alpha_tgt_range_rad
+    }
+    /// What disturbs the evaluation swings (`[scenario.disturbance]`).
+    pub fn disturbance(&self) -> &DisturbanceConfig {
+        &self.config.disturbance
+    }
+    /// This scenario with another (validated) disturbance.
+    pub fn with_disturbance(&self, d: DisturbanceConfig) -> Result<Scenario, SimError> {
+        ScenarioConfig {
+            disturbance: d,
+            ..self.config.clone()
+        }
+        .validate()
     }
     /// Range of Φ̇_h0, rad/s.
     pub fn hip_velocity_range_rad_s(&self) -> [f64; 2] {

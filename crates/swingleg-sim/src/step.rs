@@ -2,9 +2,10 @@
 //! with the torque of each step given by the caller (a reinforcement-learning environment, a
 //! controller living in another language).
 
+use crate::disturbance::{NoiseStream, Push, SwingDisturbance};
 use crate::error::SimError;
 use crate::features::{N_FEATURES, features};
-use crate::plant::{Kinematics, PlantParams, Trig, kinematics_trig, rk4_step_trig};
+use crate::plant::{Kinematics, PlantParams, Trig, kinematics, kinematics_trig, rk4_step_trig};
 use crate::rollout::{Outcome, TouchdownDetector, has_diverged};
 use crate::scenario::{InitialCondition, Scenario};
 use crate::state::{State, Torque};
@@ -33,9 +34,18 @@ use crate::state::{State, Torque};
 /// assert_eq!(leg.outcome(), Some(swing.outcome));
 /// # Ok::<(), swingleg_sim::SimError>(())
 /// ```
+///
+/// [`Leg::disturbed`] runs the steps of [`rollout_disturbed`](crate::rollout_disturbed): give
+/// a controller [`Leg::observed_state`], [`Leg::observed_kinematics`] and [`Leg::features`]
+/// (what it would see), never the true [`Leg::state`].
 #[derive(Clone, Debug)]
 pub struct Leg {
     plant: PlantParams,
+    seen_plant: PlantParams,
+    push: Option<Push>,
+    noise: Option<NoiseStream>,
+    seen: State,
+    seen_kin: Kinematics,
     dt_s: f64,
     max_steps: usize,
     detector: TouchdownDetector,
@@ -54,6 +64,18 @@ impl Leg {
     /// Errors as [`rollout`](crate::rollout): [`SimError::TargetOutOfRange`] unless α_tgt is
     /// in (0, π), [`SimError::NonFiniteInitialState`].
     pub fn new(sc: &Scenario, ic: &InitialCondition) -> Result<Self, SimError> {
+        Self::disturbed(sc, ic, &SwingDisturbance::default())
+    }
+
+    /// A swing of `sc` from `ic` under `dist`: the push is added to the torque given to
+    /// [`Leg::step`] over its steps, [`Leg::features`] and the `observed_*` accessors give the
+    /// noisy state the controller sees (drawn once per step), and the leg moves as the
+    /// disturbance's plant does.
+    pub fn disturbed(
+        sc: &Scenario,
+        ic: &InitialCondition,
+        dist: &SwingDisturbance,
+    ) -> Result<Self, SimError> {
         let alpha_tgt = ic.alpha_tgt_rad;
         if !(alpha_tgt.is_finite() && alpha_tgt > 0.0 && alpha_tgt < std::f64::consts::PI) {
             return Err(SimError::TargetOutOfRange {
@@ -64,21 +86,61 @@ impl Leg {
         if has_diverged(&s) {
             return Err(SimError::NonFiniteInitialState { state: s });
         }
-        let plant = *sc.plant();
+        let seen_plant = *sc.plant();
+        let plant = dist.plant.unwrap_or(seen_plant);
         let trig = Trig::of(&s);
-        Ok(Self {
+        let kin = kinematics_trig(&plant, &s, trig);
+        let mut leg = Self {
             plant,
+            seen_plant,
+            push: dist.push,
+            noise: dist.noise.as_ref().map(NoiseStream::new),
+            seen: s,
+            seen_kin: kin,
             dt_s: sc.dt_s(),
             max_steps: sc.max_steps(),
             detector: TouchdownDetector::for_scenario(sc),
             initial: *ic,
             state: s,
             trig,
-            kin: kinematics_trig(&plant, &s, trig),
+            kin,
             steps: 0,
             outcome: None,
             alpha_end_rad: None,
-        })
+        };
+        leg.observe();
+        Ok(leg)
+    }
+
+    /// What the controller sees of the current state: its noisy copy (one draw of the stream),
+    /// and its kinematics with the scenario's plant.
+    fn observe(&mut self) {
+        match self.noise.as_mut() {
+            Some(n) => {
+                self.seen = n.observe(&self.state);
+                self.seen_kin = kinematics(&self.seen_plant, &self.seen);
+            }
+            None if self.plant != self.seen_plant => {
+                self.seen = self.state;
+                self.seen_kin = kinematics(&self.seen_plant, &self.state);
+            }
+            None => {
+                self.seen = self.state;
+                self.seen_kin = self.kin;
+            }
+        }
+    }
+
+    /// The state as the controller sees it: [`Leg::state`] with the sensor noise of this step
+    /// (the state itself without noise).
+    pub fn observed_state(&self) -> State {
+        self.seen
+    }
+
+    /// Kinematics of [`Leg::observed_state`] with the scenario's plant (what a controller that
+    /// does not know of a changed plant computes).
+    pub fn observed_kinematics(&self) -> Kinematics {
+        self.seen_kin
     }
 
     /// The condition the swing started from.
@@ -97,9 +159,10 @@ impl Leg {
         self.kin
     }
 
-    /// The eight features of [`Leg::state`] (see [`features()`](crate::features())).
+    /// The eight features of [`Leg::observed_state`] (see [`features()`](crate::features())):
+    /// those of [`Leg::state`] on an undisturbed leg.
     pub fn features(&self) -> [f64; N_FEATURES] {
-        features(&self.state, self.initial.alpha_tgt_rad, &self.kin)
+        features(&self.seen, self.initial.alpha_tgt_rad, &self.seen_kin)
     }
 
     /// Steps taken (on divergence, the steps before the one that diverged).
@@ -129,7 +192,7 @@ impl Leg {
             .map(|a| (a - self.initial.alpha_tgt_rad).abs().to_degrees())
     }
 
-    /// One step with `tau` held over it; returns the outcome once the swing has ended (at
+    /// One step with `tau` (plus the push of this step, if any) held over it; returns the outcome once the swing has ended (at
     /// touchdown, divergence, or after the scenario's last step: timeout).
     ///
     /// A swing that has ended is not stepped again: the call returns its outcome and changes
@@ -152,7 +215,17 @@ impl Leg {
                 knee_nm: tau.knee_nm,
             });
         }
-        let next = rk4_step_trig(&self.plant, self.state, self.trig, tau, self.dt_s);
+        let held = match self.push {
+            Some(p) => {
+                let f = p.at(self.steps);
+                Torque {
+                    hip_nm: tau.hip_nm + f.hip_nm,
+                    knee_nm: tau.knee_nm + f.knee_nm,
+                }
+            }
+            None => tau,
+        };
+        let next = rk4_step_trig(&self.plant, self.state, self.trig, held, self.dt_s);
         if has_diverged(&next) {
             self.outcome = Some(Outcome::Diverged);
             return Ok(self.outcome);
@@ -166,6 +239,13 @@ impl Leg {
             self.alpha_end_rad = Some(self.kin.leg_angle_rad);
         } else if self.steps >= self.max_steps {
             self.outcome = Some(Outcome::Timeout);
+        }
+        if self.outcome.is_none() {
+            self.observe();
+        } else {
+            // An ended swing is observed no more: what is seen is the final state itself.
+            self.seen = self.state;
+            self.seen_kin = kinematics(&self.seen_plant, &self.state);
         }
         Ok(self.outcome)
     }

@@ -12,6 +12,7 @@ use grp_jobs::model_file::ModelPair;
 use grp_jobs::output;
 use swingleg_sim::{InitialCondition, Scenario, sample_initial_conditions};
 
+use super::disturbance::DisturbanceArgs;
 use super::progress::Progress;
 use super::{Code, Failure, WithCode, distinct_files, interrupt, models, set_threads, usage};
 
@@ -62,6 +63,8 @@ pub struct Args {
     /// README, "Output for scripts").
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub disturbance: DisturbanceArgs,
 }
 
 /// The values of `--log`: [`LogMode`] as the command line spells and documents it (the library
@@ -267,6 +270,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         .validate()
         .with_context(|| format!("invalid scenario in {scenario_from}"))
         .code(Code::BadInput)?;
+    let sc = args.disturbance.apply(&sc)?;
     set_threads(args.threads)?;
     let n = args.swings.unwrap_or(models.scenario.test_swings);
     let seed = args.seed.unwrap_or(models.scenario.test_seed);

@@ -1,6 +1,7 @@
 //! One module per subcommand, each with an `Args` struct and a `run` function.
 
 pub mod bench;
+pub mod disturbance;
 pub mod eval;
 pub mod inspect;
 pub mod interrupt;

@@ -9,9 +9,10 @@ use grp_jobs::model_file::ModelPair;
 use grp_jobs::output;
 use grp_jobs::policy::LearnedController;
 use swingleg_sim::{
-    FEATURE_NAMES, InitialCondition, ScenarioConfig, Swing, TargetController, rollout,
+    FEATURE_NAMES, InitialCondition, ScenarioConfig, Swing, TargetController, rollout_disturbed,
 };
 
+use super::disturbance::DisturbanceArgs;
 use super::{Code, Failure, WithCode, distinct_files, eval, interrupt, models, usage};
 
 /// Largest initial joint speed accepted, rad/s: far beyond any swing (the training ranges
@@ -77,6 +78,8 @@ pub struct Args {
     /// scripts").
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub disturbance: DisturbanceArgs,
 }
 
 /// The per-step record as CSV (header + one row per step; the state at the start of each step).
@@ -190,7 +193,8 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     } else {
         Code::BadInput
     };
-    let sc = scenario.validate().code(from)?;
+    let sc = args.disturbance.apply(&scenario.validate().code(from)?)?;
+    let scenario = sc.config().clone();
     if models.is_some() {
         let [h0, h1] = scenario.hip_velocity_range_rad_s;
         let [k0, k1] = scenario.knee_velocity_range_rad_s;
@@ -220,14 +224,17 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         hip_velocity_rad_s: args.hip_velocity_rad_s,
         knee_velocity_rad_s: args.knee_velocity_rad_s,
     };
+    // The one swing of this run is swing 0 of the disturbance's draws.
+    let dist = grp_jobs::jobs::swing_disturbance(&sc, 0, &ic).code(Code::Failed)?;
     let (swing, policy, controller) = match &models {
         None => {
-            let swing = rollout(&sc, &ic, &mut TargetController::new(&sc)).code(Code::Failed)?;
+            let swing = rollout_disturbed(&sc, &ic, &mut TargetController::new(&sc), &dist)
+                .code(Code::Failed)?;
             (swing, None, "target".to_string())
         }
         Some(m) => {
             let mut ctrl = LearnedController::recording(&m.hip, &m.knee);
-            let swing = rollout(&sc, &ic, &mut ctrl).code(Code::Failed)?;
+            let swing = rollout_disturbed(&sc, &ic, &mut ctrl, &dist).code(Code::Failed)?;
             (
                 swing,
                 Some(ctrl.take_record()),

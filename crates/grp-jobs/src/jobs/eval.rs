@@ -296,8 +296,9 @@ where
                     source: Box::new(source),
                 }
             };
-            let target =
-                rollout(sc, ic, &mut TargetController::new(sc)).map_err(sim_err("target"))?;
+            let dist = swing_disturbance(sc, i, ic).map_err(sim_err("target"))?;
+            let target = rollout_disturbed(sc, ic, &mut TargetController::new(sc), &dist)
+                .map_err(sim_err("target"))?;
             let torques = open_loop(&target).map_err(|e| match e {
                 JobError::Model { stage, source } => JobError::Model {
                     stage: format!("evaluation swing {i}: {stage}"),
@@ -306,10 +307,31 @@ where
                 e => e,
             })?;
             let mut ctrl = make();
-            let learned = rollout(sc, ic, &mut ctrl).map_err(sim_err("learned"))?;
+            let learned =
+                rollout_disturbed(sc, ic, &mut ctrl, &dist).map_err(sim_err("learned"))?;
             Ok((target, learned, ctrl, torques))
         })
         .collect()
+}
+
+/// The disturbance of evaluation swing `index` (from `ic`) under the scenario's
+/// `[scenario.disturbance]`: nothing when it is off; with a push, its window is placed on the
+/// target controller's undisturbed swing from `ic`, which is run for that.
+pub fn swing_disturbance(
+    sc: &Scenario,
+    index: usize,
+    ic: &InitialCondition,
+) -> Result<SwingDisturbance, SimError> {
+    let cfg = sc.disturbance();
+    if cfg.is_none() {
+        return Ok(SwingDisturbance::default());
+    }
+    let nominal_steps = if cfg.has_push() {
+        rollout(sc, ic, &mut TargetController::new(sc))?.len()
+    } else {
+        0
+    };
+    Ok(cfg.draw(sc, index, nominal_steps))
 }
 
 /// The report of a set of runs: landing, imitation and the open-loop fit.
