@@ -56,8 +56,7 @@ pub fn train_run<'py>(
     };
     let result = no_panic(py, "train", || {
         Ok(py.detach(|| {
-            let sc = &run.scenario;
-            let demos = Demonstrations::generate(sc, &sc.training_set())?;
+            let demos = Demonstrations::for_run(&run)?;
             let trained = train_pair(&run, &demos, &observer)?;
             let report = trained.report(&demos, trained.stopped_early);
             Ok::<_, grp_jobs::jobs::JobError>((trained, report))

@@ -24,6 +24,9 @@ pub const DEFAULT_SPLIT_TOLERANCE: f64 = 0.03;
 /// the 3 → 4 change at every learner seed tried (with 200, at one of five).
 pub const DEFAULT_SPLIT_REFIT_EPISODES: usize = 1000;
 
+/// Most pushed copies of each training swing (`[demonstrations] pushed_copies`).
+pub const MAX_PUSHED_COPIES: usize = 64;
+
 /// Default master seed of a run (learner initial weights and episode shuffling).
 pub const DEFAULT_SEED: u64 = 1;
 
@@ -70,6 +73,43 @@ pub struct RunConfig {
     /// Switch detectors re-chosen by closed loop after training (default on; see
     /// [`SwitchChoice`]).
     pub switch_choice: SwitchChoice,
+    /// What the learners are shown besides the nominal demonstrations (`[demonstrations]`;
+    /// nothing by default). Written out only when it is not the default.
+    #[serde(skip_serializing_if = "DemonstrationConfig::is_default")]
+    pub demonstrations: DemonstrationConfig,
+}
+
+/// Demonstrations with recoveries (`[demonstrations]`, the DART idea): each training swing is
+/// demonstrated again `pushed_copies` times, copy c (1-based) under a push of `c / pushed_copies`
+/// times the amplitudes of `push`, its start and signs drawn as in `[scenario.disturbance]`
+/// (from `seed`). The labels are the target controller's own torques (the push is not in them),
+/// so the learner sees how the target recovers, and the switch choice replays each copy under
+/// its push. The learner is never told the phases.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct DemonstrationConfig {
+    /// Pushed copies of each training swing (default 0: the nominal demonstrations only).
+    pub pushed_copies: usize,
+    /// The largest push of the copies (its window and sign rule as given).
+    pub push: swingleg_sim::PushConfig,
+    /// Seed of the pushes' draws. Default 20240011.
+    pub seed: u64,
+}
+
+impl Default for DemonstrationConfig {
+    fn default() -> Self {
+        DemonstrationConfig {
+            pushed_copies: 0,
+            push: swingleg_sim::PushConfig::default(),
+            seed: 20_240_011,
+        }
+    }
+}
+
+impl DemonstrationConfig {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
 }
 
 /// Most angles [`SwitchChoice::angles`] may ask for: each is one closed-loop run of the training
@@ -129,6 +169,7 @@ impl Default for RunConfig {
             },
             shared_segments: true,
             switch_choice: SwitchChoice::default(),
+            demonstrations: DemonstrationConfig::default(),
         }
     }
 }
@@ -307,9 +348,32 @@ impl RunConfig {
                 format!("must be in 0..={MAX_SWINGS} (default 20; 0 = no validation set)"),
             ));
         }
+        let copies = self.demonstrations.pushed_copies;
+        if copies > MAX_PUSHED_COPIES {
+            return Err(run_err(
+                "demonstrations.pushed_copies",
+                copies,
+                format!("must be in 0..={MAX_PUSHED_COPIES} (default 0: no pushed copies)"),
+            ));
+        }
+        if copies > 0 {
+            swingleg_sim::DisturbanceConfig {
+                push: self.demonstrations.push.clone(),
+                ..Default::default()
+            }
+            .validate(&scenario)
+            .map_err(|e| {
+                ConfigError::Parse(format!(
+                    "[demonstrations]: {}",
+                    e.to_string()
+                        .replace("disturbance.push", "demonstrations.push")
+                ))
+            })?;
+        }
         let training_steps = self
             .scenario
             .train_swings
+            .saturating_mul(copies + 1)
             .saturating_mul(scenario.max_steps());
         if training_steps > MAX_TRAINING_STEPS {
             return Err(run_err(

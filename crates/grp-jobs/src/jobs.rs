@@ -31,7 +31,7 @@ use swingleg_sim::{
 
 use crate::config::{ValidRun, derive_seed};
 use crate::model_file::ModelPair;
-use crate::policy::{LearnedController, PolicyStep};
+use crate::policy::{Guard, LearnedController, PolicyStep};
 
 mod eval;
 mod switch_choice;
@@ -149,6 +149,55 @@ impl Demonstrations {
             });
         }
         Ok(Demonstrations { swings })
+    }
+
+    /// The demonstrations a run trains on: the target controller's swings from the training
+    /// set, then (`[demonstrations] pushed_copies` = K > 0) K pushed copies of each, copy c
+    /// under c / K of the configured push (see [`DemonstrationConfig`]), in the order copy 1 of
+    /// every swing, copy 2 of every swing, …
+    ///
+    /// [`DemonstrationConfig`]: crate::config::DemonstrationConfig
+    pub fn for_run(run: &ValidRun) -> Result<Self, JobError> {
+        let sc = &run.scenario;
+        let ics = sc.training_set();
+        let mut demos = Self::generate(sc, &ics)?;
+        let cfg = &run.config.demonstrations;
+        let k = cfg.pushed_copies;
+        if k == 0 {
+            return Ok(demos);
+        }
+        let n = ics.len();
+        let pushed: Vec<Result<Swing, JobError>> = (0..k * n)
+            .into_par_iter()
+            .map(|j| {
+                let (c, i) = (j / n + 1, j % n);
+                let f = c as f64 / k as f64;
+                let dist = swingleg_sim::DisturbanceConfig {
+                    push: swingleg_sim::PushConfig {
+                        hip_nm: f * cfg.push.hip_nm,
+                        knee_nm: f * cfg.push.knee_nm,
+                        ..cfg.push.clone()
+                    },
+                    seed: cfg.seed,
+                    ..Default::default()
+                }
+                .draw(sc, j, demos.swings[i].len());
+                rollout_disturbed(sc, &ics[i], &mut TargetController::new(sc), &dist).map_err(
+                    |source| JobError::Sim {
+                        stage: format!("pushed demonstration {c} of swing {i}"),
+                        source: Box::new(source),
+                    },
+                )
+            })
+            .collect();
+        for sw in pushed {
+            let sw = sw?;
+            // A push the target controller does not recover from demonstrates nothing.
+            if sw.outcome == Outcome::Touchdown {
+                demos.swings.push(sw);
+            }
+        }
+        Ok(demos)
     }
 
     /// The (features, brain torque) sequences of one joint, one per swing.

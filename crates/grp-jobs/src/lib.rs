@@ -20,4 +20,5 @@ pub mod plot;
 pub mod policy;
 pub mod recipes;
 pub mod reproduce;
+pub mod robustness;
 pub mod sweep;

@@ -2,6 +2,7 @@
 //! references are removed and τ_out = Σ_k G^k π^k of each model drives its joint.
 
 use grp_core::{Grp, GrpError, LayerValues};
+use serde::{Deserialize, Serialize};
 use swingleg_sim::{ControlError, Controller, Observation, Torque};
 
 /// A model that overflows (or turns non-finite) has been driven outside the region where it
@@ -23,21 +24,119 @@ pub struct PolicyStep {
     pub knee: LayerValues,
 }
 
-/// Drives the leg with a learned hip and knee model in closed loop.
+/// What keeps a learned pair bounded outside the states it was trained on: every input is
+/// clamped at `(1 + input_margin)` times the largest value of it in the training data (each
+/// model's `maxabs` input scale), so that no exponent of the unit can grow without bound, and each
+/// joint's torque is clamped to its limit, as an actuator would. Inside the trained range (and
+/// within the limits) the pair is unchanged, bit for bit.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct Guard {
+    /// Inputs above `(1 + input_margin) ×` their training maximum are clamped there; ≥ 0.
+    /// Default [`DEFAULT_INPUT_MARGIN`].
+    pub input_margin: f64,
+    /// Largest hip torque magnitude, N·m. Default [`DEFAULT_HIP_TORQUE_LIMIT_NM`].
+    pub hip_torque_limit_nm: f64,
+    /// Largest knee torque magnitude, N·m. Default [`DEFAULT_KNEE_TORQUE_LIMIT_NM`].
+    pub knee_torque_limit_nm: f64,
+}
+
+/// Default [`Guard::input_margin`] (`docs/disturbances.md`: chosen on validation swings).
+pub const DEFAULT_INPUT_MARGIN: f64 = 0.5;
+/// Default [`Guard::hip_torque_limit_nm`].
+pub const DEFAULT_HIP_TORQUE_LIMIT_NM: f64 = 500.0;
+/// Default [`Guard::knee_torque_limit_nm`].
+pub const DEFAULT_KNEE_TORQUE_LIMIT_NM: f64 = 250.0;
+
+impl Default for Guard {
+    fn default() -> Self {
+        Guard {
+            input_margin: DEFAULT_INPUT_MARGIN,
+            hip_torque_limit_nm: DEFAULT_HIP_TORQUE_LIMIT_NM,
+            knee_torque_limit_nm: DEFAULT_KNEE_TORQUE_LIMIT_NM,
+        }
+    }
+}
+
+impl Guard {
+    /// No clamp at all: the models as they are.
+    pub const OFF: Guard = Guard {
+        input_margin: f64::INFINITY,
+        hip_torque_limit_nm: f64::INFINITY,
+        knee_torque_limit_nm: f64::INFINITY,
+    };
+
+    /// Checks the fields (each ≥ 0 and not NaN; infinity turns a clamp off).
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, v) in [
+            ("input_margin", self.input_margin),
+            ("hip_torque_limit_nm", self.hip_torque_limit_nm),
+            ("knee_torque_limit_nm", self.knee_torque_limit_nm),
+        ] {
+            if v.is_nan() || v < 0.0 || (name != "input_margin" && v == 0.0) {
+                return Err(format!(
+                    "guard.{name} = {v}: give a value > 0 (≥ 0 for the margin), or inf to turn                      the clamp off"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The clamp of one model's inputs: `min(x_i, (1 + margin) · input_scale_i)`.
+#[derive(Clone, Debug)]
+struct InputClamp {
+    max: Vec<f64>,
+    x: Vec<f64>,
+}
+
+impl InputClamp {
+    fn new(model: &Grp, margin: f64) -> Self {
+        InputClamp {
+            max: model
+                .input_scale()
+                .iter()
+                .map(|s| s * (1.0 + margin))
+                .collect(),
+            x: vec![0.0; model.inputs()],
+        }
+    }
+
+    fn apply(&mut self, x: &[f64]) -> &[f64] {
+        for ((c, &xi), &m) in self.x.iter_mut().zip(x).zip(&self.max) {
+            *c = if xi > m { m } else { xi };
+        }
+        &self.x
+    }
+}
+
+/// Drives the leg with a learned hip and knee model in closed loop, within a [`Guard`].
 #[derive(Clone, Debug)]
 pub struct LearnedController<'m> {
     hip: &'m Grp,
     knee: &'m Grp,
+    guard: Guard,
+    clamp: [InputClamp; 2],
     current: PolicyStep,
     record: Option<Vec<PolicyStep>>,
 }
 
 impl<'m> LearnedController<'m> {
-    /// A controller that keeps no per-step record.
+    /// A controller with the default [`Guard`] that keeps no per-step record.
     pub fn new(hip: &'m Grp, knee: &'m Grp) -> Self {
+        Self::guarded(hip, knee, Guard::default())
+    }
+
+    /// A controller within `guard` ([`Guard::OFF`]: the bare models).
+    pub fn guarded(hip: &'m Grp, knee: &'m Grp, guard: Guard) -> Self {
         LearnedController {
             hip,
             knee,
+            guard,
+            clamp: [
+                InputClamp::new(hip, guard.input_margin),
+                InputClamp::new(knee, guard.input_margin),
+            ],
             current: PolicyStep {
                 hip: LayerValues::for_model(hip),
                 knee: LayerValues::for_model(knee),
@@ -51,6 +150,14 @@ impl<'m> LearnedController<'m> {
         LearnedController {
             record: Some(Vec::new()),
             ..Self::new(hip, knee)
+        }
+    }
+
+    /// This controller, recording every step's per-layer values (see [`Self::take_record`]).
+    pub fn with_record(self) -> Self {
+        LearnedController {
+            record: Some(Vec::new()),
+            ..self
         }
     }
 
@@ -71,18 +178,20 @@ impl Controller for LearnedController<'_> {
     }
 
     fn control(&mut self, obs: &Observation<'_>) -> Result<Torque, ControlError> {
+        let [ch, ck] = &mut self.clamp;
         self.hip
-            .forward(&obs.features, &mut self.current.hip)
+            .forward(ch.apply(&obs.features), &mut self.current.hip)
             .map_err(|e| control_error("hip", e))?;
         self.knee
-            .forward(&obs.features, &mut self.current.knee)
+            .forward(ck.apply(&obs.features), &mut self.current.knee)
             .map_err(|e| control_error("knee", e))?;
         if let Some(r) = self.record.as_mut() {
             r.push(self.current.clone());
         }
+        let limit = |t: f64, l: f64| t.clamp(-l, l);
         Ok(Torque {
-            hip_nm: self.current.hip.total,
-            knee_nm: self.current.knee.total,
+            hip_nm: limit(self.current.hip.total, self.guard.hip_torque_limit_nm),
+            knee_nm: limit(self.current.knee.total, self.guard.knee_torque_limit_nm),
         })
     }
 }

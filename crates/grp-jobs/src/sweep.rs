@@ -399,7 +399,7 @@ fn score_into(
         }
     };
     let sc = &run.scenario;
-    let trained = Demonstrations::generate(sc, &sc.training_set()).and_then(|demos| {
+    let trained = Demonstrations::for_run(&run).and_then(|demos| {
         let t = train_pair(&run, &demos, observer)?;
         Ok((demos, t))
     });

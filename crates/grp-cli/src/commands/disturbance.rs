@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
+use grp_jobs::policy::Guard;
 use swingleg_sim::{DisturbanceConfig, PushSign, Scenario};
 
 use super::{Code, Failure, WithCode, usage};
@@ -72,9 +73,37 @@ pub struct DisturbanceArgs {
     /// Seed of the disturbance draws [default: the scenario's, 20240010 in the built-in one].
     #[arg(long, value_name = "SEED")]
     pub disturbance_seed: Option<u64>,
+    /// The learned pair's input clamp: inputs above (1 + MARGIN) × their training maximum are
+    /// clamped there [default: 0.5; inf: no clamp].
+    #[arg(long, value_name = "MARGIN")]
+    pub guard_input_margin: Option<f64>,
+    /// The learned pair's hip torque limit, N·m [default: 500; inf: none].
+    #[arg(long, value_name = "NM")]
+    pub hip_torque_limit_nm: Option<f64>,
+    /// The learned pair's knee torque limit, N·m [default: 250; inf: none].
+    #[arg(long, value_name = "NM")]
+    pub knee_torque_limit_nm: Option<f64>,
+    /// Drive the leg with the bare models: no input clamp, no torque limit.
+    #[arg(long, conflicts_with_all = ["guard_input_margin", "hip_torque_limit_nm", "knee_torque_limit_nm"])]
+    pub no_guard: bool,
 }
 
 impl DisturbanceArgs {
+    /// The learned controller's guard the flags ask for.
+    pub fn guard(&self) -> Result<Guard, Failure> {
+        if self.no_guard {
+            return Ok(Guard::OFF);
+        }
+        let d = Guard::default();
+        let g = Guard {
+            input_margin: self.guard_input_margin.unwrap_or(d.input_margin),
+            hip_torque_limit_nm: self.hip_torque_limit_nm.unwrap_or(d.hip_torque_limit_nm),
+            knee_torque_limit_nm: self.knee_torque_limit_nm.unwrap_or(d.knee_torque_limit_nm),
+        };
+        g.validate().map_err(usage)?;
+        Ok(g)
+    }
+
     /// `sc` with its disturbance overridden by the file and the flags given.
     pub fn apply(&self, sc: &Scenario) -> Result<Scenario, Failure> {
         let mut d = match &self.disturbance {

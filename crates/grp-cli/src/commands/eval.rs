@@ -10,6 +10,7 @@ use grp_jobs::jobs::{ControllerSummary, EvalReport, StreamError, evaluate_stream
 use grp_jobs::logs::{EvalLog, LogMode};
 use grp_jobs::model_file::ModelPair;
 use grp_jobs::output;
+use grp_jobs::policy::Guard;
 use swingleg_sim::{InitialCondition, Scenario, sample_initial_conditions};
 
 use super::disturbance::DisturbanceArgs;
@@ -63,9 +64,25 @@ pub struct Args {
     /// README, "Output for scripts").
     #[arg(long)]
     pub json: bool,
+    /// Run a standard suite instead of one evaluation: `robustness` scores the target, the
+    /// model and linear behaviour cloning (fitted on the model's training swings) under pushes of
+    /// growing size on the hip, the knee and both, sensor noise and plant scales, and writes
+    /// robustness.json, robustness.md and robustness.svg/png (`--swings` defaults to 200 there).
+    #[arg(long, value_enum, value_name = "SUITE", conflicts_with_all = ["json", "log"])]
+    pub suite: Option<SuiteArg>,
     #[command(flatten)]
     pub disturbance: DisturbanceArgs,
 }
+
+/// The values of `--suite`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SuiteArg {
+    /// Pushes, noise and plant scales (`docs/disturbances.md`).
+    Robustness,
+}
+
+/// Swings per condition of `--suite robustness` unless `--swings` says otherwise.
+pub const SUITE_SWINGS: usize = 200;
 
 /// The values of `--log`: [`LogMode`] as the command line spells and documents it (the library
 /// does not depend on clap).
@@ -128,6 +145,7 @@ pub fn evaluate_into(
     dir: &Path,
     sc: &Scenario,
     models: &ModelPair,
+    guard: &Guard,
     ics: &[InitialCondition],
     progress: &Progress,
     force: Option<bool>,
@@ -155,6 +173,7 @@ pub fn evaluate_into(
         sc,
         &models.hip,
         &models.knee,
+        guard,
         ics,
         record,
         |i, s| encoder.as_ref().map(|e| e.encode(i, s)).transpose(),
@@ -272,6 +291,9 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         .code(Code::BadInput)?;
     let sc = args.disturbance.apply(&sc)?;
     set_threads(args.threads)?;
+    if args.suite.is_some() {
+        return run_suite(&args, &sc, &models);
+    }
     let n = args.swings.unwrap_or(models.scenario.test_swings);
     let seed = args.seed.unwrap_or(models.scenario.test_seed);
     let ics = sample_initial_conditions(&sc, n, seed);
@@ -309,10 +331,12 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     }
     interrupt::install_immediate();
     let progress = Progress::new(args.quiet);
+    let guard = args.disturbance.guard()?;
     let report = match evaluate_into(
         &dir,
         &sc,
         &models,
+        &guard,
         &ics,
         &progress,
         Some(args.force),
@@ -347,5 +371,75 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         LogMode::None => super::outln!("wrote {}", json.display()),
         _ => super::outln!("wrote {} and {}", json.display(), mcap.display()),
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `grp eval --suite robustness`.
+fn run_suite(args: &Args, sc: &Scenario, models: &ModelPair) -> Result<ExitCode, Failure> {
+    use grp_jobs::robustness::{run_suite, standard_grid};
+    let n = args.swings.unwrap_or(SUITE_SWINGS);
+    let seed = args.seed.unwrap_or(models.scenario.test_seed);
+    let dir = match (&args.out, &args.model) {
+        (Some(d), _) => d.clone(),
+        (None, Some(model)) => model
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from(".")),
+        (None, None) => return Err(usage("--out DIR is needed with --hip/--knee")),
+    };
+    let (json, md) = (dir.join("robustness.json"), dir.join("robustness.md"));
+    let figs = [dir.join("robustness.svg"), dir.join("robustness.png")];
+    for p in [&json, &md].into_iter().chain(&figs) {
+        output::check_absent(p, args.force).code(Code::Output)?;
+    }
+    let created = !dir.exists();
+    std::fs::create_dir_all(&dir)
+        .with_context(|| format!("cannot create {}", dir.display()))
+        .code(Code::Output)?;
+    if created {
+        interrupt::remove_on_exit(&dir);
+    }
+    interrupt::install_immediate();
+    let guard = args.disturbance.guard()?;
+    // The baseline learns from the swings the model learned from: the model's training set.
+    let demos =
+        grp_jobs::jobs::Demonstrations::generate(sc, &sc.training_set()).code(Code::Failed)?;
+    let bc = grp_jobs::baseline::LinearBc::fit(&demos).code(Code::Failed)?;
+    let grid = standard_grid(sc.disturbance().seed);
+    let ics = sample_initial_conditions(sc, n, seed);
+    let progress = Progress::new(args.quiet);
+    let bar = progress.bar("conditions", grid.len() as u64);
+    let nominal = sc
+        .with_disturbance(swingleg_sim::DisturbanceConfig::default())
+        .code(Code::BadInput)?;
+    let report = run_suite(
+        &nominal,
+        &models.hip,
+        &models.knee,
+        &guard,
+        &bc,
+        &grid,
+        &ics,
+        seed,
+        |i| bar.set_position(i as u64),
+    )
+    .code(Code::Failed)?;
+    bar.finish();
+    let text = serde_json::to_string_pretty(&report).expect("serialises") + "\n";
+    output::write_file(&json, text.as_bytes(), args.force).code(Code::Output)?;
+    let table = report.markdown();
+    output::write_file(&md, table.as_bytes(), args.force).code(Code::Output)?;
+    report.figure(&dir.join("robustness")).code(Code::Output)?;
+    interrupt::keep(&dir);
+    super::out!("{table}");
+    super::outln!(
+        "wrote {}, {} and {}",
+        json.display(),
+        md.display(),
+        figs.iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -233,7 +233,8 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             (swing, None, "target".to_string())
         }
         Some(m) => {
-            let mut ctrl = LearnedController::recording(&m.hip, &m.knee);
+            let mut ctrl = LearnedController::guarded(&m.hip, &m.knee, args.disturbance.guard()?)
+                .with_record();
             let swing = rollout_disturbed(&sc, &ic, &mut ctrl, &dist).code(Code::Failed)?;
             (
                 swing,

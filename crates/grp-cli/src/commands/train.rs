@@ -85,7 +85,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     let sc = &run.scenario;
     let ics = sc.training_set();
     let bar = progress.bar("demonstrations", ics.len() as u64);
-    let demos = Demonstrations::generate(sc, &ics).code(Code::Failed)?;
+    let demos = Demonstrations::for_run(&run).code(Code::Failed)?;
     bar.set_position(ics.len() as u64);
     bar.finish();
 
@@ -200,6 +200,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             out.dir(),
             &run.scenario,
             models,
+            &grp_jobs::policy::Guard::default(),
             &ics,
             &progress,
             None,

@@ -147,19 +147,30 @@ pub struct Evaluation {
     pub report: EvalReport,
 }
 
-/// Runs the target and the learned controller from each initial condition (in parallel), and
-/// the models along the target's swings for the fit.
+/// Runs the target and the learned controller (within the default [`Guard`]) from each initial
+/// condition (in parallel), and the models along the target's swings for the fit.
 pub fn evaluate(
     sc: &Scenario,
     hip: &Grp,
     knee: &Grp,
     ics: &[InitialCondition],
 ) -> Result<Evaluation, JobError> {
+    evaluate_guarded(sc, hip, knee, &Guard::default(), ics)
+}
+
+/// [`evaluate`] with the learned controller within `guard`.
+pub fn evaluate_guarded(
+    sc: &Scenario,
+    hip: &Grp,
+    knee: &Grp,
+    guard: &Guard,
+    ics: &[InitialCondition],
+) -> Result<Evaluation, JobError> {
     let runs = run_pairs(
         0,
         sc,
         ics,
-        || LearnedController::recording(hip, knee),
+        || LearnedController::guarded(hip, knee, *guard).with_record(),
         |s| torques_along(hip, knee, s),
     )?;
     let report = report_of(&runs);
@@ -192,17 +203,19 @@ pub enum StreamError<E> {
     Sink(E),
 }
 
-/// [`evaluate`] in bounded memory: the initial conditions are taken [`EVAL_CHUNK`] at a time;
+/// [`evaluate_guarded`] in bounded memory: the initial conditions are taken [`EVAL_CHUNK`] at a time;
 /// each chunk is simulated in parallel and `prepare(index, swing)` runs on each of its swings
 /// in parallel too (e.g. to encode log messages), then `consume(index, swing, prepared)` is
 /// called in input order, and the chunk is dropped. Only the per-swing summaries are kept.
 /// Without `record`, the learned controller keeps no per-step record (`EvalSwing::policy` is
 /// empty). The report is bit-identical to [`evaluate`]'s for any thread count and chunk size:
 /// every swing is computed independently and all sums are taken in input order.
+#[allow(clippy::too_many_arguments)]
 pub fn evaluate_streaming<P, E>(
     sc: &Scenario,
     hip: &Grp,
     knee: &Grp,
+    guard: &Guard,
     ics: &[InitialCondition],
     record: bool,
     prepare: impl Fn(usize, &EvalSwing) -> Result<P, E> + Sync,
@@ -215,11 +228,8 @@ where
     let mut results = Vec::with_capacity(ics.len());
     let mut fit = TorqueFitSums::default();
     let make = || {
-        if record {
-            LearnedController::recording(hip, knee)
-        } else {
-            LearnedController::new(hip, knee)
-        }
+        let c = LearnedController::guarded(hip, knee, *guard);
+        if record { c.with_record() } else { c }
     };
     for (c, chunk) in ics.chunks(EVAL_CHUNK).enumerate() {
         let base = c * EVAL_CHUNK;

@@ -99,10 +99,12 @@ fn gap_on(
     let (mut gaps, mut sum) = (Vec::with_capacity(demos.swings.len()), 0.0);
     for (i, target) in demos.swings.iter().enumerate() {
         let mut ctrl = LearnedController::new(hip, knee);
-        let learned = rollout(sc, &target.initial, &mut ctrl).map_err(|source| JobError::Sim {
-            stage: format!("training swing {i} in closed loop (switch choice)"),
-            source: Box::new(source),
-        })?;
+        // A demonstration made under a push is replayed under the same push.
+        let learned = rollout_disturbed(sc, &target.initial, &mut ctrl, &target.disturbance)
+            .map_err(|source| JobError::Sim {
+                stage: format!("training swing {i} in closed loop (switch choice)"),
+                source: Box::new(source),
+            })?;
         if learned.outcome != Outcome::Touchdown {
             return Ok(None);
         }
