@@ -201,6 +201,58 @@ mod tests {
     use super::*;
     use swingleg_sim::{ScenarioConfig, rollout, sample_initial_conditions};
 
+    /// Inside the trained range the guard changes nothing, bit for bit; outside it the inputs
+    /// are clamped at (1 + margin) × the input scale, and the torques at their limits.
+    #[test]
+    fn the_guard_clamps_only_outside_the_trained_range() {
+        let sc = ScenarioConfig::default().validate().unwrap();
+        let cfg = grp_core::GrpConfig {
+            layers: 2,
+            ..grp_core::GrpConfig::default()
+        }
+        .validate()
+        .unwrap();
+        let (mut hip, mut knee) = (Grp::new(&cfg, 1), Grp::new(&cfg, 2));
+        // Scales far above any feature of a swing: the clamp never acts.
+        hip.set_input_scale(&[1e3; 8]).unwrap();
+        knee.set_input_scale(&[1e3; 8]).unwrap();
+        let ic = sample_initial_conditions(&sc, 1, 3)[0];
+        let wide = Guard {
+            hip_torque_limit_nm: f64::INFINITY,
+            knee_torque_limit_nm: f64::INFINITY,
+            ..Guard::default()
+        };
+        let bare = rollout(&sc, &ic, &mut LearnedController::guarded(&hip, &knee, Guard::OFF));
+        let guarded = rollout(&sc, &ic, &mut LearnedController::guarded(&hip, &knee, wide));
+        assert_eq!(bare.unwrap(), guarded.unwrap());
+        // Small scales: the models see the clamped features.
+        hip.set_input_scale(&[0.1; 8]).unwrap();
+        let x = [0.05, 0.3, 3.0, 0.0, 2.0, 2.9, 0.0, 5.0];
+        let clamped: Vec<f64> = x.iter().map(|&v: &f64| v.min(0.1 * 1.5)).collect();
+        let mut ctrl = LearnedController::guarded(&hip, &knee, wide);
+        assert_eq!(ctrl.clamp[0].apply(&x), clamped.as_slice());
+        // Torque limits hold whatever the models say.
+        let tight = Guard {
+            hip_torque_limit_nm: 1e-3,
+            knee_torque_limit_nm: 2e-3,
+            ..Guard::default()
+        };
+        let mut ctrl = LearnedController::guarded(&hip, &knee, tight);
+        let swing = rollout(&sc, &ic, &mut ctrl).unwrap();
+        assert!(
+            swing
+                .torques
+                .iter()
+                .all(|t| t.hip_nm.abs() <= 1e-3 && t.knee_nm.abs() <= 2e-3)
+        );
+        assert!(Guard::default().validate().is_ok());
+        let bad = Guard {
+            input_margin: -1.0,
+            ..Guard::default()
+        };
+        assert!(bad.validate().unwrap_err().contains("guard.input_margin"));
+    }
+
     /// The record grows with the steps run: a swing that ends early in a scenario allowing
     /// 10⁵ steps must not hold 10⁵ steps' worth of per-layer values (issue 14: the first step
     /// reserved `max_steps` records, about 0.2 MB per thousand steps).

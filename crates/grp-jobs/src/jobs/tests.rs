@@ -301,3 +301,80 @@ fn the_switch_choice_is_what_it_reports() {
     let e = choose_switches(sc, &run.config.switch_choice, &demos, &soft).unwrap_err();
     assert!(e.to_string().contains("latched"), "{e}");
 }
+
+/// `[demonstrations] pushed_copies`: copy c of each training swing is the target controller's
+/// swing under c / K of the push, labelled with the target's own torque, after the nominal
+/// swings; without copies the demonstrations are the nominal ones.
+#[test]
+fn pushed_copies_follow_the_nominal_demonstrations() {
+    let toml = "[scenario]\ntrain_swings = 3\n[demonstrations]\npushed_copies = 2\n\
+                [demonstrations.push]\nhip_nm = 100.0\nknee_nm = 30.0\n";
+    let run = RunConfig::from_toml(toml).unwrap().validate().unwrap();
+    let sc = &run.scenario;
+    let demos = Demonstrations::for_run(&run).unwrap();
+    let nominal = Demonstrations::generate(sc, &sc.training_set()).unwrap();
+    assert_eq!(demos.swings.len(), 9);
+    assert_eq!(demos.swings[..3], nominal.swings[..]);
+    for (j, sw) in demos.swings[3..].iter().enumerate() {
+        let (c, i) = (j / 3 + 1, j % 3);
+        let push = sw.disturbance.push.expect("a pushed copy");
+        assert_eq!(push.torque.hip_nm.abs(), 100.0 * c as f64 / 2.0);
+        assert_eq!(push.torque.knee_nm.abs(), 30.0 * c as f64 / 2.0);
+        assert_eq!(sw.initial, nominal.swings[i].initial);
+        assert_ne!(sw.states, nominal.swings[i].states);
+        // The labels are what the target commanded along the pushed swing.
+        let again =
+            rollout_disturbed(sc, &sw.initial, &mut TargetController::new(sc), &sw.disturbance)
+                .unwrap();
+        assert_eq!(again.torques, sw.torques);
+    }
+    let plain = RunConfig::from_toml("[scenario]\ntrain_swings = 3\n")
+        .unwrap()
+        .validate()
+        .unwrap();
+    assert_eq!(Demonstrations::for_run(&plain).unwrap().swings, nominal.swings);
+    let e = RunConfig::from_toml("[demonstrations]\npushed_copies = 1\n[demonstrations.push]\nhip_nm = -5.0\n")
+        .unwrap()
+        .validate()
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("demonstrations.push.hip_nm"), "{e}");
+}
+
+/// Under `[scenario.disturbance]` the target and the learned pair of each evaluation swing meet
+/// the same push and noise, drawn from the swing's index: a chunked, streamed evaluation gives
+/// the report of the whole one.
+#[test]
+fn an_evaluation_gives_every_controller_the_same_draws() {
+    let (sc, pair) = small_pair();
+    let mut d = sc.disturbance().clone();
+    d.push.hip_nm = 150.0;
+    d.noise.knee_velocity_rad_s = 0.1;
+    let sc = sc.with_disturbance(d).unwrap();
+    let ics = sample_initial_conditions(&sc, 20, 8);
+    let ev = evaluate(&sc, &pair.hip, &pair.knee, &ics).unwrap();
+    for (i, s) in ev.swings.iter().enumerate() {
+        assert_eq!(s.target.disturbance, s.learned.disturbance, "swing {i}");
+        assert!(s.target.disturbance.push.is_some() && s.target.disturbance.noise.is_some());
+        let n = s.target.observed.len().min(s.learned.observed.len());
+        // The same noise at the same step: the observations differ from the states by the
+        // same draws only where the states agree (step 0, the shared start).
+        assert_eq!(
+            s.target.observed[0].knee_velocity_rad_s - s.target.states[0].knee_velocity_rad_s,
+            s.learned.observed[0].knee_velocity_rad_s - s.learned.states[0].knee_velocity_rad_s
+        );
+        assert!(n > 0);
+    }
+    let streamed = evaluate_streaming(
+        &sc,
+        &pair.hip,
+        &pair.knee,
+        &crate::policy::Guard::default(),
+        &ics,
+        false,
+        |_, _| Ok::<(), ()>(()),
+        |_, _, _| Ok(()),
+    )
+    .unwrap();
+    assert_eq!(streamed, ev.report);
+}
