@@ -31,9 +31,14 @@ TARGET = Path(__file__).resolve().parent / "python" / "grp_model" / "_config.py"
 KINDS = [
     ("plant", "swingleg_sim::PlantParams", "_Config"),
     ("gains", "swingleg_sim::ControllerGains", "_Config"),
+    ("push", "swingleg_sim::PushConfig", "_Config"),
+    ("noise", "swingleg_sim::NoiseConfig", "_Config"),
+    ("plant_scale", "swingleg_sim::PlantScale", "_Config"),
+    ("disturbance", "swingleg_sim::DisturbanceConfig", "_Config"),
     ("scenario", "swingleg_sim::ScenarioConfig", "_Config"),
     ("grp", "grp_core::GrpConfig", "_GrpConfigMethods"),
     ("switch_choice", "grp_jobs::config::SwitchChoice", "_Config"),
+    ("demonstrations", "grp_jobs::config::DemonstrationConfig", "_Config"),
     ("run", "grp_jobs::config::RunConfig", "_RunConfigMethods"),
 ]
 

@@ -5,12 +5,15 @@
 //! complete object back, so that defaults and rules live only in the crates.
 
 use grp_core::GrpConfig;
-use grp_jobs::config::{RunConfig, SwitchChoice};
+use grp_jobs::config::{DemonstrationConfig, RunConfig, SwitchChoice};
 use pyo3::prelude::*;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 use serde_json::Value;
-use swingleg_sim::{ControllerGains, PlantParams, ScenarioConfig};
+use swingleg_sim::{
+    ControllerGains, DisturbanceConfig, NoiseConfig, PlantParams, PlantScale, PushConfig, Scenario,
+    ScenarioConfig,
+};
 
 use crate::errors::raise;
 
@@ -75,6 +78,41 @@ pub fn config_resolve(py: Python<'_>, kind: &str, json: &str) -> PyResult<String
             c.validate().map_err(|e| config_err(py, "GrpConfig", e))?;
             to_json(py, &c)
         }
+        "push" => {
+            let c: PushConfig = parse(py, "PushConfig", &v)?;
+            DisturbanceConfig {
+                push: c.clone(),
+                ..Default::default()
+            }
+            .validate(&Scenario::default())
+            .map_err(|e| config_err(py, "PushConfig", e))?;
+            to_json(py, &c)
+        }
+        "noise" => {
+            let c: NoiseConfig = parse(py, "NoiseConfig", &v)?;
+            DisturbanceConfig {
+                noise: c.clone(),
+                ..Default::default()
+            }
+            .validate(&Scenario::default())
+            .map_err(|e| config_err(py, "NoiseConfig", e))?;
+            to_json(py, &c)
+        }
+        "plant_scale" => {
+            // The scaled plant is checked with the scenario.
+            let c: PlantScale = parse(py, "PlantScale", &v)?;
+            to_json(py, &c)
+        }
+        "disturbance" => {
+            let c: DisturbanceConfig = parse(py, "DisturbanceConfig", &v)?;
+            c.validate(&Scenario::default())
+                .map_err(|e| config_err(py, "DisturbanceConfig", e))?;
+            to_json(py, &c)
+        }
+        "demonstrations" => {
+            let c: DemonstrationConfig = parse(py, "DemonstrationConfig", &v)?;
+            to_json(py, &c)
+        }
         "switch_choice" => {
             let c: SwitchChoice = parse(py, "SwitchChoice", &v)?;
             c.check().map_err(|e| config_err(py, "SwitchChoice", e))?;
@@ -103,6 +141,11 @@ pub fn config_schema(py: Python<'_>, kind: &str) -> PyResult<String> {
         "gains" => schemars::schema_for!(ControllerGains),
         "scenario" => schemars::schema_for!(ScenarioConfig),
         "grp" => schemars::schema_for!(GrpConfig),
+        "push" => schemars::schema_for!(PushConfig),
+        "noise" => schemars::schema_for!(NoiseConfig),
+        "plant_scale" => schemars::schema_for!(PlantScale),
+        "disturbance" => schemars::schema_for!(DisturbanceConfig),
+        "demonstrations" => schemars::schema_for!(DemonstrationConfig),
         "switch_choice" => schemars::schema_for!(SwitchChoice),
         "run" => schemars::schema_for!(RunConfig),
         other => {

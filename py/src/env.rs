@@ -34,6 +34,8 @@ fn code(o: Option<Outcome>) -> u8 {
 pub struct LegBatch {
     sc: Scenario,
     legs: Vec<Option<Leg>>,
+    /// Swings started so far (the index of the next one's disturbance draw).
+    started: usize,
 }
 
 impl LegBatch {
@@ -95,8 +97,9 @@ impl LegBatch {
     }
 }
 
+/// The state as the controller sees it (with the scenario's sensor noise, if any).
 fn state_row(l: &Leg) -> [f64; 4] {
-    let s = l.state();
+    let s = l.observed_state();
     [
         s.hip_angle_rad,
         s.knee_angle_rad,
@@ -123,6 +126,7 @@ impl LegBatch {
         Ok(Self {
             sc,
             legs: vec![None; n],
+            started: 0,
         })
     }
 
@@ -219,8 +223,13 @@ impl LegBatch {
                 hip_velocity_rad_s: h[j],
                 knee_velocity_rad_s: kv[j],
             };
-            new.push(Leg::new(&self.sc, &ic).map_err(|e| sim_err(py, &e))?);
+            // Swings are numbered in the order they start, across the legs: swing i meets
+            // draw i of the scenario's disturbance, whatever drives it.
+            let dist = grp_jobs::jobs::swing_disturbance(&self.sc, self.started + j, &ic)
+                .map_err(|e| sim_err(py, &e))?;
+            new.push(Leg::disturbed(&self.sc, &ic, &dist).map_err(|e| sim_err(py, &e))?);
         }
+        self.started += k;
         for (i, leg) in index.into_iter().zip(new) {
             self.legs[i] = Some(leg);
         }

@@ -6,9 +6,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use grp_core::EpisodeMetrics;
 use grp_jobs::config::{MAX_SWITCH_ANGLES, RunConfig, SwitchChoice};
-use grp_jobs::jobs::{
-    Demonstrations, Joint, choose_switches as choose_job, evaluate as eval_job, train_pair,
-};
+use grp_jobs::jobs::{Demonstrations, Joint, choose_switches as choose_job, train_pair};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict};
 use swingleg_sim::sample_initial_conditions;
@@ -115,15 +113,20 @@ pub fn choose_switches<'py>(
 
 /// The closed-loop evaluation of `grp eval`: returns the content of eval.json as a dict.
 #[pyfunction]
-#[pyo3(signature = (model, *, swings=None, seed=None))]
+#[pyo3(signature = (model, *, swings=None, seed=None, disturbance=None, guard=None))]
 pub fn evaluate<'py>(
     py: Python<'py>,
     model: &Bound<'py, Model>,
     swings: Option<&Bound<'py, PyAny>>,
     seed: Option<&Bound<'py, PyAny>>,
+    disturbance: Option<&Bound<'py, PyAny>>,
+    guard: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let pair = &model.get().pair;
-    let sc = pair.scenario.validate().map_err(|e| sim_err(py, &e))?;
+    let guard = crate::model::guard_of(guard)?;
+    let sc = crate::model::with_disturbance(py, pair.scenario.clone(), disturbance)?
+        .validate()
+        .map_err(|e| sim_err(py, &e))?;
     let n = match swings.filter(|v| !v.is_none()) {
         Some(v) => arg_count(v, "swings", 1, 10_000_000)?,
         None => pair.scenario.test_swings,
@@ -133,10 +136,13 @@ pub fn evaluate<'py>(
         None => pair.scenario.test_seed,
     };
     let ics = sample_initial_conditions(&sc, n, seed);
-    let evaluation = no_panic(py, "evaluate", || {
-        Ok(py.detach(|| eval_job(&sc, &pair.hip, &pair.knee, &ics)))
-    })?
-    .map_err(|e| job_err(py, &e))?;
+    let evaluation =
+        no_panic(py, "evaluate", || {
+            Ok(py.detach(|| {
+                grp_jobs::jobs::evaluate_guarded(&sc, &pair.hip, &pair.knee, &guard, &ics)
+            }))
+        })?
+        .map_err(|e| job_err(py, &e))?;
     ser_to_py(py, &evaluation.report)
 }
 

@@ -32,6 +32,54 @@ pub fn config_json(obj: Option<&Bound<'_, PyAny>>, kind: &str) -> PyResult<Optio
     }
 }
 
+/// The learned controller's guard from a Python argument: None or True the default, False off,
+/// a dict its fields (`input_margin`, `hip_torque_limit_nm`, `knee_torque_limit_nm`; missing
+/// ones take their defaults).
+pub fn guard_of(obj: Option<&Bound<'_, PyAny>>) -> PyResult<grp_jobs::policy::Guard> {
+    use grp_jobs::policy::Guard;
+    let Some(o) = obj.filter(|o| !o.is_none()) else {
+        return Ok(Guard::default());
+    };
+    let py = o.py();
+    if let Ok(b) = o.cast::<pyo3::types::PyBool>() {
+        return Ok(if b.is_true() {
+            Guard::default()
+        } else {
+            Guard::OFF
+        });
+    }
+    let json: String = py
+        .import("json")?
+        .call_method1("dumps", (o,))
+        .map_err(|_| {
+            crate::errors::raise(
+                py,
+                "ConfigError",
+                "`guard` must be None, True, False or a dict of input_margin, hip_torque_limit_nm, knee_torque_limit_nm",
+            )
+        })?
+        .extract()?;
+    let g: Guard = serde_json::from_str(&json)
+        .map_err(|e| crate::errors::raise(py, "ConfigError", format!("guard: {e}")))?;
+    g.validate()
+        .map_err(|e| crate::errors::raise(py, "ConfigError", e))?;
+    Ok(g)
+}
+
+/// A scenario config with the disturbance argument (a `DisturbanceConfig` or a dict of its
+/// fields) in place of its own, when one is given.
+pub fn with_disturbance(
+    py: Python<'_>,
+    mut cfg: swingleg_sim::ScenarioConfig,
+    disturbance: Option<&Bound<'_, PyAny>>,
+) -> PyResult<swingleg_sim::ScenarioConfig> {
+    if let Some(j) = config_json(disturbance, "disturbance")? {
+        cfg.disturbance = serde_json::from_str(&j)
+            .map_err(|e| crate::errors::raise(py, "ConfigError", format!("disturbance: {e}")))?;
+    }
+    Ok(cfg)
+}
+
 /// A Python config object of class `class` (in `grp_model._config`) from its JSON.
 pub fn config_object<'py>(py: Python<'py>, class: &str, json: &str) -> PyResult<Bound<'py, PyAny>> {
     py.import("grp_model._config")?

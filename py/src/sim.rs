@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use swingleg_sim::{
     ControlError, Controller, InitialCondition, Observation, PlantParams, Scenario, ScenarioConfig,
-    State, Swing, TargetController, Torque, kinematics, mechanical_energy_j, rollout,
+    State, Swing, TargetController, Torque, kinematics, mechanical_energy_j, rollout_disturbed,
     sample_initial_conditions,
 };
 
@@ -189,7 +189,7 @@ fn validated(py: Python<'_>, cfg: &ScenarioConfig) -> PyResult<Scenario> {
 
 /// One swing (see `grp_model.simulate`), as a dict of arrays.
 #[pyfunction]
-#[pyo3(signature = (*, alpha_tgt_deg, hip_velocity, knee_velocity, controller=None, dt_s=None, scenario=None))]
+#[pyo3(signature = (*, alpha_tgt_deg, hip_velocity, knee_velocity, controller=None, dt_s=None, scenario=None, disturbance=None, guard=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
@@ -199,6 +199,8 @@ pub fn simulate<'py>(
     controller: Option<&Bound<'py, PyAny>>,
     dt_s: Option<&Bound<'py, PyAny>>,
     scenario: Option<&Bound<'py, PyAny>>,
+    disturbance: Option<&Bound<'py, PyAny>>,
+    guard: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let alpha = arg_f64(alpha_tgt_deg, "alpha_tgt_deg")?;
     let hv = arg_f64(hip_velocity, "hip_velocity")?;
@@ -236,6 +238,8 @@ pub fn simulate<'py>(
     if let Some(dt) = dt_s.filter(|d| !d.is_none()) {
         cfg.dt_s = arg_f64(dt, "dt_s")?;
     }
+    let cfg = crate::model::with_disturbance(py, cfg, disturbance)?;
+    let guard = crate::model::guard_of(guard)?;
     let sc = validated(py, &cfg)?;
     let ic = InitialCondition {
         alpha_tgt_rad: alpha.to_radians(),
@@ -243,12 +247,15 @@ pub fn simulate<'py>(
         knee_velocity_rad_s: kv,
     };
     let dt = sc.dt_s();
+    // The one swing is swing 0 of the disturbance's draws (as `grp simulate`).
+    let dist = grp_jobs::jobs::swing_disturbance(&sc, 0, &ic).map_err(|e| sim_err(py, &e))?;
     no_panic(py, "simulate", || {
         if let Some(m) = model {
             let pair = &m.get().pair;
             let (r, rec) = py.detach(|| {
-                let mut ctrl = LearnedController::recording(&pair.hip, &pair.knee);
-                let r = rollout(&sc, &ic, &mut ctrl);
+                let mut ctrl =
+                    LearnedController::guarded(&pair.hip, &pair.knee, guard).with_record();
+                let r = rollout_disturbed(&sc, &ic, &mut ctrl, &dist);
                 (r, ctrl.take_record())
             });
             let sw = r.map_err(|e| sim_err(py, &e))?;
@@ -257,7 +264,7 @@ pub fn simulate<'py>(
             swing_dict(py, &sw, dt, &name, pol)
         } else if let Some(f) = callable {
             let mut ctrl = PyController { f, error: None };
-            let r = rollout(&sc, &ic, &mut ctrl);
+            let r = rollout_disturbed(&sc, &ic, &mut ctrl, &dist);
             if let Some(e) = ctrl.error.take() {
                 return Err(e);
             }
@@ -265,7 +272,7 @@ pub fn simulate<'py>(
             swing_dict(py, &sw, dt, "python", None)
         } else {
             let sw = py
-                .detach(|| rollout(&sc, &ic, &mut TargetController::new(&sc)))
+                .detach(|| rollout_disturbed(&sc, &ic, &mut TargetController::new(&sc), &dist))
                 .map_err(|e| sim_err(py, &e))?;
             swing_dict(py, &sw, dt, "target", None)
         }

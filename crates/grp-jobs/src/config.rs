@@ -74,8 +74,7 @@ pub struct RunConfig {
     /// [`SwitchChoice`]).
     pub switch_choice: SwitchChoice,
     /// What the learners are shown besides the nominal demonstrations (`[demonstrations]`;
-    /// nothing by default). Written out only when it is not the default.
-    #[serde(skip_serializing_if = "DemonstrationConfig::is_default")]
+    /// nothing by default).
     pub demonstrations: DemonstrationConfig,
 }
 
@@ -106,11 +105,7 @@ impl Default for DemonstrationConfig {
     }
 }
 
-impl DemonstrationConfig {
-    fn is_default(&self) -> bool {
-        *self == Self::default()
-    }
-}
+
 
 /// Most angles [`SwitchChoice::angles`] may ask for: each is one closed-loop run of the training
 /// swings per detector.

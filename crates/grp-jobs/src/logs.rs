@@ -1,6 +1,6 @@
 //! Swings as MCAP logs: states, the target controller's terms (as the controller or as the
-//! reference), each GRP layer's G^k, π^k and r_RP^k, the swing outcomes, and the leg's pose
-//! for Foxglove's 3D panel. The file layout is documented in [`crate::mcaplog`].
+//! reference), each GRP layer's G^k, π^k and r_RP^k, a disturbed swing's push and observed
+//! state, the swing outcomes, and the leg's pose for Foxglove's 3D panel. The file layout is documented in [`crate::mcaplog`].
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -11,8 +11,8 @@ use swingleg_sim::{Scenario, Swing, TargetTerms, kinematics};
 use crate::config::ValidRun;
 use crate::jobs::{Demonstrations, EvalSwing, Evaluation, reference_terms};
 use crate::mcaplog::{
-    BackgroundLog, GrpMsg, Joint, LayerMsg, LegPose, LogError, LogWriter, Outcome, Point2,
-    StateMsg, SwingClock, SwingEncoder, SwingMsg, TargetMsg,
+    BackgroundLog, DisturbanceMsg, GrpMsg, Joint, LayerMsg, LegPose, LogError, LogWriter, Outcome,
+    Point2, StateMsg, SwingClock, SwingEncoder, SwingMsg, TargetMsg,
 };
 use crate::model_file::ModelPair;
 use crate::policy::PolicyStep;
@@ -97,8 +97,9 @@ pub enum LogMode {
 /// thread: at most `2 · ENCODE_BATCH` encoded swings are held at once.
 const ENCODE_BATCH: usize = 16;
 
-/// Encodes one swing (index `k`) into `enc`: with [`LogMode::Full`] every step's messages,
-/// then (in every mode) its `/swingleg/swing` summary.
+/// Encodes one swing (index `k`) into `enc`: with [`LogMode::Full`] every step's messages
+/// (`/swingleg/disturbance` too when the swing is disturbed, and only then), then (in every
+/// mode) its `/swingleg/swing` summary.
 pub fn encode_swing(
     enc: &mut SwingEncoder,
     sc: &Scenario,
@@ -113,6 +114,8 @@ pub fn encode_swing(
         let reference = reference_terms(sc, swing);
         let mut r_hip = vec![0.0; entry.models.map_or(0, |m| m.hip.layers())];
         let mut r_knee = vec![0.0; entry.models.map_or(0, |m| m.knee.layers())];
+        // An undisturbed swing's log has no `/swingleg/disturbance` channel at all.
+        let disturbed = !swing.disturbance.is_none();
         for i in 0..swing.len() {
             let (t_s, x, tau) = (swing.t_s[i], &swing.states[i], &swing.torques[i]);
             let kin = kinematics(plant, x);
@@ -131,6 +134,21 @@ pub fn encode_swing(
                 hip_torque_nm: tau.hip_nm,
                 knee_torque_nm: tau.knee_nm,
             })?;
+            if disturbed {
+                let push = swing.disturbance.push_at(i);
+                // What the controller saw: the noisy state, or the true one without noise.
+                let seen = swing.observed.get(i).unwrap_or(x);
+                enc.disturbance(&DisturbanceMsg {
+                    swing: k,
+                    t_s,
+                    push_hip_nm: push.hip_nm,
+                    push_knee_nm: push.knee_nm,
+                    observed_hip_angle_rad: seen.hip_angle_rad,
+                    observed_knee_angle_rad: seen.knee_angle_rad,
+                    observed_hip_velocity_rad_s: seen.hip_velocity_rad_s,
+                    observed_knee_velocity_rad_s: seen.knee_velocity_rad_s,
+                })?;
+            }
             let terms = &reference[i];
             enc.target(&target_msg(k, t_s, terms))?;
             if let (Some(policy), Some(models)) = (entry.policy, entry.models) {

@@ -8,6 +8,7 @@
 //! | --- | --- | --- |
 //! | `/swingleg/state` | `swingleg.State` ([`StateMsg`]) | step |
 //! | `/swingleg/target` | `swingleg.Target` ([`TargetMsg`]) | step, when the target controller runs or is the reference |
+//! | `/swingleg/disturbance` | `swingleg.Disturbance` ([`DisturbanceMsg`]) | step, when the swing is disturbed (push, sensor noise, plant) |
 //! | `/grp/hip`, `/grp/knee` | `grp.Joint` ([`GrpMsg`]) | step, with a learned controller |
 //! | `/swingleg/swing` | `swingleg.Swing` ([`SwingMsg`]) | swing, at its end |
 //! | `/tf` | `foxglove.FrameTransform` | step: world→thigh, thigh→shank |
@@ -81,6 +82,8 @@ pub use writer::{BackgroundLog, LogWriter, SwingClock, SwingEncoder, ZSTD_LEVEL}
 pub const TOPIC_STATE: &str = "/swingleg/state";
 /// Topic of [`TargetMsg`].
 pub const TOPIC_TARGET: &str = "/swingleg/target";
+/// Topic of [`DisturbanceMsg`].
+pub const TOPIC_DISTURBANCE: &str = "/swingleg/disturbance";
 /// Topic of [`GrpMsg`] for the hip.
 pub const TOPIC_GRP_HIP: &str = "/grp/hip";
 /// Topic of [`GrpMsg`] for the knee.
@@ -120,6 +123,11 @@ pub const SCHEMA_TARGET: SchemaDef = SchemaDef {
     name: "swingleg.Target",
     json: include_str!("../schemas/swingleg.Target.json"),
 };
+/// Schema of `/swingleg/disturbance`.
+pub const SCHEMA_DISTURBANCE: SchemaDef = SchemaDef {
+    name: "swingleg.Disturbance",
+    json: include_str!("../schemas/swingleg.Disturbance.json"),
+};
 /// Schema of `/grp/hip` and `/grp/knee`.
 pub const SCHEMA_GRP: SchemaDef = SchemaDef {
     name: "grp.Joint",
@@ -142,9 +150,10 @@ pub const SCHEMA_SCENE_UPDATE: SchemaDef = SchemaDef {
 };
 
 /// Every topic the writer produces with its schema, in a fixed order.
-pub const CHANNELS: [(&str, SchemaDef); 7] = [
+pub const CHANNELS: [(&str, SchemaDef); 8] = [
     (TOPIC_STATE, SCHEMA_STATE),
     (TOPIC_TARGET, SCHEMA_TARGET),
+    (TOPIC_DISTURBANCE, SCHEMA_DISTURBANCE),
     (TOPIC_GRP_HIP, SCHEMA_GRP),
     (TOPIC_GRP_KNEE, SCHEMA_GRP),
     (TOPIC_SWING, SCHEMA_SWING),

@@ -106,8 +106,15 @@ impl ModelPair {
     /// the last two of the scenario, added after the first files were written) enter the hash
     /// only when they differ from their defaults, so that a file written before they existed
     /// keeps its hash and still loads (the fields take their defaults).
+    /// The disturbance (the scenario's last field, added later still) enters the hash likewise
+    /// only when it is not the default.
     pub fn content_hash(&self) -> String {
         let json = serde_json::to_string(&self.scenario).expect("scenario serialises");
+        let disturbance = serde_json::to_string(&self.scenario.disturbance).expect("serialises");
+        let json = match json.strip_suffix(&format!(",\"disturbance\":{disturbance}}}")) {
+            Some(head) if self.scenario.disturbance == Default::default() => format!("{head}}}"),
+            _ => json,
+        };
         let d = ScenarioConfig::default();
         let defaults = self.scenario.validation_swings == d.validation_swings
             && self.scenario.validation_seed == d.validation_seed;

@@ -58,8 +58,26 @@ fn every_shipped_config_trains_and_evaluates_to_completion() {
         .filter(|p| !expected_to_fail(p))
     {
         let started = Instant::now();
-        let run = load(&path).validate().unwrap();
-        let demos = Demonstrations::generate(&run.scenario, &run.scenario.training_set()).unwrap();
+        let mut cfg = load(&path);
+        if cfg.demonstrations.pushed_copies > 0 {
+            // A recipe on the full pipeline with twice the demonstrations: its full-size run is
+            // measured in docs/disturbances.md; here it runs to completion at a small size.
+            cfg.scenario.train_swings = 6;
+            cfg.hip.episodes = 60;
+            cfg.knee.episodes = 60;
+            cfg.hip.split_refit_episodes = 30;
+            cfg.knee.split_refit_episodes = 30;
+            cfg.switch_choice.angles = 8;
+        }
+        let run = cfg.validate().unwrap();
+        let demos = Demonstrations::for_run(&run).unwrap();
+        if run.config.demonstrations.pushed_copies > 0 {
+            assert!(
+                demos.swings.len() > run.scenario.training_set().len(),
+                "{}: the pushed copies are trained on",
+                path.display()
+            );
+        }
         let trained = train_pair(&run, &demos, &|_, _| std::ops::ControlFlow::Continue(()))
             .unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
         assert!(!trained.stopped_early, "{}", path.display());

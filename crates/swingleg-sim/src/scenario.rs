@@ -82,14 +82,8 @@ pub struct ScenarioConfig {
     pub validation_seed: u64,
     /// What disturbs the swings controllers are scored on: pushes, sensor noise, a changed
     /// plant (`[scenario.disturbance]`; nothing by default). Never applied to the
-    /// demonstrations. Written out only when it is not the default, so that configs and model
-    /// files without it keep their content.
-    #[serde(skip_serializing_if = "is_default")]
+    /// demonstrations.
     pub disturbance: DisturbanceConfig,
-}
-
-fn is_default(d: &DisturbanceConfig) -> bool {
-    *d == DisturbanceConfig::default()
 }
 
 impl Default for ScenarioConfig {

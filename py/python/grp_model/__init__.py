@@ -17,7 +17,9 @@ The wheel exposes the project's Rust crates (``swingleg-sim``, ``grp-core`` and 
 - ``grp_model.envs`` (with gymnasium installed): the Gymnasium environment
   ``grp_model/SwingLeg-v0`` and its vectorised version;
 - the config types :class:`ScenarioConfig`, :class:`PlantParams`, :class:`ControllerGains`,
-  :class:`GrpConfig`, :class:`SwitchChoice`, :class:`RunConfig`;
+  :class:`GrpConfig`, :class:`SwitchChoice`, :class:`RunConfig`; the disturbance of the scored
+  swings :class:`DisturbanceConfig` (:class:`PushConfig`, :class:`NoiseConfig`,
+  :class:`PlantScale`) and :class:`DemonstrationConfig`;
 - one base exception, :class:`GrpError`, with subclasses.
 
 Units are SI with angles in radians, except where a name ends in ``_deg``.
@@ -55,6 +57,11 @@ from ._config import (
     RunConfig,
     ScenarioConfig,
     SwitchChoice,
+    DisturbanceConfig,
+    PushConfig,
+    NoiseConfig,
+    PlantScale,
+    DemonstrationConfig,
 )
 from ._api import (
     InitialCondition,
@@ -102,6 +109,11 @@ __all__ = [
     "SimulationError",
     "Swing",
     "SwitchChoice",
+    "DisturbanceConfig",
+    "PushConfig",
+    "NoiseConfig",
+    "PlantScale",
+    "DemonstrationConfig",
     "TrainResult",
     "TrainingError",
     "__version__",

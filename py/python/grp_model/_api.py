@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _grp_model as _native
-from ._config import PlantParams, RunConfig, ScenarioConfig
+from ._config import DisturbanceConfig, PlantParams, RunConfig, ScenarioConfig
 from ._grp_model import Grp, Model
 
 __all__ = [
@@ -115,6 +115,8 @@ def simulate(
     controller: Controller = None,
     dt_s: float | None = None,
     scenario: ScenarioConfig | dict[str, Any] | None = None,
+    disturbance: DisturbanceConfig | dict[str, Any] | None = None,
+    guard: bool | dict[str, float] | None = None,
 ) -> Swing:
     """Simulates one swing, as ``grp simulate`` does (same numbers).
 
@@ -130,6 +132,11 @@ def simulate(
 
     ``dt_s``: integration step in s (None: the scenario's, 0.001 by default). ``scenario``: the
     :class:`ScenarioConfig` (None: the model's scenario for a Model, else the benchmark's).
+    ``disturbance``: a :class:`DisturbanceConfig` (or a dict of its fields) in place of the
+    scenario's: a push, sensor noise, a changed plant; the swing is swing 0 of its draws, as in
+    ``grp simulate``. ``guard``: the learned controller's input clamp and torque limits (None or
+    True: the defaults; False: the bare models; a dict of ``input_margin``,
+    ``hip_torque_limit_nm``, ``knee_torque_limit_nm``).
     The GIL is released except while a Python controller runs.
     """
     if isinstance(controller, (str, os.PathLike)):
@@ -141,6 +148,8 @@ def simulate(
         controller=controller,
         dt_s=dt_s,
         scenario=scenario,
+        disturbance=disturbance,
+        guard=guard,
     )
     return Swing(**d)
 
@@ -259,6 +268,8 @@ def evaluate(
     *,
     swings: int | None = None,
     seed: int | None = None,
+    disturbance: DisturbanceConfig | dict[str, Any] | None = None,
+    guard: bool | dict[str, float] | None = None,
 ) -> dict[str, Any]:
     """The closed-loop evaluation of ``grp eval``: returns the content of its eval.json.
 
@@ -270,9 +281,14 @@ def evaluate(
     both touched down), ``imitation`` (``mean_gap_deg``, ``max_gap_deg``, ``swings`` with both
     touchdowns) and ``fit`` (``hip_rmse_nm``, ``knee_rmse_nm``: the models' open-loop torque
     RMSE along the target controller's swings, each swing fed in time order from its start).
+    ``disturbance`` (a :class:`DisturbanceConfig` or a dict) replaces the scenario's: swing i of
+    the target and of the model meet draw i of it, and the gap is measured against the target
+    under the same disturbance. ``guard`` as in :func:`simulate`.
     Runs in parallel with the GIL released.
     """
-    result: dict[str, Any] = _native.evaluate(_model_arg(model), swings=swings, seed=seed)
+    result: dict[str, Any] = _native.evaluate(
+        _model_arg(model), swings=swings, seed=seed, disturbance=disturbance, guard=guard
+    )
     return result
 
 

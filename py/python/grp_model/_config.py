@@ -19,7 +19,7 @@ from typing import Any, ClassVar
 # `_as_json` is what the native module calls to turn a config argument into JSON.
 from ._config_base import DEFAULT, _as_json, _Config, _GrpConfigMethods, _RunConfigMethods
 
-__all__ = ["DEFAULT", "PlantParams", "ControllerGains", "ScenarioConfig", "GrpConfig", "SwitchChoice", "RunConfig"]
+__all__ = ["DEFAULT", "PlantParams", "ControllerGains", "PushConfig", "NoiseConfig", "PlantScale", "DisturbanceConfig", "ScenarioConfig", "GrpConfig", "SwitchChoice", "DemonstrationConfig", "RunConfig"]
 
 
 class PlantParams(_Config):
@@ -159,6 +159,214 @@ class ControllerGains(_Config):
         return float(self._get("clearance_m"))
 
 
+class PushConfig(_Config):
+    """A torque pulse during the swing (``[scenario.disturbance.push]``). Off while both amplitudes
+    are 0.
+
+    The Rust struct ``swingleg_sim::PushConfig``.
+    """
+
+    _kind = "push"
+    __slots__ = ()
+
+    def __init__(
+        self,
+        *,
+        hip_nm: float = DEFAULT,
+        knee_nm: float = DEFAULT,
+        duration_s: float = DEFAULT,
+        start_window: tuple[float, float] = DEFAULT,
+        sign: str = DEFAULT,
+    ) -> None:
+        super().__init__(
+            hip_nm=hip_nm,
+            knee_nm=knee_nm,
+            duration_s=duration_s,
+            start_window=start_window,
+            sign=sign,
+        )
+
+    @property
+    def hip_nm(self) -> float:
+        """Amplitude of the hip pulse, N·m, ≥ 0 (the sign comes from ``sign``). Default 0.
+        """
+        return float(self._get("hip_nm"))
+
+    @property
+    def knee_nm(self) -> float:
+        """Amplitude of the knee pulse, N·m, ≥ 0. Default 0."""
+        return float(self._get("knee_nm"))
+
+    @property
+    def duration_s(self) -> float:
+        """Duration, s; rounded to whole steps (at least one). Default 0.02."""
+        return float(self._get("duration_s"))
+
+    @property
+    def start_window(self) -> tuple[float, float]:
+        """The window the pulse starts in, as fractions of the target controller's undisturbed swing
+        from the same initial condition (so that it is the same time for every controller); the
+        start is uniform in it. Default [0.1, 0.6].
+        """
+        return self._get("start_window")  # type: ignore[no-any-return]
+
+    @property
+    def sign(self) -> str:
+        """The sign rule. Default ``random``. One of ``"random"`` (default), ``"same"``,
+        ``"positive"`` or ``"negative"``.
+        """
+        return str(self._get("sign"))
+
+
+class NoiseConfig(_Config):
+    """Gaussian noise on the state the controller sees (``[scenario.disturbance.noise]``): each
+    step, each channel gets an independent N(0, σ²) draw; the features are computed from the
+    noisy state. The plant and the touchdown rule use the true state. Off while every σ is 0.
+
+    The Rust struct ``swingleg_sim::NoiseConfig``.
+    """
+
+    _kind = "noise"
+    __slots__ = ()
+
+    def __init__(
+        self,
+        *,
+        hip_angle_rad: float = DEFAULT,
+        knee_angle_rad: float = DEFAULT,
+        hip_velocity_rad_s: float = DEFAULT,
+        knee_velocity_rad_s: float = DEFAULT,
+    ) -> None:
+        super().__init__(
+            hip_angle_rad=hip_angle_rad,
+            knee_angle_rad=knee_angle_rad,
+            hip_velocity_rad_s=hip_velocity_rad_s,
+            knee_velocity_rad_s=knee_velocity_rad_s,
+        )
+
+    @property
+    def hip_angle_rad(self) -> float:
+        """σ of the hip angle, rad. Default 0."""
+        return float(self._get("hip_angle_rad"))
+
+    @property
+    def knee_angle_rad(self) -> float:
+        """σ of the knee angle, rad. Default 0."""
+        return float(self._get("knee_angle_rad"))
+
+    @property
+    def hip_velocity_rad_s(self) -> float:
+        """σ of the hip velocity, rad/s. Default 0."""
+        return float(self._get("hip_velocity_rad_s"))
+
+    @property
+    def knee_velocity_rad_s(self) -> float:
+        """σ of the knee velocity, rad/s. Default 0."""
+        return float(self._get("knee_velocity_rad_s"))
+
+
+class PlantScale(_Config):
+    """The simulated plant's masses and lengths as multiples of the scenario's
+    (``[scenario.disturbance.plant_scale]``). The controllers are not told: they compute what
+    they see (leg length, α, features) with the scenario's plant. Default 1 for each.
+
+    The Rust struct ``swingleg_sim::PlantScale``.
+    """
+
+    _kind = "plant_scale"
+    __slots__ = ()
+
+    def __init__(
+        self,
+        *,
+        thigh_mass: float = DEFAULT,
+        shank_mass: float = DEFAULT,
+        thigh_length: float = DEFAULT,
+        shank_length: float = DEFAULT,
+    ) -> None:
+        super().__init__(
+            thigh_mass=thigh_mass,
+            shank_mass=shank_mass,
+            thigh_length=thigh_length,
+            shank_length=shank_length,
+        )
+
+    @property
+    def thigh_mass(self) -> float:
+        """Factor on the thigh mass. Default 1."""
+        return float(self._get("thigh_mass"))
+
+    @property
+    def shank_mass(self) -> float:
+        """Factor on the shank mass. Default 1."""
+        return float(self._get("shank_mass"))
+
+    @property
+    def thigh_length(self) -> float:
+        """Factor on the thigh length. Default 1."""
+        return float(self._get("thigh_length"))
+
+    @property
+    def shank_length(self) -> float:
+        """Factor on the shank length. Default 1."""
+        return float(self._get("shank_length"))
+
+
+class DisturbanceConfig(_Config):
+    """What disturbs the swings a controller is scored on (``[scenario.disturbance]``): a push,
+    sensor noise and a changed plant, each off by default. It applies to evaluation swings (``grp
+    eval``, ``grp simulate``, the Python ``evaluate`` and ``simulate``, the Gymnasium
+    environment), never to the demonstrations a model is trained on.
+
+    The Rust struct ``swingleg_sim::DisturbanceConfig``.
+    """
+
+    _kind = "disturbance"
+    _nested: ClassVar[dict[str, type[_Config]]] = {
+        "push": PushConfig,
+        "noise": NoiseConfig,
+        "plant_scale": PlantScale,
+    }
+    __slots__ = ()
+
+    def __init__(
+        self,
+        *,
+        push: PushConfig | dict[str, Any] = DEFAULT,
+        noise: NoiseConfig | dict[str, Any] = DEFAULT,
+        plant_scale: PlantScale | dict[str, Any] = DEFAULT,
+        seed: int = DEFAULT,
+    ) -> None:
+        super().__init__(
+            push=push,
+            noise=noise,
+            plant_scale=plant_scale,
+            seed=seed,
+        )
+
+    @property
+    def push(self) -> PushConfig:
+        """The torque pulse."""
+        return self._get("push")  # type: ignore[no-any-return]
+
+    @property
+    def noise(self) -> NoiseConfig:
+        """The sensor noise."""
+        return self._get("noise")  # type: ignore[no-any-return]
+
+    @property
+    def plant_scale(self) -> PlantScale:
+        """The plant the swings run on."""
+        return self._get("plant_scale")  # type: ignore[no-any-return]
+
+    @property
+    def seed(self) -> int:
+        """Seed of the draws (push start and signs, noise); swing i of a set draws from this seed
+        and i alone. Default ``DEFAULT_DISTURBANCE_SEED`` = 20240010.
+        """
+        return int(self._get("seed"))
+
+
 class ScenarioConfig(_Config):
     """Everything that defines the benchmark, as plain serde data. Defaults:
     ``docs/spec.md#scenario``.
@@ -173,6 +381,7 @@ class ScenarioConfig(_Config):
     _nested: ClassVar[dict[str, type[_Config]]] = {
         "plant": PlantParams,
         "gains": ControllerGains,
+        "disturbance": DisturbanceConfig,
     }
     __slots__ = ()
 
@@ -195,6 +404,7 @@ class ScenarioConfig(_Config):
         test_seed: int = DEFAULT,
         validation_swings: int = DEFAULT,
         validation_seed: int = DEFAULT,
+        disturbance: DisturbanceConfig | dict[str, Any] = DEFAULT,
     ) -> None:
         super().__init__(
             plant=plant,
@@ -213,6 +423,7 @@ class ScenarioConfig(_Config):
             test_seed=test_seed,
             validation_swings=validation_swings,
             validation_seed=validation_seed,
+            disturbance=disturbance,
         )
 
     @property
@@ -303,6 +514,13 @@ class ScenarioConfig(_Config):
         ``DEFAULT_VALIDATION_SEED`` = 20240004.
         """
         return int(self._get("validation_seed"))
+
+    @property
+    def disturbance(self) -> DisturbanceConfig:
+        """What disturbs the swings controllers are scored on: pushes, sensor noise, a changed plant
+        (``[scenario.disturbance]``; nothing by default). Never applied to the demonstrations.
+        """
+        return self._get("disturbance")  # type: ignore[no-any-return]
 
 
 class GrpConfig(_GrpConfigMethods):
@@ -609,6 +827,53 @@ class SwitchChoice(_Config):
         return float(self._get("fit_tolerance"))
 
 
+class DemonstrationConfig(_Config):
+    """Demonstrations with recoveries (``[demonstrations]``, the DART idea): each training swing is
+    demonstrated again ``pushed_copies`` times, copy c (1-based) under a push of ``c /
+    pushed_copies`` times the amplitudes of ``push``, its start and signs drawn as in
+    ``[scenario.disturbance]`` (from ``seed``). The labels are the target controller's own
+    torques (the push is not in them), so the learner sees how the target recovers, and the
+    switch choice replays each copy under its push. The learner is never told the phases.
+
+    The Rust struct ``grp_jobs::config::DemonstrationConfig``.
+    """
+
+    _kind = "demonstrations"
+    _nested: ClassVar[dict[str, type[_Config]]] = {
+        "push": PushConfig,
+    }
+    __slots__ = ()
+
+    def __init__(
+        self,
+        *,
+        pushed_copies: int = DEFAULT,
+        push: PushConfig | dict[str, Any] = DEFAULT,
+        seed: int = DEFAULT,
+    ) -> None:
+        super().__init__(
+            pushed_copies=pushed_copies,
+            push=push,
+            seed=seed,
+        )
+
+    @property
+    def pushed_copies(self) -> int:
+        """Pushed copies of each training swing (default 0: the nominal demonstrations only).
+        """
+        return int(self._get("pushed_copies"))
+
+    @property
+    def push(self) -> PushConfig:
+        """The largest push of the copies (its window and sign rule as given)."""
+        return self._get("push")  # type: ignore[no-any-return]
+
+    @property
+    def seed(self) -> int:
+        """Seed of the pushes' draws. Default 20240011."""
+        return int(self._get("seed"))
+
+
 class RunConfig(_RunConfigMethods):
     """Everything a training run depends on.
 
@@ -621,6 +886,7 @@ class RunConfig(_RunConfigMethods):
         "hip": GrpConfig,
         "knee": GrpConfig,
         "switch_choice": SwitchChoice,
+        "demonstrations": DemonstrationConfig,
     }
     __slots__ = ()
 
@@ -633,6 +899,7 @@ class RunConfig(_RunConfigMethods):
         knee: GrpConfig | dict[str, Any] = DEFAULT,
         shared_segments: bool = DEFAULT,
         switch_choice: SwitchChoice | dict[str, Any] = DEFAULT,
+        demonstrations: DemonstrationConfig | dict[str, Any] = DEFAULT,
     ) -> None:
         super().__init__(
             seed=seed,
@@ -641,6 +908,7 @@ class RunConfig(_RunConfigMethods):
             knee=knee,
             shared_segments=shared_segments,
             switch_choice=switch_choice,
+            demonstrations=demonstrations,
         )
 
     @property
@@ -688,3 +956,10 @@ class RunConfig(_RunConfigMethods):
         ``SwitchChoice``).
         """
         return self._get("switch_choice")  # type: ignore[no-any-return]
+
+    @property
+    def demonstrations(self) -> DemonstrationConfig:
+        """What the learners are shown besides the nominal demonstrations (``[demonstrations]``;
+        nothing by default).
+        """
+        return self._get("demonstrations")  # type: ignore[no-any-return]

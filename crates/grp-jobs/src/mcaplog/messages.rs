@@ -10,8 +10,9 @@
 use schemars::JsonSchema;
 use serde::{Deserialize, Deserializer, Serialize};
 
-/// Swing-leg state at the start of one integration step, and the torques applied during it,
-/// on `/swingleg/state`. Angles in rad, velocities in rad/s, positions in m (sim frame: x
+/// Swing-leg state at the start of one integration step, and the torques the controller
+/// commanded for it (a push added to them is on `/swingleg/disturbance`), on
+/// `/swingleg/state`. Angles in rad, velocities in rad/s, positions in m (sim frame: x
 /// forward, y up), torques in N·m.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -41,10 +42,43 @@ pub struct StateMsg {
     pub foot_y_m: f64,
     /// Controller phase variable; 0 when the controller has none.
     pub phase: f64,
-    /// Applied hip torque (N·m).
+    /// Hip torque the controller commanded (N·m); a push added to it during the step is on
+    /// `/swingleg/disturbance`.
     pub hip_torque_nm: f64,
-    /// Applied knee torque (N·m).
+    /// Knee torque the controller commanded (N·m); a push added to it during the step is on
+    /// `/swingleg/disturbance`.
     pub knee_torque_nm: f64,
+}
+
+/// What disturbed one step of a disturbed swing, on `/swingleg/disturbance` (one per step,
+/// only for swings with a push, sensor noise or a changed plant): the push torque added to
+/// the commanded torque during the step, and the state the controller saw at its start (with
+/// the sensor noise; without noise, the true state, as on `/swingleg/state`). Angles in rad,
+/// velocities in rad/s, torques in N·m.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(title = "swingleg.Disturbance")]
+pub struct DisturbanceMsg {
+    /// Index of the swing in this file; each swing occupies its own contiguous span of log
+    /// time.
+    pub swing: u32,
+    /// Time since the swing began (s).
+    #[schemars(range(min = 0))]
+    pub t_s: f64,
+    /// Push torque added to the commanded hip torque during this step (N·m); 0 outside the
+    /// push.
+    pub push_hip_nm: f64,
+    /// Push torque added to the commanded knee torque during this step (N·m); 0 outside the
+    /// push.
+    pub push_knee_nm: f64,
+    /// Hip (thigh) angle the controller saw (rad).
+    pub observed_hip_angle_rad: f64,
+    /// Knee angle the controller saw (rad).
+    pub observed_knee_angle_rad: f64,
+    /// Hip angular velocity the controller saw (rad/s).
+    pub observed_hip_velocity_rad_s: f64,
+    /// Knee angular velocity the controller saw (rad/s).
+    pub observed_knee_velocity_rad_s: f64,
 }
 
 /// The target (brain) controller's torques and each of their terms (N·m), and its phase, on

@@ -35,7 +35,9 @@ pub fn sample_pose(t_s: f64) -> LegPose {
 }
 
 /// Writes a sample log to `path`: `swings` swings of `steps` steps each, every channel, and
-/// `config` and `model` metadata. Even swings end in touchdown, odd ones in timeout.
+/// `config` and `model` metadata. Even swings end in touchdown, odd ones in timeout; odd
+/// swings are disturbed (`/swingleg/disturbance`: a knee push over the second quarter of the
+/// steps, and a slightly off observed state).
 pub fn write_sample(path: &Path, swings: u32, steps: u32) -> Result<(), LogError> {
     let mut log = LogWriter::create(path)?;
     log.metadata(
@@ -73,6 +75,22 @@ pub fn write_sample(path: &Path, swings: u32, steps: u32) -> Result<(), LogError
                 hip_torque_nm: hip_torque,
                 knee_torque_nm: knee_torque,
             })?;
+            if k % 2 == 1 {
+                let pushed = (steps / 4..steps / 2).contains(&i);
+                log.disturbance(&DisturbanceMsg {
+                    swing: k,
+                    t_s,
+                    push_hip_nm: 0.0,
+                    push_knee_nm: if pushed { 5.0 } else { 0.0 },
+                    observed_hip_angle_rad: -0.4 + 0.9 * t_s + 0.01,
+                    observed_knee_angle_rad: 0.8 * (std::f64::consts::PI * t_s).sin() - 0.01,
+                    observed_hip_velocity_rad_s: 0.9 + 0.05,
+                    observed_knee_velocity_rad_s: 0.8
+                        * std::f64::consts::PI
+                        * (std::f64::consts::PI * t_s).cos()
+                        - 0.05,
+                })?;
+            }
             log.target(&TargetMsg {
                 swing: k,
                 t_s,

@@ -1,6 +1,6 @@
 //! Writing, reading back and damaging MCAP logs.
 //!
-//! A sample log with two swings over every channel is written, read back both by [`inspect`]
+//! A sample log with two swings over every channel (the second disturbed) is written, read back both by [`inspect`]
 //! and independently with the mcap crate's `MessageStream` (chunk CRCs on), and every message
 //! reads into its channel's type and writes back to the same bytes (`tests/schemas.rs`: the
 //! schema files against the structs, and each kind of bad field). Then the file is truncated, flipped, emptied and
@@ -17,6 +17,7 @@ use serde_json::Value;
 use super::*;
 
 mod damage;
+mod disturbance;
 mod schemas;
 
 const STEPS: u32 = 50;
@@ -88,6 +89,7 @@ fn two_swings_read_back_with_counts_times_and_swings() {
     let expected = [
         (TOPIC_STATE, n),
         (TOPIC_TARGET, n),
+        (TOPIC_DISTURBANCE, u64::from(STEPS)),
         (TOPIC_GRP_HIP, n),
         (TOPIC_GRP_KNEE, n),
         (TOPIC_TF, 2 * n),
@@ -206,6 +208,7 @@ fn every_message_is_its_type_read_independently() {
         match topic {
             TOPIC_STATE => same::<StateMsg>(topic, &m.data),
             TOPIC_TARGET => same::<TargetMsg>(topic, &m.data),
+            TOPIC_DISTURBANCE => same::<DisturbanceMsg>(topic, &m.data),
             TOPIC_GRP_HIP | TOPIC_GRP_KNEE => same::<GrpMsg>(topic, &m.data),
             TOPIC_SWING => same::<SwingMsg>(topic, &m.data),
             TOPIC_TF => same::<FrameTransform>(topic, &m.data),

@@ -444,6 +444,11 @@ impl LogWriter {
         self.encode_one(|e| e.target(msg))
     }
 
+    /// Logs what disturbed one step on `/swingleg/disturbance`.
+    pub fn disturbance(&mut self, msg: &DisturbanceMsg) -> Result<(), LogError> {
+        self.encode_one(|e| e.disturbance(msg))
+    }
+
     /// Logs one step of a joint's GRP output on `/grp/hip` or `/grp/knee`.
     pub fn grp(&mut self, joint: Joint, msg: &GrpMsg) -> Result<(), LogError> {
         self.encode_one(|e| e.grp(joint, msg))

@@ -12,9 +12,9 @@ use serde::de::DeserializeOwned;
 use serde_json::Value;
 
 use crate::mcaplog::{
-    FoxgloveTime, FrameTransform, GrpMsg, SCHEMA_FRAME_TRANSFORM, SCHEMA_GRP, SCHEMA_SCENE_UPDATE,
-    SCHEMA_STATE, SCHEMA_SWING, SCHEMA_TARGET, SceneUpdate, StateMsg, SwingMsg, TargetMsg,
-    TargetTermsDef,
+    DisturbanceMsg, FoxgloveTime, FrameTransform, GrpMsg, SCHEMA_DISTURBANCE,
+    SCHEMA_FRAME_TRANSFORM, SCHEMA_GRP, SCHEMA_SCENE_UPDATE, SCHEMA_STATE, SCHEMA_SWING,
+    SCHEMA_TARGET, SceneUpdate, StateMsg, SwingMsg, TargetMsg, TargetTermsDef,
 };
 
 /// What the check of one message hands on to the checks that follow it.
@@ -39,6 +39,10 @@ pub(super) fn check(schema: &str, value: &Value) -> Result<Typed, String> {
         s if s == SCHEMA_TARGET.name => {
             target_terms(value)?;
             let m: TargetMsg = read(value)?;
+            at_least_zero("t_s", m.t_s)?;
+        }
+        s if s == SCHEMA_DISTURBANCE.name => {
+            let m: DisturbanceMsg = read(value)?;
             at_least_zero("t_s", m.t_s)?;
         }
         s if s == SCHEMA_GRP.name => {

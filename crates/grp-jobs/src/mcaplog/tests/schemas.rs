@@ -9,7 +9,7 @@ use super::*;
 /// (no `$ref`, which not every reader of the schema records follows), each description's
 /// lines joined as the doc comment's paragraphs, pretty-printed with a final newline, as
 /// checked in.
-fn generated() -> [(SchemaDef, String); 4] {
+fn generated() -> [(SchemaDef, String); 5] {
     fn unwrap_lines(schema: &mut schemars::Schema) {
         if let Some(Value::String(d)) = schema.get_mut("description") {
             let paragraphs: Vec<String> = d.split("\n\n").map(|p| p.replace('\n', " ")).collect();
@@ -27,6 +27,7 @@ fn generated() -> [(SchemaDef, String); 4] {
     [
         (SCHEMA_STATE, one::<StateMsg>()),
         (SCHEMA_TARGET, one::<TargetMsg>()),
+        (SCHEMA_DISTURBANCE, one::<DisturbanceMsg>()),
         (SCHEMA_GRP, one::<GrpMsg>()),
         (SCHEMA_SWING, one::<SwingMsg>()),
     ]
@@ -133,13 +134,31 @@ fn target() -> TargetMsg {
     }
 }
 
+fn disturbance() -> DisturbanceMsg {
+    DisturbanceMsg {
+        swing: 0,
+        t_s: 0.0,
+        push_hip_nm: 0.0,
+        push_knee_nm: 5.0,
+        observed_hip_angle_rad: 0.1,
+        observed_knee_angle_rad: 0.2,
+        observed_hip_velocity_rad_s: 0.3,
+        observed_knee_velocity_rad_s: 0.4,
+    }
+}
+
 /// Each schema's properties are the fields of the message with every optional field given,
 /// its `required` those of the message without them, and it refuses other fields.
 #[test]
 fn each_schema_lists_exactly_the_fields_the_writer_writes() {
-    let cases: [(SchemaDef, Value, Value); 4] = [
+    let cases: [(SchemaDef, Value, Value); 5] = [
         (SCHEMA_STATE, json(&state(0, 0.0)), json(&state(0, 0.0))),
         (SCHEMA_TARGET, json(&target()), json(&target())),
+        (
+            SCHEMA_DISTURBANCE,
+            json(&disturbance()),
+            json(&disturbance()),
+        ),
         (SCHEMA_GRP, json(&grp(Some(1.0))), json(&grp(None))),
         (SCHEMA_SWING, json(&swing(true)), json(&swing(false))),
     ];

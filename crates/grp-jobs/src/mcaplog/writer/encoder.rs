@@ -95,6 +95,11 @@ impl SwingEncoder {
         self.write_msg(TOPIC_TARGET, msg.swing, msg.t_s, msg)
     }
 
+    /// Logs what disturbed one step on `/swingleg/disturbance`.
+    pub fn disturbance(&mut self, msg: &DisturbanceMsg) -> Result<(), LogError> {
+        self.write_msg(TOPIC_DISTURBANCE, msg.swing, msg.t_s, msg)
+    }
+
     /// Logs one step of a joint's GRP output on `/grp/hip` or `/grp/knee`.
     pub fn grp(&mut self, joint: Joint, msg: &GrpMsg) -> Result<(), LogError> {
         self.write_msg(joint.topic(), msg.swing, msg.t_s, msg)
