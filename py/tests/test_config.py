@@ -14,14 +14,22 @@ import grp_model
 from grp_model import _grp_model as native
 from grp_model import (
     ControllerGains,
+    DemonstrationConfig,
+    DisturbanceConfig,
     GrpConfig,
+    NoiseConfig,
+    PlantScale,
+    PushConfig,
     PlantParams,
     RunConfig,
     ScenarioConfig,
     SwitchChoice,
 )
 
-CLASSES = [PlantParams, ControllerGains, ScenarioConfig, GrpConfig, SwitchChoice, RunConfig]
+CLASSES = [
+    PlantParams, ControllerGains, PushConfig, NoiseConfig, PlantScale, DisturbanceConfig,
+    ScenarioConfig, GrpConfig, SwitchChoice, DemonstrationConfig, RunConfig,
+]
 
 
 @pytest.mark.parametrize("cls", CLASSES)

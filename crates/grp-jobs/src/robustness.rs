@@ -188,6 +188,7 @@ pub struct SuiteReport {
 
 /// Runs `grid` on the initial conditions `ics` (drawn from `seed`): per condition, the target,
 /// the pair within `guard` and `bc`, swing i of every controller meeting draw i.
+#[allow(clippy::too_many_arguments)]
 pub fn run_suite(
     sc: &Scenario,
     hip: &Grp,

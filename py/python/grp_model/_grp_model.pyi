@@ -172,6 +172,8 @@ def simulate(
     controller: Any = None,
     dt_s: Any = None,
     scenario: Any = None,
+    disturbance: Any = None,
+    guard: Any = None,
 ) -> dict[str, Any]: ...
 def sample_initial_conditions(
     n: Any, *, seed: Any, scenario: Any = None
@@ -182,7 +184,14 @@ def demonstrations(
 def mechanical_energy(state: Any, *, plant: Any = None) -> Any: ...
 def kinematics(state: Any, *, plant: Any = None) -> dict[str, Any]: ...
 def train_run(run_json: str, progress: Any = None) -> dict[str, Any]: ...
-def evaluate(model: Model, *, swings: Any = None, seed: Any = None) -> dict[str, Any]: ...
+def evaluate(
+    model: Model,
+    *,
+    swings: Any = None,
+    seed: Any = None,
+    disturbance: Any = None,
+    guard: Any = None,
+) -> dict[str, Any]: ...
 def choose_switches(
     model: Model, *, angles: int, fit_tolerance: float
 ) -> tuple[Model, dict[str, Any]]: ...
