@@ -75,7 +75,8 @@ impl Guard {
         ] {
             if v.is_nan() || v < 0.0 || (name != "input_margin" && v == 0.0) {
                 return Err(format!(
-                    "guard.{name} = {v}: give a value > 0 (≥ 0 for the margin), or inf to turn                      the clamp off"
+                    "guard.{name} = {v}: give a value > 0 (>= 0 for the margin), or inf to turn \
+                     the clamp off"
                 ));
             }
         }
