@@ -27,6 +27,9 @@ pub const DEFAULT_SPLIT_REFIT_EPISODES: usize = 1000;
 /// Most pushed copies of each training swing (`[demonstrations] pushed_copies`).
 pub const MAX_PUSHED_COPIES: usize = 64;
 
+/// Most DAgger rounds (`[demonstrations] dagger_rounds`): each is one more training.
+pub const MAX_DAGGER_ROUNDS: usize = 8;
+
 /// Default master seed of a run (learner initial weights and episode shuffling).
 pub const DEFAULT_SEED: u64 = 1;
 
@@ -93,6 +96,11 @@ pub struct DemonstrationConfig {
     pub push: swingleg_sim::PushConfig,
     /// Seed of the pushes' draws. Default 20240011.
     pub seed: u64,
+    /// DAgger rounds after the first training (default 0): each round lets the pair trained so
+    /// far drive the leg from every demonstration's start, under its push, has the target
+    /// controller label the states it visits, and trains again from scratch on everything
+    /// (`grp_jobs::jobs::dagger_swings`). Each round costs one more training.
+    pub dagger_rounds: usize,
 }
 
 impl Default for DemonstrationConfig {
@@ -101,6 +109,7 @@ impl Default for DemonstrationConfig {
             pushed_copies: 0,
             push: swingleg_sim::PushConfig::default(),
             seed: 20_240_011,
+            dagger_rounds: 0,
         }
     }
 }
@@ -351,6 +360,13 @@ impl RunConfig {
                 format!("must be in 0..={MAX_PUSHED_COPIES} (default 0: no pushed copies)"),
             ));
         }
+        if self.demonstrations.dagger_rounds > MAX_DAGGER_ROUNDS {
+            return Err(run_err(
+                "demonstrations.dagger_rounds",
+                self.demonstrations.dagger_rounds,
+                format!("must be in 0..={MAX_DAGGER_ROUNDS} (default 0)"),
+            ));
+        }
         if copies > 0 {
             swingleg_sim::DisturbanceConfig {
                 push: self.demonstrations.push.clone(),
@@ -369,6 +385,7 @@ impl RunConfig {
             .scenario
             .train_swings
             .saturating_mul(copies + 1)
+            .saturating_mul(self.demonstrations.dagger_rounds + 1)
             .saturating_mul(scenario.max_steps());
         if training_steps > MAX_TRAINING_STEPS {
             return Err(run_err(

@@ -315,8 +315,95 @@ pub fn train_joint(
 /// ([`choose_switches`]; the observer is not called during it, so a stop asked for then takes
 /// effect after it).
 ///
+/// With `[demonstrations] dagger_rounds` = R > 0, the pair is then trained R times more, each
+/// time from scratch on the demonstrations and the DAgger swings of the pairs before it
+/// ([`dagger_swings`]); the observer sees every round's episodes.
+///
 /// [`RunConfig::segmented_together`]: crate::config::RunConfig::segmented_together
 pub fn train_pair(
+    run: &ValidRun,
+    demos: &Demonstrations,
+    observer: &(dyn Fn(Joint, &EpisodeMetrics) -> ControlFlow<()> + Sync),
+) -> Result<TrainedPair, JobError> {
+    let mut pair = train_pair_once(run, demos, observer)?;
+    let mut all = demos.clone();
+    for _ in 0..run.config.demonstrations.dagger_rounds {
+        if pair.stopped_early {
+            break;
+        }
+        let extra = dagger_swings(&run.scenario, &pair.models, demos)?;
+        all.swings.extend(extra);
+        pair = train_pair_once(run, &all, observer)?;
+    }
+    Ok(pair)
+}
+
+/// The DAgger swings of a pair: from the initial condition of each demonstration, under the
+/// disturbance it was made under (a push for a pushed copy), the pair drives the leg (within the
+/// default [`Guard`]) while the target controller runs alongside on what the pair's leg does, its
+/// phase machine following that trajectory; the swing is recorded with the target's torques and
+/// phases as the labels. The learner is never told the phases: they are recorded for scoring.
+pub fn dagger_swings(
+    sc: &Scenario,
+    pair: &ModelPair,
+    demos: &Demonstrations,
+) -> Result<Vec<Swing>, JobError> {
+    demos
+        .swings
+        .par_iter()
+        .enumerate()
+        .map(|(i, d)| {
+            let mut ctrl = Labelled {
+                learner: LearnedController::new(&pair.hip, &pair.knee),
+                target: TargetController::new(sc),
+                labels: Vec::new(),
+                phases: Vec::new(),
+            };
+            let mut sw = rollout_disturbed(sc, &d.initial, &mut ctrl, &d.disturbance).map_err(
+                |source| JobError::Sim {
+                    stage: format!("DAgger swing {i}"),
+                    source: Box::new(source),
+                },
+            )?;
+            let n = sw.len();
+            sw.torques = ctrl.labels;
+            sw.torques.truncate(n);
+            sw.phases = ctrl.phases;
+            sw.phases.truncate(n);
+            Ok(sw)
+        })
+        .collect()
+}
+
+/// A learned pair driving the leg with the target controller labelling each step it sees.
+struct Labelled<'m> {
+    learner: LearnedController<'m>,
+    target: TargetController,
+    labels: Vec<Torque>,
+    phases: Vec<u8>,
+}
+
+impl swingleg_sim::Controller for Labelled<'_> {
+    fn reset(&mut self, ic: &InitialCondition) {
+        self.learner.reset(ic);
+        self.target.reset(ic);
+        self.labels.clear();
+        self.phases.clear();
+    }
+
+    fn control(
+        &mut self,
+        obs: &swingleg_sim::Observation<'_>,
+    ) -> Result<Torque, swingleg_sim::ControlError> {
+        let label = self.target.control(obs)?;
+        let tau = self.learner.control(obs)?;
+        self.labels.push(label);
+        self.phases.push(self.target.phase());
+        Ok(tau)
+    }
+}
+
+fn train_pair_once(
     run: &ValidRun,
     demos: &Demonstrations,
     observer: &(dyn Fn(Joint, &EpisodeMetrics) -> ControlFlow<()> + Sync),

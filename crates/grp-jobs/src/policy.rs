@@ -42,7 +42,7 @@ pub struct Guard {
 }
 
 /// Default [`Guard::input_margin`] (`docs/disturbances.md`: chosen on validation swings).
-pub const DEFAULT_INPUT_MARGIN: f64 = 0.5;
+pub const DEFAULT_INPUT_MARGIN: f64 = 0.0;
 /// Default [`Guard::hip_torque_limit_nm`].
 pub const DEFAULT_HIP_TORQUE_LIMIT_NM: f64 = 500.0;
 /// Default [`Guard::knee_torque_limit_nm`].
@@ -229,7 +229,7 @@ mod tests {
         // Small scales: the models see the clamped features.
         hip.set_input_scale(&[0.1; 8]).unwrap();
         let x = [0.05, 0.3, 3.0, 0.0, 2.0, 2.9, 0.0, 5.0];
-        let clamped: Vec<f64> = x.iter().map(|&v: &f64| v.min(0.1 * 1.5)).collect();
+        let clamped: Vec<f64> = x.iter().map(|&v: &f64| v.min(0.1)).collect();
         let mut ctrl = LearnedController::guarded(&hip, &knee, wide);
         assert_eq!(ctrl.clamp[0].apply(&x), clamped.as_slice());
         // Torque limits hold whatever the models say.

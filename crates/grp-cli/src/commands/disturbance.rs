@@ -74,7 +74,7 @@ pub struct DisturbanceArgs {
     #[arg(long, value_name = "SEED")]
     pub disturbance_seed: Option<u64>,
     /// The learned pair's input clamp: inputs above (1 + MARGIN) × their training maximum are
-    /// clamped there [default: 0.5; inf: no clamp].
+    /// clamped there [default: 0; inf: no clamp].
     #[arg(long, value_name = "MARGIN")]
     pub guard_input_margin: Option<f64>,
     /// The learned pair's hip torque limit, N·m [default: 500; inf: none].
