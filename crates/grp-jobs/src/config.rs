@@ -114,8 +114,6 @@ impl Default for DemonstrationConfig {
     }
 }
 
-
-
 /// Most angles [`SwitchChoice::angles`] may ask for: each is one closed-loop run of the training
 /// swings per detector.
 pub const MAX_SWITCH_ANGLES: usize = 3600;

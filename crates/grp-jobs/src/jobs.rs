@@ -359,12 +359,13 @@ pub fn dagger_swings(
                 labels: Vec::new(),
                 phases: Vec::new(),
             };
-            let mut sw = rollout_disturbed(sc, &d.initial, &mut ctrl, &d.disturbance).map_err(
-                |source| JobError::Sim {
-                    stage: format!("DAgger swing {i}"),
-                    source: Box::new(source),
-                },
-            )?;
+            let mut sw =
+                rollout_disturbed(sc, &d.initial, &mut ctrl, &d.disturbance).map_err(|source| {
+                    JobError::Sim {
+                        stage: format!("DAgger swing {i}"),
+                        source: Box::new(source),
+                    }
+                })?;
             let n = sw.len();
             sw.torques = ctrl.labels;
             sw.torques.truncate(n);

@@ -223,7 +223,11 @@ mod tests {
             knee_torque_limit_nm: f64::INFINITY,
             ..Guard::default()
         };
-        let bare = rollout(&sc, &ic, &mut LearnedController::guarded(&hip, &knee, Guard::OFF));
+        let bare = rollout(
+            &sc,
+            &ic,
+            &mut LearnedController::guarded(&hip, &knee, Guard::OFF),
+        );
         let guarded = rollout(&sc, &ic, &mut LearnedController::guarded(&hip, &knee, wide));
         assert_eq!(bare.unwrap(), guarded.unwrap());
         // Small scales: the models see the clamped features.

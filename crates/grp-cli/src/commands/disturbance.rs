@@ -43,45 +43,51 @@ pub struct DisturbanceArgs {
     #[arg(long, value_name = "FILE.toml")]
     pub disturbance: Option<PathBuf>,
     /// Amplitude of a torque pulse on the hip, N·m.
-    #[arg(long, value_name = "NM")]
+    #[arg(long, value_name = "NM", allow_negative_numbers = true)]
     pub push_hip_nm: Option<f64>,
     /// Amplitude of a torque pulse on the knee, N·m.
-    #[arg(long, value_name = "NM")]
+    #[arg(long, value_name = "NM", allow_negative_numbers = true)]
     pub push_knee_nm: Option<f64>,
     /// Duration of the pulse, s [default: 0.02].
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub push_duration_s: Option<f64>,
     /// Window the pulse starts in, as fractions of the target controller's undisturbed swing
     /// [default: 0.1,0.6].
-    #[arg(long, value_name = "LOW,HIGH", value_delimiter = ',', num_args = 2)]
+    #[arg(
+        long,
+        value_name = "LOW,HIGH",
+        value_delimiter = ',',
+        num_args = 2,
+        allow_negative_numbers = true
+    )]
     pub push_window: Option<Vec<f64>>,
     /// Sign of the pulse [default: random].
     #[arg(long, value_enum, value_name = "RULE")]
     pub push_sign: Option<SignArg>,
     /// σ of Gaussian noise on both joint angles the controller sees, rad.
-    #[arg(long, value_name = "RAD")]
+    #[arg(long, value_name = "RAD", allow_negative_numbers = true)]
     pub noise_angle_rad: Option<f64>,
     /// σ of Gaussian noise on both joint velocities the controller sees, rad/s.
-    #[arg(long, value_name = "RAD_S")]
+    #[arg(long, value_name = "RAD_S", allow_negative_numbers = true)]
     pub noise_velocity_rad_s: Option<f64>,
     /// Factor on both segment masses of the simulated plant (the controllers are not told).
-    #[arg(long, value_name = "F")]
+    #[arg(long, value_name = "F", allow_negative_numbers = true)]
     pub mass_scale: Option<f64>,
     /// Factor on both segment lengths of the simulated plant.
-    #[arg(long, value_name = "F")]
+    #[arg(long, value_name = "F", allow_negative_numbers = true)]
     pub length_scale: Option<f64>,
     /// Seed of the disturbance draws [default: the scenario's, 20240010 in the built-in one].
     #[arg(long, value_name = "SEED")]
     pub disturbance_seed: Option<u64>,
     /// The learned pair's input clamp: inputs above (1 + MARGIN) × their training maximum are
     /// clamped there [default: 0; inf: no clamp].
-    #[arg(long, value_name = "MARGIN")]
+    #[arg(long, value_name = "MARGIN", allow_negative_numbers = true)]
     pub guard_input_margin: Option<f64>,
     /// The learned pair's hip torque limit, N·m [default: 500; inf: none].
-    #[arg(long, value_name = "NM")]
+    #[arg(long, value_name = "NM", allow_negative_numbers = true)]
     pub hip_torque_limit_nm: Option<f64>,
     /// The learned pair's knee torque limit, N·m [default: 250; inf: none].
-    #[arg(long, value_name = "NM")]
+    #[arg(long, value_name = "NM", allow_negative_numbers = true)]
     pub knee_torque_limit_nm: Option<f64>,
     /// Drive the leg with the bare models: no input clamp, no torque limit.
     #[arg(long, conflicts_with_all = ["guard_input_margin", "hip_torque_limit_nm", "knee_torque_limit_nm"])]

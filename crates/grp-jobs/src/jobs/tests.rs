@@ -323,21 +323,30 @@ fn pushed_copies_follow_the_nominal_demonstrations() {
         assert_eq!(sw.initial, nominal.swings[i].initial);
         assert_ne!(sw.states, nominal.swings[i].states);
         // The labels are what the target commanded along the pushed swing.
-        let again =
-            rollout_disturbed(sc, &sw.initial, &mut TargetController::new(sc), &sw.disturbance)
-                .unwrap();
+        let again = rollout_disturbed(
+            sc,
+            &sw.initial,
+            &mut TargetController::new(sc),
+            &sw.disturbance,
+        )
+        .unwrap();
         assert_eq!(again.torques, sw.torques);
     }
     let plain = RunConfig::from_toml("[scenario]\ntrain_swings = 3\n")
         .unwrap()
         .validate()
         .unwrap();
-    assert_eq!(Demonstrations::for_run(&plain).unwrap().swings, nominal.swings);
-    let e = RunConfig::from_toml("[demonstrations]\npushed_copies = 1\n[demonstrations.push]\nhip_nm = -5.0\n")
-        .unwrap()
-        .validate()
-        .unwrap_err()
-        .to_string();
+    assert_eq!(
+        Demonstrations::for_run(&plain).unwrap().swings,
+        nominal.swings
+    );
+    let e = RunConfig::from_toml(
+        "[demonstrations]\npushed_copies = 1\n[demonstrations.push]\nhip_nm = -5.0\n",
+    )
+    .unwrap()
+    .validate()
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("demonstrations.push.hip_nm"), "{e}");
 }
 
