@@ -141,6 +141,7 @@ pub fn load_model(path: &Path) -> Result<ModelPair, Failure> {
 /// Runs the evaluation and writes `eval.json` and (unless `log` is [`LogMode::None`])
 /// `eval.mcap` into `dir`. The swings are logged as they are produced, in order, and dropped
 /// ([`evaluate_streaming`]): memory does not grow with the swing count beyond the summaries.
+#[allow(clippy::too_many_arguments)]
 pub fn evaluate_into(
     dir: &Path,
     sc: &Scenario,
