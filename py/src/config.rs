@@ -21,9 +21,23 @@ fn config_err(py: Python<'_>, kind: &str, msg: impl std::fmt::Display) -> PyErr 
 /// Deserialises `value` as `T`; an error names the dotted path of the field to blame
 /// (`plant.thigh_mass_kg`, `hip_velocity_range_rad_s[1]`).
 pub fn parse<T: DeserializeOwned>(py: Python<'_>, kind: &str, value: &Value) -> PyResult<T> {
-    grp_core::json_errors::from_value_at(value.clone()).map_err(|(path, msg)| match path {
-        Some(p) => config_err(py, kind, format!("field `{p}`: {msg}")),
-        None => config_err(py, kind, msg),
+    grp_core::json_errors::from_value_at(value.clone()).map_err(|(path, msg)| {
+        let msg = integer_too_large(&msg).unwrap_or(msg);
+        match path {
+            Some(p) => config_err(py, kind, format!("field `{p}`: {msg}")),
+            None => config_err(py, kind, msg),
+        }
+    })
+}
+
+/// serde_json reads an integer past 64 bits (a Python `2**64`) as a float, and serde then calls
+/// it "floating point": said as what it is instead.
+fn integer_too_large(msg: &str) -> Option<String> {
+    let rest = msg.strip_prefix("invalid type: floating point `")?;
+    let (num, expected) = rest.split_once("`, expected ")?;
+    let v: f64 = num.parse().ok()?;
+    (v.fract() == 0.0 && v.abs() >= 9.2e18).then(|| {
+        format!("the integer {num} is too large (it does not fit in 64 bits): expected {expected}")
     })
 }
 

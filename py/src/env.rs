@@ -7,7 +7,9 @@ use pyo3::types::PyDict;
 use swingleg_sim::{InitialCondition, Leg, Outcome, Scenario, SimError, Torque};
 
 use crate::config::scenario_of;
-use crate::errors::{Array, arg_array, arg_count, fmt_shape, raise, shape_err, sim_err};
+use crate::errors::{
+    Array, arg_array, arg_count, fmt_shape, initial_err, raise, shape_err, sim_err,
+};
 use crate::model::config_json;
 
 /// Largest number of legs of one batch.
@@ -204,21 +206,8 @@ impl LegBatch {
         let kv = Self::vector(py, knee_velocity, "knee_velocity", k)?;
         let mut new = Vec::with_capacity(k);
         for j in 0..k {
-            if !(a[j] > 0.0 && a[j] < 180.0) {
-                return Err(raise(
-                    py,
-                    "ConfigError",
-                    format!(
-                        "`alpha_tgt_deg` must be in (0, 180) degrees, got {} (leg {})",
-                        a[j], index[j]
-                    ),
-                ));
-            }
-            let ic = InitialCondition {
-                alpha_tgt_rad: a[j].to_radians(),
-                hip_velocity_rad_s: h[j],
-                knee_velocity_rad_s: kv[j],
-            };
+            let ic = InitialCondition::new(a[j], h[j], kv[j])
+                .map_err(|e| initial_err(py, &e, &format!(" (leg {})", index[j])))?;
             new.push(Leg::new(&self.sc, &ic).map_err(|e| sim_err(py, &e))?);
         }
         for (i, leg) in index.into_iter().zip(new) {

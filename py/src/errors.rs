@@ -64,6 +64,7 @@ pub fn sim_class(e: &SimError) -> &'static str {
         SimError::InvalidParameter { .. }
         | SimError::InvalidRange { .. }
         | SimError::InvalidSeed { .. }
+        | SimError::InvalidInitialCondition { .. }
         | SimError::TargetOutOfRange { .. } => "ConfigError",
         SimError::NonFiniteInitialState { .. } | SimError::NonFiniteTorque { .. } => {
             "NonFiniteError"
@@ -75,6 +76,30 @@ pub fn sim_class(e: &SimError) -> &'static str {
 /// A simulator error as a Python exception.
 pub fn sim_err(py: Python<'_>, e: &SimError) -> PyErr {
     raise(py, sim_class(e), e.to_string())
+}
+
+/// An error of [`swingleg_sim::InitialCondition::new`] as `ConfigError`, naming the Python
+/// argument (`hip_velocity`); `context` ends the message (` (leg 3)` or nothing).
+pub fn initial_err(py: Python<'_>, e: &SimError, context: &str) -> PyErr {
+    match e {
+        SimError::InvalidInitialCondition {
+            field,
+            value,
+            reason,
+        } => {
+            let arg = match field {
+                swingleg_sim::InitialField::AlphaTgtDeg => "alpha_tgt_deg",
+                swingleg_sim::InitialField::HipVelocity => "hip_velocity",
+                swingleg_sim::InitialField::KneeVelocity => "knee_velocity",
+            };
+            raise(
+                py,
+                "ConfigError",
+                format!("`{arg}` {reason}, got {value}{context}"),
+            )
+        }
+        other => sim_err(py, other),
+    }
 }
 
 /// A job error (demonstrations, training, evaluation) as a Python exception.

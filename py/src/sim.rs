@@ -15,8 +15,8 @@ use swingleg_sim::{
 
 use crate::config::{parse, scenario_of};
 use crate::errors::{
-    Array, arg_array, arg_count, arg_f64, arg_u64, check_finite, fmt_shape, no_panic, raise,
-    shape_err, sim_err,
+    Array, arg_array, arg_count, arg_f64, arg_u64, check_finite, fmt_shape, initial_err, no_panic,
+    raise, shape_err, sim_err,
 };
 use crate::model::{Model, config_json};
 
@@ -203,13 +203,7 @@ pub fn simulate<'py>(
     let alpha = arg_f64(alpha_tgt_deg, "alpha_tgt_deg")?;
     let hv = arg_f64(hip_velocity, "hip_velocity")?;
     let kv = arg_f64(knee_velocity, "knee_velocity")?;
-    if !(alpha > 0.0 && alpha < 180.0) {
-        return Err(raise(
-            py,
-            "ConfigError",
-            format!("`alpha_tgt_deg` must be in (0, 180) degrees, got {alpha}"),
-        ));
-    }
+    let ic = InitialCondition::new(alpha, hv, kv).map_err(|e| initial_err(py, &e, ""))?;
     let controller = controller.filter(|c| !c.is_none());
     let model: Option<&Bound<'py, Model>> = match controller {
         Some(c) => c.cast::<Model>().ok(),
@@ -237,11 +231,6 @@ pub fn simulate<'py>(
         cfg.dt_s = arg_f64(dt, "dt_s")?;
     }
     let sc = validated(py, &cfg)?;
-    let ic = InitialCondition {
-        alpha_tgt_rad: alpha.to_radians(),
-        hip_velocity_rad_s: hv,
-        knee_velocity_rad_s: kv,
-    };
     let dt = sc.dt_s();
     no_panic(py, "simulate", || {
         if let Some(m) = model {

@@ -13,7 +13,10 @@ use pyo3::prelude::*;
 use pyo3::types::PyBool;
 
 use crate::config::parse;
-use crate::errors::{no_panic, raise, ser_to_py};
+use crate::errors::{arg_count, no_panic, raise, ser_to_py};
+
+/// Most threads a local sweep may be given (far more than any machine's cores).
+const MAX_THREADS: u64 = 4096;
 use crate::jobs::progress_flow;
 
 /// The plan of a grid (JSON object of lists) over a base run config (JSON; None: defaults)
@@ -85,12 +88,15 @@ pub fn sweep_local<'py>(
     grid_json: &str,
     base_json: Option<&str>,
     episodes: Option<usize>,
-    threads: Option<usize>,
+    threads: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    // As `grp sweep --threads`: at least 1 (None: all cores); a ConfigError, not an
+    // OverflowError, for a negative number.
+    let threads = match threads.filter(|t| !t.is_none()) {
+        Some(t) => arg_count(t, "threads", 1, MAX_THREADS)?,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
     let plan = make_plan(py, grid_json, base_json, episodes)?;
-    let threads = threads
-        .filter(|&n| n > 0)
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let todo: Vec<usize> = (0..plan.cells.len()).collect();
     let rows: Mutex<Vec<Option<Row>>> = Mutex::new(vec![None; plan.cells.len()]);
     let interrupted = AtomicBool::new(false);

@@ -341,7 +341,7 @@ fn corrupted_model_files_are_rejected_naming_file_and_field() {
     cases.push((
         "version",
         m.to_string(),
-        vec!["format version 99", "not supported"],
+        vec!["format version 99", "newer grp", "upgrade grp"],
     ));
     let mut m = v.clone();
     m["knee"]["format_version"] = 7.into();

@@ -287,3 +287,180 @@ fn an_interrupted_sweep_is_resumed_and_keeps_its_finished_cells() {
     assert_eq!(ids, ["c000", "c001", "c002"]);
     assert!(!listing(tmp.path()).iter().any(|n| n.contains(".tmp-")));
 }
+
+/// Every file under `dir` with its bytes (for "left exactly as it was").
+fn contents(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    listing(dir)
+        .into_iter()
+        .filter(|f| dir.join(f).is_file())
+        .map(|f| {
+            let b = std::fs::read(dir.join(&f)).unwrap();
+            (f, b)
+        })
+        .collect()
+}
+
+/// The staging directory of `out` in `parent` (`.NAME.tmp-PID`), if any.
+fn staging_of(parent: &Path, name: &str) -> Option<PathBuf> {
+    std::fs::read_dir(parent)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with(&format!(".{name}.tmp-"))
+        })
+}
+
+fn lines_in(p: &Path) -> usize {
+    std::fs::read_to_string(p).map_or(0, |t| t.lines().count())
+}
+
+/// Starts `grp ARGS` in `cwd` and SIGKILLs it once `ready()` holds (checked every 20 ms).
+fn kill_9_when(cwd: &Path, args: &[&str], ready: impl Fn() -> bool) {
+    let mut child = Command::new(grp_bin())
+        .args(args)
+        .current_dir(cwd)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while !ready() {
+        if let Some(st) = child.try_wait().unwrap() {
+            panic!("grp ended ({st}) before it could be killed");
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(120),
+            "not ready after 120 s"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let st = Command::new("kill")
+        .args(["-KILL", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let st = child.wait().unwrap();
+    assert_eq!(st.code(), None, "grp was not killed by the signal");
+}
+
+fn sweep_args<'a>(cfg: &'a Path, seeds: &'a str, resume: bool) -> Vec<&'a str> {
+    let mut a = vec![
+        "sweep",
+        "--set",
+        seeds,
+        "--config",
+        s(cfg),
+        "--episodes",
+        "20",
+        "--out",
+        "sw",
+        "--threads",
+        "1",
+        "--quiet",
+    ];
+    if resume {
+        a.push("--resume");
+    }
+    a
+}
+
+#[test]
+fn a_killed_resume_leaves_the_old_directory_as_it_was_and_is_resumed_itself() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = base(tmp.path());
+    let dir = tmp.path().join("sw");
+    grp_in(tmp.path(), &sweep_args(&cfg, "seed=1,2,3,4", false)).expect_code(0);
+    // Two cells whose model.json is damaged (a disk error, an edit) are not finished: the
+    // resume runs them again instead of counting them.
+    for c in ["c001", "c002"] {
+        std::fs::write(dir.join("cells").join(c).join("model.json"), "{\"trunc").unwrap();
+    }
+    let before = contents(&dir);
+    // A second name of the old results file: whatever the resume does, its bytes must stay.
+    let witness = tmp.path().join("witness.jsonl");
+    std::fs::hard_link(dir.join("results.jsonl"), &witness).unwrap();
+    let witnessed = std::fs::read(&witness).unwrap();
+
+    // Killed (SIGKILL) once the resume has finished a cell of its own.
+    let parent = tmp.path().to_path_buf();
+    kill_9_when(tmp.path(), &sweep_args(&cfg, "seed=1,2,3,4", true), || {
+        staging_of(&parent, "sw").is_some_and(|st| lines_in(&st.join("results.jsonl")) >= 3)
+    });
+    assert_eq!(
+        contents(&dir),
+        before,
+        "the killed resume changed the old directory"
+    );
+    assert_eq!(std::fs::read(&witness).unwrap(), witnessed);
+
+    // The next resume continues what the killed one had done (3 finished: 2 + its 1).
+    let run = grp_in(tmp.path(), &sweep_args(&cfg, "seed=1,2,3,4", true));
+    run.expect_code(0)
+        .stderr_has(&["3 of 4 cells already finished, 1 to run"]);
+    assert_eq!(rows(&dir).len(), 4);
+    for r in rows(&dir) {
+        assert_eq!(r["error"], Value::Null, "{r:?}");
+    }
+    assert!(
+        std::fs::read_to_string(dir.join("cells/c001/model.json"))
+            .unwrap()
+            .starts_with('{')
+            && std::fs::read_to_string(dir.join("cells/c001/model.json"))
+                .unwrap()
+                .len()
+                > 100
+    );
+    assert_eq!(std::fs::read(&witness).unwrap(), witnessed);
+    assert!(!listing(tmp.path()).iter().any(|n| n.contains(".tmp-")));
+}
+
+#[test]
+fn a_killed_sweep_keeps_its_finished_cells_for_resume_under_a_lock() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = base(tmp.path());
+    let parent = tmp.path().to_path_buf();
+    kill_9_when(tmp.path(), &sweep_args(&cfg, "seed=1,2,3", false), || {
+        staging_of(&parent, "sw").is_some_and(|st| lines_in(&st.join("results.jsonl")) >= 1)
+    });
+    let staged = staging_of(tmp.path(), "sw").expect("the killed sweep's staging");
+    let kept = contents(&staged);
+    // A new run without --resume does not throw the finished cells away.
+    grp_in(tmp.path(), &sweep_args(&cfg, "seed=1,2,3", false))
+        .expect_code(4)
+        .stderr_has(&["finished cell", "--resume", "--force"]);
+    assert_eq!(contents(&staged), kept);
+
+    // A resume takes it over; a second resume meanwhile is refused by the lock.
+    let mut first = Command::new(grp_bin())
+        .args(sweep_args(&cfg, "seed=1,2,3", true))
+        .current_dir(tmp.path())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mine = format!(".sw.tmp-{}", first.id());
+    let started = Instant::now();
+    while !tmp.path().join(&mine).is_dir() {
+        assert!(
+            first.try_wait().unwrap().is_none(),
+            "the resume ended early"
+        );
+        assert!(started.elapsed() < Duration::from_secs(60));
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let second = grp_in(tmp.path(), &sweep_args(&cfg, "seed=1,2,3", true));
+    let out = first.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(stderr.contains("of 3 cells already finished"), "{stderr}");
+    second
+        .expect_code(4)
+        .stderr_has(&["another grp sweep", "wait"]);
+    let dir = tmp.path().join("sw");
+    assert_eq!(rows(&dir).len(), 3);
+    assert!(!listing(tmp.path()).iter().any(|n| n.contains(".tmp-")));
+}

@@ -306,8 +306,7 @@ impl Grp {
     /// types, the config ([`GrpError::InvalidConfig`]), shapes ([`GrpError::ShapeMismatch`]),
     /// finiteness ([`GrpError::NonFinite`]), consistency, and the hash ([`GrpError::HashMismatch`]).
     pub fn from_json(s: &str) -> Result<Grp, GrpError> {
-        let v: serde_json::Value = serde_json::from_str(s)
-            .map_err(|e| file_err(crate::json_errors::json_syntax_cause(s, &e)))?;
+        let v: serde_json::Value = crate::json_errors::parse_unique(s).map_err(file_err)?;
         Self::from_value(v)
     }
 

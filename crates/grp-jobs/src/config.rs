@@ -49,7 +49,10 @@ pub const MAX_TRAINING_STEPS: usize = 5_000_000;
 #[serde(deny_unknown_fields, default)]
 pub struct RunConfig {
     /// Master seed: the hip and knee learners draw their initial weights and episode orders
-    /// from seeds derived from it. Default 1.
+    /// from seeds derived from it. Default 1. Any `u64`; from 2⁶³ on it is written as a string
+    /// (`seed = "9223372036854775808"`), since TOML integers are signed 64-bit.
+    #[serde(with = "swingleg_sim::seed")]
+    #[schemars(with = "u64")]
     pub seed: u64,
     /// The swing-leg world: plant, target controller, scenario, training and test sets.
     pub scenario: ScenarioConfig,
@@ -210,6 +213,19 @@ fn locate(text: &str, span: Option<std::ops::Range<usize>>, path: Option<String>
         (!key.is_empty() && !key.starts_with('['))
             .then(|| table.map_or_else(|| key.to_string(), |t| format!("{t}.{key}")))
     });
+    // An error at a table header (a repeated `[hip]`): the table's key.
+    let path = path.or_else(|| {
+        let start = span.as_ref()?.start.min(text.len());
+        let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
+        let line = text[line_start..].lines().next()?.trim();
+        let name = line
+            .strip_prefix('[')?
+            .split(']')
+            .next()?
+            .trim_matches('[')
+            .trim();
+        (!name.is_empty()).then(|| name.to_string())
+    });
     match (line_col, path) {
         (Some((l, c)), Some(p)) => format!("line {l}, column {c}, key `{p}`: "),
         (Some((l, c)), None) => format!("line {l}, column {c}: "),
@@ -219,8 +235,21 @@ fn locate(text: &str, span: Option<std::ops::Range<usize>>, path: Option<String>
 }
 
 fn toml_err(text: &str, e: toml::de::Error, path: Option<String>) -> ConfigError {
+    ConfigError::Parse(toml_message(text, &e, path))
+}
+
+/// A TOML error of `text` as one line: where (line, column, key) and what, without the quoted
+/// source that toml's own `Display` spreads over several lines.
+pub(crate) fn toml_message(text: &str, e: &toml::de::Error, path: Option<String>) -> String {
     let what = e.message().trim().replace('\n', "; ");
-    ConfigError::Parse(format!("{}{what}", locate(text, e.span(), path)))
+    // An integer past i64 (a seed ≥ 2⁶³): TOML has none, the string form is what is read.
+    let hint = if what.contains("too large") {
+        "; TOML integers stop at 2^63 - 1: write a seed from 9223372036854775808 on as a \
+         string, e.g. seed = \"9223372036854775808\""
+    } else {
+        ""
+    };
+    format!("{}{what}{hint}", locate(text, e.span(), path))
 }
 
 fn run_err(field: &str, value: impl std::fmt::Display, reason: impl Into<String>) -> ConfigError {
@@ -247,8 +276,7 @@ impl RunConfig {
             let path = (path != ".").then_some(path);
             toml_err(text, e.into_inner(), path)
         })?;
-        let user: toml::Table =
-            toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        let user: toml::Table = toml::from_str(text).map_err(|e| toml_err(text, e, None))?;
         let mut merged =
             toml::Table::try_from(RunConfig::default()).expect("defaults serialise to TOML");
         merge(&mut merged, user);
@@ -442,6 +470,58 @@ mod tests {
 
     fn parse_err(text: &str) -> String {
         RunConfig::from_toml(text).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn every_u64_seed_round_trips_through_config_toml() {
+        for seed in [0, i64::MAX as u64, 1 << 63, u64::MAX] {
+            let mut cfg = RunConfig {
+                seed,
+                ..RunConfig::default()
+            };
+            cfg.scenario.train_seed = seed;
+            cfg.scenario.test_seed = seed.wrapping_add(1);
+            cfg.scenario.validation_seed = seed.wrapping_add(2);
+            let text = cfg.to_toml();
+            assert_eq!(RunConfig::from_toml(&text).unwrap(), cfg, "{text}");
+            if seed > i64::MAX as u64 {
+                assert!(text.contains(&format!("seed = \"{seed}\"")), "{text}");
+            }
+        }
+        // The default file is unchanged: seeds below 2⁶³ stay integers.
+        assert!(RunConfig::default().to_toml().contains("seed = 1\n"));
+        assert_eq!(
+            RunConfig::from_toml("seed = \"18446744073709551615\"\n")
+                .unwrap()
+                .seed,
+            u64::MAX
+        );
+    }
+
+    #[test]
+    fn a_repeated_table_is_named() {
+        let e = parse_err("[hip]\nlayers = 3\n\n[hip]\nmu = 1e-3\n");
+        assert!(e.starts_with("line 4") && e.contains("key `hip`"), "{e}");
+    }
+
+    #[test]
+    fn a_seed_toml_cannot_hold_names_the_key_and_the_string_form() {
+        let e = parse_err("seed = 9223372036854775808\n");
+        assert!(
+            e.contains("key `seed`") && e.contains("\"9223372036854775808\""),
+            "{e}"
+        );
+        for bad in [
+            "seed = -1\n",
+            "seed = \"x\"\n",
+            "[scenario]\ntest_seed = \"1e3\"\n",
+        ] {
+            let e = parse_err(bad);
+            assert!(
+                e.contains("key `") && e.contains("0..=18446744073709551615"),
+                "{bad}: {e}"
+            );
+        }
     }
 
     #[test]

@@ -92,7 +92,7 @@ pub enum JobError {
     #[error(
         "the target controller's demonstrations failed: {diverged} of {total} swings diverged \
          and {timeouts} timed out without touchdown (first failed: swing {first}); no model can \
-         be learned from them: check the scenario's plant and gains (the defaults work)"
+         be learned from them: {hint}"
     )]
     Demonstrations {
         /// Swings in the set.
@@ -103,6 +103,8 @@ pub enum JobError {
         timeouts: usize,
         /// Index of the first failed swing.
         first: usize,
+        /// What to change: `t_max_s` when every swing ran out of time, else the plant and gains.
+        hint: String,
     },
     /// The switch choice cannot run on this pair ([`choose_switches`]).
     #[error("choosing the switches by closed loop: {0}")]
@@ -145,6 +147,16 @@ impl Demonstrations {
                     .iter()
                     .position(|s| s.outcome != Outcome::Touchdown)
                     .unwrap_or(0),
+                hint: if diverged == 0 {
+                    format!(
+                        "every swing reached t_max_s = {} s before its foot touched down; \
+                         raise `scenario.t_max_s` (default {} s)",
+                        sc.t_max_s(),
+                        swingleg_sim::ScenarioConfig::default().t_max_s
+                    )
+                } else {
+                    "check the scenario's plant and gains (the defaults work)".to_string()
+                },
             });
         }
         Ok(Demonstrations { swings })

@@ -12,7 +12,7 @@
 //! can be extracted and loaded on its own.
 
 use grp_core::Grp;
-use grp_core::json_errors::{from_value_at, json_syntax_cause};
+use grp_core::json_errors::from_value_at;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use sha2::{Digest, Sha256};
@@ -44,9 +44,7 @@ pub enum ModelFileError {
     #[error("not a grp model file: {0}")]
     Format(String),
     /// A version this build does not read.
-    #[error(
-        "model file format version {found} is not supported (this build reads version {FORMAT_VERSION}); re-train with this version of grp"
-    )]
+    #[error("{}", version_message(*found))]
     Version {
         /// The version found in the file.
         found: u64,
@@ -147,8 +145,8 @@ impl ModelPair {
 
     /// Reads and validates a model pair file's content.
     pub fn from_json(text: &str) -> Result<ModelPair, ModelFileError> {
-        let value: Value = serde_json::from_str(text)
-            .map_err(|e| ModelFileError::Json(json_syntax_cause(text, &e)))?;
+        let value: Value =
+            grp_core::json_errors::parse_unique(text).map_err(ModelFileError::Json)?;
         match value.get("format").and_then(Value::as_str) {
             Some(FORMAT) => {}
             Some(grp_core::FORMAT) => {
@@ -217,6 +215,22 @@ impl ModelPair {
     }
 }
 
+/// The message of [`ModelFileError::Version`]: a newer version was written by a newer grp,
+/// which this one cannot read (re-training would not help); an older one never existed.
+fn version_message(found: u64) -> String {
+    if found > u64::from(FORMAT_VERSION) {
+        format!(
+            "model file format version {found} is newer than this build of grp reads (version \
+             {FORMAT_VERSION}): a newer grp wrote it; upgrade grp to read it"
+        )
+    } else {
+        format!(
+            "model file format version {found} is not one grp writes (this build reads version \
+             {FORMAT_VERSION}); re-train with `grp train`"
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -272,5 +286,29 @@ mod tests {
         assert_ne!(q.content_hash(), r.content_hash());
         let back = ModelPair::from_json(&q.to_json()).unwrap();
         assert_eq!(back.content_hash(), q.content_hash());
+    }
+
+    #[test]
+    fn a_newer_format_version_says_to_upgrade_grp_not_to_re_train() {
+        let mut v: Value = serde_json::from_str(&pair().to_json()).unwrap();
+        v["format_version"] = (u64::from(FORMAT_VERSION) + 1).into();
+        let e = ModelPair::from_json(&v.to_string())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("newer grp") && e.contains("upgrade grp"), "{e}");
+        assert!(!e.contains("re-train"), "{e}");
+        v["format_version"] = 0.into();
+        let e = ModelPair::from_json(&v.to_string())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("re-train") && !e.contains("upgrade"), "{e}");
+    }
+
+    #[test]
+    fn a_duplicate_key_is_refused_naming_it() {
+        let text = pair().to_json();
+        let dup = text.replacen("{", "{\"format_version\": 1,", 1);
+        let e = ModelPair::from_json(&dup).unwrap_err().to_string();
+        assert!(e.contains("duplicate key `format_version`"), "{e}");
     }
 }

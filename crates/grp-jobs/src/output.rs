@@ -21,7 +21,9 @@
 //!   a device node, a socket, a FIFO, a symbolic link — is refused, even as root.
 //!
 //! Staging entries that a killed run (SIGKILL, a power cut) could not remove are removed by
-//! the next run writing the same output ([`clean_stale`]).
+//! the next run writing the same output ([`clean_stale`]). A run holds an `flock` on each of
+//! its staging entries, so a live run's staging is told from an abandoned one by its lock, not
+//! by its PID (which means nothing in another PID namespace sharing the disk).
 
 use std::fs;
 use std::io::{self, Write};
@@ -230,30 +232,69 @@ pub fn check_absent(path: &Path, force: bool) -> Result<(), OutputError> {
     Ok(())
 }
 
-/// Whether process `pid` may still be running (a process we cannot signal counts as alive).
-fn alive(pid: u32) -> bool {
-    #[cfg(unix)]
-    {
-        let Some(pid) = i32::try_from(pid)
-            .ok()
-            .and_then(rustix::process::Pid::from_raw)
-        else {
-            return false;
-        };
-        rustix::process::test_kill_process(pid) != Err(rustix::io::Errno::SRCH)
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = pid;
-        true
+/// Takes the exclusive `flock` of `path` (a staging directory or temporary file, opened
+/// read-only) without waiting: the lock that tells a live run's staging from an abandoned one.
+/// The kernel releases it when the last descriptor closes, however the process ends (SIGKILL
+/// included), and every process that shares the file system sees it, whatever its PID
+/// namespace (a container), where a PID test would take a live run for a dead one. An
+/// [`io::ErrorKind::WouldBlock`] error means another descriptor (another run) holds it.
+pub fn try_hold(path: &Path) -> io::Result<fs::File> {
+    let f = fs::File::open(path)?;
+    match f.try_lock() {
+        Ok(()) => Ok(f),
+        Err(fs::TryLockError::WouldBlock) => Err(io::Error::new(
+            io::ErrorKind::WouldBlock,
+            format!("{} is held by a running process", path.display()),
+        )),
+        Err(fs::TryLockError::Error(e)) => Err(e),
     }
 }
 
-/// Removes what runs that no longer exist (killed by SIGKILL, a power cut) left beside `path`:
-/// its staging directory or temporary file `.NAME.tmp-PID` and an MCAP's `NAME.tmp-PID`, for
-/// each PID other than this process's with no live process. Kept results (`NAME.kept-PID`)
-/// and anything else are left alone. Returns what was removed.
-pub fn clean_stale(path: &Path) -> Vec<PathBuf> {
+/// Holds `path`'s lock once it was just created by this process: `None` on a file system
+/// without `flock` (the entry is then never taken for abandoned, see [`clean_stale`]).
+fn hold_new(path: &Path) -> io::Result<Option<fs::File>> {
+    match try_hold(path) {
+        Ok(f) => {
+            // A cleaner could have taken the new entry's lock before this process did and
+            // removed it: the entry under the name must be the one locked.
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::MetadataExt;
+                let (a, b) = (f.metadata()?, fs::symlink_metadata(path)?);
+                if (a.dev(), a.ino()) != (b.dev(), b.ino()) {
+                    return Err(io::Error::other(format!(
+                        "{} was replaced while it was being created",
+                        path.display()
+                    )));
+                }
+            }
+            Ok(Some(f))
+        }
+        Err(e) if e.kind() == io::ErrorKind::WouldBlock => Err(e),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Err(e),
+        Err(_) => Ok(None),
+    }
+}
+
+/// The staging entries of `path`'s output that no live run holds (see [`try_hold`]), each with
+/// its lock, which the caller keeps while it looks at the entry or removes it: `.NAME.tmp-PID`
+/// and `NAME.tmp-PID` for any PID but this process's, directories and regular files only.
+pub fn abandoned_staging(path: &Path) -> Vec<(PathBuf, fs::File)> {
+    staging_entries(path)
+        .into_iter()
+        .filter_map(|p| try_hold(&p).ok().map(|lock| (p, lock)))
+        .collect()
+}
+
+/// The staging entries of `path`'s output that a live run holds (its lock is taken).
+pub fn live_staging(path: &Path) -> Vec<PathBuf> {
+    staging_entries(path)
+        .into_iter()
+        .filter(|p| matches!(try_hold(p), Err(e) if e.kind() == io::ErrorKind::WouldBlock))
+        .collect()
+}
+
+fn staging_entries(path: &Path) -> Vec<PathBuf> {
     let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
         return Vec::new();
     };
@@ -265,7 +306,7 @@ pub fn clean_stale(path: &Path) -> Vec<PathBuf> {
         return Vec::new();
     };
     let prefixes = [format!(".{name}.tmp-"), format!("{name}.tmp-")];
-    let mut removed = Vec::new();
+    let mut found = Vec::new();
     for entry in entries.flatten() {
         let file_name = entry.file_name();
         let Some(entry_name) = file_name.to_str() else {
@@ -276,10 +317,28 @@ pub fn clean_stale(path: &Path) -> Vec<PathBuf> {
             .find_map(|p| entry_name.strip_prefix(p.as_str()))
             .filter(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
             .and_then(|d| d.parse::<u32>().ok());
-        if !pid.is_some_and(|p| p != std::process::id() && !alive(p)) {
+        if !pid.is_some_and(|p| p != std::process::id()) {
             continue;
         }
         let p = entry.path();
+        if matches!(what_is(&p), Ok(Some(t)) if t.is_dir() || t.is_file()) {
+            found.push(p);
+        }
+    }
+    found.sort();
+    found
+}
+
+/// Removes what runs that no longer exist (killed by SIGKILL, a power cut) left beside `path`:
+/// its staging directory or temporary file `.NAME.tmp-PID` and an MCAP's `NAME.tmp-PID` whose
+/// lock no process holds ([`try_hold`]; every writer here holds the lock of what it stages
+/// until it is done). An entry whose lock cannot be tried (no `flock` on the file system, no
+/// permission) is left alone, as are kept results (`NAME.kept-PID`) and anything else.
+/// Returns what was removed.
+pub fn clean_stale(path: &Path) -> Vec<PathBuf> {
+    let mut removed = Vec::new();
+    for (p, _lock) in abandoned_staging(path) {
+        // Removed while this process holds its lock, so no run can take it meanwhile.
         let gone = match what_is(&p) {
             Ok(Some(t)) if t.is_dir() => fs::remove_dir_all(&p),
             Ok(Some(_)) => fs::remove_file(&p),
@@ -484,6 +543,8 @@ pub struct StagedFile {
     target: PathBuf,
     force: bool,
     done: bool,
+    /// The staged file's lock while it is written ([`try_hold`]).
+    lock: Option<fs::File>,
 }
 
 impl StagedFile {
@@ -523,6 +584,7 @@ impl StagedFile {
             target: target.to_path_buf(),
             force,
             done: false,
+            lock: None,
         }
     }
 
@@ -544,7 +606,7 @@ impl StagedFile {
     /// Creates the staged file for writing. An existing one (another writer of the same target
     /// in this process) is an error, never truncated, and not removed when this is dropped.
     pub fn create(&mut self) -> io::Result<fs::File> {
-        fs::OpenOptions::new()
+        let f = fs::OpenOptions::new()
             .write(true)
             .create_new(true)
             .open(&self.staged)
@@ -552,7 +614,27 @@ impl StagedFile {
                 if e.kind() == io::ErrorKind::AlreadyExists {
                     self.done = true;
                 }
-            })
+            })?;
+        self.hold(&f)?;
+        Ok(f)
+    }
+
+    /// Takes the lock of the staged file, which this writer created and opened as `file`, so
+    /// that [`clean_stale`] of another run leaves it alone until it is persisted or dropped.
+    pub fn hold(&mut self, file: &fs::File) -> io::Result<()> {
+        let lock = file.try_clone()?;
+        match lock.try_lock() {
+            Ok(()) => self.lock = Some(lock),
+            Err(fs::TryLockError::WouldBlock) => {
+                return Err(io::Error::new(
+                    io::ErrorKind::WouldBlock,
+                    format!("{} is held by another process", self.staged.display()),
+                ));
+            }
+            // No flock here: never taken for abandoned either (clean_stale cannot lock it).
+            Err(fs::TryLockError::Error(_)) => {}
+        }
+        Ok(())
     }
 
     /// Moves the complete file onto the target ([`publish`]).
@@ -584,6 +666,10 @@ pub struct StagingDir {
     target: PathBuf,
     force: bool,
     committed: bool,
+    /// Left in place when dropped uncommitted: an adopted staging holds a killed run's results.
+    keep_on_drop: bool,
+    /// The staging directory's lock while the run is alive ([`try_hold`]).
+    _lock: Option<fs::File>,
 }
 
 impl StagingDir {
@@ -600,11 +686,40 @@ impl StagingDir {
             fs::remove_dir_all(&staging).map_err(io_err(&staging))?;
         }
         fs::create_dir(&staging).map_err(io_err(&staging))?;
+        let lock = hold_new(&staging).map_err(io_err(&staging))?;
         Ok(StagingDir {
             staging,
             target: target.to_path_buf(),
             force,
             committed: false,
+            keep_on_drop: false,
+            _lock: lock,
+        })
+    }
+
+    /// Takes over `abandoned`, the staging directory of a run that was killed (found by
+    /// [`abandoned_staging`], whose lock `lock` is), as this run's staging of `target`: it is
+    /// renamed to this process's staging name, its files kept, and left in place (under this
+    /// process's name, unlocked once this run ends) if this run does not commit it, since it
+    /// holds what the killed run had finished.
+    pub fn adopt(
+        abandoned: &Path,
+        lock: fs::File,
+        target: &Path,
+        force: bool,
+    ) -> Result<Self, OutputError> {
+        check_target(target, force, Kind::Dir)?;
+        let staging = temp_path(target);
+        if staging != abandoned {
+            rename_noreplace(abandoned, &staging, Kind::Dir).map_err(io_err(abandoned))?;
+        }
+        Ok(StagingDir {
+            staging,
+            target: target.to_path_buf(),
+            force,
+            committed: false,
+            keep_on_drop: true,
+            _lock: Some(lock),
         })
     }
 
@@ -638,7 +753,7 @@ impl StagingDir {
 
 impl Drop for StagingDir {
     fn drop(&mut self) {
-        if !self.committed {
+        if !self.committed && !self.keep_on_drop {
             let _ = fs::remove_dir_all(&self.staging);
         }
     }

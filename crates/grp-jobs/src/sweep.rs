@@ -174,6 +174,18 @@ pub fn plan(base: &RunConfig, axes: Vec<Axis>) -> Result<Plan, SweepError> {
                 a.key
             )));
         }
+        // The same value twice is the same cell twice: a typo, never a second sample.
+        for (j, v) in a.values.iter().enumerate() {
+            if let Some(i) = a.values[..j].iter().position(|w| w == v) {
+                return Err(grid_err(format!(
+                    "key `{}` lists {v} twice (values {} and {}), which would run the same cell \
+                     twice; give each value once",
+                    a.key,
+                    i + 1,
+                    j + 1
+                )));
+            }
+        }
         for p in a.paths() {
             if let Some(other) = seen.insert(p.to_string(), a.key.clone()) {
                 return Err(grid_err(format!(

@@ -2,6 +2,29 @@
 
 use crate::state::State;
 
+/// A quantity of an [`InitialCondition`](crate::InitialCondition), named in [`SimError::InvalidInitialCondition`] so that
+/// each front end can call it by its own name (a CLI flag, a Python argument).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InitialField {
+    /// The target leg angle, given in degrees.
+    AlphaTgtDeg,
+    /// The initial hip velocity, rad/s.
+    HipVelocity,
+    /// The initial knee velocity, rad/s.
+    KneeVelocity,
+}
+
+impl InitialField {
+    /// The field's name in [`InitialCondition::new`](crate::InitialCondition::new)'s terms (`hip_velocity_rad_s`).
+    pub fn name(self) -> &'static str {
+        match self {
+            InitialField::AlphaTgtDeg => "alpha_tgt_deg",
+            InitialField::HipVelocity => "hip_velocity_rad_s",
+            InitialField::KneeVelocity => "knee_velocity_rad_s",
+        }
+    }
+}
+
 /// An error raised by a [`Controller`](crate::Controller) while it computes a torque.
 ///
 /// It wraps any `std::error::Error` (or a plain message), so a learned model, a Python callable
@@ -106,6 +129,17 @@ pub enum SimError {
         /// Upper end as given.
         high: f64,
         /// What is wrong and what to do about it.
+        reason: String,
+    },
+    /// An initial condition given by hand is outside what a swing can start from
+    /// ([`InitialCondition::new`](crate::InitialCondition::new)).
+    #[error("initial condition `{}` = {value}: {reason}", field.name())]
+    InvalidInitialCondition {
+        /// The quantity at fault.
+        field: InitialField,
+        /// The value given.
+        value: f64,
+        /// What it must be.
         reason: String,
     },
     /// The initial state of a swing has a NaN or infinite component.

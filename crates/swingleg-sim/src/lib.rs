@@ -147,12 +147,13 @@ mod gains;
 mod plant;
 mod rollout;
 mod scenario;
+pub mod seed;
 mod state;
 mod step;
 
 pub use control::{Controller, Observation};
 pub use controller::{Phase, PhaseMachine, TargetController, TargetTerms, target_terms};
-pub use error::{ControlError, SimError};
+pub use error::{ControlError, InitialField, SimError};
 pub use features::{FEATURE_NAMES, FEATURE_NAMES_ASCII, FEATURE_UNITS, N_FEATURES, features};
 pub use gains::{ControllerGains, MAX_GAIN, MAX_RATE_RAD_S};
 pub use plant::{

@@ -5,7 +5,7 @@ use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::error::SimError;
+use crate::error::{InitialField, SimError};
 use crate::gains::{ControllerGains, MAX_RATE_RAD_S};
 use crate::plant::PlantParams;
 use crate::state::State;
@@ -21,6 +21,63 @@ pub struct InitialCondition {
     pub hip_velocity_rad_s: f64,
     /// Initial knee velocity Φ̇_k0, rad/s.
     pub knee_velocity_rad_s: f64,
+}
+
+impl InitialCondition {
+    /// The initial condition of a swing given by hand (`grp simulate`, `grp_model.simulate`,
+    /// the Python environment's `reset`), checked once for all of them: every value finite,
+    /// `alpha_tgt_deg` in (0, 180) and each velocity within ±[`MAX_RATE_RAD_S`] (100 rad/s; the
+    /// training ranges are −4…0 and −7…−1). The error names the quantity
+    /// ([`SimError::InvalidInitialCondition`]).
+    pub fn new(
+        alpha_tgt_deg: f64,
+        hip_velocity_rad_s: f64,
+        knee_velocity_rad_s: f64,
+    ) -> Result<InitialCondition, SimError> {
+        let bad = |field, value, reason: String| SimError::InvalidInitialCondition {
+            field,
+            value,
+            reason,
+        };
+        for (field, v) in [
+            (InitialField::AlphaTgtDeg, alpha_tgt_deg),
+            (InitialField::HipVelocity, hip_velocity_rad_s),
+            (InitialField::KneeVelocity, knee_velocity_rad_s),
+        ] {
+            if !v.is_finite() {
+                return Err(bad(field, v, "must be a finite number".into()));
+            }
+        }
+        if !(alpha_tgt_deg > 0.0 && alpha_tgt_deg < 180.0) {
+            return Err(bad(
+                InitialField::AlphaTgtDeg,
+                alpha_tgt_deg,
+                "must be in (0, 180) degrees (foot in front of and below the hip; the training \
+                 range is 50–85)"
+                    .into(),
+            ));
+        }
+        for (field, v) in [
+            (InitialField::HipVelocity, hip_velocity_rad_s),
+            (InitialField::KneeVelocity, knee_velocity_rad_s),
+        ] {
+            if v.abs() > MAX_RATE_RAD_S {
+                return Err(bad(
+                    field,
+                    v,
+                    format!(
+                        "must be within ±{MAX_RATE_RAD_S} rad/s (the training ranges are −4 to 0 \
+                         for the hip and −7 to −1 for the knee)"
+                    ),
+                ));
+            }
+        }
+        Ok(InitialCondition {
+            alpha_tgt_rad: alpha_tgt_deg.to_radians(),
+            hip_velocity_rad_s,
+            knee_velocity_rad_s,
+        })
+    }
 }
 
 /// Default seed of the training set (40 swings).
@@ -70,14 +127,20 @@ pub struct ScenarioConfig {
     /// Number of test swings. Default 20.
     pub test_swings: usize,
     /// Seed of the training set. Default [`DEFAULT_TRAIN_SEED`] = 20240001.
+    #[serde(with = "crate::seed")]
+    #[schemars(with = "u64")]
     pub train_seed: u64,
     /// Seed of the test set. Default [`DEFAULT_TEST_SEED`] = 20240002.
+    #[serde(with = "crate::seed")]
+    #[schemars(with = "u64")]
     pub test_seed: u64,
     /// Number of validation swings: the set hyper-parameters are chosen on, so that the test
     /// swings only score the choice. Default 20.
     pub validation_swings: usize,
     /// Seed of the validation set; must differ from `train_seed` and `test_seed`. Default
     /// [`DEFAULT_VALIDATION_SEED`] = 20240004.
+    #[serde(with = "crate::seed")]
+    #[schemars(with = "u64")]
     pub validation_seed: u64,
 }
 

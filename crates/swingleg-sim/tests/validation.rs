@@ -290,3 +290,42 @@ fn validation_seed_must_differ_from_the_training_and_test_seeds() {
     assert_eq!(v.len(), 20);
     assert_ne!(v[0], t[0]);
 }
+
+#[test]
+fn a_hand_given_initial_condition_is_checked_once_naming_the_quantity() {
+    use swingleg_sim::InitialField;
+    let ic = InitialCondition::new(70.0, -2.0, -4.0).unwrap();
+    assert_eq!(ic.alpha_tgt_rad, 70f64.to_radians());
+    assert_eq!(
+        (ic.hip_velocity_rad_s, ic.knee_velocity_rad_s),
+        (-2.0, -4.0)
+    );
+    // ±100 rad/s are the bounds themselves.
+    assert!(InitialCondition::new(70.0, -100.0, 100.0).is_ok());
+    for (args, field, says) in [
+        ((70.0, 200.0, -4.0), InitialField::HipVelocity, "±100 rad/s"),
+        ((70.0, 1e9, -4.0), InitialField::HipVelocity, "±100 rad/s"),
+        (
+            (70.0, -2.0, -100.5),
+            InitialField::KneeVelocity,
+            "±100 rad/s",
+        ),
+        ((70.0, f64::NAN, -4.0), InitialField::HipVelocity, "finite"),
+        (
+            (f64::INFINITY, -2.0, -4.0),
+            InitialField::AlphaTgtDeg,
+            "finite",
+        ),
+        ((180.0, -2.0, -4.0), InitialField::AlphaTgtDeg, "(0, 180)"),
+        ((0.0, -2.0, -4.0), InitialField::AlphaTgtDeg, "(0, 180)"),
+    ] {
+        match InitialCondition::new(args.0, args.1, args.2) {
+            Err(e @ SimError::InvalidInitialCondition { field: f, .. }) => {
+                assert_eq!(f, field, "{args:?}");
+                let msg = e.to_string();
+                assert!(msg.contains(says) && msg.contains(field.name()), "{msg}");
+            }
+            other => panic!("{args:?}: expected an invalid initial condition, got {other:?}"),
+        }
+    }
+}

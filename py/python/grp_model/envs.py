@@ -45,6 +45,7 @@ call in Rust without a Python loop, with the ``NEXT_STEP`` autoreset of
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any, SupportsFloat
 
 import numpy as np
@@ -115,6 +116,19 @@ def _limits(max_torque_nm: tuple[float, float] | None) -> tuple[float, float]:
     return (h, k)
 
 
+def _options(options: Any) -> dict[str, Any]:
+    """``reset``'s ``options`` as a dict: None is no option; anything but a mapping is a
+    TypeError (a string's letters are not option names)."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise TypeError(
+            f"reset options must be a dict such as {{'alpha_tgt_deg': 60.0}} or None, "
+            f"got {type(options).__name__} {options!r}"
+        )
+    return dict(options)
+
+
 def _sample(
     rng: np.random.Generator,
     info: dict[str, Any],
@@ -123,7 +137,7 @@ def _sample(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """k initial conditions uniform over the scenario's ranges (α_tgt in degrees), drawn in
     the order α_tgt, Φ̇_h0, Φ̇_k0; ``fixed`` overrides any of them (the draws still happen)."""
-    fixed = fixed or {}
+    fixed = _options(fixed)
     unknown = set(fixed) - {"alpha_tgt_deg", "hip_velocity", "knee_velocity"}
     if unknown:
         raise ValueError(
@@ -386,7 +400,7 @@ class SwingLegVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
                 "SwingLegVectorEnv takes one seed for all legs (an int), not a list"
             )
         super().reset(seed=seed)
-        options = dict(options or {})
+        options = _options(options)
         mask = options.pop("reset_mask", None)
         if mask is None:
             idx = np.arange(self.num_envs)

@@ -9,14 +9,11 @@ use grp_jobs::model_file::ModelPair;
 use grp_jobs::output;
 use grp_jobs::policy::LearnedController;
 use swingleg_sim::{
-    FEATURE_NAMES, InitialCondition, ScenarioConfig, Swing, TargetController, rollout,
+    FEATURE_NAMES, InitialCondition, InitialField, ScenarioConfig, SimError, Swing,
+    TargetController, rollout,
 };
 
 use super::{Code, Failure, WithCode, distinct_files, eval, interrupt, models, usage};
-
-/// Largest initial joint speed accepted, rad/s: far beyond any swing (the training ranges
-/// stop at 7 rad/s), and still resolved by RK4 at the default 1 ms step.
-pub const MAX_SPEED_RAD_S: f64 = 100.0;
 
 /// Options of `grp simulate`.
 #[derive(Debug, clap::Args)]
@@ -113,33 +110,27 @@ pub fn to_csv(swing: &Swing) -> String {
 
 /// Runs `grp simulate`.
 pub fn run(args: Args) -> Result<ExitCode, Failure> {
-    for (name, v) in [
-        ("--alpha-tgt-deg", args.alpha_tgt_deg),
-        ("--hip-velocity-rad-s", args.hip_velocity_rad_s),
-        ("--knee-velocity-rad-s", args.knee_velocity_rad_s),
-    ] {
-        if !v.is_finite() {
-            return Err(usage(format!("{name} must be a finite number, got {v}")));
+    // The one check of a hand-given initial condition (also the wheel's and the env's).
+    let ic = InitialCondition::new(
+        args.alpha_tgt_deg,
+        args.hip_velocity_rad_s,
+        args.knee_velocity_rad_s,
+    )
+    .map_err(|e| match e {
+        SimError::InvalidInitialCondition {
+            field,
+            value,
+            reason,
+        } => {
+            let flag = match field {
+                InitialField::AlphaTgtDeg => "--alpha-tgt-deg",
+                InitialField::HipVelocity => "--hip-velocity-rad-s",
+                InitialField::KneeVelocity => "--knee-velocity-rad-s",
+            };
+            usage(format!("{flag} {reason}, got {value}"))
         }
-    }
-    if !(args.alpha_tgt_deg > 0.0 && args.alpha_tgt_deg < 180.0) {
-        return Err(usage(format!(
-            "--alpha-tgt-deg must be in (0, 180) degrees (foot in front of and below the hip; \
-             the training range is 50–85), got {}",
-            args.alpha_tgt_deg
-        )));
-    }
-    for (name, v) in [
-        ("--hip-velocity-rad-s", args.hip_velocity_rad_s),
-        ("--knee-velocity-rad-s", args.knee_velocity_rad_s),
-    ] {
-        if v.abs() > MAX_SPEED_RAD_S {
-            return Err(usage(format!(
-                "{name} must be within ±{MAX_SPEED_RAD_S} rad/s (the training ranges are −4 to 0 \
-                 for the hip and −7 to −1 for the knee), got {v}"
-            )));
-        }
-    }
+        other => usage(other.to_string()),
+    })?;
     for path in std::iter::once(&args.out).chain(args.csv.as_ref()) {
         if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty())
             && !parent.is_dir()
@@ -215,11 +206,6 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         interrupt::remove_on_exit(&output::temp_path(csv));
     }
     interrupt::install_immediate();
-    let ic = InitialCondition {
-        alpha_tgt_rad: args.alpha_tgt_deg.to_radians(),
-        hip_velocity_rad_s: args.hip_velocity_rad_s,
-        knee_velocity_rad_s: args.knee_velocity_rad_s,
-    };
     let (swing, policy, controller) = match &models {
         None => {
             let swing = rollout(&sc, &ic, &mut TargetController::new(&sc)).code(Code::Failed)?;

@@ -116,20 +116,48 @@ fn resolve(args: &Args) -> Result<Plan, Failure> {
         .code(Code::BadInput)
 }
 
-/// Hard-links (or copies) the tree `from` into the new directory `to`.
-fn link_tree(from: &Path, to: &Path) -> std::io::Result<()> {
+/// Hard-links (or copies) the tree `from` into the new directory `to`, all but `skip` (the
+/// results file, which the resume writes anew: appending to a hard link would write into the
+/// old directory). Every other file of the copy is only ever replaced by a rename, never
+/// written in place, so the old directory keeps its contents.
+fn link_tree(from: &Path, to: &Path, skip: Option<&str>) -> std::io::Result<()> {
     for e in fs::read_dir(from)? {
         let e = e?;
+        if skip.is_some_and(|n| e.file_name() == n) {
+            continue;
+        }
         let (src, dst) = (e.path(), to.join(e.file_name()));
         let t = e.file_type()?;
         if t.is_dir() {
             fs::create_dir(&dst)?;
-            link_tree(&src, &dst)?;
+            link_tree(&src, &dst, None)?;
         } else if t.is_file() && fs::hard_link(&src, &dst).is_err() {
             fs::copy(&src, &dst)?;
         }
     }
     Ok(())
+}
+
+/// How many result lines a sweep directory (or a killed sweep's staging) holds, for messages.
+fn count_rows(dir: &Path) -> usize {
+    fs::read_to_string(dir.join(RESULTS_FILE))
+        .map(|t| t.lines().filter(|l| !l.trim().is_empty()).count())
+        .unwrap_or(0)
+}
+
+/// Whether the cell directory holds what its row says: `config.toml`, and when the row has a
+/// model hash, a `model.json` that loads and has that hash.
+fn cell_is_whole(cell_dir: &Path, row: &Row) -> bool {
+    if !cell_dir.join("config.toml").is_file() {
+        return false;
+    }
+    let Some(hash) = &row.model_hash else {
+        return true;
+    };
+    grp_jobs::input::read_text(&cell_dir.join("model.json"), grp_jobs::input::Kind::Model)
+        .ok()
+        .and_then(|text| grp_jobs::model_file::ModelPair::from_json(&text).ok())
+        .is_some_and(|m| &m.content_hash() == hash)
 }
 
 /// The finished rows of the sweep directory to resume (`--resume`), after checking that it
@@ -172,18 +200,21 @@ fn previous_rows(dir: &Path, plan: &Plan) -> Result<Vec<(String, Row)>, Failure>
             return Err(bad_input(format!("cannot read {}: {e}", results.display())));
         }
     };
-    let rows = sweep::read_results(&text, &results.display().to_string()).map_err(bad_input)?;
+    // A last line without its newline is a write cut short (a full disk, a killed run): its
+    // cell runs again.
+    let complete = match text.rfind('\n') {
+        Some(i) if i + 1 < text.len() => &text[..=i],
+        None if !text.is_empty() => "",
+        _ => &text,
+    };
+    let rows = sweep::read_results(complete, &results.display().to_string()).map_err(bad_input)?;
     let ids: BTreeSet<&str> = plan.cells.iter().map(|c| c.id.as_str()).collect();
     let mut seen = BTreeSet::new();
     Ok(rows
         .into_iter()
         .filter(|(_, r)| {
             ids.contains(r.cell.as_str())
-                && dir
-                    .join(CELLS_DIR)
-                    .join(&r.cell)
-                    .join("config.toml")
-                    .is_file()
+                && cell_is_whole(&dir.join(CELLS_DIR).join(&r.cell), r)
                 && seen.insert(r.cell.clone())
         })
         .collect())
@@ -203,32 +234,126 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
 
+    let target = args.run.out.as_path();
+    // Checked before this process takes any staging's lock (it would see its own).
+    if args.resume
+        && let Some(live) = output::live_staging(target)
+            .into_iter()
+            .find(|p| p.is_dir())
+    {
+        return Err(Failure {
+            code: Code::Output,
+            error: anyhow!(
+                "--resume: another grp sweep is writing {} (its staging {} is locked by a \
+                 running process); wait for it to end, or choose another --out",
+                target.display(),
+                live.display()
+            ),
+        });
+    }
+    // What a killed sweep into --out left (its staging, which no live run holds): kept for
+    // --resume, never removed unasked.
+    let mut abandoned: Vec<(PathBuf, fs::File)> = output::abandoned_staging(target)
+        .into_iter()
+        .filter(|(p, _)| p.is_dir() && p.join(GRID_FILE).is_file())
+        .collect();
+    // The directory this run starts from, with its finished rows: a killed sweep's staging,
+    // taken over, or the existing sweep directory, copied.
+    let mut adopted: Option<(PathBuf, fs::File)> = None;
+    let mut _dir_lock = None;
     let previous = if args.resume {
-        if !args.run.out.is_dir() {
-            return Err(usage(format!(
-                "--resume: {} does not exist; drop --resume to start the sweep",
-                args.run.out.display()
-            )));
+        if target.is_dir() {
+            // Two resumes of one directory exclude each other by its lock.
+            _dir_lock = Some(output::try_hold(target).map_err(|e| Failure {
+                code: Code::Output,
+                error: anyhow!(
+                    "--resume: cannot lock {}: {e}; another grp sweep is resuming it: wait \
+                     for it to end",
+                    target.display()
+                ),
+            })?);
         }
-        previous_rows(&args.run.out, &plan)?
+        // A killed sweep's staging holds at least what it started from: the one of this
+        // sweep with the most finished cells is continued.
+        let mut best: Option<(usize, Vec<(String, Row)>)> = None;
+        let mut first_err = None;
+        for (i, (p, _)) in abandoned.iter().enumerate() {
+            match previous_rows(p, &plan) {
+                Ok(rows) if best.as_ref().is_none_or(|(_, b)| rows.len() > b.len()) => {
+                    best = Some((i, rows));
+                }
+                Ok(_) => {}
+                Err(e) => {
+                    first_err.get_or_insert(e);
+                }
+            }
+        }
+        match best {
+            Some((i, rows)) => {
+                adopted = Some(abandoned.remove(i));
+                rows
+            }
+            None if target.is_dir() => previous_rows(target, &plan)?,
+            None => {
+                return Err(first_err.unwrap_or_else(|| {
+                    usage(format!(
+                        "--resume: {} does not exist (and no killed sweep left its staging \
+                         beside it); drop --resume to start the sweep",
+                        target.display()
+                    ))
+                }));
+            }
+        }
     } else {
         Vec::new()
     };
-    let out =
-        output::StagingDir::new(&args.run.out, args.run.force || args.resume).code(Code::Output)?;
-    interrupt::remove_on_exit(out.dir());
+    // Finished cells a killed sweep left are only discarded with --force.
+    if let Some((p, _)) = abandoned.iter().find(|(p, _)| count_rows(p) > 0)
+        && !args.run.force
+    {
+        return Err(Failure {
+            code: Code::Output,
+            error: anyhow!(
+                "a killed grp sweep into {} left {} finished cell(s) in {}; continue it with \
+                 the command it was started with and --resume, or pass --force to discard them",
+                target.display(),
+                count_rows(p),
+                p.display()
+            ),
+        });
+    }
+    // The others are removed (by the staging below, or here when one is taken over).
+    drop(abandoned);
+    let replace = args.run.force || (args.resume && target.is_dir());
+    let from_dir = args.resume && adopted.is_none();
+    let out = match adopted {
+        Some((p, lock)) => {
+            let out = output::StagingDir::adopt(&p, lock, target, replace).code(Code::Output)?;
+            output::clean_stale(target);
+            out
+        }
+        None => {
+            let out = output::StagingDir::new(target, replace).code(Code::Output)?;
+            // A new sweep's staging goes on a second Ctrl-C; a taken-over one holds the
+            // killed run's cells and stays for the next --resume.
+            interrupt::remove_on_exit(out.dir());
+            out
+        }
+    };
     interrupt::install_with(
         "\ninterrupt: no new cell starts; stopping after the running cells, which are kept \
-         (press Ctrl-C again, or send another SIGTERM, to quit now and keep nothing)",
+         (press Ctrl-C again, or send another SIGTERM, to quit now)",
     );
     let staged = |e: std::io::Error| OutputError::Io {
         path: out.dir().to_path_buf(),
         source: e,
     };
-    if args.resume {
-        link_tree(&args.run.out, out.dir())
+    if from_dir {
+        link_tree(target, out.dir(), Some(RESULTS_FILE))
             .map_err(staged)
             .code(Code::Output)?;
+    }
+    if args.resume {
         // What a finished cell has not: its directory without a line (a cell that was being
         // written when the process was killed) is run again.
         let keep: BTreeSet<&str> = previous.iter().map(|(_, r)| r.cell.as_str()).collect();
@@ -251,16 +376,16 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     fs::create_dir_all(&cells_dir)
         .map_err(staged)
         .code(Code::Output)?;
+    // The finished rows, as a new file (never truncating the one they were read from), then
+    // one line appended and synced as each cell finishes: a killed run loses no finished cell.
     let results_path = out.path(RESULTS_FILE);
-    let mut results = fs::File::create(&results_path)
+    let kept: String = previous.iter().map(|(l, _)| format!("{l}\n")).collect();
+    output::write_atomic(&results_path, kept.as_bytes()).code(Code::Output)?;
+    let results = fs::OpenOptions::new()
+        .append(true)
+        .open(&results_path)
         .map_err(staged)
         .code(Code::Output)?;
-    for (line, _) in &previous {
-        writeln!(results, "{line}")
-            .map_err(staged)
-            .code(Code::Output)?;
-    }
-    results.flush().map_err(staged).code(Code::Output)?;
     let results = Mutex::new(results);
 
     let done_ids: BTreeSet<&str> = previous.iter().map(|(_, r)| r.cell.as_str()).collect();
@@ -310,7 +435,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
                 source: std::io::Error::other("a writer panicked"),
             })?;
             writeln!(f, "{line}")
-                .and_then(|()| f.flush())
+                .and_then(|()| f.sync_data())
                 .map_err(|source| OutputError::Io {
                     path: results_path.clone(),
                     source,

@@ -130,6 +130,11 @@ fn failed_demonstrations_are_an_error() {
         "{e}"
     );
     assert!(e.to_string().contains("demonstrations failed"), "{e}");
+    // Every swing out of time: the hint is the time, not the plant.
+    assert!(
+        e.to_string().contains("raise `scenario.t_max_s`") && !e.to_string().contains("gains"),
+        "{e}"
+    );
     let sc = swingleg_sim::ScenarioConfig::default().validate().unwrap();
     assert!(Demonstrations::generate(&sc, &sample_initial_conditions(&sc, 4, 1)).is_ok());
 }

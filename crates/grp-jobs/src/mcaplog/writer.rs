@@ -305,8 +305,14 @@ impl LogWriter {
                 }
             })?;
         // Created by this writer only now (never someone else's file): removed on drop.
-        let staged = StagedFile::visible(path, false);
+        let mut staged = StagedFile::visible(path, false);
         debug_assert_eq!(staged.path(), tmp);
+        // Its lock tells another run's cleaner that this temporary file is alive.
+        staged.hold(&file).map_err(|source| LogError::Io {
+            action: "lock",
+            path: tmp.clone(),
+            source,
+        })?;
         let mut writer = LogWriter {
             inner: None,
             path: path.to_owned(),

@@ -176,7 +176,41 @@ fn stale_staging_of_dead_runs_is_removed_and_nothing_else() {
     // Sorted like `names`: where this process's PID falls depends on its digits.
     kept.sort();
     assert_eq!(names(dir.path()), kept);
-    assert!(alive(me));
+}
+
+#[test]
+fn a_staging_held_by_a_live_run_is_kept_whatever_its_pid() {
+    // A run in another PID namespace (a container sharing the disk): its PID means nothing
+    // here, but it holds its staging's lock. The lock is taken through another open file
+    // description, which flock treats exactly like another process.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let dead = 999_999_999u32;
+    let live_dir = dir.path().join(format!(".run.tmp-{dead}"));
+    fs::create_dir(&live_dir).unwrap();
+    fs::write(live_dir.join("model.json"), "x").unwrap();
+    let live_file = dir.path().join(format!("run.tmp-{}", dead - 1));
+    fs::write(&live_file, "x").unwrap();
+    let held = [try_hold(&live_dir).unwrap(), try_hold(&live_file).unwrap()];
+    assert!(clean_stale(&out).is_empty());
+    assert!(live_dir.join("model.json").is_file() && live_file.is_file());
+    assert_eq!(live_staging(&out).len(), 2);
+    // A run's own staging holds its lock from the start: another process cannot take it.
+    let staging = StagingDir::new(&dir.path().join("other"), false).unwrap();
+    assert_eq!(
+        try_hold(staging.dir()).unwrap_err().kind(),
+        std::io::ErrorKind::WouldBlock
+    );
+    let mut staged = StagedFile::new(&dir.path().join("f.json"), false);
+    let _f = staged.create().unwrap();
+    assert_eq!(
+        try_hold(staged.path()).unwrap_err().kind(),
+        std::io::ErrorKind::WouldBlock
+    );
+    // Once the run is gone (its descriptors closed, as when it is killed), both are removed.
+    drop(held);
+    assert_eq!(clean_stale(&out).len(), 2);
+    assert!(!live_dir.exists() && !live_file.exists());
 }
 
 #[test]

@@ -59,7 +59,7 @@ pub fn parse_grid_toml(text: &str, what: &str) -> Result<Vec<Axis>, SweepError> 
     let table: toml::Table = toml::from_str(text).map_err(|e| {
         grid_err(format!(
             "{what}: {}",
-            e.to_string().trim().replace('\n', "; ")
+            crate::config::toml_message(text, &e, None)
         ))
     })?;
     let mut axes = Vec::new();
@@ -135,9 +135,12 @@ pub(super) fn json_to_toml(v: &serde_json::Value) -> Option<toml::Value> {
     Some(match v {
         J::Null => return None,
         J::Bool(b) => toml::Value::Boolean(*b),
-        J::Number(n) => match n.as_i64() {
-            Some(i) => toml::Value::Integer(i),
-            None => toml::Value::Float(n.as_f64()?),
+        J::Number(n) => match (n.as_i64(), n.as_u64()) {
+            (Some(i), _) => toml::Value::Integer(i),
+            // An integer past TOML's i64 (a seed ≥ 2⁶³) goes as its decimal string, which the
+            // seed fields read; made a float it would lose its low bits.
+            (None, Some(u)) => toml::Value::String(u.to_string()),
+            (None, None) => toml::Value::Float(n.as_f64()?),
         },
         J::String(s) => toml::Value::String(s.clone()),
         J::Array(a) => toml::Value::Array(a.iter().map(json_to_toml).collect::<Option<_>>()?),

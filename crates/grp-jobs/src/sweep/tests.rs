@@ -144,3 +144,50 @@ fn ranking_puts_failures_last_and_touchdowns_first() {
     let order: Vec<&str> = rank(&rows).iter().map(|r| r.cell.as_str()).collect();
     assert_eq!(order, ["d", "c", "b", "a"]);
 }
+
+#[test]
+fn seeds_past_2_63_are_swept_from_set_json_and_the_base_and_written_back() {
+    let big = 1u64 << 63;
+    let base = RunConfig {
+        seed: u64::MAX,
+        ..small()
+    };
+    // A base seed TOML cannot hold as an integer: planned (it panicked) and written back.
+    let p = plan(&base, vec![parse_set("knee.mu=1e-3").unwrap()]).unwrap();
+    assert_eq!(p.cells[0].config.seed, u64::MAX);
+    assert_eq!(
+        RunConfig::from_toml(&p.cells[0].config.to_toml()).unwrap(),
+        p.cells[0].config
+    );
+    // --set and a JSON grid (Python's 2**63, past i64) as swept values.
+    let set = plan(&small(), vec![parse_set(&format!("seed=1,{big}")).unwrap()]).unwrap();
+    assert_eq!(set.cells[1].config.seed, big);
+    let json = serde_json::json!({ "seed": [big, u64::MAX] });
+    let p = plan(&small(), axes_from_json(&json).unwrap()).unwrap();
+    assert_eq!(p.cells[0].config.seed, big);
+    assert_eq!(p.cells[1].config.seed, u64::MAX);
+    let back = parse_grid_toml(&grid_toml(&p.axes), GRID_FILE).unwrap();
+    assert_eq!(plan(&small(), back).unwrap().axes, p.axes);
+}
+
+#[test]
+fn a_value_given_twice_is_refused_naming_the_key() {
+    let e = plan(&small(), vec![parse_set("seed=1,2,1").unwrap()]).unwrap_err();
+    let e = e.to_string();
+    assert!(
+        e.contains("`seed`") && e.contains("twice") && e.contains("values 1 and 3"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_grid_file_syntax_error_is_one_line_with_its_place() {
+    let e = parse_grid_toml("seed = [1, 2\n[knee]\nmu = [1e-4]\n", "grid g.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("grid g.toml: line "), "{e}");
+    assert!(
+        !e.contains('|') && !e.contains('^') && !e.contains('\n'),
+        "{e}"
+    );
+}
