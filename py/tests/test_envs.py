@@ -172,3 +172,16 @@ def test_vector_env_reset_mask_and_bad_actions() -> None:
         venv.step(np.zeros((3, 2)))
     with pytest.raises(ValueError, match="one seed"):
         venv.reset(seed=[1, 2, 3, 4])
+
+
+def test_reset_options_must_be_a_dict_and_velocities_have_the_clis_bound() -> None:
+    env = envs.SwingLegEnv()
+    venv = envs.SwingLegVectorEnv(2)
+    for reset in (env.reset, venv.reset):
+        # A string is not a list of option names (its letters were reported as unknown options).
+        with pytest.raises(TypeError, match="reset options must be a dict"):
+            reset(seed=0, options="notadict")
+        with pytest.raises(grp_model.ConfigError, match=r"`hip_velocity` must be within ±100 rad/s"):
+            reset(seed=0, options={**IC, "hip_velocity": 200.0})
+    env.reset(seed=0, options={**IC, "hip_velocity": -100.0})
+    venv.close()

@@ -92,3 +92,39 @@ def test_oversized_files_are_refused_naming_the_cap(tmp_path: Any) -> None:
             load(str(big))
     with pytest.raises(FileNotFoundError):
         grp_model.Model.load(str(tmp_path / "missing.json"))
+
+
+def test_seeds_past_2_63_are_accepted_everywhere_and_written_back() -> None:
+    for seed in (2**63, 2**64 - 1):
+        cfg = grp_model.RunConfig(seed=seed)
+        assert cfg.seed == seed
+        # TOML has no integer past 2**63 - 1: written as a string, read back as the seed.
+        text = cfg.to_toml()
+        assert f'seed = "{seed}"' in text
+        assert grp_model.RunConfig.from_toml(text) == cfg
+        # The plan of a sweep serialises the base to TOML (it panicked).
+        cells = grp_model._grp_model.sweep_plan('{"knee.mu": [0.001]}', cfg.to_json(), None)
+        assert len(cells) == 1
+    cells = grp_model._grp_model.sweep_plan(f'{{"seed": [1, {2**63}]}}', None, None)
+    assert len(cells) == 2
+
+
+def test_an_integer_past_64_bits_is_called_too_large_not_floating_point() -> None:
+    for make in (lambda: grp_model.RunConfig(seed=2**64), lambda: grp_model.GrpConfig(layers=10**30)):
+        with pytest.raises(grp_model.ConfigError) as e:
+            make()
+        assert "too large" in str(e.value) and "floating point" not in str(e.value), e.value
+
+
+def test_initial_velocities_have_the_clis_bound() -> None:
+    ic = dict(alpha_tgt_deg=70.0, hip_velocity=-2.0, knee_velocity=-4.0)
+    for key, value in (("hip_velocity", 200.0), ("hip_velocity", 1e9), ("knee_velocity", -100.5)):
+        with pytest.raises(grp_model.ConfigError, match=rf"`{key}` must be within ±100 rad/s"):
+            grp_model.simulate(**{**ic, key: value})
+    grp_model.simulate(**{**ic, "hip_velocity": -100.0})
+
+
+def test_sweep_threads_are_checked_like_the_cli() -> None:
+    for bad in (-1, 0, True, 2**70):
+        with pytest.raises(grp_model.ConfigError, match="`threads` must be an integer in"):
+            grp_model.sweep({"knee.mu": [1e-3]}, threads=bad)

@@ -374,21 +374,29 @@ fn a_killed_resume_leaves_the_old_directory_as_it_was_and_is_resumed_itself() {
     let cfg = base(tmp.path());
     let dir = tmp.path().join("sw");
     grp_in(tmp.path(), &sweep_args(&cfg, "seed=1,2,3,4", false)).expect_code(0);
-    // Two cells whose model.json is damaged (a disk error, an edit) are not finished: the
-    // resume runs them again instead of counting them.
-    for c in ["c001", "c002"] {
-        std::fs::write(dir.join("cells").join(c).join("model.json"), "{\"trunc").unwrap();
-    }
+    // Two cells to run again: c001 has no line (it was running when a sweep was stopped),
+    // c003's model.json is damaged (a disk error, an edit), which is not a finished cell.
+    let text = std::fs::read_to_string(dir.join("results.jsonl")).unwrap();
+    let without: String = text
+        .lines()
+        .filter(|l| !l.contains("\"cell\":\"c001\""))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(dir.join("results.jsonl"), without).unwrap();
+    std::fs::write(dir.join("cells/c003/model.json"), "{\"trunc").unwrap();
     let before = contents(&dir);
     // A second name of the old results file: whatever the resume does, its bytes must stay.
     let witness = tmp.path().join("witness.jsonl");
     std::fs::hard_link(dir.join("results.jsonl"), &witness).unwrap();
     let witnessed = std::fs::read(&witness).unwrap();
 
-    // Killed (SIGKILL) once the resume has finished a cell of its own.
+    // Killed (SIGKILL) once the resume has finished c001, the first cell it runs.
     let parent = tmp.path().to_path_buf();
     kill_9_when(tmp.path(), &sweep_args(&cfg, "seed=1,2,3,4", true), || {
-        staging_of(&parent, "sw").is_some_and(|st| lines_in(&st.join("results.jsonl")) >= 3)
+        staging_of(&parent, "sw").is_some_and(|st| {
+            std::fs::read_to_string(st.join("results.jsonl"))
+                .is_ok_and(|t| t.contains("\"cell\":\"c001\""))
+        })
     });
     assert_eq!(
         contents(&dir),
@@ -405,15 +413,8 @@ fn a_killed_resume_leaves_the_old_directory_as_it_was_and_is_resumed_itself() {
     for r in rows(&dir) {
         assert_eq!(r["error"], Value::Null, "{r:?}");
     }
-    assert!(
-        std::fs::read_to_string(dir.join("cells/c001/model.json"))
-            .unwrap()
-            .starts_with('{')
-            && std::fs::read_to_string(dir.join("cells/c001/model.json"))
-                .unwrap()
-                .len()
-                > 100
-    );
+    let model = std::fs::read_to_string(dir.join("cells/c003/model.json")).unwrap();
+    assert!(model.len() > 100, "c003 was not run again: {model}");
     assert_eq!(std::fs::read(&witness).unwrap(), witnessed);
     assert!(!listing(tmp.path()).iter().any(|n| n.contains(".tmp-")));
 }

@@ -646,7 +646,8 @@ class RunConfig(_RunConfigMethods):
     @property
     def seed(self) -> int:
         """Master seed: the hip and knee learners draw their initial weights and episode orders from
-        seeds derived from it. Default 1.
+        seeds derived from it. Default 1. Any ``u64``; from 2⁶³ on it is written as a string
+        (``seed = "9223372036854775808"``), since TOML integers are signed 64-bit.
         """
         return int(self._get("seed"))
 
