@@ -465,3 +465,84 @@ fn a_killed_sweep_keeps_its_finished_cells_for_resume_under_a_lock() {
     assert_eq!(rows(&dir).len(), 3);
     assert!(!listing(tmp.path()).iter().any(|n| n.contains(".tmp-")));
 }
+
+#[test]
+fn seeds_past_2_63_train_sweep_and_reproduce() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("small.toml");
+    std::fs::write(&cfg, common::SMALL_CONFIG).unwrap();
+    let big = "9223372036854775808";
+    // grp train writes a config.toml with the seed (as a string) that it reads back.
+    grp_in(
+        tmp.path(),
+        &[
+            "train",
+            "--config",
+            s(&cfg),
+            "--seed",
+            big,
+            "--out",
+            "a",
+            "--no-eval",
+            "--quiet",
+        ],
+    )
+    .expect_code(0);
+    let written = std::fs::read_to_string(tmp.path().join("a/config.toml")).unwrap();
+    assert!(written.contains(&format!("seed = \"{big}\"")), "{written}");
+    grp_in(
+        tmp.path(),
+        &[
+            "train",
+            "--config",
+            "a/config.toml",
+            "--out",
+            "b",
+            "--no-eval",
+            "--quiet",
+        ],
+    )
+    .expect_code(0);
+    assert!(
+        std::fs::read(tmp.path().join("a/model.json")).unwrap()
+            == std::fs::read(tmp.path().join("b/model.json")).unwrap(),
+        "the run was not reproduced from its config.toml"
+    );
+    // grp sweep with such a base seed (it panicked with exit 101), and as swept values.
+    grp_in(
+        tmp.path(),
+        &[
+            "sweep",
+            "--config",
+            s(&cfg),
+            "--seed",
+            big,
+            "--set",
+            "knee.mu=1e-3",
+            "--out",
+            "s1",
+            "--quiet",
+        ],
+    )
+    .expect_code(0);
+    let max = u64::MAX.to_string();
+    let set = format!("seed={big},{max}");
+    grp_in(
+        tmp.path(),
+        &[
+            "sweep",
+            "--config",
+            s(&cfg),
+            "--set",
+            &set,
+            "--out",
+            "s2",
+            "--quiet",
+        ],
+    )
+    .expect_code(0);
+    let rows = rows(&tmp.path().join("s2"));
+    assert_eq!(rows.len(), 2);
+    let c1 = std::fs::read_to_string(tmp.path().join("s2/cells/c001/config.toml")).unwrap();
+    assert!(c1.contains(&format!("seed = \"{max}\"")), "{c1}");
+}
