@@ -11,7 +11,9 @@ fn main() -> ExitCode {
     match commands::run(cli) {
         Ok(code) => code,
         Err(failure) => {
-            eprintln!("error: {}", message(&failure.error));
+            // Paths inside a staging directory are named by the output the user gave.
+            let msg = grp_jobs::output::in_user_terms(&message(&failure.error));
+            eprintln!("error: {msg}");
             failure.code.into()
         }
     }

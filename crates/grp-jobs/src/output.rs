@@ -658,6 +658,42 @@ impl Drop for StagedFile {
     }
 }
 
+/// Every staging directory of this process (its path and its output's), for [`in_user_terms`].
+static STAGED: std::sync::Mutex<Vec<(String, String)>> = std::sync::Mutex::new(Vec::new());
+
+fn register_staging(staging: &Path, target: &Path) {
+    if let Ok(mut v) = STAGED.lock() {
+        v.push((staging.display().to_string(), target.display().to_string()));
+        // Nested stagings first (a sweep's cell inside the sweep's), so that the longer
+        // path is replaced before its prefix.
+        v.sort_by_key(|(s, _)| std::cmp::Reverse(s.len()));
+    }
+}
+
+/// Forgets a staging directory once it was moved (into place, or aside under a name an error
+/// gives): a message naming it then means it.
+fn unregister_staging(staging: &Path) {
+    let staging = staging.display().to_string();
+    if let Ok(mut v) = STAGED.lock() {
+        v.retain(|(s, _)| *s != staging);
+    }
+}
+
+/// `msg` with every staging directory of this process replaced by the output it assembles:
+/// an error while writing `.run.tmp-1234/model.json` names `run/model.json`, the path the
+/// user gave (the staging is an implementation detail, and is gone once the run fails).
+pub fn in_user_terms(msg: &str) -> String {
+    let mut out = msg.to_string();
+    if let Ok(v) = STAGED.lock() {
+        for (staging, target) in v.iter() {
+            if out.contains(staging.as_str()) {
+                out = out.replace(staging.as_str(), target);
+            }
+        }
+    }
+    out
+}
+
 /// A result directory under construction; [`StagingDir::commit`] moves it into place.
 /// Dropped without commit, it removes itself.
 #[derive(Debug)]
@@ -687,6 +723,7 @@ impl StagingDir {
         }
         fs::create_dir(&staging).map_err(io_err(&staging))?;
         let lock = hold_new(&staging).map_err(io_err(&staging))?;
+        register_staging(&staging, target);
         Ok(StagingDir {
             staging,
             target: target.to_path_buf(),
@@ -713,6 +750,7 @@ impl StagingDir {
         if staging != abandoned {
             rename_noreplace(abandoned, &staging, Kind::Dir).map_err(io_err(abandoned))?;
         }
+        register_staging(&staging, target);
         Ok(StagingDir {
             staging,
             target: target.to_path_buf(),
@@ -742,6 +780,7 @@ impl StagingDir {
     /// only when forced). When it cannot, the result is kept and the error says where.
     pub fn commit(mut self) -> Result<PathBuf, OutputError> {
         let published = publish(&self.staging, &self.target, self.force, Kind::Dir);
+        unregister_staging(&self.staging);
         // Published, or kept and named in the error: either way not ours to delete.
         self.committed = !matches!(
             published,

@@ -300,3 +300,26 @@ fn a_staged_file_never_truncates_another_writers_file() {
     first.persist().unwrap();
     assert_eq!(fs::read_to_string(&target).unwrap(), "first");
 }
+
+#[test]
+fn errors_name_the_output_not_its_staging_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let staging = StagingDir::new(&out, false).unwrap();
+    let cell = StagingDir::new(&staging.path("cells").join("c001"), false);
+    // The cell's parent does not exist yet: created by StagingDir::new.
+    let cell = cell.unwrap();
+    let e = OutputError::Io {
+        path: cell.path("model.json"),
+        source: std::io::Error::other("No space left on device"),
+    };
+    let msg = in_user_terms(&e.to_string());
+    assert_eq!(
+        msg,
+        format!(
+            "{}: No space left on device",
+            out.join("cells/c001/model.json").display()
+        )
+    );
+    assert!(!msg.contains(".tmp-"), "{msg}");
+}
