@@ -277,12 +277,15 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         // sweep with the most finished cells is continued.
         let mut best: Option<(usize, Vec<(String, Row)>)> = None;
         let mut first_err = None;
+        let mut same = Vec::new();
         for (i, (p, _)) in abandoned.iter().enumerate() {
             match previous_rows(p, &plan) {
-                Ok(rows) if best.as_ref().is_none_or(|(_, b)| rows.len() > b.len()) => {
-                    best = Some((i, rows));
+                Ok(rows) => {
+                    same.push(i);
+                    if best.as_ref().is_none_or(|(_, b)| rows.len() > b.len()) {
+                        best = Some((i, rows));
+                    }
                 }
-                Ok(_) => {}
                 Err(e) => {
                     first_err.get_or_insert(e);
                 }
@@ -290,7 +293,17 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         }
         match best {
             Some((i, rows)) => {
-                adopted = Some(abandoned.remove(i));
+                // The other killed stagings of this sweep are removed below: a cell only they
+                // had is run again (a cell is a pure function of its configuration).
+                let mut rest = Vec::new();
+                for (j, entry) in std::mem::take(&mut abandoned).into_iter().enumerate() {
+                    if j == i {
+                        adopted = Some(entry);
+                    } else if !same.contains(&j) {
+                        rest.push(entry);
+                    }
+                }
+                abandoned = rest;
                 rows
             }
             None if target.is_dir() => previous_rows(target, &plan)?,
