@@ -317,7 +317,7 @@ fn staging_entries(path: &Path) -> Vec<PathBuf> {
             .find_map(|p| entry_name.strip_prefix(p.as_str()))
             .filter(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
             .and_then(|d| d.parse::<u32>().ok());
-        if !pid.is_some_and(|p| p != std::process::id()) {
+        if pid.is_none_or(|p| p == std::process::id()) {
             continue;
         }
         let p = entry.path();
