@@ -7,7 +7,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use grp_core::EpisodeMetrics;
 use grp_jobs::config::{MAX_SWITCH_ANGLES, RunConfig, SwitchChoice};
 use grp_jobs::jobs::{
-    Demonstrations, Joint, choose_switches as choose_job, evaluate as eval_job, train_pair,
+    Demonstrations, Joint, StreamError, choose_switches as choose_job, evaluate_streaming,
+    train_pair,
 };
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict};
@@ -134,11 +135,26 @@ pub fn evaluate<'py>(
         None => pair.scenario.test_seed,
     };
     let ics = sample_initial_conditions(&sc, n, seed);
-    let evaluation = no_panic(py, "evaluate", || {
-        Ok(py.detach(|| eval_job(&sc, &pair.hip, &pair.knee, &ics)))
-    })?
-    .map_err(|e| job_err(py, &e))?;
-    ser_to_py(py, &evaluation.report)
+    // Streamed, as `grp eval`: only each swing's summary is kept (memory does not grow with
+    // the swings' records), and Ctrl-C is seen after each swing, not after the last one.
+    let report = no_panic(py, "evaluate", || {
+        Ok(py.detach(|| {
+            evaluate_streaming(
+                &sc,
+                &pair.hip,
+                &pair.knee,
+                &ics,
+                false,
+                |_, _| Ok::<(), PyErr>(()),
+                |_, _, ()| Python::attach(|py| py.check_signals()),
+            )
+        }))
+    })?;
+    match report {
+        Ok(r) => ser_to_py(py, &r),
+        Err(StreamError::Job(e)) => Err(job_err(py, &e)),
+        Err(StreamError::Sink(interrupt)) => Err(interrupt),
+    }
 }
 
 /// How per-swing labels (e.g. a model's arg-max layer along the target's swings) agree with

@@ -4,6 +4,7 @@
 use std::ops::ControlFlow;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
 
 use grp_core::EpisodeMetrics;
 use grp_jobs::config::RunConfig;
@@ -79,8 +80,9 @@ pub fn sweep_plan<'py>(
 }
 
 /// Every cell of a grid on `threads` workers (None: all cores), as `grp sweep`: the rows of
-/// results.jsonl in cell order. The GIL is released; Ctrl-C stops starting new cells and
-/// raises KeyboardInterrupt once the running ones have finished.
+/// results.jsonl in cell order. The GIL is released; Ctrl-C starts no new cell, stops the
+/// running ones at the end of their current episode and raises the KeyboardInterrupt within
+/// about a second, with the rows of the cells that had finished as its `rows` attribute.
 #[pyfunction]
 #[pyo3(signature = (grid_json, base_json=None, episodes=None, threads=None))]
 pub fn sweep_local<'py>(
@@ -100,33 +102,68 @@ pub fn sweep_local<'py>(
     let todo: Vec<usize> = (0..plan.cells.len()).collect();
     let rows: Mutex<Vec<Option<Row>>> = Mutex::new(vec![None; plan.cells.len()]);
     let interrupted = AtomicBool::new(false);
-    let stop = || {
-        let signalled = Python::attach(|py| py.check_signals().is_err());
-        if signalled {
-            interrupted.store(true, Ordering::SeqCst);
+    let stop = || interrupted.load(Ordering::SeqCst);
+    // On Ctrl-C the running cells stop at the end of their learners' current episode.
+    let observer = |_: Joint, _: &EpisodeMetrics| {
+        if interrupted.load(Ordering::SeqCst) {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
         }
-        interrupted.load(Ordering::SeqCst)
     };
     let on_done = |cell: &sweep::Cell, r: sweep::CellResult| {
         if let Ok(mut v) = rows.lock() {
             v[cell.index] = Some(r.row);
         }
     };
+    let mut signal: Option<PyErr> = None;
     no_panic(py, "sweep", || {
-        py.detach(|| sweep::run_cells(&plan, &todo, threads, &stop, &|_| {}, &on_done))
-            .map_err(|e| raise(py, "GrpError", format!("cannot start the threads: {e}")))
+        let ran = std::thread::scope(|s| {
+            let worker = s.spawn(|| {
+                sweep::run_cells_observed(
+                    &plan,
+                    &todo,
+                    threads,
+                    &stop,
+                    &observer,
+                    &|_| {},
+                    &on_done,
+                )
+            });
+            // Python runs signal handlers on its main thread only (this one, not the cells'
+            // workers): polled while the cells run.
+            while !worker.is_finished() {
+                py.detach(|| std::thread::sleep(Duration::from_millis(50)));
+                if let Err(e) = py.check_signals() {
+                    interrupted.store(true, Ordering::SeqCst);
+                    signal.get_or_insert(e);
+                }
+            }
+            worker
+                .join()
+                .unwrap_or_else(|p| std::panic::resume_unwind(p))
+        });
+        ran.map_err(|e| raise(py, "GrpError", format!("cannot start the threads: {e}")))
     })?;
-    if interrupted.load(Ordering::SeqCst) {
-        return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err(
-            "sweep interrupted after the running cells",
-        ));
-    }
     let rows: Vec<Row> = rows
         .into_inner()
         .unwrap_or_default()
         .into_iter()
         .flatten()
         .collect();
+    if let Some(e) = signal {
+        // The finished cells are kept with the exception; those stopped by it are not rows.
+        let done: Vec<Row> = rows
+            .into_iter()
+            .filter(|r| {
+                !r.error
+                    .as_deref()
+                    .is_some_and(|e| e.starts_with("stopped early"))
+            })
+            .collect();
+        e.value(py).setattr("rows", rows_to_py(py, &done)?)?;
+        return Err(e);
+    }
     rows_to_py(py, &rows)
 }
 

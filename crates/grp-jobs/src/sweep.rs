@@ -495,6 +495,21 @@ pub fn run_cells(
     on_start: &(dyn Fn(&Cell) + Sync),
     on_done: &(dyn Fn(&Cell, CellResult) + Sync),
 ) -> Result<usize, rayon::ThreadPoolBuildError> {
+    run_cells_observed(plan, todo, threads, stop, &never_stop, on_start, on_done)
+}
+
+/// [`run_cells`] with `observer` following the learners of every running cell ([`run_cell`]):
+/// it may stop them, and the cell's row then says it stopped early (Python's Ctrl-C, which
+/// should not wait for the running cells' last episodes).
+pub fn run_cells_observed(
+    plan: &Plan,
+    todo: &[usize],
+    threads: usize,
+    stop: &(dyn Fn() -> bool + Sync),
+    observer: &(dyn Fn(Joint, &EpisodeMetrics) -> ControlFlow<()> + Sync),
+    on_start: &(dyn Fn(&Cell) + Sync),
+    on_done: &(dyn Fn(&Cell, CellResult) + Sync),
+) -> Result<usize, rayon::ThreadPoolBuildError> {
     let workers = threads.max(1).min(todo.len().max(1));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(workers)
@@ -510,7 +525,7 @@ pub fn run_cells(
             let Some(&i) = todo.get(k) else { return };
             let cell = &plan.cells[i];
             on_start(cell);
-            let result = run_cell(cell, 1, &never_stop);
+            let result = run_cell(cell, 1, observer);
             ran.fetch_add(1, Ordering::SeqCst);
             on_done(cell, result);
         }

@@ -270,7 +270,9 @@ def evaluate(
     both touched down), ``imitation`` (``mean_gap_deg``, ``max_gap_deg``, ``swings`` with both
     touchdowns) and ``fit`` (``hip_rmse_nm``, ``knee_rmse_nm``: the models' open-loop torque
     RMSE along the target controller's swings, each swing fed in time order from its start).
-    Runs in parallel with the GIL released.
+    Runs in parallel with the GIL released, 16 swings at a time as ``grp eval`` does: memory
+    holds each swing's summary, not its record, and Ctrl-C raises ``KeyboardInterrupt`` within
+    a chunk of swings.
     """
     result: dict[str, Any] = _native.evaluate(_model_arg(model), swings=swings, seed=seed)
     return result

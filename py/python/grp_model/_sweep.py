@@ -89,7 +89,9 @@ def sweep(
     cell failed, e.g. a diverged learner).
 
     ``backend="local"`` runs the cells on ``threads`` threads of this process (None: all cores;
-    the GIL is released). ``backend="ray"`` runs each cell as a Ray task (one CPU each) on the
+    the GIL is released; ``threads`` must be at least 1). Ctrl-C starts no new cell, stops the
+    running ones at the end of their current episode and raises ``KeyboardInterrupt`` within
+    about a second; its ``rows`` attribute holds the rows of the cells that had finished. ``backend="ray"`` runs each cell as a Ray task (one CPU each) on the
     cluster ``ray.init()`` connected to (a local one is started if none is); it needs the
     ``ray`` extra (``pip install "grp-model[ray]"``). The rows do not depend on the backend or
     the thread count, except ``train_s``.

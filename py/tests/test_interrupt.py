@@ -1,0 +1,117 @@
+"""Ctrl-C (a real SIGINT to a Python subprocess) stops ``evaluate`` and ``sweep`` within a
+second or two, as it stops ``train``; ``evaluate``'s memory does not grow with the swings."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+import grp_model
+
+
+def _start(script: str, *args: str) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [sys.executable, "-c", textwrap.dedent(script), *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _interrupt_after_start(p: subprocess.Popen[str], wait_s: float) -> tuple[str, str, float]:
+    """Waits for the child's `started` line, then `wait_s`, sends SIGINT and returns its output
+    and how long it took to end after the signal."""
+    assert p.stdout is not None
+    line = p.stdout.readline()
+    assert line.strip() == "started", (line, p.stderr.read() if p.stderr else "")
+    time.sleep(wait_s)
+    assert p.poll() is None, "the work ended before the signal: make it longer"
+    sent = time.monotonic()
+    os.kill(p.pid, signal.SIGINT)
+    try:
+        out, err = p.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        p.communicate()
+        pytest.fail("still running 30 s after SIGINT")
+    return line + out, err, time.monotonic() - sent
+
+
+def test_ctrl_c_stops_evaluate_within_seconds(model: grp_model.Model, tmp_path: Path) -> None:
+    path = tmp_path / "m.json"
+    model.save(path)
+    p = _start(
+        """
+        import sys, grp_model
+        m = grp_model.Model.load(sys.argv[1])
+        print("started", flush=True)
+        try:
+            grp_model.evaluate(m, swings=100_000)
+            print("finished")
+        except KeyboardInterrupt:
+            print("interrupted")
+        """,
+        str(path),
+    )
+    out, err, took = _interrupt_after_start(p, 1.0)
+    assert "interrupted" in out, (out, err)
+    assert "PanicException" not in err, err
+    assert took < 10, f"{took:.1f} s after SIGINT"
+
+
+def test_ctrl_c_stops_a_local_sweep_and_keeps_the_finished_rows() -> None:
+    # c000 trains 3 episodes (well under a second), c001 3000 (minutes): the signal comes
+    # while c001 runs.
+    p = _start(
+        """
+        import grp_model
+        base = {"scenario": {"train_swings": 6, "validation_swings": 4, "test_swings": 4}}
+        print("started", flush=True)
+        try:
+            grp_model.sweep({"hip.episodes+knee.episodes": [3, 3000]}, base=base, threads=1)
+            print("finished")
+        except KeyboardInterrupt as e:
+            print("interrupted", [r["cell"] for r in e.rows])
+        """
+    )
+    out, err, took = _interrupt_after_start(p, 6.0)
+    assert "interrupted ['c000']" in out, (out, err)
+    assert took < 10, f"{took:.1f} s after SIGINT"
+
+
+def test_evaluate_memory_does_not_grow_with_the_swings(model: grp_model.Model, tmp_path: Path) -> None:
+    path = tmp_path / "m.json"
+    model.save(path)
+    # Peak RSS growth of 300 swings (it was about 0.37 MB a swing: all the swings were kept).
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            textwrap.dedent(
+                """
+                import resource, sys, grp_model
+                m = grp_model.Model.load(sys.argv[1])
+                grp_model.evaluate(m, swings=16)
+                before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+                r = grp_model.evaluate(m, swings=300)
+                after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+                assert len(r["swings"]) == 300
+                print((after - before) / 1024)
+                """
+            ),
+            str(path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert p.returncode == 0, p.stderr
+    grew_mb = float(p.stdout.strip())
+    assert grew_mb < 40, f"peak RSS grew by {grew_mb:.0f} MB for 300 swings"
