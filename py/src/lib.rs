@@ -20,6 +20,7 @@ use pyo3::prelude::*;
 /// Native bindings of grp_model (use the `grp_model` package, not this module).
 #[pymodule]
 fn _grp_model(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    numpy_api(m.py())?;
     m.add_class::<model::Grp>()?;
     m.add_class::<model::Model>()?;
     m.add_class::<env::LegBatch>()?;
@@ -50,4 +51,40 @@ fn _grp_model(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DEFAULT_TEST_SEED", swingleg_sim::DEFAULT_TEST_SEED)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
+}
+
+/// Loads numpy's C API now, at import. The numpy crate loads it at the first array it makes and
+/// panics if that fails; the loading runs Python code (numpy's version check), so a Ctrl-C
+/// arriving during the first array-returning call became a `PanicException` instead of a
+/// `KeyboardInterrupt`. The Python steps of that loading are taken here first, so that what
+/// interrupts them is raised as itself by `import grp_model` (a `KeyboardInterrupt`, a numpy
+/// without the module); then the crate loads the API (tried twice: a signal in between would
+/// only have interrupted its own repetition of those steps).
+fn numpy_api(py: Python<'_>) -> PyResult<()> {
+    let numpy = py.import("numpy")?;
+    let version = numpy.getattr("__version__")?;
+    let major: u8 = py
+        .import("numpy.lib")?
+        .getattr("NumpyVersion")?
+        .call1((version,))?
+        .getattr("major")?
+        .extract()?;
+    let core = if major >= 2 {
+        "numpy._core"
+    } else {
+        "numpy.core"
+    };
+    py.import(format!("{core}.multiarray"))?
+        .getattr("_ARRAY_API")?;
+    for _ in 0..2 {
+        let loaded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            drop(numpy::PyArray1::<f64>::zeros(py, 0, false));
+        }));
+        if loaded.is_ok() {
+            return Ok(());
+        }
+    }
+    Err(pyo3::exceptions::PyImportError::new_err(
+        "cannot load numpy's C API (the numpy crate's message is above)",
+    ))
 }

@@ -115,3 +115,37 @@ def test_evaluate_memory_does_not_grow_with_the_swings(model: grp_model.Model, t
     assert p.returncode == 0, p.stderr
     grew_mb = float(p.stdout.strip())
     assert grew_mb < 40, f"peak RSS grew by {grew_mb:.0f} MB for 300 swings"
+
+
+def test_an_interrupted_numpy_api_load_is_a_keyboard_interrupt_not_a_panic() -> None:
+    # What a Ctrl-C does while numpy's C API is loaded: the Python code of that loading (numpy's
+    # version check) raises KeyboardInterrupt. Injected there, once, so that it is
+    # deterministic. It was a PanicException at the first array-returning call.
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            textwrap.dedent(
+                """
+                import numpy.lib as nl
+                real = nl.NumpyVersion
+                def interrupted(v):
+                    nl.NumpyVersion = real
+                    raise KeyboardInterrupt
+                nl.NumpyVersion = interrupted
+                try:
+                    import grp_model
+                    grp_model.simulate(alpha_tgt_deg=70.0, hip_velocity=-2.0, knee_velocity=-4.0)
+                    print("no error")
+                except KeyboardInterrupt:
+                    print("KeyboardInterrupt")
+                except BaseException as e:
+                    print(type(e).__name__)
+                """
+            ),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert p.stdout.strip() == "KeyboardInterrupt", (p.stdout, p.stderr)
