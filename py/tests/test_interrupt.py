@@ -149,3 +149,36 @@ def test_an_interrupted_numpy_api_load_is_a_keyboard_interrupt_not_a_panic() -> 
         timeout=120,
     )
     assert p.stdout.strip() == "KeyboardInterrupt", (p.stdout, p.stderr)
+
+
+def test_a_sweep_cells_memory_does_not_grow_with_its_swings() -> None:
+    # Peak RSS growth of one cell scored on 300 validation + 300 test swings, after one on 16 + 16
+    # (it held every swing with its record: 2.7 GB at 2000 + 2000).
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            textwrap.dedent(
+                """
+                import json, resource
+                from grp_model import _grp_model as native
+                def cell(n):
+                    base = {"scenario": {"train_swings": 4, "validation_swings": n, "test_swings": n}}
+                    line = native.sweep_cell('{"seed": [1]}', json.dumps(base), 2, 0, None, 1)
+                    row = json.loads(line)
+                    assert row["error"] is None and row["test"]["touchdowns"] >= 0, row
+                cell(16)
+                before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+                cell(300)
+                after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+                print((after - before) / 1024)
+                """
+            ),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert p.returncode == 0, p.stderr
+    grew_mb = float(p.stdout.strip())
+    assert grew_mb < 60, f"peak RSS grew by {grew_mb:.0f} MB for 300 + 300 swings"

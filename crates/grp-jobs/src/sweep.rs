@@ -33,14 +33,17 @@ use std::time::Instant;
 
 use grp_core::{EpisodeMetrics, Grp};
 use serde::{Deserialize, Serialize};
-use swingleg_sim::Swing;
 
 use crate::config::{ConfigError, RunConfig};
-use crate::jobs::{Demonstrations, EvalReport, Joint, evaluate, train_pair, values_along};
+use crate::jobs::{
+    Demonstrations, EvalReport, Joint, StreamError, evaluate_streaming, train_pair, values_along,
+};
 use crate::model_file::ModelPair;
 use crate::output::{OutputError, write_atomic};
 use crate::plot::{LineFigure, Panel, PlotError, Series, heatmap, line_figure};
-use crate::reproduce::{Criteria, argmax_layers, min_steps, modularity_of, phase_labels};
+use crate::reproduce::{
+    Criteria, ReproduceError, argmax_layers, min_steps, modularity_of, phase_labels,
+};
 
 mod grid;
 pub use grid::*;
@@ -439,28 +442,76 @@ fn score_into(
         let report = trained
             .report(&demos, false)
             .map_err(|e| format!("fit: {e}"))?;
-        let val = evaluate(sc, &models.hip, &models.knee, &sc.validation_set())
-            .map_err(|e| format!("validation: {e}"))?;
-        let test = evaluate(sc, &models.hip, &models.knee, &sc.test_set())
-            .map_err(|e| format!("test: {e}"))?;
-        let targets: Vec<Swing> = test.swings.iter().map(|s| s.target.clone()).collect();
+        // Streamed (as `grp eval`): what is kept of a swing is its summary and, for the test
+        // swings, the target's phase and each model's arg-max layer at each step — not the
+        // swings, whose records made a cell's memory grow with its swings (2.7 GB at 2000 +
+        // 2000). The reports are bit-identical to the unstreamed evaluation's.
+        let val = evaluate_streaming(
+            sc,
+            &models.hip,
+            &models.knee,
+            &sc.validation_set(),
+            false,
+            |_, _| Ok::<(), String>(()),
+            |_, _, ()| Ok(()),
+        )
+        .map_err(|e| format!("validation: {e}"))?;
+        type Labels = (Vec<usize>, Vec<usize>, Vec<usize>);
+        let (mut phases, mut hip_labels, mut knee_labels) = (Vec::new(), Vec::new(), Vec::new());
+        let test = evaluate_streaming(
+            sc,
+            &models.hip,
+            &models.knee,
+            &sc.test_set(),
+            false,
+            |i, swing| -> Result<Labels, String> {
+                let target = &swing.target;
+                let phase = phase_labels(std::slice::from_ref(target))
+                    .map_err(|e| match e {
+                        ReproduceError::Phase { step, phase, .. } => ReproduceError::Phase {
+                            swing: i,
+                            step,
+                            phase,
+                        },
+                        e => e,
+                    })
+                    .map_err(|e| e.to_string())?
+                    .pop()
+                    .unwrap_or_default();
+                let along = |joint: &str, m: &Grp| {
+                    values_along(m, target)
+                        .map(|v| argmax_layers(&v))
+                        .map_err(|e| format!("{joint} model along a test swing: {e}"))
+                };
+                Ok((
+                    phase,
+                    along("hip", &models.hip)?,
+                    along("knee", &models.knee)?,
+                ))
+            },
+            |_, _, (p, h, k)| {
+                phases.push(p);
+                hip_labels.push(h);
+                knee_labels.push(k);
+                Ok(())
+            },
+        )
+        .map_err(|e| match e {
+            StreamError::Job(e) => format!("test: {e}"),
+            StreamError::Sink(e) => e,
+        })?;
         let min = min_steps(Criteria::default().active_min_ms, sc.dt_s());
-        let phases = phase_labels(&targets).map_err(|e| e.to_string())?;
-        let agreement = |joint: &str, m: &Grp| -> Result<(f64, f64), String> {
-            let labels = targets
-                .iter()
-                .map(|s| values_along(m, s).map(|v| argmax_layers(&v)))
-                .collect::<Result<Vec<_>, _>>()
-                .map_err(|e| format!("{joint} model along a test swing: {e}"))?;
-            let md = modularity_of(&labels, m.layers(), &phases, min)
-                .map_err(|e| format!("{joint} module–phase agreement: {e}"))?;
-            Ok((md.nmi, md.ari))
-        };
-        let (hip_nmi, hip_ari) = agreement("hip", &models.hip)?;
-        let (knee_nmi, knee_ari) = agreement("knee", &models.knee)?;
+        let agreement =
+            |joint: &str, labels: &[Vec<usize>], m: &Grp| -> Result<(f64, f64), String> {
+                let md = modularity_of(labels, m.layers(), &phases, min)
+                    .map_err(|e| format!("{joint} module–phase agreement: {e}"))?;
+                Ok((md.nmi, md.ari))
+            };
+        let (hip_nmi, hip_ari) = agreement("hip", &hip_labels, &models.hip)?;
+        let (knee_nmi, knee_ari) = agreement("knee", &knee_labels, &models.knee)?;
         Ok((
-            SetScore::of(&val.report),
-            SetScore::of(&test.report),
+            SetScore::of(&val),
+            SetScore::of(&test),
             Fit {
                 hip_rmse_nm: report.hip.fit.rmse,
                 knee_rmse_nm: report.knee.fit.rmse,
