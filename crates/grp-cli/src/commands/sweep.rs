@@ -3,9 +3,12 @@
 //!
 //! The directory is assembled in a staging directory beside `--out` and moved into place when
 //! the sweep ends — complete, or interrupted with the cells that finished. `results.jsonl` gets
-//! a line as each cell finishes (and is rewritten in cell order at the end). `--resume` starts
-//! from a copy of an existing sweep directory (hard links), runs the cells it lacks and swaps the
-//! result in, so the old directory stays whole until the new one is.
+//! a line, synced, as each cell finishes (and is rewritten in cell order at the end), so the
+//! staging of a killed sweep holds its finished cells: `--resume` takes it over, and a run
+//! without `--resume` refuses to discard it unless `--force`. Otherwise `--resume` starts from a
+//! copy of the existing sweep directory (hard links, and a new `results.jsonl`), runs the cells
+//! it lacks and swaps the result in, so the old directory stays whole until the new one is.
+//! A resume holds the locks of the directory and of its staging: a second one is refused.
 
 use std::collections::BTreeSet;
 use std::fs;
@@ -60,8 +63,8 @@ pub struct Args {
     pub grid: Option<PathBuf>,
     #[command(flatten)]
     pub run: RunFlags,
-    /// Continue the sweep in DIR (same grid, base and --episodes): finished cells are kept
-    /// and skipped.
+    /// Continue the sweep in DIR, or the one a killed run left beside it (same grid, base and
+    /// --episodes): finished cells are kept and skipped.
     #[arg(long)]
     pub resume: bool,
     /// No progress bar.
