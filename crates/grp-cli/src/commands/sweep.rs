@@ -267,14 +267,21 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     let previous = if args.resume {
         if target.is_dir() {
             // Two resumes of one directory exclude each other by its lock.
-            _dir_lock = Some(output::try_hold(target).map_err(|e| Failure {
-                code: Code::Output,
-                error: anyhow!(
-                    "--resume: cannot lock {}: {e}; another grp sweep is resuming it: wait \
-                     for it to end",
-                    target.display()
-                ),
-            })?);
+            _dir_lock = match output::try_hold(target) {
+                Ok(lock) => Some(lock),
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                    return Err(Failure {
+                        code: Code::Output,
+                        error: anyhow!(
+                            "--resume: another grp sweep is resuming {} (it holds its lock); \
+                             wait for it to end",
+                            target.display()
+                        ),
+                    });
+                }
+                // A file system without flock: the staging's own lock still tells a live run.
+                Err(_) => None,
+            };
         }
         // A killed sweep's staging holds at least what it started from: the one of this
         // sweep with the most finished cells is continued.
@@ -450,7 +457,9 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
                 path: results_path.clone(),
                 source: std::io::Error::other("a writer panicked"),
             })?;
-            writeln!(f, "{line}")
+            // One write of the whole line: a kill leaves it whole or without its newline (a
+            // cut line, which --resume runs again), never two halves.
+            f.write_all(format!("{line}\n").as_bytes())
                 .and_then(|()| f.sync_data())
                 .map_err(|source| OutputError::Io {
                     path: results_path.clone(),
