@@ -128,3 +128,9 @@ def test_sweep_threads_are_checked_like_the_cli() -> None:
     for bad in (-1, 0, True, 2**70):
         with pytest.raises(grp_model.ConfigError, match="`threads` must be an integer in"):
             grp_model.sweep({"knee.mu": [1e-3]}, threads=bad)
+
+
+def test_a_grid_integer_past_64_bits_is_called_too_large() -> None:
+    with pytest.raises(grp_model.ConfigError, match="too large") as e:
+        grp_model.sweep({"seed": [1, 2**64]})
+    assert "floating point" not in str(e.value)

@@ -9,6 +9,7 @@ from collections.abc import Mapping, Sequence
 from types import ModuleType
 from typing import Any
 
+from . import _errors
 from . import _grp_model as _native
 from ._config import RunConfig
 
@@ -41,6 +42,13 @@ def _grid_json(grid: Mapping[str, Sequence[Any]]) -> str:
                 f"grid key {key!r}: {values!r} is not a list; give a list of values, e.g. "
                 f"[{values!r}]"
             )
+        for v in values:
+            # JSON would carry it, but as a float ("floating point" in the error): said here.
+            if isinstance(v, int) and not isinstance(v, bool) and not -(2**63) <= v < 2**64:
+                raise _errors.ConfigError(
+                    f"grid key {key!r}: the integer {v} is too large (it does not fit in 64 "
+                    f"bits; seeds go up to 2**64 - 1)"
+                )
         out[str(key)] = list(values)
     return json.dumps(out)
 
