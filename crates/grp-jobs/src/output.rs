@@ -29,6 +29,12 @@ use std::fs;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
+mod stale;
+use stale::hold_new;
+pub use stale::{abandoned_staging, clean_stale, live_staging, try_hold};
+mod names;
+pub use names::in_user_terms;
+use names::{register_staging, unregister_staging};
 #[cfg(test)]
 mod tests;
 
@@ -230,125 +236,6 @@ pub fn check_absent(path: &Path, force: bool) -> Result<(), OutputError> {
     check_target(path, force, Kind::File)?;
     clean_stale(path);
     Ok(())
-}
-
-/// Takes the exclusive `flock` of `path` (a staging directory or temporary file, opened
-/// read-only) without waiting: the lock that tells a live run's staging from an abandoned one.
-/// The kernel releases it when the last descriptor closes, however the process ends (SIGKILL
-/// included), and every process that shares the file system sees it, whatever its PID
-/// namespace (a container), where a PID test would take a live run for a dead one. An
-/// [`io::ErrorKind::WouldBlock`] error means another descriptor (another run) holds it.
-pub fn try_hold(path: &Path) -> io::Result<fs::File> {
-    let f = fs::File::open(path)?;
-    match f.try_lock() {
-        Ok(()) => Ok(f),
-        Err(fs::TryLockError::WouldBlock) => Err(io::Error::new(
-            io::ErrorKind::WouldBlock,
-            format!("{} is held by a running process", path.display()),
-        )),
-        Err(fs::TryLockError::Error(e)) => Err(e),
-    }
-}
-
-/// Holds `path`'s lock once it was just created by this process: `None` on a file system
-/// without `flock` (the entry is then never taken for abandoned, see [`clean_stale`]).
-fn hold_new(path: &Path) -> io::Result<Option<fs::File>> {
-    match try_hold(path) {
-        Ok(f) => {
-            // A cleaner could have taken the new entry's lock before this process did and
-            // removed it: the entry under the name must be the one locked.
-            #[cfg(unix)]
-            {
-                use std::os::unix::fs::MetadataExt;
-                let (a, b) = (f.metadata()?, fs::symlink_metadata(path)?);
-                if (a.dev(), a.ino()) != (b.dev(), b.ino()) {
-                    return Err(io::Error::other(format!(
-                        "{} was replaced while it was being created",
-                        path.display()
-                    )));
-                }
-            }
-            Ok(Some(f))
-        }
-        Err(e) if e.kind() == io::ErrorKind::WouldBlock => Err(e),
-        Err(e) if e.kind() == io::ErrorKind::NotFound => Err(e),
-        Err(_) => Ok(None),
-    }
-}
-
-/// The staging entries of `path`'s output that no live run holds (see [`try_hold`]), each with
-/// its lock, which the caller keeps while it looks at the entry or removes it: `.NAME.tmp-PID`
-/// and `NAME.tmp-PID` for any PID but this process's, directories and regular files only.
-pub fn abandoned_staging(path: &Path) -> Vec<(PathBuf, fs::File)> {
-    staging_entries(path)
-        .into_iter()
-        .filter_map(|p| try_hold(&p).ok().map(|lock| (p, lock)))
-        .collect()
-}
-
-/// The staging entries of `path`'s output that a live run holds (its lock is taken).
-pub fn live_staging(path: &Path) -> Vec<PathBuf> {
-    staging_entries(path)
-        .into_iter()
-        .filter(|p| matches!(try_hold(p), Err(e) if e.kind() == io::ErrorKind::WouldBlock))
-        .collect()
-}
-
-fn staging_entries(path: &Path) -> Vec<PathBuf> {
-    let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
-        return Vec::new();
-    };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let Ok(entries) = fs::read_dir(dir) else {
-        return Vec::new();
-    };
-    let prefixes = [format!(".{name}.tmp-"), format!("{name}.tmp-")];
-    let mut found = Vec::new();
-    for entry in entries.flatten() {
-        let file_name = entry.file_name();
-        let Some(entry_name) = file_name.to_str() else {
-            continue;
-        };
-        let pid = prefixes
-            .iter()
-            .find_map(|p| entry_name.strip_prefix(p.as_str()))
-            .filter(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
-            .and_then(|d| d.parse::<u32>().ok());
-        if pid.is_none_or(|p| p == std::process::id()) {
-            continue;
-        }
-        let p = entry.path();
-        if matches!(what_is(&p), Ok(Some(t)) if t.is_dir() || t.is_file()) {
-            found.push(p);
-        }
-    }
-    found.sort();
-    found
-}
-
-/// Removes what runs that no longer exist (killed by SIGKILL, a power cut) left beside `path`:
-/// its staging directory or temporary file `.NAME.tmp-PID` and an MCAP's `NAME.tmp-PID` whose
-/// lock no process holds ([`try_hold`]; every writer here holds the lock of what it stages
-/// until it is done). An entry whose lock cannot be tried (no `flock` on the file system, no
-/// permission) is left alone, as are kept results (`NAME.kept-PID`) and anything else.
-/// Returns what was removed.
-pub fn clean_stale(path: &Path) -> Vec<PathBuf> {
-    let mut removed = Vec::new();
-    for (p, _lock) in abandoned_staging(path) {
-        // Removed while this process holds its lock, so no run can take it meanwhile.
-        let gone = match what_is(&p) {
-            Ok(Some(t)) if t.is_dir() => fs::remove_dir_all(&p),
-            Ok(Some(_)) => fs::remove_file(&p),
-            _ => continue,
-        };
-        if gone.is_ok() {
-            removed.push(p);
-        }
-    }
-    removed
 }
 
 /// Where `path` resolves to: the canonical path when it exists (symbolic links followed),
@@ -656,42 +543,6 @@ impl Drop for StagedFile {
             let _ = fs::remove_file(&self.staged);
         }
     }
-}
-
-/// Every staging directory of this process (its path and its output's), for [`in_user_terms`].
-static STAGED: std::sync::Mutex<Vec<(String, String)>> = std::sync::Mutex::new(Vec::new());
-
-fn register_staging(staging: &Path, target: &Path) {
-    if let Ok(mut v) = STAGED.lock() {
-        v.push((staging.display().to_string(), target.display().to_string()));
-        // Nested stagings first (a sweep's cell inside the sweep's), so that the longer
-        // path is replaced before its prefix.
-        v.sort_by_key(|(s, _)| std::cmp::Reverse(s.len()));
-    }
-}
-
-/// Forgets a staging directory once it was moved (into place, or aside under a name an error
-/// gives): a message naming it then means it.
-fn unregister_staging(staging: &Path) {
-    let staging = staging.display().to_string();
-    if let Ok(mut v) = STAGED.lock() {
-        v.retain(|(s, _)| *s != staging);
-    }
-}
-
-/// `msg` with every staging directory of this process replaced by the output it assembles:
-/// an error while writing `.run.tmp-1234/model.json` names `run/model.json`, the path the
-/// user gave (the staging is an implementation detail, and is gone once the run fails).
-pub fn in_user_terms(msg: &str) -> String {
-    let mut out = msg.to_string();
-    if let Ok(v) = STAGED.lock() {
-        for (staging, target) in v.iter() {
-            if out.contains(staging.as_str()) {
-                out = out.replace(staging.as_str(), target);
-            }
-        }
-    }
-    out
 }
 
 /// A result directory under construction; [`StagingDir::commit`] moves it into place.
