@@ -21,12 +21,20 @@
 //!   a device node, a socket, a FIFO, a symbolic link — is refused, even as root.
 //!
 //! Staging entries that a killed run (SIGKILL, a power cut) could not remove are removed by
-//! the next run writing the same output ([`clean_stale`]).
+//! the next run writing the same output ([`clean_stale`]). A run holds an `flock` on each of
+//! its staging entries, so a live run's staging is told from an abandoned one by its lock, not
+//! by its PID (which means nothing in another PID namespace sharing the disk).
 
 use std::fs;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
+mod stale;
+use stale::hold_new;
+pub use stale::{abandoned_staging, clean_stale, live_staging, try_hold};
+mod names;
+pub use names::in_user_terms;
+use names::{register_staging, unregister_staging};
 #[cfg(test)]
 mod tests;
 
@@ -230,68 +238,6 @@ pub fn check_absent(path: &Path, force: bool) -> Result<(), OutputError> {
     Ok(())
 }
 
-/// Whether process `pid` may still be running (a process we cannot signal counts as alive).
-fn alive(pid: u32) -> bool {
-    #[cfg(unix)]
-    {
-        let Some(pid) = i32::try_from(pid)
-            .ok()
-            .and_then(rustix::process::Pid::from_raw)
-        else {
-            return false;
-        };
-        rustix::process::test_kill_process(pid) != Err(rustix::io::Errno::SRCH)
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = pid;
-        true
-    }
-}
-
-/// Removes what runs that no longer exist (killed by SIGKILL, a power cut) left beside `path`:
-/// its staging directory or temporary file `.NAME.tmp-PID` and an MCAP's `NAME.tmp-PID`, for
-/// each PID other than this process's with no live process. Kept results (`NAME.kept-PID`)
-/// and anything else are left alone. Returns what was removed.
-pub fn clean_stale(path: &Path) -> Vec<PathBuf> {
-    let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
-        return Vec::new();
-    };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let Ok(entries) = fs::read_dir(dir) else {
-        return Vec::new();
-    };
-    let prefixes = [format!(".{name}.tmp-"), format!("{name}.tmp-")];
-    let mut removed = Vec::new();
-    for entry in entries.flatten() {
-        let file_name = entry.file_name();
-        let Some(entry_name) = file_name.to_str() else {
-            continue;
-        };
-        let pid = prefixes
-            .iter()
-            .find_map(|p| entry_name.strip_prefix(p.as_str()))
-            .filter(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
-            .and_then(|d| d.parse::<u32>().ok());
-        if !pid.is_some_and(|p| p != std::process::id() && !alive(p)) {
-            continue;
-        }
-        let p = entry.path();
-        let gone = match what_is(&p) {
-            Ok(Some(t)) if t.is_dir() => fs::remove_dir_all(&p),
-            Ok(Some(_)) => fs::remove_file(&p),
-            _ => continue,
-        };
-        if gone.is_ok() {
-            removed.push(p);
-        }
-    }
-    removed
-}
-
 /// Where `path` resolves to: the canonical path when it exists (symbolic links followed),
 /// else its canonical directory joined with its file name; None when not even its directory
 /// exists.
@@ -484,6 +430,8 @@ pub struct StagedFile {
     target: PathBuf,
     force: bool,
     done: bool,
+    /// The staged file's lock while it is written ([`try_hold`]).
+    lock: Option<fs::File>,
 }
 
 impl StagedFile {
@@ -523,6 +471,7 @@ impl StagedFile {
             target: target.to_path_buf(),
             force,
             done: false,
+            lock: None,
         }
     }
 
@@ -544,7 +493,7 @@ impl StagedFile {
     /// Creates the staged file for writing. An existing one (another writer of the same target
     /// in this process) is an error, never truncated, and not removed when this is dropped.
     pub fn create(&mut self) -> io::Result<fs::File> {
-        fs::OpenOptions::new()
+        let f = fs::OpenOptions::new()
             .write(true)
             .create_new(true)
             .open(&self.staged)
@@ -552,7 +501,27 @@ impl StagedFile {
                 if e.kind() == io::ErrorKind::AlreadyExists {
                     self.done = true;
                 }
-            })
+            })?;
+        self.hold(&f)?;
+        Ok(f)
+    }
+
+    /// Takes the lock of the staged file, which this writer created and opened as `file`, so
+    /// that [`clean_stale`] of another run leaves it alone until it is persisted or dropped.
+    pub fn hold(&mut self, file: &fs::File) -> io::Result<()> {
+        let lock = file.try_clone()?;
+        match lock.try_lock() {
+            Ok(()) => self.lock = Some(lock),
+            Err(fs::TryLockError::WouldBlock) => {
+                return Err(io::Error::new(
+                    io::ErrorKind::WouldBlock,
+                    format!("{} is held by another process", self.staged.display()),
+                ));
+            }
+            // No flock here: never taken for abandoned either (clean_stale cannot lock it).
+            Err(fs::TryLockError::Error(_)) => {}
+        }
+        Ok(())
     }
 
     /// Moves the complete file onto the target ([`publish`]).
@@ -584,6 +553,10 @@ pub struct StagingDir {
     target: PathBuf,
     force: bool,
     committed: bool,
+    /// Left in place when dropped uncommitted: an adopted staging holds a killed run's results.
+    keep_on_drop: bool,
+    /// The staging directory's lock while the run is alive ([`try_hold`]).
+    _lock: Option<fs::File>,
 }
 
 impl StagingDir {
@@ -600,11 +573,42 @@ impl StagingDir {
             fs::remove_dir_all(&staging).map_err(io_err(&staging))?;
         }
         fs::create_dir(&staging).map_err(io_err(&staging))?;
+        let lock = hold_new(&staging).map_err(io_err(&staging))?;
+        register_staging(&staging, target);
         Ok(StagingDir {
             staging,
             target: target.to_path_buf(),
             force,
             committed: false,
+            keep_on_drop: false,
+            _lock: lock,
+        })
+    }
+
+    /// Takes over `abandoned`, the staging directory of a run that was killed (found by
+    /// [`abandoned_staging`], whose lock `lock` is), as this run's staging of `target`: it is
+    /// renamed to this process's staging name, its files kept, and left in place (under this
+    /// process's name, unlocked once this run ends) if this run does not commit it, since it
+    /// holds what the killed run had finished.
+    pub fn adopt(
+        abandoned: &Path,
+        lock: fs::File,
+        target: &Path,
+        force: bool,
+    ) -> Result<Self, OutputError> {
+        check_target(target, force, Kind::Dir)?;
+        let staging = temp_path(target);
+        if staging != abandoned {
+            rename_noreplace(abandoned, &staging, Kind::Dir).map_err(io_err(abandoned))?;
+        }
+        register_staging(&staging, target);
+        Ok(StagingDir {
+            staging,
+            target: target.to_path_buf(),
+            force,
+            committed: false,
+            keep_on_drop: true,
+            _lock: Some(lock),
         })
     }
 
@@ -627,6 +631,7 @@ impl StagingDir {
     /// only when forced). When it cannot, the result is kept and the error says where.
     pub fn commit(mut self) -> Result<PathBuf, OutputError> {
         let published = publish(&self.staging, &self.target, self.force, Kind::Dir);
+        unregister_staging(&self.staging);
         // Published, or kept and named in the error: either way not ours to delete.
         self.committed = !matches!(
             published,
@@ -638,7 +643,7 @@ impl StagingDir {
 
 impl Drop for StagingDir {
     fn drop(&mut self) {
-        if !self.committed {
+        if !self.committed && !self.keep_on_drop {
             let _ = fs::remove_dir_all(&self.staging);
         }
     }

@@ -157,6 +157,8 @@ pub struct DisturbanceConfig {
     pub plant_scale: PlantScale,
     /// Seed of the draws (push start and signs, noise); swing i of a set draws from this seed
     /// and i alone. Default [`DEFAULT_DISTURBANCE_SEED`] = 20240010.
+    #[serde(with = "crate::seed")]
+    #[schemars(with = "u64")]
     pub seed: u64,
 }
 

@@ -148,6 +148,7 @@ mod gains;
 mod plant;
 mod rollout;
 mod scenario;
+pub mod seed;
 mod state;
 mod step;
 
@@ -157,7 +158,7 @@ pub use disturbance::{
     DEFAULT_DISTURBANCE_SEED, DisturbanceConfig, MAX_NOISE, MAX_PLANT_SCALE, MAX_PUSH_NM, Noise,
     NoiseConfig, PlantScale, Push, PushConfig, PushSign, SwingDisturbance,
 };
-pub use error::{ControlError, SimError};
+pub use error::{ControlError, InitialField, SimError};
 pub use features::{FEATURE_NAMES, FEATURE_NAMES_ASCII, FEATURE_UNITS, N_FEATURES, features};
 pub use gains::{ControllerGains, MAX_GAIN, MAX_RATE_RAD_S};
 pub use plant::{

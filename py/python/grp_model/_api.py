@@ -284,7 +284,9 @@ def evaluate(
     ``disturbance`` (a :class:`DisturbanceConfig` or a dict) replaces the scenario's: swing i of
     the target and of the model meet draw i of it, and the gap is measured against the target
     under the same disturbance. ``guard`` as in :func:`simulate`.
-    Runs in parallel with the GIL released.
+    Runs in parallel with the GIL released, 16 swings at a time as ``grp eval`` does: memory
+    holds each swing's summary, not its record, and Ctrl-C raises ``KeyboardInterrupt`` within
+    a chunk of swings.
     """
     result: dict[str, Any] = _native.evaluate(
         _model_arg(model), swings=swings, seed=seed, disturbance=disturbance, guard=guard

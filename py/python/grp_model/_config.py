@@ -850,11 +850,13 @@ class DemonstrationConfig(_Config):
         pushed_copies: int = DEFAULT,
         push: PushConfig | dict[str, Any] = DEFAULT,
         seed: int = DEFAULT,
+        dagger_rounds: int = DEFAULT,
     ) -> None:
         super().__init__(
             pushed_copies=pushed_copies,
             push=push,
             seed=seed,
+            dagger_rounds=dagger_rounds,
         )
 
     @property
@@ -872,6 +874,15 @@ class DemonstrationConfig(_Config):
     def seed(self) -> int:
         """Seed of the pushes' draws. Default 20240011."""
         return int(self._get("seed"))
+
+    @property
+    def dagger_rounds(self) -> int:
+        """DAgger rounds after the first training (default 0): each round lets the pair trained so
+        far drive the leg from every demonstration's start, under its push, has the target
+        controller label the states it visits, and trains again from scratch on everything
+        (``grp_jobs::jobs::dagger_swings``). Each round costs one more training.
+        """
+        return int(self._get("dagger_rounds"))
 
 
 class RunConfig(_RunConfigMethods):
@@ -914,7 +925,8 @@ class RunConfig(_RunConfigMethods):
     @property
     def seed(self) -> int:
         """Master seed: the hip and knee learners draw their initial weights and episode orders from
-        seeds derived from it. Default 1.
+        seeds derived from it. Default 1. Any ``u64``; from 2⁶³ on it is written as a string
+        (``seed = "9223372036854775808"``), since TOML integers are signed 64-bit.
         """
         return int(self._get("seed"))
 

@@ -9,6 +9,7 @@ from collections.abc import Mapping, Sequence
 from types import ModuleType
 from typing import Any
 
+from . import _errors
 from . import _grp_model as _native
 from ._config import RunConfig
 
@@ -41,6 +42,13 @@ def _grid_json(grid: Mapping[str, Sequence[Any]]) -> str:
                 f"grid key {key!r}: {values!r} is not a list; give a list of values, e.g. "
                 f"[{values!r}]"
             )
+        for v in values:
+            # JSON would carry it, but as a float ("floating point" in the error): said here.
+            if isinstance(v, int) and not isinstance(v, bool) and not -(2**63) <= v < 2**64:
+                raise _errors.ConfigError(
+                    f"grid key {key!r}: the integer {v} is too large (it does not fit in 64 "
+                    f"bits; seeds go up to 2**64 - 1)"
+                )
         out[str(key)] = list(values)
     return json.dumps(out)
 
@@ -89,7 +97,9 @@ def sweep(
     cell failed, e.g. a diverged learner).
 
     ``backend="local"`` runs the cells on ``threads`` threads of this process (None: all cores;
-    the GIL is released). ``backend="ray"`` runs each cell as a Ray task (one CPU each) on the
+    the GIL is released; ``threads`` must be at least 1). Ctrl-C starts no new cell, stops the
+    running ones at the end of their current episode and raises ``KeyboardInterrupt`` within
+    about a second; its ``rows`` attribute holds the rows of the cells that had finished. ``backend="ray"`` runs each cell as a Ray task (one CPU each) on the
     cluster ``ray.init()`` connected to (a local one is started if none is); it needs the
     ``ray`` extra (``pip install "grp-model[ray]"``). The rows do not depend on the backend or
     the thread count, except ``train_s``.
