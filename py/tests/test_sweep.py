@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -83,6 +84,31 @@ def test_ray_backend_gives_the_same_hashes(
     rows = grp_model.sweep(GRID, base=BASE, episodes=EPISODES, backend="ray")
     assert hashes(rows) == hashes(local_rows)
     assert [r["validation"] for r in rows] == [r["validation"] for r in local_rows]
+
+
+def test_a_crashed_ray_worker_gives_an_error_row_and_keeps_the_others(
+    ray_cluster: Any, local_rows: list[dict[str, Any]], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from grp_model import _sweep
+
+    # Nested, so that Ray ships it by value: cell 1's worker dies on every try.
+    def crash_cell_one(grid_json: str, base_json: Any, episodes: Any, index: int) -> str:
+        if index == 1:
+            os._exit(1)
+        from grp_model import _grp_model
+
+        return str(_grp_model.sweep_cell(grid_json, base_json, episodes, index, None, 1))
+
+    monkeypatch.setattr(_sweep, "_ray_cell", crash_cell_one)
+    rows = grp_model.sweep(GRID, base=BASE, episodes=EPISODES, backend="ray")
+    assert [r["cell"] for r in rows] == ["c000", "c001", "c002", "c003"]
+    assert all(set(r) == ROW_KEYS for r in rows)
+    crashed = rows[1]
+    assert crashed["model_hash"] is None and "c001" in crashed["error"], crashed
+    assert "WorkerCrashedError" in crashed["error"] or "Ray" in crashed["error"]
+    for i in (0, 2, 3):
+        assert rows[i]["error"] is None
+        assert rows[i]["model_hash"] == local_rows[i]["model_hash"]
 
 
 def test_bad_keys_are_refused_before_anything_runs() -> None:

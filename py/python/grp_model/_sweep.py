@@ -73,6 +73,27 @@ def _ray_cell(grid_json: str, base_json: str | None, episodes: int | None, index
     return _native.sweep_cell(grid_json, base_json, episodes, index, None, 1)
 
 
+def _ray_row(ray: ModuleType, cell: dict[str, Any], ref: Any) -> dict[str, Any]:
+    """A Ray cell's row; when its task failed (its worker died more often than Ray retries,
+    or the task raised), an error row naming the cell, as a diverging cell gets, so that the
+    other cells' rows are kept."""
+    try:
+        row: dict[str, Any] = json.loads(ray.get(ref))
+        return row
+    except ray.exceptions.RayError as e:
+        reason = str(e).strip().splitlines()[0] if str(e).strip() else ""
+        return {
+            "cell": cell["cell"],
+            "overrides": cell["overrides"],
+            "model_hash": None,
+            "validation": None,
+            "test": None,
+            "fit": None,
+            "train_s": 0.0,
+            "error": f"the Ray task of cell {cell['cell']} failed ({type(e).__name__}): {reason}",
+        }
+
+
 def sweep(
     grid: Mapping[str, Sequence[Any]],
     *,
@@ -101,7 +122,9 @@ def sweep(
     running ones at the end of their current episode and raises ``KeyboardInterrupt`` within
     about a second; its ``rows`` attribute holds the rows of the cells that had finished. ``backend="ray"`` runs each cell as a Ray task (one CPU each) on the
     cluster ``ray.init()`` connected to (a local one is started if none is); it needs the
-    ``ray`` extra (``pip install "grp-model[ray]"``). The rows do not depend on the backend or
+    ``ray`` extra (``pip install "grp-model[ray]"``). A cell whose task fails (its worker dies
+    more often than Ray retries it) gets a row with ``error`` naming the cell and the failure;
+    the other rows are kept. The rows do not depend on the backend or
     the thread count, except ``train_s``.
     """
     grid_json = _grid_json(grid)
@@ -116,5 +139,5 @@ def sweep(
             ray.init()
         task = ray.remote(num_cpus=1)(_ray_cell)
         refs = [task.remote(grid_json, base_json, episodes, i) for i in range(len(cells))]
-        return [json.loads(line) for line in ray.get(refs)]
+        return [_ray_row(ray, cell, ref) for cell, ref in zip(cells, refs)]
     raise ValueError(f"backend must be 'local' or 'ray', got {backend!r}")
