@@ -129,6 +129,21 @@ fn the_robustness_suite_writes_its_table_json_and_figure() {
     for f in ["robustness.md", "robustness.svg", "robustness.png"] {
         assert!(out.join(f).is_file(), "{f}");
     }
+    // The suite sets its own disturbances.
+    grp(&[
+        "eval",
+        "--model",
+        s(&model),
+        "--suite",
+        "robustness",
+        "--out",
+        s(&out),
+        "--force",
+        "--push-hip-nm",
+        "5",
+    ])
+    .expect_code(2)
+    .stderr_has(&["--push-hip-nm", "--suite"]);
     // A second run refuses to replace them without --force.
     grp(&[
         "eval",

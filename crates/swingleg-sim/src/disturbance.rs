@@ -216,14 +216,13 @@ impl DisturbanceConfig {
                 ));
             }
         }
-        if !(p.duration_s.is_finite() && p.duration_s > 0.0 && p.duration_s <= sc.t_max_s()) {
+        // A pulse longer than the swing acts over the rest of it: only the sign and finiteness
+        // are checked, so that a short scenario stays valid with the default duration.
+        if !(p.duration_s.is_finite() && p.duration_s > 0.0) {
             return Err(invalid(
                 "disturbance.push.duration_s",
                 p.duration_s,
-                format!(
-                    "a duration in s in (0, t_max_s = {}]; default 0.02",
-                    sc.t_max_s()
-                ),
+                "a duration in s, > 0; default 0.02",
             ));
         }
         let [lo, hi] = p.start_window;

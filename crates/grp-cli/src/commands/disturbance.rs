@@ -95,6 +95,27 @@ pub struct DisturbanceArgs {
 }
 
 impl DisturbanceArgs {
+    /// The first disturbance flag given, if any (`--suite` sets its own disturbances).
+    pub fn first_given(&self) -> Option<&'static str> {
+        [
+            ("--disturbance", self.disturbance.is_some()),
+            ("--push-hip-nm", self.push_hip_nm.is_some()),
+            ("--push-knee-nm", self.push_knee_nm.is_some()),
+            ("--push-duration-s", self.push_duration_s.is_some()),
+            ("--push-window", self.push_window.is_some()),
+            ("--push-sign", self.push_sign.is_some()),
+            ("--noise-angle-rad", self.noise_angle_rad.is_some()),
+            (
+                "--noise-velocity-rad-s",
+                self.noise_velocity_rad_s.is_some(),
+            ),
+            ("--mass-scale", self.mass_scale.is_some()),
+            ("--length-scale", self.length_scale.is_some()),
+        ]
+        .into_iter()
+        .find_map(|(flag, given)| given.then_some(flag))
+    }
+
     /// The learned controller's guard the flags ask for.
     pub fn guard(&self) -> Result<Guard, Failure> {
         if self.no_guard {

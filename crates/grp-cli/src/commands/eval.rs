@@ -378,6 +378,12 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
 /// `grp eval --suite robustness`.
 fn run_suite(args: &Args, sc: &Scenario, models: &ModelPair) -> Result<ExitCode, Failure> {
     use grp_jobs::robustness::{run_suite, standard_grid};
+    if let Some(flag) = args.disturbance.first_given() {
+        return Err(usage(format!(
+            "{flag} cannot be used with --suite robustness, which sets its own disturbances \
+             (--disturbance-seed and the guard flags can)"
+        )));
+    }
     let n = args.swings.unwrap_or(SUITE_SWINGS);
     let seed = args.seed.unwrap_or(models.scenario.test_seed);
     let dir = match (&args.out, &args.model) {
