@@ -6,6 +6,7 @@ use std::sync::Mutex;
 
 use grp_core::{GradientRule, GrpConfig, LayerValues, Sequence, gradcheck};
 use grp_jobs::model_file::ModelPair;
+use grp_jobs::policy::LearnedController;
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyIndexError;
 use pyo3::prelude::*;
@@ -645,24 +646,28 @@ impl Model {
         self.pair.to_json()
     }
 
-    /// Torques for features x of shape (8,) or (N, 8): shape (2,) or (N, 2), [τ_h, τ_k] in N·m.
-    /// The rows of one call are one swing in time order from its start.
-    fn predict<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    /// Torques for features x of shape (8,) or (N, 8): shape (2,) or (N, 2), [τ_h, τ_k] in N·m,
+    /// as the pair commands them in closed loop (within `guard`, as in `simulate`). The rows of
+    /// one call are one swing in time order from its start.
+    #[pyo3(signature = (x, *, guard=None))]
+    fn predict<'py>(
+        &self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        guard: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let guard = guard_of(guard)?;
         let (rows, data, batch) = rows_of(py, x, N_FEATURES)?;
         let pair = &self.pair;
         let out = py.detach(|| {
-            let mut vh = LayerValues::for_model(&pair.hip);
-            let mut vk = LayerValues::for_model(&pair.knee);
+            let mut ctrl = LearnedController::guarded(&pair.hip, &pair.knee, guard);
             let mut y = Vec::with_capacity(2 * rows);
             for (i, row) in data.chunks_exact(N_FEATURES).enumerate() {
-                pair.hip
-                    .forward(row, &mut vh)
-                    .map_err(|e| Box::new((i, "hip", e)))?;
-                pair.knee
-                    .forward(row, &mut vk)
-                    .map_err(|e| Box::new((i, "knee", e)))?;
-                y.push(vh.total);
-                y.push(vk.total);
+                let t = ctrl
+                    .step(row)
+                    .map_err(|(joint, e)| Box::new((i, joint, e)))?;
+                y.push(t.hip_nm);
+                y.push(t.knee_nm);
             }
             Ok::<_, Box<(usize, &str, grp_core::GrpError)>>(y)
         });

@@ -67,15 +67,21 @@ def test_ctrl_c_stops_evaluate_within_seconds(model: grp_model.Model, tmp_path: 
 
 
 def test_ctrl_c_stops_a_local_sweep_and_keeps_the_finished_rows() -> None:
-    # c000 trains 3 episodes (well under a second), c001 3000 (minutes): the signal comes
-    # while c001 runs.
+    # c000 trains 3 episodes (well under a second), c001 100000 (minutes): the signal comes
+    # while c001 runs. No merge or split search: a signal that lands in one waits for it (its
+    # refits are not interruptible yet; docs/reliability.md), which would make the time depend
+    # on where the signal lands.
     p = _start(
         """
         import grp_model
-        base = {"scenario": {"train_swings": 6, "validation_swings": 4, "test_swings": 4}}
+        base = {
+            "scenario": {"train_swings": 6, "validation_swings": 4, "test_swings": 4},
+            "hip": {"merge_tolerance": 0.0, "split_tolerance": 0.0},
+            "knee": {"merge_tolerance": 0.0, "split_tolerance": 0.0},
+        }
         print("started", flush=True)
         try:
-            grp_model.sweep({"hip.episodes+knee.episodes": [3, 3000]}, base=base, threads=1)
+            grp_model.sweep({"hip.episodes+knee.episodes": [3, 100000]}, base=base, threads=1)
             print("finished")
         except KeyboardInterrupt as e:
             print("interrupted", [r["cell"] for r in e.rows])

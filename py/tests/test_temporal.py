@@ -34,8 +34,11 @@ def test_the_latched_layer_advances_and_never_goes_back(latched: grp_model.Model
 
 def test_a_swing_predicted_at_once_equals_it_streamed(latched: grp_model.Model) -> None:
     for ic in (IC, dict(alpha_tgt_deg=55.0, hip_velocity=-1.0, knee_velocity=-6.0)):
-        sw = grp_model.simulate(**ic, controller=latched)
-        np.testing.assert_array_equal(latched.predict(sw.features), sw.torque)
+        # The bare models (no guard): the per-layer values of the unclamped features.
+        sw = grp_model.simulate(**ic, controller=latched, guard=False)
+        np.testing.assert_array_equal(latched.predict(sw.features, guard=False), sw.torque)
+        guarded = grp_model.simulate(**ic, controller=latched)
+        np.testing.assert_array_equal(latched.predict(guarded.features), guarded.torque)
         assert sw.policy is not None
         np.testing.assert_array_equal(
             latched.knee.predict_layers(sw.features)["responsibility"],

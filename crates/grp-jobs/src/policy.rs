@@ -154,6 +154,28 @@ impl<'m> LearnedController<'m> {
         }
     }
 
+    /// The torque for one step's features, as the next step of the swing since the last reset:
+    /// the inputs clamped, both models' forward pass, the torques limited (the one step of
+    /// [`Controller::control`], also for replaying recorded features). On error, the joint
+    /// whose model failed.
+    pub fn step(&mut self, features: &[f64]) -> Result<Torque, (&'static str, GrpError)> {
+        let [ch, ck] = &mut self.clamp;
+        self.hip
+            .forward(ch.apply(features), &mut self.current.hip)
+            .map_err(|e| ("hip", e))?;
+        self.knee
+            .forward(ck.apply(features), &mut self.current.knee)
+            .map_err(|e| ("knee", e))?;
+        if let Some(r) = self.record.as_mut() {
+            r.push(self.current.clone());
+        }
+        let limit = |t: f64, l: f64| t.clamp(-l, l);
+        Ok(Torque {
+            hip_nm: limit(self.current.hip.total, self.guard.hip_torque_limit_nm),
+            knee_nm: limit(self.current.knee.total, self.guard.knee_torque_limit_nm),
+        })
+    }
+
     /// This controller, recording every step's per-layer values (see [`Self::take_record`]).
     pub fn with_record(self) -> Self {
         LearnedController {
@@ -179,21 +201,8 @@ impl Controller for LearnedController<'_> {
     }
 
     fn control(&mut self, obs: &Observation<'_>) -> Result<Torque, ControlError> {
-        let [ch, ck] = &mut self.clamp;
-        self.hip
-            .forward(ch.apply(&obs.features), &mut self.current.hip)
-            .map_err(|e| control_error("hip", e))?;
-        self.knee
-            .forward(ck.apply(&obs.features), &mut self.current.knee)
-            .map_err(|e| control_error("knee", e))?;
-        if let Some(r) = self.record.as_mut() {
-            r.push(self.current.clone());
-        }
-        let limit = |t: f64, l: f64| t.clamp(-l, l);
-        Ok(Torque {
-            hip_nm: limit(self.current.hip.total, self.guard.hip_torque_limit_nm),
-            knee_nm: limit(self.current.knee.total, self.guard.knee_torque_limit_nm),
-        })
+        self.step(&obs.features)
+            .map_err(|(joint, e)| control_error(joint, e))
     }
 }
 
