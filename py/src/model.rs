@@ -663,9 +663,7 @@ impl Model {
             let mut ctrl = LearnedController::guarded(&pair.hip, &pair.knee, guard);
             let mut y = Vec::with_capacity(2 * rows);
             for (i, row) in data.chunks_exact(N_FEATURES).enumerate() {
-                let t = ctrl
-                    .step(row)
-                    .map_err(|(joint, e)| Box::new((i, joint, e)))?;
+                let t = ctrl.step(row).map_err(|b| Box::new((i, b.0, b.1)))?;
                 y.push(t.hip_nm);
                 y.push(t.knee_nm);
             }

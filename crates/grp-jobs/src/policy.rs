@@ -158,14 +158,14 @@ impl<'m> LearnedController<'m> {
     /// the inputs clamped, both models' forward pass, the torques limited (the one step of
     /// [`Controller::control`], also for replaying recorded features). On error, the joint
     /// whose model failed.
-    pub fn step(&mut self, features: &[f64]) -> Result<Torque, (&'static str, GrpError)> {
+    pub fn step(&mut self, features: &[f64]) -> Result<Torque, Box<(&'static str, GrpError)>> {
         let [ch, ck] = &mut self.clamp;
         self.hip
             .forward(ch.apply(features), &mut self.current.hip)
-            .map_err(|e| ("hip", e))?;
+            .map_err(|e| Box::new(("hip", e)))?;
         self.knee
             .forward(ck.apply(features), &mut self.current.knee)
-            .map_err(|e| ("knee", e))?;
+            .map_err(|e| Box::new(("knee", e)))?;
         if let Some(r) = self.record.as_mut() {
             r.push(self.current.clone());
         }
@@ -201,8 +201,10 @@ impl Controller for LearnedController<'_> {
     }
 
     fn control(&mut self, obs: &Observation<'_>) -> Result<Torque, ControlError> {
-        self.step(&obs.features)
-            .map_err(|(joint, e)| control_error(joint, e))
+        self.step(&obs.features).map_err(|b| {
+            let (joint, e) = *b;
+            control_error(joint, e)
+        })
     }
 }
 
