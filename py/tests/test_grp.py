@@ -223,7 +223,10 @@ def test_model_pair(model: grp_model.Model, tmp_path: Path) -> None:
     model.save(tmp_path / "model.json")
     assert grp_model.Model.load(tmp_path / "model.json") == model
     x = np.ones((3, 8))
-    np.testing.assert_array_equal(model.predict(x)[:, 1], model.knee.predict(x))
+    # The bare pair is its two models; the guarded one sees the inputs clamped at their scales.
+    np.testing.assert_array_equal(model.predict(x, guard=False)[:, 1], model.knee.predict(x))
+    clamped = np.minimum(x, np.asarray(model.knee.input_scale))
+    np.testing.assert_array_equal(model.predict(x)[:, 1], model.knee.predict(clamped))
     assert model.predict(np.ones(8)).shape == (2,)
     three = grp_model.Grp(grp_model.GrpConfig(inputs=3))
     with pytest.raises(grp_model.ShapeError, match="8 features"):

@@ -146,14 +146,6 @@ impl<'m> LearnedController<'m> {
         }
     }
 
-    /// A controller that records every step's per-layer values (see [`Self::take_record`]).
-    pub fn recording(hip: &'m Grp, knee: &'m Grp) -> Self {
-        LearnedController {
-            record: Some(Vec::new()),
-            ..Self::new(hip, knee)
-        }
-    }
-
     /// The torque for one step's features, as the next step of the swing since the last reset:
     /// the inputs clamped, both models' forward pass, the torques limited (the one step of
     /// [`Controller::control`], also for replaying recorded features). On error, the joint
@@ -283,7 +275,7 @@ mod tests {
         assert_eq!(sc.max_steps(), 100_000);
         let cfg = grp_core::GrpConfig::default().validate().unwrap();
         let (hip, knee) = (Grp::new(&cfg, 1), Grp::new(&cfg, 2));
-        let mut ctrl = LearnedController::recording(&hip, &knee);
+        let mut ctrl = LearnedController::new(&hip, &knee).with_record();
         let ic = sample_initial_conditions(&sc, 1, 3)[0];
         let swing = rollout(&sc, &ic, &mut ctrl).unwrap();
         assert!(swing.len() < 10_000, "the swing ran {} steps", swing.len());
