@@ -263,6 +263,18 @@ pub fn print_table(report: &EvalReport) {
     );
 }
 
+/// The output directory: `--out`, else the directory of `--model`.
+fn out_dir(args: &Args) -> Result<PathBuf, Failure> {
+    match (&args.out, &args.model) {
+        (Some(d), _) => Ok(d.clone()),
+        (None, Some(model)) => Ok(model
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from("."))),
+        (None, None) => Err(usage("--out DIR is needed with --hip/--knee")),
+    }
+}
+
 /// Runs `grp eval`.
 pub fn run(args: Args) -> Result<ExitCode, Failure> {
     if let Some(n) = args.swings.filter(|n| !(1..=MAX_SWINGS).contains(n)) {
@@ -298,14 +310,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     let n = args.swings.unwrap_or(models.scenario.test_swings);
     let seed = args.seed.unwrap_or(models.scenario.test_seed);
     let ics = sample_initial_conditions(&sc, n, seed);
-    let dir = match (&args.out, &args.model) {
-        (Some(d), _) => d.clone(),
-        (None, Some(model)) => model
-            .parent()
-            .map(Path::to_path_buf)
-            .unwrap_or_else(|| PathBuf::from(".")),
-        (None, None) => return Err(usage("--out DIR is needed with --hip/--knee")),
-    };
+    let dir = out_dir(&args)?;
     let (json, mcap) = (dir.join("eval.json"), dir.join("eval.mcap"));
     let mut files = vec![
         ("--out", json.as_path(), true),
@@ -386,14 +391,7 @@ fn run_suite(args: &Args, sc: &Scenario, models: &ModelPair) -> Result<ExitCode,
     }
     let n = args.swings.unwrap_or(SUITE_SWINGS);
     let seed = args.seed.unwrap_or(models.scenario.test_seed);
-    let dir = match (&args.out, &args.model) {
-        (Some(d), _) => d.clone(),
-        (None, Some(model)) => model
-            .parent()
-            .map(Path::to_path_buf)
-            .unwrap_or_else(|| PathBuf::from(".")),
-        (None, None) => return Err(usage("--out DIR is needed with --hip/--knee")),
-    };
+    let dir = out_dir(args)?;
     let (json, md) = (dir.join("robustness.json"), dir.join("robustness.md"));
     let figs = [dir.join("robustness.svg"), dir.join("robustness.png")];
     for p in [&json, &md].into_iter().chain(&figs) {
