@@ -12,7 +12,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::SimError;
-use crate::plant::PlantParams;
+use crate::plant::{Kinematics, PlantParams, kinematics};
 use crate::scenario::Scenario;
 use crate::state::{State, Torque};
 
@@ -387,6 +387,43 @@ impl SwingDisturbance {
     #[inline]
     pub fn push_at(&self, step: usize) -> Torque {
         self.push.map_or(Torque::default(), |p| p.at(step))
+    }
+
+    /// The torque held during `step` when the controller commands `tau`: `tau` plus the push
+    /// (`tau` itself, bit for bit, without a push).
+    #[inline]
+    pub(crate) fn held(&self, step: usize, tau: Torque) -> Torque {
+        match self.push {
+            Some(p) => {
+                let f = p.at(step);
+                Torque {
+                    hip_nm: tau.hip_nm + f.hip_nm,
+                    knee_nm: tau.knee_nm + f.knee_nm,
+                }
+            }
+            None => tau,
+        }
+    }
+}
+
+/// What a controller sees of the state `s` (kinematics `kin` on the moving plant): the next
+/// noisy copy from `noise` (if any), with its kinematics on the plant the controller knows,
+/// `seen_plant`; without noise `s` itself, and `kin` unless the moving plant differs.
+#[inline]
+pub(crate) fn observe(
+    noise: Option<&mut NoiseStream>,
+    seen_plant: &PlantParams,
+    plant_differs: bool,
+    s: &State,
+    kin: Kinematics,
+) -> (State, Kinematics) {
+    match noise {
+        Some(n) => {
+            let o = n.observe(s);
+            (o, kinematics(seen_plant, &o))
+        }
+        None if plant_differs => (*s, kinematics(seen_plant, s)),
+        None => (*s, kin),
     }
 }
 

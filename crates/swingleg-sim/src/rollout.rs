@@ -5,10 +5,10 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::control::{Controller, Observation};
-use crate::disturbance::{NoiseStream, SwingDisturbance};
+use crate::disturbance::{NoiseStream, SwingDisturbance, observe};
 use crate::error::SimError;
 use crate::features::{N_FEATURES, features};
-use crate::plant::{Kinematics, Trig, kinematics, kinematics_trig, rk4_step_trig};
+use crate::plant::{Kinematics, Trig, kinematics_trig, rk4_step_trig};
 use crate::scenario::{InitialCondition, Scenario};
 use crate::state::{State, Torque};
 
@@ -262,15 +262,10 @@ fn rollout_loop<C: Controller + ?Sized>(
     let mut steps_done = 0;
     for step in 0..n_max {
         let t = step as f64 * dt;
-        let (seen, seen_kin) = match noise.as_mut() {
-            Some(n) => {
-                let o = n.observe(&s);
-                observed.push(o);
-                (o, kinematics(&p_seen, &o))
-            }
-            None if dist.plant.is_some() => (s, kinematics(&p_seen, &s)),
-            None => (s, kin),
-        };
+        let (seen, seen_kin) = observe(noise.as_mut(), &p_seen, dist.plant.is_some(), &s, kin);
+        if noise.is_some() {
+            observed.push(seen);
+        }
         let x = features(&seen, alpha_tgt, &seen_kin);
         let obs = Observation {
             step,
@@ -309,17 +304,7 @@ fn rollout_loop<C: Controller + ?Sized>(
         phases.push(ctrl.phase());
         feats.push(x);
 
-        let held = match dist.push {
-            Some(push) => {
-                let f = push.at(step);
-                Torque {
-                    hip_nm: tau.hip_nm + f.hip_nm,
-                    knee_nm: tau.knee_nm + f.knee_nm,
-                }
-            }
-            None => tau,
-        };
-        let next = rk4_step_trig(&p, s, trig, held, dt);
+        let next = rk4_step_trig(&p, s, trig, dist.held(step, tau), dt);
         steps_done = step + 1;
         if has_diverged(&next) {
             outcome = Outcome::Diverged;

@@ -2,7 +2,7 @@
 //! with the torque of each step given by the caller (a reinforcement-learning environment, a
 //! controller living in another language).
 
-use crate::disturbance::{NoiseStream, Push, SwingDisturbance};
+use crate::disturbance::{NoiseStream, SwingDisturbance, observe};
 use crate::error::SimError;
 use crate::features::{N_FEATURES, features};
 use crate::plant::{Kinematics, PlantParams, Trig, kinematics, kinematics_trig, rk4_step_trig};
@@ -42,7 +42,7 @@ use crate::state::{State, Torque};
 pub struct Leg {
     plant: PlantParams,
     seen_plant: PlantParams,
-    push: Option<Push>,
+    dist: SwingDisturbance,
     noise: Option<NoiseStream>,
     seen: State,
     seen_kin: Kinematics,
@@ -93,7 +93,7 @@ impl Leg {
         let mut leg = Self {
             plant,
             seen_plant,
-            push: dist.push,
+            dist: *dist,
             noise: dist.noise.as_ref().map(NoiseStream::new),
             seen: s,
             seen_kin: kin,
@@ -115,20 +115,14 @@ impl Leg {
     /// What the controller sees of the current state: its noisy copy (one draw of the stream),
     /// and its kinematics with the scenario's plant.
     fn observe(&mut self) {
-        match self.noise.as_mut() {
-            Some(n) => {
-                self.seen = n.observe(&self.state);
-                self.seen_kin = kinematics(&self.seen_plant, &self.seen);
-            }
-            None if self.plant != self.seen_plant => {
-                self.seen = self.state;
-                self.seen_kin = kinematics(&self.seen_plant, &self.state);
-            }
-            None => {
-                self.seen = self.state;
-                self.seen_kin = self.kin;
-            }
-        }
+        let differs = self.plant != self.seen_plant;
+        (self.seen, self.seen_kin) = observe(
+            self.noise.as_mut(),
+            &self.seen_plant,
+            differs,
+            &self.state,
+            self.kin,
+        );
     }
 
     /// The state as the controller sees it: [`Leg::state`] with the sensor noise of this step
@@ -215,16 +209,7 @@ impl Leg {
                 knee_nm: tau.knee_nm,
             });
         }
-        let held = match self.push {
-            Some(p) => {
-                let f = p.at(self.steps);
-                Torque {
-                    hip_nm: tau.hip_nm + f.hip_nm,
-                    knee_nm: tau.knee_nm + f.knee_nm,
-                }
-            }
-            None => tau,
-        };
+        let held = self.dist.held(self.steps, tau);
         let next = rk4_step_trig(&self.plant, self.state, self.trig, held, self.dt_s);
         if has_diverged(&next) {
             self.outcome = Some(Outcome::Diverged);

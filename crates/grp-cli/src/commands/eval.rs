@@ -275,6 +275,20 @@ fn out_dir(args: &Args) -> Result<PathBuf, Failure> {
     }
 }
 
+/// Creates the output directory and installs the Ctrl-C handler; a directory this run creates
+/// is removed again if the run fails or is interrupted. Returns whether it was created.
+fn create_out_dir(dir: &Path) -> Result<bool, Failure> {
+    let created = !dir.exists();
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create {}", dir.display()))
+        .code(Code::Output)?;
+    if created {
+        interrupt::remove_on_exit(dir);
+    }
+    interrupt::install_immediate();
+    Ok(created)
+}
+
 /// Runs `grp eval`.
 pub fn run(args: Args) -> Result<ExitCode, Failure> {
     if let Some(n) = args.swings.filter(|n| !(1..=MAX_SWINGS).contains(n)) {
@@ -327,15 +341,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         }
     }
     distinct_files(&files)?;
-    // A directory this run creates is removed again if the run fails or is interrupted.
-    let created = !dir.exists();
-    std::fs::create_dir_all(&dir)
-        .with_context(|| format!("cannot create {}", dir.display()))
-        .code(Code::Output)?;
-    if created {
-        interrupt::remove_on_exit(&dir);
-    }
-    interrupt::install_immediate();
+    let created = create_out_dir(&dir)?;
     let progress = Progress::new(args.quiet);
     let guard = args.disturbance.guard()?;
     let report = match evaluate_into(
@@ -397,14 +403,7 @@ fn run_suite(args: &Args, sc: &Scenario, models: &ModelPair) -> Result<ExitCode,
     for p in [&json, &md].into_iter().chain(&figs) {
         output::check_absent(p, args.force).code(Code::Output)?;
     }
-    let created = !dir.exists();
-    std::fs::create_dir_all(&dir)
-        .with_context(|| format!("cannot create {}", dir.display()))
-        .code(Code::Output)?;
-    if created {
-        interrupt::remove_on_exit(&dir);
-    }
-    interrupt::install_immediate();
+    create_out_dir(&dir)?;
     let guard = args.disturbance.guard()?;
     // The baseline learns from the swings the model learned from: the model's training set.
     let demos =
