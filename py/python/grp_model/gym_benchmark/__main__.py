@@ -45,7 +45,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     run_benchmark(
         a.out, demos=a.demos, resets=a.resets, val_resets=a.val_resets, tasks=tasks,
         grp=a.grp, grp_episodes=a.grp_episodes,
-        mlp_max_iter=MLP_MAX_ITER if a.mlp_iter is None else a.mlp_iter, seed=a.seed, log=log, command=command,
+        mlp_max_iter=MLP_MAX_ITER if a.mlp_iter is None else a.mlp_iter, seed=a.seed, log=log,
+        command=command,
     )
     return 0
 

@@ -89,9 +89,9 @@ def fit_mlp(
     hidden: tuple[int, ...] = (128, 128),
 ) -> MlpController:
     """Fits ``MLPRegressor(hidden)`` (Adam, ReLU) from standardised observations to actions."""
-    from sklearn.exceptions import ConvergenceWarning
-    from sklearn.neural_network import MLPRegressor
-    from sklearn.preprocessing import StandardScaler
+    from sklearn.exceptions import ConvergenceWarning  # type: ignore[import-untyped]
+    from sklearn.neural_network import MLPRegressor  # type: ignore[import-untyped]
+    from sklearn.preprocessing import StandardScaler  # type: ignore[import-untyped]
 
     scaler = StandardScaler().fit(observations)
     mlp = MLPRegressor(hidden_layer_sizes=hidden, alpha=alpha, max_iter=max_iter, random_state=seed)

@@ -134,9 +134,12 @@ def summary(episodes: Sequence[Episode]) -> dict[str, Any]:
     }
 
 
-def segmentation_scores(phases: NDArray[np.int64], layers: NDArray[np.int64]) -> dict[str, float]:
+def segmentation_scores(phases: NDArray[np.int64], layers: NDArray[np.int64]) -> dict[str, Any]:
     """NMI (arithmetic normalisation) and ARI of the layers against the phases, pooled rows."""
-    from sklearn.metrics import adjusted_rand_score, normalized_mutual_info_score
+    from sklearn.metrics import (  # type: ignore[import-untyped]
+        adjusted_rand_score,
+        normalized_mutual_info_score,
+    )
 
     return {
         "nmi": float(normalized_mutual_info_score(phases, layers)),
@@ -247,18 +250,18 @@ def run_task(
     for recipe in grp_recipes(task, grp_episodes):
         t1 = time.perf_counter()
         try:
-            ctrl = fit_grp(demos_xy, train_lab, low, high, config=recipe, seed=seed)
+            gctrl = fit_grp(demos_xy, train_lab, low, high, config=recipe, seed=seed)
         except Exception as e:  # a recipe that fails to fit is reported, not fatal
             cands.append({"recipe": recipe, "error": f"{type(e).__name__}: {e}"})
             log(f"{task.name}: grp recipe {recipe} failed: {e}")
             continue
-        key = _score([rollout(task, env, ctrl, s) for s in val_seeds])
-        cands.append({"recipe": recipe, "live_layers": _live_layers(ctrl),
+        key = _score([rollout(task, env, gctrl, s) for s in val_seeds])
+        cands.append({"recipe": recipe, "live_layers": _live_layers(gctrl),
                       "val_success_rate": key[0], "val_mean_return": key[1],
                       "fit_s": time.perf_counter() - t1})
         log(f"{task.name}: grp recipe {recipe}: val {key}")
         if key > best_key:
-            best, best_key = (recipe, ctrl), key
+            best, best_key = (recipe, gctrl), key
     out["recipes"]["grp"] = {"candidates": cands, "chosen": best[0] if best else None}
     if best is None:
         out["controllers"]["grp"] = None
