@@ -336,14 +336,19 @@ def run_benchmark(
         "mlp_max_iter": mlp_max_iter,
         "tasks": {},
     }
-    for name in tasks:
-        task = get_task(name)
-        t1 = time.perf_counter()
-        result["tasks"][name] = run_task(
-            task, demos=demos, resets=resets, val_resets=val_resets, grp=use_grp,
-            grp_episodes=grp_episodes, mlp_max_iter=mlp_max_iter, seed=seed, log=log,
-        )
-        result["tasks"][name]["timing_s"]["total"] = time.perf_counter() - t1
+    # One BLAS thread: the MLP's matrices are small, and on a shared 2-core machine BLAS's
+    # threads made its training seven times slower.
+    from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        for name in tasks:
+            task = get_task(name)
+            t1 = time.perf_counter()
+            result["tasks"][name] = run_task(
+                task, demos=demos, resets=resets, val_resets=val_resets, grp=use_grp,
+                grp_episodes=grp_episodes, mlp_max_iter=mlp_max_iter, seed=seed, log=log,
+            )
+            result["tasks"][name]["timing_s"]["total"] = time.perf_counter() - t1
     result["wall_s"] = time.perf_counter() - t0
     write_report(result, out_dir)
     return result
