@@ -310,3 +310,94 @@ impl SharedTrainer {
         self.trainers.into_iter().map(Trainer::into_model).collect()
     }
 }
+
+/// A failed learner of [`train_shared`]: which one (`None`: the shared stages).
+#[derive(Debug, thiserror::Error)]
+#[error("{}{source}", .learner.map(|j| format!("learner {j}: ")).unwrap_or_default())]
+pub struct LearnerError {
+    /// The learner (its index in the order given), `None` for the shared segmentation, merge,
+    /// split or calibration.
+    pub learner: Option<usize>,
+    /// The learner's error.
+    pub source: Box<GrpError>,
+}
+
+/// Trains J fresh learners of the same demonstrations segmented together: learner j is
+/// `Grp::new(configs[j], seeds[j])` on `data[j]` (the same sequences and inputs, its own
+/// targets). Each episode runs on every learner in parallel, then the shared segmentation,
+/// merging and splitting follow ([`SharedTrainer::after_episode`]); the switches are calibrated
+/// together at the end when configured. After each episode `observer` receives every learner's
+/// metrics and may stop training. Bit-identical for any thread count. Outcomes in the order
+/// given.
+pub fn train_shared(
+    configs: &[&crate::ValidConfig],
+    data: &[Vec<crate::Sequence>],
+    seeds: &[u64],
+    observer: &mut dyn FnMut(&[crate::EpisodeMetrics]) -> std::ops::ControlFlow<()>,
+) -> Result<Vec<crate::TrainOutcome>, LearnerError> {
+    use rayon::prelude::*;
+    let shared_err = |source| LearnerError {
+        learner: None,
+        source: Box::new(source),
+    };
+    if data.len() != configs.len() || seeds.len() != configs.len() {
+        return Err(shared_err(GrpError::InvalidData {
+            sequence: None,
+            reason: format!(
+                "{} config(s), {} data set(s) and {} seed(s): give one of each per learner",
+                configs.len(),
+                data.len(),
+                seeds.len()
+            ),
+        }));
+    }
+    let mut trainers = Vec::with_capacity(configs.len());
+    for (j, ((cfg, d), &seed)) in configs.iter().zip(data).zip(seeds).enumerate() {
+        trainers.push(Trainer::new(cfg, d, seed).map_err(|source| LearnerError {
+            learner: Some(j),
+            source: Box::new(source),
+        })?);
+    }
+    let mut shared = SharedTrainer::new(trainers).map_err(shared_err)?;
+    let episodes = configs[0].config().episodes;
+    let mut histories = vec![Vec::with_capacity(episodes); configs.len()];
+    let mut stopped_early = false;
+    for _ in 0..episodes {
+        let metrics = shared
+            .trainers_mut()
+            .par_iter_mut()
+            .map(Trainer::run_episode)
+            .collect::<Vec<_>>()
+            .into_iter()
+            .enumerate()
+            .map(|(j, m)| {
+                m.map_err(|source| LearnerError {
+                    learner: Some(j),
+                    source: Box::new(source),
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        shared.after_episode().map_err(shared_err)?;
+        let flow = observer(&metrics);
+        for (h, m) in histories.iter_mut().zip(metrics) {
+            h.push(m);
+        }
+        if flow.is_break() {
+            stopped_early = histories[0].len() < episodes;
+            break;
+        }
+    }
+    if configs[0].config().calibrate_switches {
+        shared.calibrate_switches().map_err(shared_err)?;
+    }
+    Ok(shared
+        .into_models()
+        .into_iter()
+        .zip(histories)
+        .map(|(model, history)| crate::TrainOutcome {
+            model,
+            history,
+            stopped_early,
+        })
+        .collect())
+}

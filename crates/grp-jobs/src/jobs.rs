@@ -422,46 +422,26 @@ pub fn train_together(
     demos: &Demonstrations,
     observer: &(dyn Fn(Joint, &EpisodeMetrics) -> ControlFlow<()> + Sync),
 ) -> Result<[TrainOutcome; 2], JobError> {
-    let learn = |joint: &'static str| {
-        move |source| JobError::Learn {
-            joint,
-            source: Box::new(source),
-        }
-    };
-    let mut trainers = Vec::with_capacity(2);
-    for (cfg, joint, seed) in learners {
-        trainers.push(
-            grp_core::Trainer::new(cfg, &demos.sequences(joint), seed)
-                .map_err(learn(joint.name()))?,
-        );
-    }
-    let mut shared = grp_core::SharedTrainer::new(trainers).map_err(learn("hip and knee"))?;
-    let [(c0, j0, _), (_, j1, _)] = learners;
-    let episodes = c0.config().episodes;
-    let mut histories = [Vec::new(), Vec::new()];
-    let mut stopped_early = false;
-    for _ in 0..episodes {
-        let (a, b) = shared.trainers_mut().split_at_mut(1);
-        let (ma, mb) = rayon::join(|| a[0].run_episode(), || b[0].run_episode());
-        let (ma, mb) = (ma.map_err(learn(j0.name()))?, mb.map_err(learn(j1.name()))?);
-        shared.after_episode().map_err(learn("hip and knee"))?;
-        let flow = [observer(j0, &ma), observer(j1, &mb)];
-        histories[0].push(ma);
-        histories[1].push(mb);
+    let joints = learners.map(|(_, j, _)| j);
+    let configs = learners.map(|(c, _, _)| c);
+    let data = joints.map(|j| demos.sequences(j));
+    let seeds = learners.map(|(_, _, s)| s);
+    let outcomes = grp_core::train_shared(&configs, &data, &seeds, &mut |m| {
+        let flow = [observer(joints[0], &m[0]), observer(joints[1], &m[1])];
         if flow.iter().any(|f| f.is_break()) {
-            stopped_early = histories[0].len() < episodes;
-            break;
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
         }
-    }
-    if c0.config().calibrate_switches {
-        shared.calibrate_switches().map_err(learn("hip and knee"))?;
-    }
-    let mut models = shared.into_models().into_iter();
-    Ok(histories.map(|history| TrainOutcome {
-        model: models.next().expect("two trainers, two models"),
-        history,
-        stopped_early,
-    }))
+    })
+    .map_err(|e| JobError::Learn {
+        joint: e.learner.map_or("hip and knee", |j| joints[j].name()),
+        source: e.source,
+    })?;
+    let [a, b]: [TrainOutcome; 2] = outcomes
+        .try_into()
+        .unwrap_or_else(|_| unreachable!("two learners, two outcomes"));
+    Ok([a, b])
 }
 
 /// The target controller's torques and terms along a given trajectory: what the brain would

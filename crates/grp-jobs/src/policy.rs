@@ -1,7 +1,7 @@
 //! A trained hip model and knee model as a swing-leg controller (`docs/spec.md#evaluation`): the
 //! references are removed and τ_out = Σ_k G^k π^k of each model drives its joint.
 
-use grp_core::{Grp, GrpError, LayerValues};
+use grp_core::{Grp, GrpError, LayerValues, Policy, StepError};
 use serde::{Deserialize, Serialize};
 use swingleg_sim::{ControlError, Controller, Observation, Torque};
 
@@ -84,64 +84,24 @@ impl Guard {
     }
 }
 
-/// The clamp of one model's inputs: `min(x_i, (1 + margin) · input_scale_i)`.
+/// Drives the leg with a learned hip and knee model in closed loop, within a [`Guard`]: the
+/// project's [`Policy`] of the two models on the sensory features.
 #[derive(Clone, Debug)]
-struct InputClamp {
-    max: Vec<f64>,
-    x: Vec<f64>,
-}
-
-impl InputClamp {
-    fn new(model: &Grp, margin: f64) -> Self {
-        InputClamp {
-            max: model
-                .input_scale()
-                .iter()
-                .map(|s| s * (1.0 + margin))
-                .collect(),
-            x: vec![0.0; model.inputs()],
-        }
-    }
-
-    fn apply(&mut self, x: &[f64]) -> &[f64] {
-        for ((c, &xi), &m) in self.x.iter_mut().zip(x).zip(&self.max) {
-            *c = if xi > m { m } else { xi };
-        }
-        &self.x
-    }
-}
-
-/// Drives the leg with a learned hip and knee model in closed loop, within a [`Guard`].
-#[derive(Clone, Debug)]
-pub struct LearnedController<'m> {
-    hip: &'m Grp,
-    knee: &'m Grp,
-    guard: Guard,
-    clamp: [InputClamp; 2],
-    current: PolicyStep,
+pub struct LearnedController {
+    policy: Policy,
     record: Option<Vec<PolicyStep>>,
 }
 
-impl<'m> LearnedController<'m> {
+impl LearnedController {
     /// A controller with the default [`Guard`] that keeps no per-step record.
-    pub fn new(hip: &'m Grp, knee: &'m Grp) -> Self {
+    pub fn new(hip: &Grp, knee: &Grp) -> Self {
         Self::guarded(hip, knee, Guard::default())
     }
 
     /// A controller within `guard` ([`Guard::OFF`]: the bare models).
-    pub fn guarded(hip: &'m Grp, knee: &'m Grp, guard: Guard) -> Self {
+    pub fn guarded(hip: &Grp, knee: &Grp, guard: Guard) -> Self {
         LearnedController {
-            hip,
-            knee,
-            guard,
-            clamp: [
-                InputClamp::new(hip, guard.input_margin),
-                InputClamp::new(knee, guard.input_margin),
-            ],
-            current: PolicyStep {
-                hip: LayerValues::for_model(hip),
-                knee: LayerValues::for_model(knee),
-            },
+            policy: pair_policy(hip, knee, guard),
             record: None,
         }
     }
@@ -151,21 +111,27 @@ impl<'m> LearnedController<'m> {
     /// [`Controller::control`], also for replaying recorded features). On error, the joint
     /// whose model failed.
     pub fn step(&mut self, features: &[f64]) -> Result<Torque, Box<(&'static str, GrpError)>> {
-        let [ch, ck] = &mut self.clamp;
-        self.hip
-            .forward(ch.apply(features), &mut self.current.hip)
-            .map_err(|e| Box::new(("hip", e)))?;
-        self.knee
-            .forward(ck.apply(features), &mut self.current.knee)
-            .map_err(|e| Box::new(("knee", e)))?;
+        let joint = |e: StepError| {
+            let name = match e.output {
+                Some(0) => "hip",
+                Some(_) => "knee",
+                None => "features",
+            };
+            Box::new((name, *e.source))
+        };
+        let &[hip_nm, knee_nm] = self.policy.step(features).map_err(joint)? else {
+            unreachable!("a pair policy has two outputs")
+        };
         if let Some(r) = self.record.as_mut() {
-            r.push(self.current.clone());
+            let [hip, knee] = self.policy.values() else {
+                unreachable!("a pair policy has two models")
+            };
+            r.push(PolicyStep {
+                hip: hip.clone(),
+                knee: knee.clone(),
+            });
         }
-        let limit = |t: f64, l: f64| t.clamp(-l, l);
-        Ok(Torque {
-            hip_nm: limit(self.current.hip.total, self.guard.hip_torque_limit_nm),
-            knee_nm: limit(self.current.knee.total, self.guard.knee_torque_limit_nm),
-        })
+        Ok(Torque { hip_nm, knee_nm })
     }
 
     /// This controller, recording every step's per-layer values (see [`Self::take_record`]).
@@ -182,11 +148,26 @@ impl<'m> LearnedController<'m> {
     }
 }
 
-impl Controller for LearnedController<'_> {
+/// The [`Policy`] of a hip and a knee model on the 8 sensory features, within `guard` (checked
+/// by [`Guard::validate`] where it is read; an invalid one falls back to no clamp).
+pub fn pair_policy(hip: &Grp, knee: &Grp, guard: Guard) -> Policy {
+    let make = |g: Guard| {
+        Policy::new(
+            vec![hip.clone(), knee.clone()],
+            None,
+            g.input_margin,
+            vec![g.hip_torque_limit_nm, g.knee_torque_limit_nm],
+        )
+    };
+    make(guard)
+        .or_else(|_| make(Guard::OFF))
+        .unwrap_or_else(|e| unreachable!("two models of the 8 features: {e}"))
+}
+
+impl Controller for LearnedController {
     fn reset(&mut self, _ic: &swingleg_sim::InitialCondition) {
         // Models with memory (latched responsibilities) start every swing afresh.
-        self.current.hip.reset();
-        self.current.knee.reset();
+        self.policy.reset();
         if let Some(r) = self.record.as_mut() {
             r.clear();
         }
@@ -237,8 +218,11 @@ mod tests {
         hip.set_input_scale(&[0.1; 8]).unwrap();
         let x = [0.05, 0.3, 3.0, 0.0, 2.0, 2.9, 0.0, 5.0];
         let clamped: Vec<f64> = x.iter().map(|&v: &f64| v.min(0.1)).collect();
-        let mut ctrl = LearnedController::guarded(&hip, &knee, wide);
-        assert_eq!(ctrl.clamp[0].apply(&x), clamped.as_slice());
+        let mut ctrl = LearnedController::guarded(&hip, &knee, wide).with_record();
+        ctrl.step(&x).unwrap();
+        let mut v = LayerValues::for_model(&hip);
+        hip.forward(&clamped, &mut v).unwrap();
+        assert_eq!(ctrl.take_record()[0].hip, v);
         // Torque limits hold whatever the models say.
         let tight = Guard {
             hip_torque_limit_nm: 1e-3,

@@ -41,14 +41,14 @@ pub fn dagger_swings(
 }
 
 /// A learned pair driving the leg with the target controller labelling each step it sees.
-struct Labelled<'m> {
-    learner: LearnedController<'m>,
+struct Labelled {
+    learner: LearnedController,
     target: TargetController,
     labels: Vec<Torque>,
     phases: Vec<u8>,
 }
 
-impl swingleg_sim::Controller for Labelled<'_> {
+impl swingleg_sim::Controller for Labelled {
     fn reset(&mut self, ic: &InitialCondition) {
         self.learner.reset(ic);
         self.target.reset(ic);
