@@ -40,6 +40,7 @@ KINDS = [
     ("switch_choice", "grp_jobs::config::SwitchChoice", "_Config"),
     ("demonstrations", "grp_jobs::config::DemonstrationConfig", "_Config"),
     ("run", "grp_jobs::config::RunConfig", "_RunConfigMethods"),
+    ("fit", "grp_fit::FitConfig", "_Config"),
 ]
 
 HEADER = '''\

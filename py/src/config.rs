@@ -137,6 +137,11 @@ pub fn config_resolve(py: Python<'_>, kind: &str, json: &str) -> PyResult<String
             c.validate().map_err(|e| config_err(py, "RunConfig", e))?;
             to_json(py, &c)
         }
+        "fit" => {
+            let c: grp_fit::FitConfig = parse(py, "FitConfig", &v)?;
+            c.validate().map_err(|e| config_err(py, "FitConfig", e))?;
+            to_json(py, &c)
+        }
         other => Err(config_err(
             py,
             "config",
@@ -162,6 +167,7 @@ pub fn config_schema(py: Python<'_>, kind: &str) -> PyResult<String> {
         "demonstrations" => schemars::schema_for!(DemonstrationConfig),
         "switch_choice" => schemars::schema_for!(SwitchChoice),
         "run" => schemars::schema_for!(RunConfig),
+        "fit" => schemars::schema_for!(grp_fit::FitConfig),
         other => {
             return Err(config_err(
                 py,

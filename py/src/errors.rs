@@ -359,3 +359,35 @@ pub fn input_err(py: Python<'_>, class: &str, e: grp_jobs::input::InputError) ->
         e => raise(py, class, e.to_string()),
     }
 }
+
+/// The bridge from a crate's observer to a Python progress callback: Python's signals are
+/// checked (Ctrl-C stops the job), then `progress(*args())` is called when there is one; it
+/// returning `False` stops the job, and an exception it raises (or an interrupt) is kept in
+/// `failure` for the caller to raise once the job has stopped.
+pub fn callback_flow(
+    progress: &Option<Py<PyAny>>,
+    failure: &std::sync::Mutex<Option<PyErr>>,
+    args: impl for<'py> FnOnce(Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>>,
+) -> std::ops::ControlFlow<()> {
+    use std::ops::ControlFlow;
+    let flow = Python::attach(|py| -> PyResult<bool> {
+        py.check_signals()?;
+        match progress {
+            None => Ok(true),
+            Some(cb) => {
+                let ret = cb.bind(py).call1(args(py)?)?;
+                Ok(!ret.is(&*PyBool::new(py, false)))
+            }
+        }
+    });
+    match flow {
+        Ok(true) => ControlFlow::Continue(()),
+        Ok(false) => ControlFlow::Break(()),
+        Err(e) => {
+            if let Ok(mut f) = failure.lock() {
+                f.get_or_insert(e);
+            }
+            ControlFlow::Break(())
+        }
+    }
+}

@@ -9,6 +9,7 @@
 mod config;
 mod env;
 mod errors;
+mod fit;
 mod jobs;
 mod mcap;
 mod model;
@@ -24,6 +25,10 @@ fn _grp_model(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::Grp>()?;
     m.add_class::<model::Model>()?;
     m.add_class::<env::LegBatch>()?;
+    m.add_class::<fit::FitModel>()?;
+    m.add_class::<fit::Policy>()?;
+    m.add_function(wrap_pyfunction!(fit::fit_native, m)?)?;
+    m.add_function(wrap_pyfunction!(fit::fit_report_native, m)?)?;
     m.add_function(wrap_pyfunction!(config::config_resolve, m)?)?;
     m.add_function(wrap_pyfunction!(config::config_schema, m)?)?;
     m.add_function(wrap_pyfunction!(config::grp_config_recipe, m)?)?;

@@ -1,6 +1,5 @@
 //! `Grp` (one grp-core model) and `Model` (the CLI's hip + knee pair, `model.json`).
 
-use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::sync::Mutex;
 
@@ -174,27 +173,9 @@ impl Grp {
         let out = no_panic(py, "Grp.train", || {
             let r = py.detach(|| {
                 grp_core::train(&valid, &data, seed, &mut |m| {
-                    let flow = Python::attach(|py| -> PyResult<bool> {
-                        py.check_signals()?;
-                        match &progress {
-                            None => Ok(true),
-                            Some(cb) => {
-                                let d = ser_to_py(py, m)?;
-                                let ret = cb.bind(py).call1((d,))?;
-                                Ok(!ret.is(&*pyo3::types::PyBool::new(py, false)))
-                            }
-                        }
-                    });
-                    match flow {
-                        Ok(true) => ControlFlow::Continue(()),
-                        Ok(false) => ControlFlow::Break(()),
-                        Err(e) => {
-                            if let Ok(mut f) = failure.lock() {
-                                f.get_or_insert(e);
-                            }
-                            ControlFlow::Break(())
-                        }
-                    }
+                    crate::errors::callback_flow(&progress, &failure, |py| {
+                        PyTuple::new(py, [ser_to_py(py, m)?])
+                    })
                 })
             });
             Ok(r)
@@ -676,6 +657,17 @@ impl Model {
         } else {
             Ok(a.into_any())
         }
+    }
+
+    /// A stateful `Policy` of the pair within `guard` (as `predict`): called with one step's 8
+    /// features, it gives (τ_h, τ_k); stepped along a swing it commands what
+    /// `simulate(controller=model)` does, bit for bit.
+    #[pyo3(signature = (*, guard=None))]
+    fn policy(&self, guard: Option<&Bound<'_, PyAny>>) -> PyResult<crate::fit::Policy> {
+        let guard = guard_of(guard)?;
+        Ok(crate::fit::Policy {
+            inner: grp_jobs::policy::pair_policy(&self.pair.hip, &self.pair.knee, guard),
+        })
     }
 
     /// The hip model (a `Grp`).

@@ -104,4 +104,16 @@ impl FitConfig {
         }
         .validate()
     }
+
+    /// Checks every setting (the learner's ranges, the margin).
+    pub fn validate(&self) -> Result<(), String> {
+        self.learner(1, 1.0).map_err(|e| e.to_string())?;
+        if self.input_margin.is_nan() || self.input_margin < 0.0 {
+            return Err(format!(
+                "input_margin = {}: give a value >= 0 (inf: no clamp)",
+                self.input_margin
+            ));
+        }
+        Ok(())
+    }
 }

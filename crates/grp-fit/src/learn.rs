@@ -139,6 +139,7 @@ pub fn fit(
     seed: u64,
     observer: &mut dyn FnMut(&FitProgress<'_>) -> ControlFlow<()>,
 ) -> Result<Fitted, FitError> {
+    cfg.validate().map_err(FitError::Config)?;
     let map = input_map(demos, cfg);
     if map.inputs() == 0 {
         return Err(FitError::Config(

@@ -6,6 +6,10 @@ The wheel exposes the project's Rust crates (``swingleg-sim``, ``grp-core`` and 
 - :func:`simulate` one swing with the target controller, a trained :class:`Model` or any
   Python callable; :func:`demonstrations`, :func:`sample_initial_conditions`,
   :func:`mechanical_energy`, :func:`kinematics`;
+- :func:`fit`: GRP on anyone's demonstrations (any system, raw observations, J action
+  dimensions) → :class:`FitResult` with a :class:`FitModel`; :class:`Policy`, the stateful
+  controller of a fitted model or of a :class:`Model` (``model.policy()``), stepped one
+  observation at a time;
 - :class:`Grp` (one GRP model: train, predict per sample and per layer, save/load the model
   file) and :class:`Model` (the hip + knee pair of model.json);
 - :func:`train` and :func:`evaluate`, doing what ``grp train`` and ``grp eval`` do, and
@@ -45,8 +49,10 @@ from ._grp_model import (
     FEATURE_NAMES,
     FEATURE_UNITS,
     N_FEATURES,
+    FitModel,
     Grp,
     Model,
+    Policy,
     __version__,
 )
 from ._config import (
@@ -62,7 +68,9 @@ from ._config import (
     NoiseConfig,
     PlantScale,
     DemonstrationConfig,
+    FitConfig,
 )
+from ._fit import FitResult, episode_return, fit
 from ._api import (
     InitialCondition,
     Swing,
@@ -114,6 +122,12 @@ __all__ = [
     "NoiseConfig",
     "PlantScale",
     "DemonstrationConfig",
+    "FitConfig",
+    "FitModel",
+    "FitResult",
+    "Policy",
+    "episode_return",
+    "fit",
     "TrainResult",
     "TrainingError",
     "__version__",

@@ -19,7 +19,7 @@ from typing import Any, ClassVar
 # `_as_json` is what the native module calls to turn a config argument into JSON.
 from ._config_base import DEFAULT, _as_json, _Config, _GrpConfigMethods, _RunConfigMethods
 
-__all__ = ["DEFAULT", "PlantParams", "ControllerGains", "PushConfig", "NoiseConfig", "PlantScale", "DisturbanceConfig", "ScenarioConfig", "GrpConfig", "SwitchChoice", "DemonstrationConfig", "RunConfig"]
+__all__ = ["DEFAULT", "PlantParams", "ControllerGains", "PushConfig", "NoiseConfig", "PlantScale", "DisturbanceConfig", "ScenarioConfig", "GrpConfig", "SwitchChoice", "DemonstrationConfig", "RunConfig", "FitConfig"]
 
 
 class PlantParams(_Config):
@@ -975,3 +975,132 @@ class RunConfig(_RunConfigMethods):
         nothing by default).
         """
         return self._get("demonstrations")  # type: ignore[no-any-return]
+
+
+class FitConfig(_Config):
+    """The settings of ``crate::fit``. The models' inputs (the ``grp_core::InputMap`` of the
+    observations), their output scales (each action's largest magnitude) and the action limits
+    come from the demonstrations; everything else of the learner is ``GrpConfig``'s default (the
+    latched layers, segments decided over whole episodes).
+
+    The Rust struct ``grp_fit::FitConfig``.
+    """
+
+    _kind = "fit"
+    __slots__ = ()
+
+    def __init__(
+        self,
+        *,
+        layers: int = DEFAULT,
+        episodes: int = DEFAULT,
+        mu: float = DEFAULT,
+        mu_rp: float = DEFAULT,
+        switch_penalty: float = DEFAULT,
+        segment_every: int = DEFAULT,
+        segment_rounds: int = DEFAULT,
+        merge_tolerance: float = DEFAULT,
+        split_tolerance: float = DEFAULT,
+        refit_episodes: int = DEFAULT,
+        calibrate_switches: bool = DEFAULT,
+        constant_input: bool = DEFAULT,
+        center: str = DEFAULT,
+        input_margin: float = DEFAULT,
+    ) -> None:
+        super().__init__(
+            layers=layers,
+            episodes=episodes,
+            mu=mu,
+            mu_rp=mu_rp,
+            switch_penalty=switch_penalty,
+            segment_every=segment_every,
+            segment_rounds=segment_rounds,
+            merge_tolerance=merge_tolerance,
+            split_tolerance=split_tolerance,
+            refit_episodes=refit_episodes,
+            calibrate_switches=calibrate_switches,
+            constant_input=constant_input,
+            center=center,
+            input_margin=input_margin,
+        )
+
+    @property
+    def layers(self) -> int:
+        """The most layers; merging retires those the data does not need. Default 6."""
+        return int(self._get("layers"))
+
+    @property
+    def episodes(self) -> int:
+        """Passes over the demonstrations. Default 400."""
+        return int(self._get("episodes"))
+
+    @property
+    def mu(self) -> float:
+        """Generator learning rate (scaled units). Default 0.01."""
+        return float(self._get("mu"))
+
+    @property
+    def mu_rp(self) -> float:
+        """Switch-detector learning rate. Default 0.01."""
+        return float(self._get("mu_rp"))
+
+    @property
+    def switch_penalty(self) -> float:
+        """Cost of one switch in the segmentation (scaled squared error). Default 0.01."""
+        return float(self._get("switch_penalty"))
+
+    @property
+    def segment_every(self) -> int:
+        """Episodes between two segmentations. Default 50."""
+        return int(self._get("segment_every"))
+
+    @property
+    def segment_rounds(self) -> int:
+        """Segmentations. Default 8."""
+        return int(self._get("segment_rounds"))
+
+    @property
+    def merge_tolerance(self) -> float:
+        """Two segments merge when that costs every output at most this share of its error; 0 turns
+        merging off. Default 0.03.
+        """
+        return float(self._get("merge_tolerance"))
+
+    @property
+    def split_tolerance(self) -> float:
+        """A segment splits when that saves some output this share of its error; 0 turns splitting
+        off. Default 0.03.
+        """
+        return float(self._get("split_tolerance"))
+
+    @property
+    def refit_episodes(self) -> int:
+        """Refit episodes of a merge or split candidate. Default 200."""
+        return int(self._get("refit_episodes"))
+
+    @property
+    def calibrate_switches(self) -> bool:
+        """Whether the switch detectors are placed where the error is least after training. Default
+        true.
+        """
+        return bool(self._get("calibrate_switches"))
+
+    @property
+    def constant_input(self) -> bool:
+        """Whether a constant 1 is an input (the unit has no bias of its own). Default true.
+        """
+        return bool(self._get("constant_input"))
+
+    @property
+    def center(self) -> str:
+        """Where signed columns are cut into parts. Default ``zero``. One of ``"zero"`` (default) or
+        ``"mean"``.
+        """
+        return str(self._get("center"))
+
+    @property
+    def input_margin(self) -> float:
+        """At run time, inputs are clamped at ``(1 + input_margin)`` times their largest trained
+        value; ``inf`` turns the clamp off. Default 0.
+        """
+        return float(self._get("input_margin"))
