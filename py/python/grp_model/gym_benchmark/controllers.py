@@ -155,13 +155,19 @@ def fit_grp(
     *,
     config: dict[str, Any],
     seed: int,
+    env_id: Optional[str] = None,
 ) -> GrpController:
-    """Fits GRP with ``grp_model.fit`` (labels only score the segmentation)."""
+    """Fits GRP with ``grp_model.fit`` (labels only score the segmentation). ``config`` is
+    FitConfig's keywords, plus ``env_switch_choice: True`` to re-choose the switch detectors in
+    closed loop on ``env_id`` (fit's ``env=``: mean return over its resets 0–9, none of which is
+    a demonstration, validation or test reset here)."""
     import grp_model
 
     # getattr: the benchmark is also importable (and its GRP column skipped) without the learner.
     fit: Any = getattr(grp_model, "fit")
     fit_config: Any = getattr(grp_model, "FitConfig")
-    cfg = fit_config(**config) if config else None
-    res = fit(demos, config=cfg, seed=seed, labels=labels)
+    kw = dict(config)
+    env = env_id if kw.pop("env_switch_choice", False) else None
+    cfg = fit_config(**kw) if kw else None
+    res = fit(demos, config=cfg, seed=seed, labels=labels, env=env)
     return GrpController(result=res, low=low, high=high)

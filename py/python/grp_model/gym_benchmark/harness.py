@@ -55,14 +55,15 @@ MLP_MAX_ITER = 300
 
 
 def grp_recipes(task: Task, episodes: Optional[int]) -> list[dict[str, Any]]:
-    """GRP's candidate FitConfig keyword sets (chosen on validation resets): the fit defaults,
-    and as many layers as the expert has phases, and one more."""
-    n_phases = len(task.phases)
+    """GRP's candidate recipes (chosen on validation resets): the fit defaults (6 layers,
+    merged down to what the data needs), at most as many layers as the expert has phases, and
+    the defaults with the switch detectors re-chosen in closed loop (``env_switch_choice``)."""
     base: dict[str, Any] = {} if episodes is None else {"episodes": episodes}
-    out = [dict(base)]
-    for layers in (n_phases, n_phases + 1):
-        out.append({**base, "layers": layers})
-    return out
+    return [
+        dict(base),
+        {**base, "layers": len(task.phases)},
+        {**base, "env_switch_choice": True},
+    ]
 
 
 @dataclass
@@ -250,7 +251,9 @@ def run_task(
     for recipe in grp_recipes(task, grp_episodes):
         t1 = time.perf_counter()
         try:
-            gctrl = fit_grp(demos_xy, train_lab, low, high, config=recipe, seed=seed)
+            gctrl = fit_grp(
+                demos_xy, train_lab, low, high, config=recipe, seed=seed, env_id=task.env_id
+            )
         except Exception as e:  # a recipe that fails to fit is reported, not fatal
             cands.append({"recipe": recipe, "error": f"{type(e).__name__}: {e}"})
             log(f"{task.name}: grp recipe {recipe} failed: {e}")
