@@ -56,12 +56,15 @@ MLP_MAX_ITER = 300
 
 def grp_recipes(task: Task, episodes: Optional[int]) -> list[dict[str, Any]]:
     """GRP's candidate recipes (chosen on validation resets): the fit defaults (6 layers,
-    merged down to what the data needs), at most as many layers as the expert has phases, and
-    the defaults with the switch detectors re-chosen in closed loop (``env_switch_choice``)."""
+    merged down to what the data needs), at most as many layers as the expert has phases or
+    one more, and the defaults with the switch detectors re-chosen in closed loop
+    (``env_switch_choice``)."""
     base: dict[str, Any] = {} if episodes is None else {"episodes": episodes}
+    n_phases = len(task.phases)
     return [
         dict(base),
-        {**base, "layers": len(task.phases)},
+        {**base, "layers": n_phases},
+        {**base, "layers": n_phases + 1},
         {**base, "env_switch_choice": True},
     ]
 
