@@ -13,12 +13,14 @@
 //! `E` the training squared error of all segments (scaled units), and the search starts again,
 //! until no merge is that cheap. Merging k + 1 into k moves every later layer down by one; the
 //! last layer is retired: generator 0, switch detector 0 with intercept [`RETIRED_BIAS`], so the
-//! latched rule never reaches it. Deterministic (the refits are seeded).
+//! latched rule never reaches it. Deterministic (the refits are seeded, and run in parallel:
+//! the same bits for any thread count).
 
 use crate::config::{GrpConfig, ReferenceRule, ResponsibilityRule};
 use crate::error::GrpError;
 use crate::model::Grp;
 use crate::train::{Data, Sequence, Trainer};
+use rayon::prelude::*;
 
 /// The intercept of a retired layer's switch detector: `σ(−1000)` is 0, so the layer is never
 /// reached. A layer is retired when its detector's intercept is at or below it and its
@@ -178,19 +180,38 @@ pub(crate) fn merge(members: &mut [Member<'_>], tolerance: f64) -> Result<usize,
         let mut best: Option<(f64, usize)> = None;
         let mut ok = vec![true; refits[0].len()];
         let mut worst = vec![f64::NEG_INFINITY; ok.len()];
-        for ((model, data, labels), refits) in members.iter().zip(refits.iter_mut()) {
-            let (x, t, _) = *data;
-            let e = table(model, (x, t), labels, m, |l| Some(usize::from(l)))?;
+        let tables = members
+            .par_iter()
+            .map(|(model, (x, t, _), labels)| {
+                table(model, (x, t), labels, m, |l| Some(usize::from(l)))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        // The refits not kept from the last round, all in parallel (each seeded on its own).
+        let todo: Vec<(usize, usize)> = (refits.iter().enumerate())
+            .flat_map(|(j, r)| {
+                (0..r.len())
+                    .filter(|&k| r[k].is_none())
+                    .map(move |k| (j, k))
+            })
+            .collect();
+        let done = todo
+            .par_iter()
+            .map(|&(j, k)| {
+                let ((model, data, labels), e) = (&members[j], &tables[j]);
+                // Start from the generator that fits both segments better.
+                let both = |g: usize| e[k * m + g] + e[(k + 1) * m + g];
+                let start = if both(k + 1) < both(k) { k + 1 } else { k };
+                let seed = model.episodes_trained as u64;
+                refit(model, *data, labels, k as u8, start, seed)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        for (&(j, k), r) in todo.iter().zip(done) {
+            refits[j][k] = Some(r);
+        }
+        for (e, refits) in tables.iter().zip(&refits) {
             let own = |l: usize| e[l * m + l];
             let total: f64 = (0..m).map(own).sum();
-            for (k, slot) in refits.iter_mut().enumerate() {
-                if slot.is_none() {
-                    // Start from the generator that fits both segments better.
-                    let both = |j: usize| e[k * m + j] + e[(k + 1) * m + j];
-                    let start = if both(k + 1) < both(k) { k + 1 } else { k };
-                    let seed = model.episodes_trained as u64;
-                    *slot = Some(refit(model, *data, labels, k as u8, start, seed)?);
-                }
+            for (k, slot) in refits.iter().enumerate() {
                 let cost = slot.as_ref().map_or(f64::INFINITY, |r| r.1) - (own(k) + own(k + 1));
                 ok[k] &= cost <= tolerance * total;
                 worst[k] = worst[k].max(cost / total);

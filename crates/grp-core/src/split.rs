@@ -20,8 +20,8 @@
 //! the merge would not undo it. The candidates worth making are made largest saving first, as
 //! many as there are retired layers: layer k becomes the first half, a new layer k + 1 the
 //! second (with a copy of k's switch detector), the later layers move up by one. Halves are not
-//! split again. Deterministic (the refits are seeded); learners segmented together are split
-//! together, on their weighted errors.
+//! split again. Deterministic (the refits are seeded, and run in parallel: the same bits for any
+//! thread count); learners segmented together are split together, on their weighted errors.
 
 use crate::error::GrpError;
 use crate::merge::{Member, refit_where, table};
@@ -29,6 +29,7 @@ use crate::model::Grp;
 use crate::segment;
 use crate::shared::{error_floor, error_weights};
 use crate::train::sample_costs;
+use rayon::prelude::*;
 
 /// Times the cut of a split candidate is re-decided between its two halves' generators.
 pub const SPLIT_ROUNDS: usize = 2;
@@ -49,10 +50,15 @@ pub(crate) fn split(members: &mut [Member<'_>], tolerance: f64) -> Result<usize,
         return Ok(0);
     }
     let errors = Errors::of(members)?;
-    let mut found = Vec::new();
-    for k in 0..live {
-        found.extend(candidate(members, &errors, k, tolerance)?);
-    }
+    // Every segment's candidate in parallel (each refit seeded on its own: the same bits for
+    // any thread count).
+    let mut found: Vec<Candidate> = (0..live)
+        .into_par_iter()
+        .map(|k| candidate(members, &errors, k, tolerance))
+        .collect::<Result<Vec<_>, _>>()?
+        .into_iter()
+        .flatten()
+        .collect();
     found.sort_by(|a, b| b.gain.total_cmp(&a.gain));
     found.truncate(m - live);
     // From the last segment to the first, so that each candidate's segment keeps its index.
@@ -152,11 +158,12 @@ fn candidate(
     let episodes = config.episodes.min(config.split_refit_episodes);
     let refit_halves = |side: &[u8]| -> Result<Vec<[Grp; 2]>, GrpError> {
         members
-            .iter()
+            .par_iter()
             .map(|(model, data, _)| {
                 let seed = model.episodes_trained as u64;
                 let half = |h: u8| refit_where(model, *data, |i| side[i] == h, k, seed, episodes);
-                Ok([half(0)?, half(1)?])
+                let (a, b) = rayon::join(|| half(0), || half(1));
+                Ok([a?, b?])
             })
             .collect()
     };
@@ -186,26 +193,28 @@ fn candidate(
         halves = refit_halves(&side)?;
     }
     // The reference: generator k refitted alone on the whole segment, as long.
-    let mut gain = f64::NEG_INFINITY;
-    for (((model, data, labels), pair), total) in members.iter().zip(&halves).zip(totals) {
-        let seed = model.episodes_trained as u64;
-        let one = refit_where(model, *data, |i| side[i] < 2, k, seed, episodes)?;
-        let (x, t, _) = *data;
-        let e_one = table(&one, (x, t), labels, 1, |l| {
-            (usize::from(l) == k).then_some(0)
-        })?[0];
-        let mut e_two = 0.0;
-        for &(lo, hi) in &runs {
-            for (h, sub) in pair.iter().enumerate() {
-                sample_costs(sub, (x, t), lo..hi, 1, &mut e)?;
-                e_two += (e.iter().zip(&side[lo..hi]))
-                    .filter(|(_, s)| usize::from(**s) == h)
-                    .map(|(e, _)| e)
-                    .sum::<f64>();
+    let gains = (members.par_iter().zip(&halves).zip(totals))
+        .map(|(((model, data, labels), pair), total)| {
+            let seed = model.episodes_trained as u64;
+            let one = refit_where(model, *data, |i| side[i] < 2, k, seed, episodes)?;
+            let (x, t, _) = *data;
+            let e_one = table(&one, (x, t), labels, 1, |l| {
+                (usize::from(l) == k).then_some(0)
+            })?[0];
+            let (mut e_two, mut e) = (0.0, Vec::new());
+            for &(lo, hi) in &runs {
+                for (h, sub) in pair.iter().enumerate() {
+                    sample_costs(sub, (x, t), lo..hi, 1, &mut e)?;
+                    e_two += (e.iter().zip(&side[lo..hi]))
+                        .filter(|(_, s)| usize::from(**s) == h)
+                        .map(|(e, _)| e)
+                        .sum::<f64>();
+                }
             }
-        }
-        gain = gain.max((e_one - e_two) / total);
-    }
+            Ok((e_one - e_two) / total)
+        })
+        .collect::<Result<Vec<f64>, GrpError>>()?;
+    let gain = gains.into_iter().fold(f64::NEG_INFINITY, f64::max);
     Ok((gain > tolerance).then(|| Candidate {
         k,
         gain,
