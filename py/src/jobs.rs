@@ -16,7 +16,7 @@ use swingleg_sim::sample_initial_conditions;
 
 use crate::config::parse;
 use crate::errors::{arg_count, arg_u64, grp_err, job_err, no_panic, raise, ser_to_py, sim_err};
-use crate::model::Model;
+use crate::pair::Model;
 
 /// Trains a run (its config as JSON) as `grp train` does: demonstrations from the training
 /// set, then the hip and knee learners in parallel. Returns a dict with `model` (a `Model`),

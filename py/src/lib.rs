@@ -13,6 +13,7 @@ mod fit;
 mod jobs;
 mod mcap;
 mod model;
+mod pair;
 mod sim;
 mod sweep;
 
@@ -23,7 +24,7 @@ use pyo3::prelude::*;
 fn _grp_model(m: &Bound<'_, PyModule>) -> PyResult<()> {
     numpy_api(m.py())?;
     m.add_class::<model::Grp>()?;
-    m.add_class::<model::Model>()?;
+    m.add_class::<pair::Model>()?;
     m.add_class::<env::LegBatch>()?;
     m.add_class::<fit::FitModel>()?;
     m.add_class::<fit::Policy>()?;

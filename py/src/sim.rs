@@ -18,7 +18,8 @@ use crate::errors::{
     Array, arg_array, arg_count, arg_f64, arg_u64, check_finite, fmt_shape, initial_err, no_panic,
     raise, shape_err, sim_err,
 };
-use crate::model::{Model, config_json};
+use crate::model::config_json;
+use crate::pair::Model;
 
 /// Largest number of swings or initial conditions one call may ask for.
 const MAX_SWINGS: u64 = 10_000_000;

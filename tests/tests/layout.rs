@@ -80,7 +80,7 @@ fn the_wheel_links_no_command_line_crate() {
 
 #[test]
 fn the_libraries_link_no_command_line_crate() {
-    for package in ["swingleg-sim", "grp-core", "grp-jobs"] {
+    for package in ["swingleg-sim", "grp-core", "grp-fit", "grp-jobs"] {
         assert_no_cli_crates(package);
     }
 }
@@ -97,7 +97,8 @@ fn the_binary_is_where_the_command_line_crates_are() {
     }
 }
 
-/// Longest source file a reader is asked to hold in mind (lines), in `crates/*/src`.
+/// Longest source file a reader is asked to hold in mind (lines), in `crates/*/src` and the
+/// bindings' `py/src`.
 const MAX_SOURCE_LINES: usize = 700;
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
@@ -127,6 +128,7 @@ fn no_source_file_is_longer_than_a_reader_can_hold() {
             rust_files(&src, &mut files);
         }
     }
+    rust_files(&root.join("py/src"), &mut files);
     assert!(files.len() > 20, "too few sources found: {files:?}");
     let mut long = Vec::new();
     for f in &files {
