@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, TypedDict, Union
 
@@ -339,7 +339,10 @@ def modularity(
     and their means. Raises :class:`~grp_model.ShapeError` on a label or phase out of range or
     lengths that differ.
     """
-    as_lists = lambda v: [np.asarray(a, dtype=np.int64).ravel().tolist() for a in v]  # noqa: E731
+
+    def as_lists(v: Sequence[ArrayLike]) -> list[list[int]]:
+        return [np.asarray(a, dtype=np.int64).ravel().tolist() for a in v]
+
     result: dict[str, Any] = _native.modularity(
         as_lists(labels), as_lists(phases), layers=layers, min_steps=min_steps
     )

@@ -187,7 +187,10 @@ def fit(
     lab = None
     if labels is not None:
         lab = [np.asarray(l, dtype=np.float64).ravel() for l in labels]
-    names = lambda given, p, k: list(given) if given is not None else [f"{p}{i}" for i in range(k)]
+
+    def names(given: Sequence[str] | None, prefix: str, k: int) -> list[str]:
+        return list(given) if given is not None else [f"{prefix}{i}" for i in range(k)]
+
     cb: Any = _progress_bar if progress is True else (progress or None)
     cfg = None if config is None else _as_json(config, "fit")
     model, report = _native._fit(
