@@ -3,5 +3,7 @@
 //! hand-write stored in the model file, and the per-episode report of which layer is in charge.
 
 pub mod demos;
+#[cfg(feature = "files")]
+pub mod files;
 
 pub use demos::{DemoError, Demos, Episode};

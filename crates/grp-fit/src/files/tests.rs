@@ -1,0 +1,1 @@
+//! Round trips and bad files for every format.
