@@ -85,6 +85,28 @@ fn the_libraries_link_no_command_line_crate() {
     }
 }
 
+/// The demonstration-file readers (grp-fit's `files` feature), which only the binary turns on.
+const FILE_READERS: [&str; 5] = ["csv", "parquet", "arrow-array", "npyz", "zip"];
+
+#[test]
+fn the_wheel_and_the_libraries_link_no_demonstration_file_reader() {
+    for package in ["grp-model-py", "grp-fit", "grp-jobs"] {
+        let deps = normal_dependencies(package);
+        let readers: Vec<&String> = deps
+            .iter()
+            .filter(|d| FILE_READERS.contains(&d.as_str()))
+            .collect();
+        assert!(
+            readers.is_empty(),
+            "{package} links the file readers {readers:?}; only grp-cli turns on grp-fit/files"
+        );
+    }
+    let deps = normal_dependencies("grp-cli");
+    for name in FILE_READERS {
+        assert!(deps.iter().any(|d| d == name), "grp-cli lacks {name}");
+    }
+}
+
 #[test]
 fn the_binary_is_where_the_command_line_crates_are() {
     // The check above can only fail if the names it looks for are the ones cargo prints.

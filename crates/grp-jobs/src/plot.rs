@@ -13,6 +13,8 @@
 //! - [`grouped_bars`] draws one group of bars per category with optional horizontal reference
 //!   lines (e.g. landing error per test swing, target vs learned controller, against the paper's
 //!   mean).
+//! - [`layer_steps`] draws the layer in charge along a few episodes, one step line each
+//!   (`grp fit`'s `layers.svg`).
 //!
 //! Every figure is rendered completely to temporary files in the destination directory, which
 //! are then renamed onto `stem.svg` and `stem.png`, so a reader never sees a half-written figure
@@ -47,12 +49,14 @@
 mod bars;
 mod common;
 mod heatmap;
+mod layers;
 mod line;
 
 use std::path::PathBuf;
 
 pub use bars::grouped_bars;
 pub use heatmap::heatmap;
+pub use layers::{LAYER_EPISODES_SHOWN, layer_steps};
 pub use line::line_figure;
 
 /// One line in a [`Panel`]: points `(x[i], y[i])` joined in order.

@@ -7,7 +7,7 @@
 //! directory as this test executable (`<target>/<profile>/deps/<test>` → `<target>/<profile>/grp`),
 //! which is where `cargo build --bins` (run by `scripts/test` before the tests) puts it, for any
 //! `CARGO_TARGET_DIR`. If that file is missing or older than any source it is built from (the
-//! sources and manifests of `grp-cli`, `grp-jobs`, `grp-core`, `swingleg-sim`, the root
+//! sources and manifests of `grp-cli`, `grp-jobs`, `grp-fit`, `grp-core`, `swingleg-sim`, the root
 //! manifest and the lock file), the helper runs `cargo build --bin grp` for the same profile and target
 //! directory first, so a bare `cargo nextest run --workspace` or `cargo test` never runs a
 //! stale binary. (Neither cargo nor nextest holds the build lock while tests run.)
@@ -50,7 +50,7 @@ fn sources_mtime() -> SystemTime {
     for p in ["Cargo.toml", "Cargo.lock"] {
         newest_mtime(&root.join(p), &mut newest);
     }
-    for krate in ["grp-cli", "grp-jobs", "grp-core", "swingleg-sim"] {
+    for krate in ["grp-cli", "grp-jobs", "grp-fit", "grp-core", "swingleg-sim"] {
         for p in ["src", "schemas", "Cargo.toml"] {
             newest_mtime(&root.join("crates").join(krate).join(p), &mut newest);
         }

@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod disturbance;
 pub mod eval;
+pub mod fit;
 pub mod inspect;
 pub mod interrupt;
 pub mod models;
@@ -109,6 +110,7 @@ Examples:
   grp sweep --set knee.mu=1e-4,3e-4 --set seed=1,2,3 --out runs/sweep
   grp simulate --alpha-tgt-deg 70 --hip-velocity-rad-s -2 --knee-velocity-rad-s -4 --out swing.mcap
   grp inspect runs/default/train.mcap
+  grp fit --demos demos.csv --obs x,v --act u --episode run --out runs/fit
   grp completions bash > ~/.local/share/bash-completion/completions/grp";
 
 /// Train, evaluate, simulate and inspect GRP swing-leg controllers.
@@ -131,6 +133,8 @@ pub enum Command {
     Simulate(simulate::Args),
     /// Summarise and check an MCAP log written by grp.
     Inspect(inspect::Args),
+    /// Fit a GRP model to anyone's demonstrations (CSV, Parquet, NPZ or MCAP).
+    Fit(fit::Args),
     /// Run every experiment of the paper and write a report with figures.
     Reproduce(reproduce::Args),
     /// Train and score every cell of a grid of config overrides, in parallel.
@@ -150,6 +154,7 @@ pub fn run(cli: Cli) -> Result<ExitCode, Failure> {
         Command::Eval(a) => eval::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Inspect(a) => inspect::run(a),
+        Command::Fit(a) => fit::run(a),
         Command::Reproduce(a) => reproduce::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Bench(a) => bench::run(a),
