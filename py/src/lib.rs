@@ -9,9 +9,11 @@
 mod config;
 mod env;
 mod errors;
+mod fit;
 mod jobs;
 mod mcap;
 mod model;
+mod pair;
 mod sim;
 mod sweep;
 
@@ -22,8 +24,12 @@ use pyo3::prelude::*;
 fn _grp_model(m: &Bound<'_, PyModule>) -> PyResult<()> {
     numpy_api(m.py())?;
     m.add_class::<model::Grp>()?;
-    m.add_class::<model::Model>()?;
+    m.add_class::<pair::Model>()?;
     m.add_class::<env::LegBatch>()?;
+    m.add_class::<fit::FitModel>()?;
+    m.add_class::<fit::Policy>()?;
+    m.add_function(wrap_pyfunction!(fit::fit_native, m)?)?;
+    m.add_function(wrap_pyfunction!(fit::fit_report_native, m)?)?;
     m.add_function(wrap_pyfunction!(config::config_resolve, m)?)?;
     m.add_function(wrap_pyfunction!(config::config_schema, m)?)?;
     m.add_function(wrap_pyfunction!(config::grp_config_recipe, m)?)?;
