@@ -1,13 +1,15 @@
 //! `grp fit` through the built binary: a CSV of two regimes (a = 2x while x < 0.5, then
 //! a = −x, six episodes of 40 rows, labelled by regime) gives model.json, fit.json and the
 //! layers figure, exit 0; a file that lacks a named column exits 3 naming the column and the
-//! columns there are, and leaves no output directory.
+//! columns there are, and leaves no output directory. The README's `grp fit` example runs as
+//! written.
 
 mod common;
 
 use std::path::Path;
+use std::process::Command;
 
-use common::{grp, listing, s};
+use common::{grp, grp_bin, listing, root, s};
 use serde_json::Value;
 
 /// Six episodes of 40 rows: x rising from 0.2 (each episode a little higher), v its step,
@@ -112,4 +114,77 @@ fn a_missing_column_exits_3_naming_it_and_leaves_no_output() {
     ]);
     assert!(!out.exists());
     assert_eq!(listing(dir.path()), before);
+}
+
+#[test]
+fn the_readme_example_runs() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let script: String = readme
+        .lines()
+        .skip_while(|l| !l.starts_with("### From a file: `grp fit`"))
+        .skip_while(|l| *l != "```sh")
+        .skip(1)
+        .take_while(|l| *l != "```")
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert!(script.contains("grp fit --demos"), "no example found");
+    let dir = tempfile::tempdir().unwrap();
+    let path = std::env::join_paths(
+        std::iter::once(grp_bin().parent().unwrap().to_path_buf()).chain(std::env::split_paths(
+            &std::env::var_os("PATH").unwrap_or_default(),
+        )),
+    )
+    .unwrap();
+    let out = Command::new("bash")
+        .args(["-euo", "pipefail", "-c", &script])
+        .current_dir(dir.path())
+        .env("PATH", path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{script}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(dir.path().join("runs/fit/model.json").is_file());
+}
+
+#[test]
+fn a_log_of_grp_simulate_is_read_with_the_swing_leg_preset() {
+    let dir = tempfile::tempdir().unwrap();
+    let (log, out) = (dir.path().join("swing.mcap"), dir.path().join("fit"));
+    grp(&[
+        "simulate",
+        "--alpha-tgt-deg",
+        "70",
+        "--hip-velocity-rad-s",
+        "-2",
+        "--knee-velocity-rad-s",
+        "-4",
+        "--out",
+        s(&log),
+        "--quiet",
+    ])
+    .expect_code(0);
+    let r = grp(&[
+        "fit",
+        "--demos",
+        s(&log),
+        "--episodes",
+        "5",
+        "--out",
+        s(&out),
+    ]);
+    r.expect_code(0)
+        .stderr_has(&["--topic /swingleg/state", "--episode swing"]);
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
+    assert_eq!(
+        report["outputs"][1]["name"],
+        "/swingleg/target.knee_torque_nm"
+    );
+    assert!(
+        report["modularity"].is_object(),
+        "the target's phases are the labels"
+    );
 }

@@ -105,7 +105,7 @@ pub fn swingleg_preset(topics: &[String]) -> Option<Columns> {
 }
 
 /// The columns of the flags, or the swing-leg preset for a project log given without them.
-fn columns(args: &Args, progress: &Progress) -> Result<Columns, Failure> {
+fn columns(args: &Args) -> Result<Columns, Failure> {
     let cols = Columns {
         obs: args.obs.clone(),
         act: args.act.clone(),
@@ -124,7 +124,10 @@ fn columns(args: &Args, progress: &Progress) -> Result<Columns, Failure> {
     let Some(preset) = swingleg_preset(&topics) else {
         return Ok(cols);
     };
-    progress.println(format_args!(
+    if args.quiet {
+        return Ok(preset);
+    }
+    eprintln!(
         "a swing-leg log: reading --topic {} --obs {} --act {} --episode swing{}",
         TOPIC_STATE,
         preset.obs.join(","),
@@ -134,7 +137,7 @@ fn columns(args: &Args, progress: &Progress) -> Result<Columns, Failure> {
             .as_ref()
             .map(|l| format!(" --labels {l}"))
             .unwrap_or_default()
-    ));
+    );
     Ok(preset)
 }
 
@@ -165,9 +168,8 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     }
     super::distinct_files(&[("--demos", &args.demos, false), ("--out", &args.out, true)])?;
     let cfg = config(args.config.as_deref(), args.episodes)?;
-    let progress = Progress::new(args.quiet);
     // The file is read before the output directory exists: a bad file leaves nothing behind.
-    let cols = columns(&args, &progress)?;
+    let cols = columns(&args)?;
     let demos: Demos = read_demos(&args.demos, &cols).code(Code::BadInput)?;
     set_threads(args.threads)?;
     let out = output::StagingDir::new(&args.out, args.force).code(Code::Output)?;
@@ -175,6 +177,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     interrupt::install();
     let started = Instant::now();
 
+    let progress = Progress::new(args.quiet);
     let bar = progress.bar("fit episodes", cfg.episodes as u64);
     let mut observer = |p: &FitProgress<'_>| {
         bar.set_position(p.done as u64);
