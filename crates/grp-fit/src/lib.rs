@@ -22,6 +22,8 @@
 
 pub mod config;
 pub mod demos;
+#[cfg(feature = "files")]
+pub mod files;
 mod learn;
 mod model;
 
