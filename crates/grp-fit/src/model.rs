@@ -185,8 +185,7 @@ impl FitModel {
 }
 
 fn hash(f: &File) -> String {
-    let v = serde_json::to_value(f).expect("a fit model serialises");
-    let mut v = v;
+    let mut v = serde_json::to_value(f).expect("a fit model serialises");
     if let Some(o) = v.as_object_mut() {
         o.remove("content_hash");
     }
