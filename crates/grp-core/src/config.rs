@@ -196,6 +196,16 @@ pub struct GrpConfig {
     /// files write it only when not 200 (a file without it, written before it was a setting,
     /// means 200).
     pub split_refit_episodes: usize,
+    /// The target's lower saturation bound, physical units, or `None` (default): none. A
+    /// sample whose target is at or below it is fitted one-sidedly: a prediction further below
+    /// counts as no error, as for an actuator that saturates there (a policy clamps its action
+    /// at the bound, so any prediction past it acts the same). Everywhere an error is measured
+    /// (the training step, the segmentation, merging, splitting, calibration and the fit
+    /// report) the residual is [`GrpConfig::residual`]. Model files write it only when set.
+    pub target_min: Option<f64>,
+    /// The target's upper saturation bound, physical units, or `None` (default): as
+    /// `target_min`, above. Model files write it only when set.
+    pub target_max: Option<f64>,
 }
 
 impl Default for GrpConfig {
@@ -225,6 +235,8 @@ impl Default for GrpConfig {
             merge_tolerance: 0.03,
             split_tolerance: 0.0,
             split_refit_episodes: SPLIT_REFIT_EPISODES,
+            target_min: None,
+            target_max: None,
         }
     }
 }
@@ -249,10 +261,29 @@ impl GrpConfig {
     }
 
     /// True when the configuration uses only what model files of format version 1 could say
-    /// (no segment references, no latched responsibilities).
+    /// (no segment references, no latched responsibilities, no target bounds).
     pub fn is_v1(&self) -> bool {
         self.reference == ReferenceRule::PerStep
             && self.responsibility != ResponsibilityRule::Latched
+            && self.target_min.is_none()
+            && self.target_max.is_none()
+    }
+
+    /// The residual `t − g` of a prediction `g` of the target `t`, both in units of `unit`
+    /// physical units (1 for physical, `target_scale` for scaled), with the saturation bounds
+    /// `target_min` / `target_max`: 0 where `t` is at a bound and `g` is past it on the same
+    /// side. Exactly `t − g` without bounds.
+    #[inline]
+    pub fn residual(&self, t: f64, g: f64, unit: f64) -> f64 {
+        let e = t - g;
+        match (self.target_min, self.target_max) {
+            (None, None) => e,
+            (lo, hi) => {
+                let past_hi = hi.is_some_and(|h| t * unit >= h && e < 0.0);
+                let past_lo = lo.is_some_and(|l| t * unit <= l && e > 0.0);
+                if past_hi || past_lo { 0.0 } else { e }
+            }
+        }
     }
 
     /// The paper's recipe, as far as the paper gives one: independent sigmoid RPs, raw inputs,
@@ -414,6 +445,28 @@ impl GrpConfig {
                 "must be at least 1 (try 200)",
             ));
         }
+        for (field, bound) in [
+            ("target_min", self.target_min),
+            ("target_max", self.target_max),
+        ] {
+            if let Some(b) = bound {
+                finite_in(
+                    field,
+                    b,
+                    true,
+                    "must be finite (a saturation bound in physical units), or absent for none",
+                )?;
+            }
+        }
+        if let (Some(lo), Some(hi)) = (self.target_min, self.target_max)
+            && lo >= hi
+        {
+            return Err(bad(
+                "target_min",
+                lo,
+                &format!("must be below target_max ({hi})"),
+            ));
+        }
         if self.responsibility == ResponsibilityRule::Latched
             && self.reference != ReferenceRule::Segments
         {
@@ -425,5 +478,51 @@ impl GrpConfig {
             ));
         }
         Ok(ValidConfig(self.clone()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::GrpConfig;
+
+    #[test]
+    fn the_residual_is_one_sided_only_at_a_bound() {
+        let free = GrpConfig::default();
+        assert_eq!(free.residual(1.0, 3.0, 1.0), -2.0);
+        let c = GrpConfig {
+            target_min: Some(-2.0),
+            target_max: Some(4.0),
+            ..GrpConfig::default()
+        };
+        // At the upper bound: past it no error, short of it the usual one.
+        assert_eq!(c.residual(4.0, 5.0, 1.0), 0.0);
+        assert_eq!(c.residual(4.0, 3.0, 1.0), 1.0);
+        // At the lower bound, mirrored; inside the bounds, always the usual one.
+        assert_eq!(c.residual(-2.0, -3.0, 1.0), 0.0);
+        assert_eq!(c.residual(-2.0, -1.0, 1.0), -1.0);
+        assert_eq!(c.residual(1.0, 5.0, 1.0), -4.0);
+        // Scaled units: the bounds are physical, the values in units of `unit`.
+        assert_eq!(c.residual(0.04, 0.05, 100.0), 0.0);
+        assert!((c.residual(0.03, 0.05, 100.0) + 0.02).abs() < 1e-15);
+        let bad = GrpConfig {
+            target_min: Some(4.0),
+            ..c.clone()
+        };
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("target_max")
+        );
+        let nan = GrpConfig {
+            target_max: Some(f64::NAN),
+            ..c
+        };
+        assert!(
+            nan.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("target_max")
+        );
     }
 }

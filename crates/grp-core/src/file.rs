@@ -31,7 +31,8 @@ pub const FORMAT: &str = "grp-model";
 /// - 2: adds `config.reference`, `switch_penalty`, `segment_every`, `segment_rounds`,
 ///   `calibrate_switches` (written only when false; absent, as in files of grp 0.2, it is
 ///   true), `merge_tolerance` and `split_tolerance` (each written only when not 0; absent, it
-///   is 0), `split_refit_episodes` (written only when not 200; absent, it is 200), the `latched`
+///   is 0), `split_refit_episodes` (written only when not 200; absent, it is 200),
+///   `target_min` and `target_max` (each written only when set), the `latched`
 ///   responsibility rule
 ///   and each layer's `rp_bias`.
 ///
@@ -40,7 +41,7 @@ pub const FORMAT: &str = "grp-model";
 pub const FORMAT_VERSION: u32 = 2;
 
 /// The config keys that version 1 files do not have.
-const V2_KEYS: [&str; 8] = [
+const V2_KEYS: [&str; 10] = [
     "reference",
     "switch_penalty",
     "segment_every",
@@ -49,6 +50,8 @@ const V2_KEYS: [&str; 8] = [
     "merge_tolerance",
     "split_tolerance",
     "split_refit_episodes",
+    "target_min",
+    "target_max",
 ];
 
 /// The version a model's file has: the oldest that can say everything about it.
@@ -75,9 +78,12 @@ mod tests {
             merge_tolerance: 0.01,
             split_tolerance: 0.02,
             split_refit_episodes: 800,
+            target_min: Some(-1.0),
+            target_max: Some(2.0),
             ..GrpConfig::per_step()
         };
-        // Version 2 with calibration off and merging on writes every field, in struct order.
+        // Version 2 with calibration off, merging on and bounds set writes every field, in
+        // struct order.
         assert_eq!(view(&off, 2), full_of(&off));
         // Version 1: without the version-2 keys.
         let mut want = map(&full_of(&off));
@@ -94,6 +100,8 @@ mod tests {
         want.remove("calibrate_switches");
         want.remove("split_tolerance");
         want.remove("split_refit_episodes");
+        want.remove("target_min");
+        want.remove("target_max");
         assert_eq!(map(&view(&on, 2)), want);
         let unmerged = GrpConfig {
             merge_tolerance: 0.0,
@@ -151,6 +159,12 @@ impl Serialize for ConfigView<'_> {
             }
             if c.split_refit_episodes != crate::config::SPLIT_REFIT_EPISODES {
                 st.serialize_field("split_refit_episodes", &c.split_refit_episodes)?;
+            }
+            if let Some(lo) = c.target_min {
+                st.serialize_field("target_min", &lo)?;
+            }
+            if let Some(hi) = c.target_max {
+                st.serialize_field("target_max", &hi)?;
             }
         }
         st.end()

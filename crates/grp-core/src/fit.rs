@@ -32,7 +32,8 @@ pub struct FitReport {
 pub fn fit_report(model: &Grp, data: &[Sequence]) -> Result<FitReport, GrpError> {
     let (m, n) = (model.layers(), model.inputs());
     validate_data(data, n)?;
-    let segments = model.config.reference == ReferenceRule::Segments;
+    let cfg = &model.config;
+    let segments = cfg.reference == ReferenceRule::Segments;
     let mut v = LayerValues::for_model(model);
     let mut err = vec![0.0; m];
     let mut rref = vec![0.0; m];
@@ -60,15 +61,16 @@ pub fn fit_report(model: &Grp, data: &[Sequence]) -> Result<FitReport, GrpError>
         if segments {
             cost.clear();
             for (g, &t) in gens.chunks_exact(m).zip(&seq.targets) {
-                cost.extend(g.iter().map(|g| ((t - g) / ts).powi(2)));
+                cost.extend(g.iter().map(|g| (cfg.residual(t, *g, 1.0) / ts).powi(2)));
             }
             labels.resize(seq.len(), 0);
             segment::left_to_right(&cost, m, model.config.switch_penalty, &mut dp, &mut labels);
         }
         for (i, (g, &t)) in gens.chunks_exact(m).zip(&seq.targets).enumerate() {
             for k in 0..m {
-                err[k] = (t - g[k]) / ts;
-                sq_gen[k] += (t - g[k]).powi(2);
+                let e = cfg.residual(t, g[k], 1.0);
+                err[k] = e / ts;
+                sq_gen[k] += e * e;
             }
             if segments {
                 rref.fill(0.0);
@@ -80,8 +82,8 @@ pub fn fit_report(model: &Grp, data: &[Sequence]) -> Result<FitReport, GrpError>
             for (a, r) in acc_rref.iter_mut().zip(&rref) {
                 *a += r;
             }
-            sq += (totals[i] - t).powi(2);
-            sq_ref += (yr - t).powi(2);
+            sq += cfg.residual(t, totals[i], 1.0).powi(2);
+            sq_ref += cfg.residual(t, yr, 1.0).powi(2);
             cnt += 1;
         }
     }

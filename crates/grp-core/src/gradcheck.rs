@@ -4,7 +4,7 @@
 //! the target divided by `target_scale` (physical `x` and `target` are converted first). The
 //! losses are those the trainer descends:
 //! `J_G^k = ½((r − G^k)² + λ Σ (W^k)²)` for the generators (layer k's weights enter only
-//! `J_G^k`), and for the RPs the loss of the model's [`crate::ResponsibilityRule`] (sum of the
+//! `J_G^k`; with saturation bounds, `r − G^k` is [`crate::GrpConfig::residual`]), and for the RPs the loss of the model's [`crate::ResponsibilityRule`] (sum of the
 //! per-layer squared losses, or the softmax cross-entropy), with the reference responsibilities
 //! `r_RP` held fixed — they are targets, computed from the generators, not from `R`.
 //!
@@ -69,7 +69,11 @@ impl Eval {
             .collect();
         let t = target / model.target_scale();
         let (g, ..) = Self::forward(model, &xn)?;
-        let err: Vec<f64> = g.iter().map(|g| t - g).collect();
+        let ts = model.target_scale();
+        let err: Vec<f64> = g
+            .iter()
+            .map(|g| model.config().residual(t, *g, ts))
+            .collect();
         let mut rref = vec![0.0; model.layers()];
         reference_responsibility(&err, model.gamma(), &mut rref);
         Ok(Eval { xn, t, rref })
@@ -93,8 +97,9 @@ impl Eval {
         let lam = model.config().lambda;
         let (g, _, sig, pi) = Self::forward(model, &self.xn)?;
         let sq = |v: &[f64]| v.iter().map(|w| w * w).sum::<f64>();
+        let e = |k: usize| model.config().residual(self.t, g[k], model.target_scale());
         let jg = (0..m)
-            .map(|k| 0.5 * ((self.t - g[k]).powi(2) + lam * sq(model.generator_storage(k))))
+            .map(|k| 0.5 * (e(k).powi(2) + lam * sq(model.generator_storage(k))))
             .collect();
         let reg: f64 = 0.5 * lam * sq(&model.rp_w[..m * nn]); // any layout: a sum of squares
         let jrp = match model.config().responsibility {
@@ -146,7 +151,7 @@ pub fn analytic_gradients(
         unit::factors(simd, rule, diag, &ev.xn, exps, g[k], &mut c, &mut d);
         let dst = &mut out.generator[k * nn..(k + 1) * nn];
         unit::unit_gradient(&ev.xn, &c, &d, dst);
-        let e = ev.t - g[k];
+        let e = cfg.residual(ev.t, g[k], model.target_scale());
         for (o, wij) in dst.iter_mut().zip(model.generator_weights(k)) {
             *o = -e * *o + cfg.lambda * wij;
         }

@@ -157,7 +157,7 @@ fn step<S: pulp::Simd>(
         &mut next_latch,
     );
     for (e, g) in s.err.iter_mut().zip(&s.g) {
-        *e = t - g;
+        *e = cfg.residual(t, *g, cfg.target_scale);
     }
     match label {
         Some(l) => {

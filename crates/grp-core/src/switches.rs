@@ -152,7 +152,8 @@ pub(crate) fn calibrate(members: &mut [Member<'_>], weights: &[f64]) -> Result<u
             model.forward_scaled(xs, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
             for k in 0..m {
                 trained[k][idx] = slope * b[k];
-                e[idx * m + k] += w * ((ti - g[k]) * (ti - g[k]));
+                let r = model.config.residual(ti, g[k], model.target_scale());
+                e[idx * m + k] += w * (r * r);
             }
         }
     }

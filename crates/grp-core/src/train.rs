@@ -498,8 +498,9 @@ impl Trainer {
 
     fn account(&mut self, t: f64, (y, yr): (f64, f64)) {
         self.sample_in_episode += 1;
-        self.acc_sq += (y - t) * (y - t);
-        self.acc_ref_sq += (yr - t) * (yr - t);
+        let (cfg, ts) = (&self.model.config, self.model.target_scale());
+        self.acc_sq += cfg.residual(t, y, ts).powi(2);
+        self.acc_ref_sq += cfg.residual(t, yr, ts).powi(2);
         for (a, p) in self.acc_pi.iter_mut().zip(&self.s.pi) {
             *a += p;
         }
@@ -660,8 +661,9 @@ pub(crate) fn sample_costs(
     for idx in range {
         let xs = &x[idx * n..(idx + 1) * n];
         model.forward_scaled(xs, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
-        let ti = t[idx];
-        cost.extend(g[..live].iter().map(|g| (ti - g) * (ti - g)));
+        let (cfg, ti) = (&model.config, t[idx]);
+        let ts = model.target_scale();
+        cost.extend(g[..live].iter().map(|g| cfg.residual(ti, *g, ts).powi(2)));
     }
     Ok(())
 }

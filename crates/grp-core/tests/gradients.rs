@@ -9,7 +9,8 @@ mod common;
 
 use grp_core::gradcheck::{analytic_gradients, check};
 use grp_core::{
-    GradientRule, Grp, GrpConfig, InputNormalisation, ReferenceRule, ResponsibilityRule, Trainer,
+    GradientRule, Grp, GrpConfig, InputNormalisation, LayerValues, ReferenceRule,
+    ResponsibilityRule, Trainer,
 };
 use proptest::prelude::*;
 
@@ -95,6 +96,55 @@ proptest! {
         let r = check(&g, &x, t, GradientRule::Paper, 1e-3);
         prop_assert!(r.error.is_none(), "{:?}", r.error);
         prop_assert!(r.generator_max_rel_error > 1e-2, "paper rule agreed: {}", r.generator_max_rel_error);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 48,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20_261_224),
+        ..ProptestConfig::default()
+    })]
+
+    /// With saturation bounds and the target at one of them, the generators' gradients are
+    /// still exact: 0 from the error where a generator is past the bound on the target's side,
+    /// the usual one where it is not (cases within 0.05 of the kink are left out: the central
+    /// differences straddle it).
+    #[test]
+    fn exact_gradients_match_central_differences_at_a_saturated_target(
+        (m, n, rule, w, x, _t, gamma, lambda) in case(), upper in any::<bool>(),
+    ) {
+        let mut g = model(m, n, rule, &w, gamma, lambda);
+        let mut c = g.config().clone();
+        (c.target_min, c.target_max) = (Some(-0.3), Some(0.3));
+        let c = common::cfg(c);
+        let weights: Vec<Vec<f64>> = (0..m).map(|k| g.generator_weights(k)).collect();
+        let rp: Vec<Vec<f64>> = (0..m).map(|k| g.rp_weights(k)).collect();
+        g = Grp::new(&c, 0);
+        for k in 0..m {
+            g.set_generator_weights(k, &weights[k]).unwrap();
+            g.set_rp_weights(k, &rp[k]).unwrap();
+        }
+        g.set_gamma(gamma).unwrap();
+        let t = if upper { 0.3 } else { -0.3 };
+        let mut v = LayerValues::for_model(&g);
+        g.forward(&x, &mut v).unwrap();
+        let pred = v.generator.clone();
+        prop_assume!(pred.iter().all(|p| (p - t).abs() > 0.05));
+        let r = check(&g, &x, t, GradientRule::Exact, 1e-3);
+        prop_assert!(r.error.is_none(), "{:?}", r.error);
+        prop_assert!(r.max_rel_error < 1e-6, "max rel error {} (gen {}, rp {})",
+            r.max_rel_error, r.generator_max_rel_error, r.rp_max_rel_error);
+        // Past the bound, the generator's gradient is its regularisation alone.
+        let grads = analytic_gradients(&g, &x, t, GradientRule::Exact).unwrap();
+        let nn = n * n;
+        for (k, p) in pred.iter().enumerate() {
+            if (upper && *p > t) || (!upper && *p < t) {
+                for (gr, wk) in grads.generator[k * nn..(k + 1) * nn].iter().zip(&weights[k]) {
+                    prop_assert!((gr - lambda * wk).abs() <= 1e-15, "layer {k}: {gr} vs {}", lambda * wk);
+                }
+            }
+        }
     }
 }
 

@@ -331,3 +331,39 @@ fn split_refit_episodes_is_written_only_when_not_200_and_absent_means_200() {
         assert!(err.contains("split_refit_episodes"), "{err}");
     }
 }
+
+/// `target_min` / `target_max` are written only when set, round-trip with the content hash,
+/// make the file version 2 even under per-step references, and a bad pair is refused naming
+/// the key.
+#[test]
+fn target_bounds_are_written_only_when_set_and_round_trip() {
+    let data = common::random_sequences(3, 30, 8, 4);
+    for bounds in [(None, None), (Some(-20.0), Some(30.0)), (None, Some(30.0))] {
+        let cfg = common::cfg(GrpConfig {
+            layers: 2,
+            episodes: 2,
+            target_min: bounds.0,
+            target_max: bounds.1,
+            ..GrpConfig::per_step()
+        });
+        let m = grp_core::train(&cfg, &data, 1, &mut |_| std::ops::ControlFlow::Continue(()))
+            .unwrap()
+            .model;
+        let mut v: Value = serde_json::from_str(&m.to_json()).unwrap();
+        assert_eq!(v["config"].get("target_min").is_some(), bounds.0.is_some());
+        assert_eq!(v["config"].get("target_max").is_some(), bounds.1.is_some());
+        let version = if bounds == (None, None) { 1 } else { 2 };
+        assert_eq!(v["format_version"], Value::from(version), "{bounds:?}");
+        let back = Grp::from_json(&m.to_json()).unwrap();
+        assert_eq!((back.config().target_min, back.config().target_max), bounds);
+        assert_eq!(back.content_hash(), m.content_hash());
+        if version == 2 {
+            v["config"]["target_min"] = Value::from(40.0);
+            let err = Grp::from_json(&v.to_string()).unwrap_err().to_string();
+            assert!(
+                err.contains("target_min") && err.contains("target_max"),
+                "{err}"
+            );
+        }
+    }
+}

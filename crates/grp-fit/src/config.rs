@@ -56,6 +56,12 @@ pub struct FitConfig {
     /// At run time, inputs are clamped at `(1 + input_margin)` times their largest trained
     /// value; `inf` turns the clamp off. Default 0.
     pub input_margin: f64,
+    /// Whether an action that sits at its largest magnitude `L` (at `+L` or at `−L`) on at
+    /// least 1 % of the rows (and two rows) is treated as saturated there: at such a row a
+    /// prediction past the bound counts as no error, since the policy clamps its action at
+    /// `±L` anyway (grp-core's `target_min` / `target_max`). The expert's clipped actions then
+    /// need no fit of the clip itself. Default true.
+    pub saturation: bool,
 }
 
 impl Default for FitConfig {
@@ -75,16 +81,19 @@ impl Default for FitConfig {
             constant_input: true,
             center: Center::Zero,
             input_margin: 0.0,
+            saturation: true,
         }
     }
 }
 
 impl FitConfig {
-    /// The learner's config for `inputs` inputs and an output scale `target_scale`, validated.
+    /// The learner's config for `inputs` inputs, an output scale `target_scale` and the
+    /// saturation bounds `(target_min, target_max)`, validated.
     pub fn learner(
         &self,
         inputs: usize,
         target_scale: f64,
+        (target_min, target_max): (Option<f64>, Option<f64>),
     ) -> Result<ValidConfig, grp_core::GrpError> {
         GrpConfig {
             layers: self.layers,
@@ -100,6 +109,8 @@ impl FitConfig {
             split_tolerance: self.split_tolerance,
             split_refit_episodes: self.refit_episodes,
             calibrate_switches: self.calibrate_switches,
+            target_min,
+            target_max,
             ..GrpConfig::default()
         }
         .validate()
@@ -107,7 +118,8 @@ impl FitConfig {
 
     /// Checks every setting (the learner's ranges, the margin).
     pub fn validate(&self) -> Result<(), String> {
-        self.learner(1, 1.0).map_err(|e| e.to_string())?;
+        self.learner(1, 1.0, (None, None))
+            .map_err(|e| e.to_string())?;
         if self.input_margin.is_nan() || self.input_margin < 0.0 {
             return Err(format!(
                 "input_margin = {}: give a value >= 0 (inf: no clamp)",

@@ -88,6 +88,21 @@ pub fn learner_seed(seed: u64, j: usize) -> u64 {
     z ^ (z >> 31)
 }
 
+/// The sides `(−limit, +limit)` at which the targets of `seqs` saturate: those that at least
+/// 1 % of the rows, and two rows, sit at exactly (see [`FitConfig::saturation`]).
+pub fn saturation_bounds(seqs: &[Sequence], limit: f64) -> (Option<f64>, Option<f64>) {
+    let rows: usize = seqs.iter().map(Sequence::len).sum();
+    let at = |b: f64| {
+        let k = seqs
+            .iter()
+            .flat_map(|s| &s.targets)
+            .filter(|&&t| t == b)
+            .count();
+        (limit > 0.0 && k >= 2 && k * 100 >= rows).then_some(b)
+    };
+    (at(-limit), at(limit))
+}
+
 /// The input map of `demos` under `cfg`: each column's positive part where some row lies above
 /// its centre, its negative part where some row lies below, then the constant.
 pub fn input_map(demos: &Demos, cfg: &FitConfig) -> InputMap {
@@ -188,7 +203,15 @@ pub fn fit(
         .collect();
     let configs = limits
         .iter()
-        .map(|&l| cfg.learner(map.inputs(), if l > 0.0 { l } else { 1.0 }))
+        .zip(&data)
+        .map(|(&l, seqs)| {
+            let bounds = if cfg.saturation {
+                saturation_bounds(seqs, l)
+            } else {
+                (None, None)
+            };
+            cfg.learner(map.inputs(), if l > 0.0 { l } else { 1.0 }, bounds)
+        })
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| FitError::Config(e.to_string()))?;
     let config_refs: Vec<_> = configs.iter().collect();

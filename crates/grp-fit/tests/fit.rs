@@ -156,3 +156,70 @@ fn a_one_dimensional_action_and_an_early_stop() {
     assert_eq!((seen, fitted.report.episodes_trained), (10, 10));
     assert_eq!(fitted.report.outputs.len(), 1);
 }
+
+/// Episodes of `a = clip(3 p, −1, 1)` over p ∈ [−1, 1]: an action clipped on a third of its
+/// rows at each bound.
+fn clipped(episodes: usize) -> Demos {
+    let eps = (0..episodes)
+        .map(|e| {
+            let (mut obs, mut act) = (Vec::new(), Vec::new());
+            for t in 0..40 {
+                let p = -1.0 + 2.0 * t as f64 / 39.0 + 0.01 * e as f64;
+                obs.extend([p, 0.5]);
+                act.push((3.0 * p).clamp(-1.0, 1.0));
+            }
+            Episode {
+                observations: obs,
+                actions: act,
+                labels: None,
+            }
+        })
+        .collect();
+    let names = |s: &[&str]| s.iter().map(|s| s.to_string()).collect();
+    Demos::new(names(&["p", "c"]), names(&["a"]), eps).unwrap()
+}
+
+/// A clipped action is fitted through its clip: with `saturation` (the default) one layer's
+/// `3 p` fits it, the bounds being ±1 (the policy clamps there); without, the same layer must
+/// bend to the clip and fits it several times worse. An action that reaches its largest
+/// magnitude on one row only is not saturated.
+#[test]
+fn a_saturated_action_is_fitted_through_its_clip() {
+    let demos = clipped(6);
+    let one = FitConfig {
+        layers: 1,
+        ..quick()
+    };
+    let on = go(&demos, &one, 3);
+    let c = on.model.outputs[0].config();
+    assert_eq!((c.target_min, c.target_max), (Some(-1.0), Some(1.0)));
+    let off = go(
+        &demos,
+        &FitConfig {
+            saturation: false,
+            ..one
+        },
+        3,
+    );
+    let c = off.model.outputs[0].config();
+    assert_eq!((c.target_min, c.target_max), (None, None));
+    let (e_on, e_off) = (
+        on.report.outputs[0].relative_rmse,
+        off.report.outputs[0].relative_rmse,
+    );
+    assert!(
+        e_on < 0.05 && e_on * 3.0 < e_off,
+        "with {e_on}, without {e_off}"
+    );
+    let smooth = go(
+        &two_regimes(4),
+        &FitConfig {
+            episodes: 20,
+            ..quick()
+        },
+        1,
+    );
+    for g in &smooth.model.outputs {
+        assert_eq!((g.config().target_min, g.config().target_max), (None, None));
+    }
+}

@@ -567,6 +567,8 @@ class GrpConfig(_GrpConfigMethods):
         merge_tolerance: float = DEFAULT,
         split_tolerance: float = DEFAULT,
         split_refit_episodes: int = DEFAULT,
+        target_min: float | None = DEFAULT,
+        target_max: float | None = DEFAULT,
         **extra: Any,
     ) -> None:
         super().__init__(
@@ -594,6 +596,8 @@ class GrpConfig(_GrpConfigMethods):
             merge_tolerance=merge_tolerance,
             split_tolerance=split_tolerance,
             split_refit_episodes=split_refit_episodes,
+            target_min=target_min,
+            target_max=target_max,
             **extra,
         )
 
@@ -774,6 +778,26 @@ class GrpConfig(_GrpConfigMethods):
         means 200).
         """
         return int(self._get("split_refit_episodes"))
+
+    @property
+    def target_min(self) -> float | None:
+        """The target's lower saturation bound, physical units, or ``None`` (default): none. A
+        sample whose target is at or below it is fitted one-sidedly: a prediction further below
+        counts as no error, as for an actuator that saturates there (a policy clamps its action
+        at the bound, so any prediction past it acts the same). Everywhere an error is measured
+        (the training step, the segmentation, merging, splitting, calibration and the fit report)
+        the residual is ``GrpConfig::residual``. Model files write it only when set.
+        """
+        v = self._get("target_min")
+        return None if v is None else float(v)
+
+    @property
+    def target_max(self) -> float | None:
+        """The target's upper saturation bound, physical units, or ``None`` (default): as
+        ``target_min``, above. Model files write it only when set.
+        """
+        v = self._get("target_max")
+        return None if v is None else float(v)
 
 
 class SwitchChoice(_Config):
@@ -1006,6 +1030,7 @@ class FitConfig(_Config):
         constant_input: bool = DEFAULT,
         center: str = DEFAULT,
         input_margin: float = DEFAULT,
+        saturation: bool = DEFAULT,
     ) -> None:
         super().__init__(
             layers=layers,
@@ -1022,6 +1047,7 @@ class FitConfig(_Config):
             constant_input=constant_input,
             center=center,
             input_margin=input_margin,
+            saturation=saturation,
         )
 
     @property
@@ -1104,3 +1130,13 @@ class FitConfig(_Config):
         value; ``inf`` turns the clamp off. Default 0.
         """
         return float(self._get("input_margin"))
+
+    @property
+    def saturation(self) -> bool:
+        """Whether an action that sits at its largest magnitude ``L`` (at ``+L`` or at ``−L``) on at
+        least 1 % of the rows (and two rows) is treated as saturated there: at such a row a
+        prediction past the bound counts as no error, since the policy clamps its action at
+        ``±L`` anyway (grp-core's ``target_min`` / ``target_max``). The expert's clipped actions
+        then need no fit of the clip itself. Default true.
+        """
+        return bool(self._get("saturation"))
