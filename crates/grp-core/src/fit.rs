@@ -28,12 +28,15 @@ pub struct FitReport {
 /// generator, and mean responsibilities. Each sequence is one swing, predicted in time order
 /// from its start. The reference responsibilities are the model's own rule: `softmax(−γ|e|)`
 /// per step, or, under the `segments` reference, one-hot on the optimal segmentation of the
-/// sequence by the model's generators.
+/// sequence by the model's live generators (as training segments).
 pub fn fit_report(model: &Grp, data: &[Sequence]) -> Result<FitReport, GrpError> {
     let (m, n) = (model.layers(), model.inputs());
     validate_data(data, n)?;
     let cfg = &model.config;
     let segments = cfg.reference == ReferenceRule::Segments;
+    // As in training, the segmentation reaches only the live layers (retired ones are never
+    // in charge).
+    let live = model.live_layers();
     let mut v = LayerValues::for_model(model);
     let mut err = vec![0.0; m];
     let mut rref = vec![0.0; m];
@@ -61,10 +64,10 @@ pub fn fit_report(model: &Grp, data: &[Sequence]) -> Result<FitReport, GrpError>
         if segments {
             cost.clear();
             for (g, &t) in gens.chunks_exact(m).zip(&seq.targets) {
-                cost.extend(g.iter().map(|g| (cfg.residual(t, *g, 1.0) / ts).powi(2)));
+                cost.extend(g[..live].iter().map(|g| (cfg.residual(t, *g, 1.0) / ts).powi(2)));
             }
             labels.resize(seq.len(), 0);
-            segment::left_to_right(&cost, m, model.config.switch_penalty, &mut dp, &mut labels);
+            segment::left_to_right(&cost, live, cfg.switch_penalty, &mut dp, &mut labels);
         }
         for (i, (g, &t)) in gens.chunks_exact(m).zip(&seq.targets).enumerate() {
             for k in 0..m {

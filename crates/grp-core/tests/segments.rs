@@ -394,6 +394,17 @@ fn merging_retires_the_layer_the_regimes_do_not_need() {
             assert_ne!(v.latched, 2, "a retired layer is never in charge");
         }
     }
+    // Nor in the fit report's segmentation, as in training's: on targets of 0, which the
+    // retired layer's zero generator predicts exactly, the live layers still hold every row.
+    let zeros: Vec<Sequence> = data
+        .iter()
+        .map(|s| Sequence {
+            inputs: s.inputs.clone(),
+            targets: vec![0.0; s.len()],
+        })
+        .collect();
+    let report = grp_core::fit_report(&model, &zeros).unwrap();
+    assert_eq!(report.mean_reference_responsibility[2], 0.0, "{report:?}");
     // Each regime is one law: no split saves anything, so splitting changes nothing.
     let split_on = trained(
         GrpConfig {

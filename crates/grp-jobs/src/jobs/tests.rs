@@ -392,3 +392,36 @@ fn an_evaluation_gives_every_controller_the_same_draws() {
     .unwrap();
     assert_eq!(streamed, ev.report);
 }
+
+/// Golden bits of the default pipeline: the run's defaults (six layers per joint, the shared
+/// segmentation, the merge and split searches, calibration and the closed-loop switch choice),
+/// on 6 training swings and 120 episodes so that the test takes seconds, give this model hash
+/// with one thread and with two. A change to the arithmetic or order of training, segmentation,
+/// calibration or the switch choice changes it (at this size the searches refuse every
+/// candidate; what they retire and split is checked in grp-core's `segments` and `split`
+/// tests); a change meant to alter results must say so and update the hash.
+#[test]
+fn the_default_pipeline_is_pinned_and_the_thread_count_does_not_matter() {
+    let toml = "[scenario]\ntrain_swings = 6\n[hip]\nepisodes = 120\n[knee]\nepisodes = 120\n";
+    let run = RunConfig::from_toml(toml).unwrap().validate().unwrap();
+    assert!(run.config.segmented_together() && run.config.chooses_switches());
+    let demos = Demonstrations::for_run(&run).unwrap();
+    let go = &|_: Joint, _: &EpisodeMetrics| ControlFlow::Continue(());
+    let hash = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let pair = pool.install(|| train_pair(&run, &demos, go)).unwrap();
+        assert!(pair.switch_choice.is_some());
+        // At this size every merge and split candidate is refused: all six layers stay live.
+        assert_eq!(pair.models.knee.live_layers(), 6);
+        pair.models.content_hash()
+    };
+    let one = hash(1);
+    assert_eq!(one, hash(2), "one and two threads train different pairs");
+    assert_eq!(
+        one,
+        "a1026925add994de0daa0b84f14ae3321a00539e5913a65d5be72b2ba7ecdaa0"
+    );
+}

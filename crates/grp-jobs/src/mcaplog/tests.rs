@@ -302,16 +302,6 @@ fn transforms_put_the_foot_where_the_pose_says() {
     }
 }
 
-/// Writes a sample file to `$GRP_MCAP_SAMPLE` when that is set (for the Python checker);
-/// does nothing otherwise.
-#[test]
-fn write_sample_for_python_when_asked() {
-    if let Some(path) = std::env::var_os("GRP_MCAP_SAMPLE") {
-        write_sample(Path::new(&path), 3, 80).unwrap();
-        inspect(Path::new(&path)).unwrap();
-    }
-}
-
 #[test]
 fn the_checker_hands_every_message_over_in_file_order() {
     let dir = tempfile::tempdir().unwrap();
