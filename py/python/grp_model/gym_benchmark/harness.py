@@ -57,8 +57,8 @@ MLP_MAX_ITER = 300
 def grp_recipes(task: Task, episodes: Optional[int]) -> list[dict[str, Any]]:
     """GRP's candidate recipes (chosen on validation resets): the fit defaults (6 layers,
     merged down to what the data needs), at most as many layers as the expert has phases or
-    one more, and the defaults with the switch detectors re-chosen in closed loop
-    (``env_switch_choice``)."""
+    one more, and the defaults and the phase count with the switch detectors re-chosen in
+    closed loop (``env_switch_choice``)."""
     base: dict[str, Any] = {} if episodes is None else {"episodes": episodes}
     n_phases = len(task.phases)
     return [
@@ -66,6 +66,7 @@ def grp_recipes(task: Task, episodes: Optional[int]) -> list[dict[str, Any]]:
         {**base, "layers": n_phases},
         {**base, "layers": n_phases + 1},
         {**base, "env_switch_choice": True},
+        {**base, "layers": n_phases, "env_switch_choice": True},
     ]
 
 
