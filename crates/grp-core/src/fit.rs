@@ -64,7 +64,11 @@ pub fn fit_report(model: &Grp, data: &[Sequence]) -> Result<FitReport, GrpError>
         if segments {
             cost.clear();
             for (g, &t) in gens.chunks_exact(m).zip(&seq.targets) {
-                cost.extend(g[..live].iter().map(|g| (cfg.residual(t, *g, 1.0) / ts).powi(2)));
+                cost.extend(
+                    g[..live]
+                        .iter()
+                        .map(|g| (cfg.residual(t, *g, 1.0) / ts).powi(2)),
+                );
             }
             labels.resize(seq.len(), 0);
             segment::left_to_right(&cost, live, cfg.switch_penalty, &mut dp, &mut labels);

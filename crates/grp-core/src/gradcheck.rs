@@ -4,7 +4,8 @@
 //! the target divided by `target_scale` (physical `x` and `target` are converted first). The
 //! losses are those the trainer descends:
 //! `J_G^k = ½((r − G^k)² + λ Σ (W^k)²)` for the generators (layer k's weights enter only
-//! `J_G^k`; with saturation bounds, `r − G^k` is [`crate::GrpConfig::residual`]), and for the RPs the loss of the model's [`crate::ResponsibilityRule`] (sum of the
+//! `J_G^k`; with saturation bounds, `r − G^k` is [`crate::GrpConfig::residual`]), and for
+//! the RPs the loss of the model's [`crate::ResponsibilityRule`] (sum of the
 //! per-layer squared losses, or the softmax cross-entropy), with the reference responsibilities
 //! `r_RP` held fixed — they are targets, computed from the generators, not from `R`.
 //!
