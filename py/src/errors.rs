@@ -351,13 +351,34 @@ pub fn ser_to_py<'py, T: serde::Serialize>(py: Python<'py>, v: &T) -> PyResult<B
     to_py(py, &value)
 }
 
-/// An input file that could not be read (`OSError`, as Python's own `open` would raise) or
+/// An input file that could not be read (`OSError`, as Python's own `open` would raise:
+/// `FileNotFoundError` for a missing file, with `errno`, `strerror` and `filename` set) or
 /// that is past its size cap or not text (`class`, e.g. `ModelFileError`).
 pub fn input_err(py: Python<'_>, class: &str, e: grp_jobs::input::InputError) -> PyErr {
     match e {
-        grp_jobs::input::InputError::Io { source, .. } => PyErr::from(source),
+        grp_jobs::input::InputError::Io { source, path, .. } => os_error(py, source, &path),
         e => raise(py, class, e.to_string()),
     }
+}
+
+/// `OSError(errno, strerror, filename)`, which Python turns into the subclass of the errno
+/// (`FileNotFoundError`, `PermissionError`, `IsADirectoryError`, …), as `open` raises it; an
+/// error without an errno keeps its message and gets the file name in it.
+pub fn os_error(py: Python<'_>, source: std::io::Error, path: &std::path::Path) -> PyErr {
+    let made = || -> PyResult<PyErr> {
+        let Some(errno) = source.raw_os_error() else {
+            return Ok(pyo3::exceptions::PyOSError::new_err(format!(
+                "{}: {source}",
+                path.display()
+            )));
+        };
+        let strerror = py.import("os")?.call_method1("strerror", (errno,))?;
+        let value = py
+            .get_type::<pyo3::exceptions::PyOSError>()
+            .call1((errno, strerror, path.as_os_str()))?;
+        Ok(PyErr::from_value(value))
+    };
+    made().unwrap_or_else(|e| e)
 }
 
 /// The bridge from a crate's observer to a Python progress callback: Python's signals are

@@ -4,11 +4,11 @@ use std::ops::ControlFlow;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use grp_core::EpisodeMetrics;
+use grp_core::{EpisodeMetrics, StageStep};
 use grp_jobs::config::{MAX_SWITCH_ANGLES, RunConfig, SwitchChoice};
 use grp_jobs::jobs::{
-    Demonstrations, Joint, StreamError, choose_switches as choose_job, evaluate_streaming,
-    train_pair,
+    Demonstrations, Joint, StreamError, TrainEvent, choose_switches as choose_job,
+    evaluate_streaming, train_pair_observed,
 };
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict};
@@ -21,12 +21,17 @@ use crate::pair::Model;
 /// Trains a run (its config as JSON) as `grp train` does: demonstrations from the training
 /// set, then the hip and knee learners in parallel. Returns a dict with `model` (a `Model`),
 /// `report` (the content of train.json) and `config` (the resolved run config as JSON).
+/// `progress(joint, metrics)` after every episode; `stages(joint, stage, event, value)` for the
+/// merge, split, calibration and switch choice (`joint` None for both; `event` `"started"`
+/// with the work ahead or None, `"advanced"` with the units done, `"finished"` with what
+/// changed).
 #[pyfunction]
-#[pyo3(signature = (run_json, progress=None))]
+#[pyo3(signature = (run_json, progress=None, stages=None))]
 pub fn train_run<'py>(
     py: Python<'py>,
     run_json: &str,
     progress: Option<Py<PyAny>>,
+    stages: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let v: serde_json::Value = serde_json::from_str(run_json)
         .map_err(|e| raise(py, "ConfigError", format!("RunConfig: not JSON: {e}")))?;
@@ -55,10 +60,29 @@ pub fn train_run<'py>(
         });
         progress_flow(flow, &stop, &failure)
     };
+    let stages = stages.filter(|p| !p.is_none(py));
+    let stage = |e: TrainEvent| {
+        let Some(cb) = &stages else { return };
+        if stop.load(Ordering::SeqCst) {
+            return;
+        }
+        let (event, value) = match e.step {
+            StageStep::Started { work } => ("started", work),
+            StageStep::Advanced { by } => ("advanced", Some(by)),
+            StageStep::Finished { changed } => ("finished", Some(changed as u64)),
+        };
+        let answer = Python::attach(|py| {
+            cb.bind(py)
+                .call1((e.joint.map(Joint::name), e.stage.name(), event, value))
+                .map(|_| true)
+        });
+        // An exception stops training like one of `progress`.
+        let _ = progress_flow(answer, &stop, &failure);
+    };
     let result = no_panic(py, "train", || {
         Ok(py.detach(|| {
             let demos = Demonstrations::for_run(&run)?;
-            let trained = train_pair(&run, &demos, &observer)?;
+            let trained = train_pair_observed(&run, &demos, &observer, &stage)?;
             let report = trained.report(&demos, trained.stopped_early);
             Ok::<_, grp_jobs::jobs::JobError>((trained, report))
         }))

@@ -77,6 +77,7 @@ mod policy;
 pub mod segment;
 mod shared;
 mod split;
+mod stages;
 mod switches;
 mod train;
 mod unit;
@@ -91,7 +92,12 @@ pub use fit::{FitReport, fit_report};
 pub use merge::{MAX_REFIT_EPISODES, RETIRED_BIAS};
 pub use model::{Grp, LayerValues};
 pub use policy::{InputMap, InputPart, Policy, Sign, StepError};
-pub use shared::{LearnerError, SharedTrainer, shared_setting_mismatch, train_shared};
-pub use split::{MIN_SPLIT_SHARE, SPLIT_ROUNDS};
-pub use train::{EpisodeMetrics, Sequence, TrainOutcome, Trainer, UpdateInfo, fit_max_abs, train};
+pub use shared::{
+    LearnerError, SharedTrainer, shared_setting_mismatch, train_shared, train_shared_observed,
+};
+pub use split::{MIN_SPLIT_SHARE, SPLIT_REFITS, SPLIT_ROUNDS};
+pub use stages::{Stage, StageEvent, StageObserver, StageStep, no_stages};
+pub use train::{
+    EpisodeMetrics, Sequence, TrainOutcome, Trainer, UpdateInfo, fit_max_abs, train, train_observed,
+};
 pub use unit::{MAX_EXPONENT, reference_responsibility};

@@ -19,6 +19,7 @@
 use crate::config::{GrpConfig, ReferenceRule, ResponsibilityRule};
 use crate::error::GrpError;
 use crate::model::Grp;
+use crate::stages::{Stage, StageObserver, Ticker};
 use crate::train::{Data, Sequence, Trainer};
 use rayon::prelude::*;
 
@@ -150,13 +151,29 @@ pub(crate) type Member<'a> = (&'a mut Grp, Data<'a>, &'a mut Vec<u8>);
 /// Merges neighbouring segments while one is cheap enough (see the module doc) for every
 /// member, in every member; the labels are relabelled in place. Returns how many layers were
 /// retired.
-pub(crate) fn merge(members: &mut [Member<'_>], tolerance: f64) -> Result<usize, GrpError> {
+/// Reports the stage to `observer` ([`Stage::Merge`], one unit per refit) when it runs.
+pub(crate) fn merge(
+    members: &mut [Member<'_>],
+    tolerance: f64,
+    observer: StageObserver<'_>,
+) -> Result<usize, GrpError> {
+    if members.is_empty() || tolerance <= 0.0 {
+        return Ok(0);
+    }
+    let ticker = Ticker::start(observer, Stage::Merge, None);
+    let retired = merge_rounds(members, tolerance, ticker)?;
+    ticker.finish(retired);
+    Ok(retired)
+}
+
+fn merge_rounds(
+    members: &mut [Member<'_>],
+    tolerance: f64,
+    ticker: Ticker<'_>,
+) -> Result<usize, GrpError> {
     let Some(first) = members.first() else {
         return Ok(0);
     };
-    if tolerance <= 0.0 {
-        return Ok(0);
-    }
     let m = first.0.layers();
     // Labels only advance, so the labels no sequence reaches are the last ones: retired at once.
     let reached = first
@@ -202,7 +219,9 @@ pub(crate) fn merge(members: &mut [Member<'_>], tolerance: f64) -> Result<usize,
                 let both = |g: usize| e[k * m + g] + e[(k + 1) * m + g];
                 let start = if both(k + 1) < both(k) { k + 1 } else { k };
                 let seed = model.episodes_trained as u64;
-                refit(model, *data, labels, k as u8, start, seed)
+                let r = refit(model, *data, labels, k as u8, start, seed);
+                ticker.tick(1);
+                r
             })
             .collect::<Result<Vec<_>, _>>()?;
         for (&(j, k), r) in todo.iter().zip(done) {

@@ -18,6 +18,7 @@ use crate::config::{GrpConfig, ReferenceRule, ResponsibilityRule};
 use crate::error::GrpError;
 use crate::model::Grp;
 use crate::segment;
+use crate::stages::{StageObserver, no_stages};
 use crate::train::Trainer;
 
 /// Trainers run episode by episode (in parallel if the caller likes), segmented together.
@@ -180,6 +181,11 @@ impl SharedTrainer {
     /// Errors: [`GrpError::InvalidData`] if the trainers are not at the same episode;
     /// [`GrpError::Overflow`] from a forward pass or refit.
     pub fn after_episode(&mut self) -> Result<(), GrpError> {
+        self.after_episode_observed(&no_stages)
+    }
+
+    /// [`SharedTrainer::after_episode`] with the merge and the split reported to `stages`.
+    pub fn after_episode_observed(&mut self, stages: StageObserver<'_>) -> Result<(), GrpError> {
         let done = self.trainers[0].model().episodes_trained;
         if self
             .trainers
@@ -194,8 +200,8 @@ impl SharedTrainer {
         if let Some(last) = self.trainers[0].segmentation_due() {
             self.resegment()?;
             if last {
-                self.merge_layers()?;
-                self.split_layers()?;
+                self.merge_layers_with(stages)?;
+                self.split_layers_with(stages)?;
             }
         }
         Ok(())
@@ -260,12 +266,16 @@ impl SharedTrainer {
     /// Retires the layers no trainer needs (see the module doc and
     /// [`Trainer::merge_layers`]), in every trainer alike. Returns how many were retired.
     pub fn merge_layers(&mut self) -> Result<usize, GrpError> {
+        self.merge_layers_with(&no_stages)
+    }
+
+    fn merge_layers_with(&mut self, stages: StageObserver<'_>) -> Result<usize, GrpError> {
         let tolerance = self.trainers[0].model().config.merge_tolerance;
         if tolerance == 0.0 {
             return Ok(0);
         }
         let mut members: Vec<_> = self.trainers.iter_mut().map(Trainer::parts).collect();
-        let retired = crate::merge::merge(&mut members, tolerance)?;
+        let retired = crate::merge::merge(&mut members, tolerance, stages)?;
         for t in &mut self.trainers {
             t.refresh_diagonals();
         }
@@ -275,12 +285,16 @@ impl SharedTrainer {
     /// Splits the segments that hold two laws for some trainer (see the `split` module doc and
     /// [`Trainer::split_layers`]), in every trainer alike. Returns how many splits were made.
     pub fn split_layers(&mut self) -> Result<usize, GrpError> {
+        self.split_layers_with(&no_stages)
+    }
+
+    fn split_layers_with(&mut self, stages: StageObserver<'_>) -> Result<usize, GrpError> {
         let tolerance = self.trainers[0].model().config.split_tolerance;
         if tolerance == 0.0 {
             return Ok(0);
         }
         let mut members: Vec<_> = self.trainers.iter_mut().map(Trainer::parts).collect();
-        let made = crate::split::split(&mut members, tolerance)?;
+        let made = crate::split::split(&mut members, tolerance, stages)?;
         for t in &mut self.trainers {
             t.refresh_diagonals();
         }
@@ -292,13 +306,17 @@ impl SharedTrainer {
     /// unless the RP rule is `latched`. Returns how many of the first trainer's detectors
     /// changed.
     pub fn calibrate_switches(&mut self) -> Result<usize, GrpError> {
+        self.calibrate_switches_with(&no_stages)
+    }
+
+    fn calibrate_switches_with(&mut self, stages: StageObserver<'_>) -> Result<usize, GrpError> {
         if self.trainers[0].model().config.responsibility != ResponsibilityRule::Latched {
             return Ok(0);
         }
         let live = self.trainers[0].model().live_layers();
         let (_, weights) = self.tables(live)?;
         let mut members: Vec<_> = self.trainers.iter_mut().map(Trainer::parts).collect();
-        let changed = crate::switches::calibrate(&mut members, &weights)?;
+        let changed = crate::switches::calibrate(&mut members, &weights, stages)?;
         for t in &mut self.trainers {
             t.refresh_diagonals();
         }
@@ -334,6 +352,18 @@ pub fn train_shared(
     data: &[Vec<crate::Sequence>],
     seeds: &[u64],
     observer: &mut dyn FnMut(&[crate::EpisodeMetrics]) -> std::ops::ControlFlow<()>,
+) -> Result<Vec<crate::TrainOutcome>, LearnerError> {
+    train_shared_observed(configs, data, seeds, observer, &no_stages)
+}
+
+/// [`train_shared`] with the merge, the split and the calibration reported to `stages` (the
+/// same models, bit for bit).
+pub fn train_shared_observed(
+    configs: &[&crate::ValidConfig],
+    data: &[Vec<crate::Sequence>],
+    seeds: &[u64],
+    observer: &mut dyn FnMut(&[crate::EpisodeMetrics]) -> std::ops::ControlFlow<()>,
+    stages: StageObserver<'_>,
 ) -> Result<Vec<crate::TrainOutcome>, LearnerError> {
     use rayon::prelude::*;
     let shared_err = |source| LearnerError {
@@ -377,7 +407,7 @@ pub fn train_shared(
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
-        shared.after_episode().map_err(shared_err)?;
+        shared.after_episode_observed(stages).map_err(shared_err)?;
         let flow = observer(&metrics);
         for (h, m) in histories.iter_mut().zip(metrics) {
             h.push(m);
@@ -388,7 +418,7 @@ pub fn train_shared(
         }
     }
     if configs[0].config().calibrate_switches {
-        shared.calibrate_switches().map_err(shared_err)?;
+        shared.calibrate_switches_with(stages).map_err(shared_err)?;
     }
     Ok(shared
         .into_models()

@@ -28,11 +28,17 @@ use crate::merge::{Member, refit_where, table};
 use crate::model::Grp;
 use crate::segment;
 use crate::shared::{error_floor, error_weights};
+use crate::stages::{Stage, StageObserver, Ticker};
 use crate::train::sample_costs;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Times the cut of a split candidate is re-decided between its two halves' generators.
 pub const SPLIT_ROUNDS: usize = 2;
+
+/// Refits of one split candidate per learner: two halves, refitted once and again after each
+/// of the [`SPLIT_ROUNDS`], and the whole segment refitted alone as the reference.
+pub const SPLIT_REFITS: usize = 2 * (1 + SPLIT_ROUNDS) + 1;
 
 /// The least share of a segment's samples each half of a split must hold: a half of a few
 /// steps at a change of law is a transient, not a law of its own.
@@ -41,7 +47,13 @@ pub const MIN_SPLIT_SHARE: f64 = 0.1;
 /// Splits segments that save enough (see the module doc), the largest saving first, as many as
 /// there are retired layers, in every member alike; the labels are relabelled in place. Returns
 /// how many splits were made.
-pub(crate) fn split(members: &mut [Member<'_>], tolerance: f64) -> Result<usize, GrpError> {
+/// Reports the stage to `observer` ([`Stage::Split`], [`SPLIT_REFITS`] units per live segment
+/// and member: a candidate dropped early counts the refits it skipped as done) when it runs.
+pub(crate) fn split(
+    members: &mut [Member<'_>],
+    tolerance: f64,
+    observer: StageObserver<'_>,
+) -> Result<usize, GrpError> {
     let Some(first) = members.first() else {
         return Ok(0);
     };
@@ -49,13 +61,24 @@ pub(crate) fn split(members: &mut [Member<'_>], tolerance: f64) -> Result<usize,
     if tolerance <= 0.0 || live == m {
         return Ok(0);
     }
+    let per_candidate = (SPLIT_REFITS * members.len()) as u64;
+    let ticker = Ticker::start(observer, Stage::Split, Some(live as u64 * per_candidate));
     let errors = Errors::of(members)?;
     // Every segment's candidate in parallel (each refit seeded on its own: the same bits for
     // any thread count).
     let mut found: Vec<Candidate> = (0..live)
         .into_par_iter()
-        .map(|k| candidate(members, &errors, k, tolerance))
-        .collect::<Result<Vec<_>, _>>()?
+        .map(|k| {
+            let spent = AtomicU64::new(0);
+            let tick = |by: u64| {
+                spent.fetch_add(by, Ordering::Relaxed);
+                ticker.tick(by);
+            };
+            let c = candidate(members, &errors, k, tolerance, &tick)?;
+            ticker.tick(per_candidate.saturating_sub(spent.into_inner()));
+            Ok(c)
+        })
+        .collect::<Result<Vec<_>, GrpError>>()?
         .into_iter()
         .flatten()
         .collect();
@@ -73,6 +96,7 @@ pub(crate) fn split(members: &mut [Member<'_>], tolerance: f64) -> Result<usize,
             }
         }
     }
+    ticker.finish(found.len());
     Ok(found.len())
 }
 
@@ -125,6 +149,7 @@ fn candidate(
     errors: &Errors,
     k: usize,
     tolerance: f64,
+    tick: &(dyn Fn(u64) + Sync),
 ) -> Result<Option<Candidate>, GrpError> {
     let offsets = members[0].1.2;
     let Errors {
@@ -161,7 +186,11 @@ fn candidate(
             .par_iter()
             .map(|(model, data, _)| {
                 let seed = model.episodes_trained as u64;
-                let half = |h: u8| refit_where(model, *data, |i| side[i] == h, k, seed, episodes);
+                let half = |h: u8| {
+                    let r = refit_where(model, *data, |i| side[i] == h, k, seed, episodes);
+                    tick(1);
+                    r
+                };
                 let (a, b) = rayon::join(|| half(0), || half(1));
                 Ok([a?, b?])
             })
@@ -197,6 +226,7 @@ fn candidate(
         .map(|(((model, data, labels), pair), total)| {
             let seed = model.episodes_trained as u64;
             let one = refit_where(model, *data, |i| side[i] < 2, k, seed, episodes)?;
+            tick(1);
             let (x, t, _) = *data;
             let e_one = table(&one, (x, t), labels, 1, |l| {
                 (usize::from(l) == k).then_some(0)

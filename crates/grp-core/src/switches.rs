@@ -27,6 +27,7 @@
 
 use crate::error::GrpError;
 use crate::merge::Member;
+use crate::stages::{Stage, StageObserver, Ticker};
 use crate::unit::sigmoid;
 
 /// A layer that calibration leaves in charge for at most this many steps of every sequence is
@@ -126,7 +127,28 @@ struct Consulted {
 /// squared errors weighted by `weights`, the directions tried include every member's trained
 /// one, and every member gets the chosen detectors, so they all switch together. Returns how
 /// many of the first member's detectors changed. A model of one layer has nothing to calibrate.
-pub(crate) fn calibrate(members: &mut [Member<'_>], weights: &[f64]) -> Result<usize, GrpError> {
+///
+/// Reports the stage to `observer` ([`Stage::Calibration`], one unit per detector calibrated
+/// in a pass) when there are detectors to calibrate.
+pub(crate) fn calibrate(
+    members: &mut [Member<'_>],
+    weights: &[f64],
+    observer: StageObserver<'_>,
+) -> Result<usize, GrpError> {
+    if members.first().is_none_or(|(g, _, _)| g.live_layers() < 2) {
+        return Ok(0);
+    }
+    let ticker = Ticker::start(observer, Stage::Calibration, None);
+    let changed = calibrate_passes(members, weights, ticker)?;
+    ticker.finish(changed);
+    Ok(changed)
+}
+
+fn calibrate_passes(
+    members: &mut [Member<'_>],
+    weights: &[f64],
+    ticker: Ticker<'_>,
+) -> Result<usize, GrpError> {
     let Some((model, (x, _, offsets), _)) = members.first() else {
         return Ok(0);
     };
@@ -242,7 +264,10 @@ pub(crate) fn calibrate(members: &mut [Member<'_>], weights: &[f64]) -> Result<u
                     best = Some(Choice { dir, theta, cost });
                 }
             }
-            let Some(c) = best else { continue };
+            let Some(c) = best else {
+                ticker.tick(1);
+                continue;
+            };
             match c.dir {
                 Dir::Trained(j) => z[k].copy_from_slice(&trained[j][k]),
                 Dir::Stump(i, s) => {
@@ -255,6 +280,7 @@ pub(crate) fn calibrate(members: &mut [Member<'_>], weights: &[f64]) -> Result<u
             }
             bias[k] = -c.theta;
             choice[k] = Some(c);
+            ticker.tick(1);
         }
     }
     // Every member gets the chosen detectors (a detector without a choice: the first
@@ -303,7 +329,7 @@ pub(crate) fn calibrate(members: &mut [Member<'_>], weights: &[f64]) -> Result<u
                 *l -= 1;
             }
         }
-        return Ok(changed + calibrate(members, weights)?);
+        return Ok(changed + calibrate_passes(members, weights, ticker)?);
     }
     Ok(changed)
 }
@@ -313,6 +339,7 @@ mod tests {
     use super::*;
     use crate::config::{GrpConfig, InputNormalisation, ResponsibilityRule};
     use crate::model::{Grp, LayerValues};
+    use crate::stages::no_stages;
 
     /// Two generators `G⁰ = x₀`, `G¹ = −x₀` and sequences that switch from the first to the
     /// second law when the ramp `x₁` passes 0.5 (each sequence at its own speed), while the
@@ -368,7 +395,12 @@ mod tests {
             labels.extend((0..len).map(|i| (3 * i / len) as u8));
         }
         let mut m = model.clone();
-        calibrate(&mut [(&mut m, (&x, &t, &offsets), &mut labels)], &[1.0]).unwrap();
+        calibrate(
+            &mut [(&mut m, (&x, &t, &offsets), &mut labels)],
+            &[1.0],
+            &no_stages,
+        )
+        .unwrap();
         assert_eq!(m.live_layers(), 2);
         assert_eq!(m.generator_weights(0), model.generator_weights(0));
         assert_eq!(m.generator_weights(1), model.generator_weights(2));
@@ -407,7 +439,12 @@ mod tests {
     }
 
     fn calibrate_one(model: &mut Grp, x: &[f64], t: &[f64], offsets: &[usize]) -> usize {
-        calibrate(&mut [(model, (x, t, offsets), &mut Vec::new())], &[1.0]).unwrap()
+        calibrate(
+            &mut [(model, (x, t, offsets), &mut Vec::new())],
+            &[1.0],
+            &no_stages,
+        )
+        .unwrap()
     }
 
     fn latched_sq_error(model: &Grp, x: &[f64], t: &[f64], offsets: &[usize]) -> f64 {

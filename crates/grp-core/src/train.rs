@@ -12,6 +12,7 @@ use crate::config::{InputNormalisation, ReferenceRule, ResponsibilityRule, Valid
 use crate::kernel::{Loc, Scratch, Step};
 use crate::model::{Grp, check_inputs};
 use crate::segment;
+use crate::stages::{StageObserver, no_stages};
 use crate::unit;
 
 /// One demonstration sequence (e.g. one swing): T samples of n inputs and a target each.
@@ -331,10 +332,14 @@ impl Trainer {
     ///
     /// [`GrpConfig`]: crate::GrpConfig
     pub fn calibrate_switches(&mut self) -> Result<usize, GrpError> {
+        self.calibrate_switches_with(&no_stages)
+    }
+
+    fn calibrate_switches_with(&mut self, stages: StageObserver<'_>) -> Result<usize, GrpError> {
         if self.model.config.responsibility != ResponsibilityRule::Latched {
             return Ok(0);
         }
-        let changed = crate::switches::calibrate(&mut [self.parts()], &[1.0])?;
+        let changed = crate::switches::calibrate(&mut [self.parts()], &[1.0], stages)?;
         self.refresh_diagonals();
         Ok(changed)
     }
@@ -350,11 +355,15 @@ impl Trainer {
     ///
     /// [`GrpConfig`]: crate::GrpConfig
     pub fn merge_layers(&mut self) -> Result<usize, GrpError> {
+        self.merge_layers_with(&no_stages)
+    }
+
+    fn merge_layers_with(&mut self, stages: StageObserver<'_>) -> Result<usize, GrpError> {
         let tolerance = self.model.config.merge_tolerance;
         if self.labels.is_empty() || tolerance == 0.0 {
             return Ok(0);
         }
-        let retired = crate::merge::merge(&mut [self.parts()], tolerance)?;
+        let retired = crate::merge::merge(&mut [self.parts()], tolerance, stages)?;
         self.refresh_diagonals();
         Ok(retired)
     }
@@ -370,11 +379,15 @@ impl Trainer {
     ///
     /// [`GrpConfig`]: crate::GrpConfig
     pub fn split_layers(&mut self) -> Result<usize, GrpError> {
+        self.split_layers_with(&no_stages)
+    }
+
+    fn split_layers_with(&mut self, stages: StageObserver<'_>) -> Result<usize, GrpError> {
         let tolerance = self.model.config.split_tolerance;
         if self.labels.is_empty() || tolerance == 0.0 {
             return Ok(0);
         }
-        let made = crate::split::split(&mut [self.parts()], tolerance)?;
+        let made = crate::split::split(&mut [self.parts()], tolerance, stages)?;
         self.refresh_diagonals();
         Ok(made)
     }
@@ -557,6 +570,14 @@ impl Trainer {
     /// when the episode count is a multiple of `segment_every` (the first `segment_rounds`
     /// times).
     pub fn run_episode(&mut self) -> Result<EpisodeMetrics, GrpError> {
+        self.run_episode_observed(&no_stages)
+    }
+
+    /// [`Trainer::run_episode`], the merge and the split after it reported to `stages`.
+    pub fn run_episode_observed(
+        &mut self,
+        stages: StageObserver<'_>,
+    ) -> Result<EpisodeMetrics, GrpError> {
         self.reset_episode();
         if self.model.config.shuffle {
             self.order.shuffle(&mut self.rng);
@@ -591,8 +612,8 @@ impl Trainer {
         if let Some(last) = self.segmentation_due().filter(|_| !self.shared) {
             self.resegment()?;
             if last {
-                self.merge_layers()?;
-                self.split_layers()?;
+                self.merge_layers_with(stages)?;
+                self.split_layers_with(stages)?;
             }
         }
         Ok(metrics)
@@ -621,11 +642,22 @@ pub fn train(
     seed: u64,
     observer: &mut dyn FnMut(&EpisodeMetrics) -> ControlFlow<()>,
 ) -> Result<TrainOutcome, GrpError> {
+    train_observed(cfg, data, seed, observer, &no_stages)
+}
+
+/// [`train`] with its merge, split and calibration reported to `stages` (the same model).
+pub fn train_observed(
+    cfg: &ValidConfig,
+    data: &[Sequence],
+    seed: u64,
+    observer: &mut dyn FnMut(&EpisodeMetrics) -> ControlFlow<()>,
+    stages: StageObserver<'_>,
+) -> Result<TrainOutcome, GrpError> {
     let mut trainer = Trainer::new(cfg, data, seed)?;
     let mut history = Vec::with_capacity(cfg.episodes);
     let mut stopped_early = false;
     for _ in 0..cfg.episodes {
-        let m = trainer.run_episode()?;
+        let m = trainer.run_episode_observed(stages)?;
         let flow = observer(&m);
         history.push(m);
         if flow.is_break() {
@@ -634,7 +666,7 @@ pub fn train(
         }
     }
     if cfg.calibrate_switches {
-        trainer.calibrate_switches()?;
+        trainer.calibrate_switches_with(stages)?;
     }
     Ok(TrainOutcome {
         model: trainer.into_model(),

@@ -35,9 +35,11 @@ use crate::policy::{Guard, LearnedController, PolicyStep};
 
 mod dagger;
 mod eval;
+mod stages;
 mod switch_choice;
 pub use dagger::*;
 pub use eval::*;
+pub use stages::*;
 pub use switch_choice::*;
 #[cfg(test)]
 mod tests;
@@ -312,13 +314,31 @@ pub fn train_joint(
     seed: u64,
     observer: &(dyn Fn(Joint, &EpisodeMetrics) -> ControlFlow<()> + Sync),
 ) -> Result<TrainOutcome, JobError> {
+    train_joint_observed(cfg, demos, joint, seed, observer, &no_train_stages)
+}
+
+fn train_joint_observed(
+    cfg: &ValidConfig,
+    demos: &Demonstrations,
+    joint: Joint,
+    seed: u64,
+    observer: &(dyn Fn(Joint, &EpisodeMetrics) -> ControlFlow<()> + Sync),
+    stages: TrainStages<'_>,
+) -> Result<TrainOutcome, JobError> {
     let data = demos.sequences(joint);
-    grp_core::train(cfg, &data, seed, &mut |m| observer(joint, m)).map_err(|source| {
-        JobError::Learn {
+    let learner = |e: grp_core::StageEvent| {
+        stages(TrainEvent {
+            joint: Some(joint),
+            stage: TrainStage::Learner(e.stage),
+            step: e.step,
+        })
+    };
+    grp_core::train_observed(cfg, &data, seed, &mut |m| observer(joint, m), &learner).map_err(
+        |source| JobError::Learn {
             joint: joint.name(),
             source: Box::new(source),
-        }
-    })
+        },
+    )
 }
 
 /// Trains the hip and the knee model of a run in parallel: segmented together
@@ -339,7 +359,18 @@ pub fn train_pair(
     demos: &Demonstrations,
     observer: &(dyn Fn(Joint, &EpisodeMetrics) -> ControlFlow<()> + Sync),
 ) -> Result<TrainedPair, JobError> {
-    let mut pair = train_pair_once(run, demos, observer)?;
+    train_pair_observed(run, demos, observer, &no_train_stages)
+}
+
+/// [`train_pair`] with the learners' merge, split and calibration and the switch choice
+/// reported to `stages` ([`TrainEvent`]; the same models, bit for bit).
+pub fn train_pair_observed(
+    run: &ValidRun,
+    demos: &Demonstrations,
+    observer: &(dyn Fn(Joint, &EpisodeMetrics) -> ControlFlow<()> + Sync),
+    stages: TrainStages<'_>,
+) -> Result<TrainedPair, JobError> {
+    let mut pair = train_pair_once(run, demos, observer, stages)?;
     let mut all = demos.clone();
     for _ in 0..run.config.demonstrations.dagger_rounds {
         if pair.stopped_early {
@@ -347,7 +378,7 @@ pub fn train_pair(
         }
         let extra = dagger_swings(&run.scenario, &pair.models, demos)?;
         all.swings.extend(extra);
-        pair = train_pair_once(run, &all, observer)?;
+        pair = train_pair_once(run, &all, observer, stages)?;
     }
     Ok(pair)
 }
@@ -356,6 +387,7 @@ fn train_pair_once(
     run: &ValidRun,
     demos: &Demonstrations,
     observer: &(dyn Fn(Joint, &EpisodeMetrics) -> ControlFlow<()> + Sync),
+    stages: TrainStages<'_>,
 ) -> Result<TrainedPair, JobError> {
     let seed = run.config.seed;
     let failed = AtomicBool::new(false);
@@ -367,12 +399,13 @@ fn train_pair_once(
         }
     };
     let one = |cfg, joint| {
-        let r = train_joint(
+        let r = train_joint_observed(
             cfg,
             demos,
             joint,
             learner_seed(seed, joint),
             &stop_on_failure,
+            stages,
         );
         if r.is_err() {
             failed.store(true, Ordering::SeqCst);
@@ -384,7 +417,7 @@ fn train_pair_once(
             (&run.hip, Joint::Hip, learner_seed(seed, Joint::Hip)),
             (&run.knee, Joint::Knee, learner_seed(seed, Joint::Knee)),
         ];
-        let [hip, knee] = train_together(learners, demos, observer)?;
+        let [hip, knee] = train_together_observed(learners, demos, observer, stages)?;
         (hip, knee)
     } else {
         let (hip, knee) = rayon::join(|| one(&run.hip, Joint::Hip), || one(&run.knee, Joint::Knee));
@@ -398,7 +431,15 @@ fn train_pair_once(
     };
     let switch_choice = if run.config.chooses_switches() && !stopped_early {
         let choice = &run.config.switch_choice;
-        let (chosen, report) = choose_switches(&run.scenario, choice, demos, &models)?;
+        let step = |step| {
+            stages(TrainEvent {
+                joint: None,
+                stage: TrainStage::SwitchChoice,
+                step,
+            })
+        };
+        let (chosen, report) =
+            choose_switches_observed(&run.scenario, choice, demos, &models, &step)?;
         models = chosen;
         Some(report)
     } else {
@@ -422,22 +463,39 @@ pub fn train_together(
     demos: &Demonstrations,
     observer: &(dyn Fn(Joint, &EpisodeMetrics) -> ControlFlow<()> + Sync),
 ) -> Result<[TrainOutcome; 2], JobError> {
+    train_together_observed(learners, demos, observer, &no_train_stages)
+}
+
+fn train_together_observed(
+    learners: [(&ValidConfig, Joint, u64); 2],
+    demos: &Demonstrations,
+    observer: &(dyn Fn(Joint, &EpisodeMetrics) -> ControlFlow<()> + Sync),
+    stages: TrainStages<'_>,
+) -> Result<[TrainOutcome; 2], JobError> {
     let joints = learners.map(|(_, j, _)| j);
     let configs = learners.map(|(c, _, _)| c);
     let data = joints.map(|j| demos.sequences(j));
     let seeds = learners.map(|(_, _, s)| s);
-    let outcomes = grp_core::train_shared(&configs, &data, &seeds, &mut |m| {
+    let shared = |e: grp_core::StageEvent| {
+        stages(TrainEvent {
+            joint: None,
+            stage: TrainStage::Learner(e.stage),
+            step: e.step,
+        })
+    };
+    let mut episode = |m: &[EpisodeMetrics]| {
         let flow = [observer(joints[0], &m[0]), observer(joints[1], &m[1])];
         if flow.iter().any(|f| f.is_break()) {
             ControlFlow::Break(())
         } else {
             ControlFlow::Continue(())
         }
-    })
-    .map_err(|e| JobError::Learn {
-        joint: e.learner.map_or("hip and knee", |j| joints[j].name()),
-        source: e.source,
-    })?;
+    };
+    let outcomes = grp_core::train_shared_observed(&configs, &data, &seeds, &mut episode, &shared)
+        .map_err(|e| JobError::Learn {
+            joint: e.learner.map_or("hip and knee", |j| joints[j].name()),
+            source: e.source,
+        })?;
     let [a, b]: [TrainOutcome; 2] = outcomes
         .try_into()
         .unwrap_or_else(|_| unreachable!("two learners, two outcomes"));

@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 from . import _grp_model as _native
 from ._config import DisturbanceConfig, PlantParams, RunConfig, ScenarioConfig
 from ._grp_model import Grp, Model
+from ._progress import TrainLines, default_progress
 
 __all__ = [
     "InitialCondition",
@@ -230,7 +231,7 @@ def train(
     hip_layers: int | None = None,
     knee_layers: int | None = None,
     episodes: int | None = None,
-    progress: Callable[[str, dict[str, Any]], Any] | None = None,
+    progress: Callable[[str, dict[str, Any]], Any] | bool | None = None,
 ) -> TrainResult:
     """Trains a hip and a knee model as ``grp train`` does (same code, same results).
 
@@ -239,10 +240,16 @@ def train(
     it like the CLI flags. The target controller's swings of the training set are the
     demonstrations; both learners run in parallel with the GIL released.
 
-    ``progress(joint, metrics)`` is called after every episode of each joint (``joint`` is
-    ``"hip"`` or ``"knee"``, ``metrics`` the episode's metrics dict); returning ``False`` stops
-    training early (``TrainResult.stopped_early``). Ctrl-C raises ``KeyboardInterrupt``. A
-    diverging learner raises :class:`~grp_model.TrainingError` naming episode and layer.
+    ``progress``: ``None`` (the default) prints progress lines on stderr when it is a
+    terminal or the code runs in a notebook, and nothing otherwise; ``True`` always prints them,
+    ``False`` never. The lines name each stage as it starts and ends (the merge, the split, the
+    calibration, the closed-loop switch choice) and the episodes at most every 10 s, with each
+    joint's segment RMSE (the error of each sample's own segment generator). A callable
+    ``progress(joint, metrics)`` instead is called after every episode of each joint (``joint``
+    is ``"hip"`` or ``"knee"``, ``metrics`` the episode's metrics dict); returning ``False``
+    stops training early (``TrainResult.stopped_early``). Progress never changes the result.
+    Ctrl-C raises ``KeyboardInterrupt``. A diverging learner raises
+    :class:`~grp_model.TrainingError` naming episode and layer.
     """
     cfg = _run_config(config)
     if seed is not None:
@@ -257,7 +264,16 @@ def train(
     if episodes is not None:
         hip, knee = hip.replace(episodes=episodes), knee.replace(episodes=episodes)
     cfg = cfg.replace(hip=hip, knee=knee)
-    out = _native.train_run(cfg.to_json(), progress)
+    show = default_progress() if progress is None else progress
+    if show is True:
+        lines = TrainLines(
+            episodes=cfg.hip.episodes, segments=cfg.hip.reference == "segments"
+        )
+        out = _native.train_run(cfg.to_json(), lines.episode, lines.stage)
+    elif show is False:
+        out = _native.train_run(cfg.to_json(), None)
+    else:
+        out = _native.train_run(cfg.to_json(), show)
     return TrainResult(
         model=out["model"], report=out["report"], config=RunConfig.from_json(out["config"])
     )

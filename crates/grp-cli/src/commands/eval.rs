@@ -53,8 +53,8 @@ pub struct Args {
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
-    /// How much goes into eval.mcap: `full` (every step of every swing, about 0.6 MB per
-    /// swing), `summary` (one message per swing) or `none` (no eval.mcap).
+    /// How much goes into eval.mcap: `full` (every step of every swing, MCAP_PER_SWING on
+    /// disk per test swing), `summary` (one message per swing) or `none` (no eval.mcap).
     #[arg(long, value_enum, value_name = "MODE", default_value = "full")]
     pub log: LogArg,
     /// No progress bars.
@@ -170,6 +170,8 @@ pub fn evaluate_into(
     let encoder = writer.as_ref().map(EvalLog::encoder);
     let bar = progress.bar("evaluation", ics.len() as u64);
     let record = log == LogMode::Full;
+    // What has landed on disk so far (the temporary file; compressed chunks, a chunk behind).
+    let on_disk = mcap_temp_path(&mcap_path);
     let report = evaluate_streaming(
         sc,
         &models.hip,
@@ -181,7 +183,9 @@ pub fn evaluate_into(
         |_, _, enc| {
             if let (Some(w), Some(enc)) = (writer.as_mut(), enc) {
                 w.write(enc)?;
-                bar.set_message(format!("{} MB logged", w.bytes() / 1_000_000));
+                if let Ok(m) = std::fs::metadata(&on_disk) {
+                    bar.set_message(format!("{} on disk", megabytes(m.len())));
+                }
             }
             bar.inc(1);
             Ok(())
@@ -206,36 +210,91 @@ pub fn evaluate_into(
     Ok(report)
 }
 
+/// A size in MB (10⁶ bytes) with one decimal.
+pub fn megabytes(bytes: u64) -> String {
+    format!("{:.1} MB", bytes as f64 / 1e6)
+}
+
+/// The size of the file at `path` on disk, e.g. `287.5 MB` (`size unknown` if it cannot be
+/// read).
+pub fn file_size(path: &Path) -> String {
+    std::fs::metadata(path).map_or_else(|_| "size unknown".into(), |m| megabytes(m.len()))
+}
+
 fn fmt_opt(v: Option<f64>) -> String {
     v.map_or_else(|| "-".to_string(), |v| format!("{v:.2}"))
 }
 
-/// Prints the per-swing table and the summary on stdout.
-pub fn print_table(report: &EvalReport) {
+/// Test swings the per-swing table shows in full; beyond it shows the first and the worst
+/// [`TABLE_SHOWN`] of them.
+pub const TABLE_ALL: usize = 20;
+
+/// The first and the worst swings the table shows when there are more than [`TABLE_ALL`].
+pub const TABLE_SHOWN: usize = 5;
+
+/// The test swings the per-swing table shows, in order: all up to [`TABLE_ALL`], else the first
+/// [`TABLE_SHOWN`] and the [`TABLE_SHOWN`] worst of the rest (the largest imitation gap; a swing
+/// without one — a controller did not touch down — counts as the worst).
+pub fn table_rows(report: &EvalReport) -> Vec<usize> {
+    let n = report.swings.len();
+    if n <= TABLE_ALL {
+        return (0..n).collect();
+    }
+    let mut rest: Vec<usize> = (TABLE_SHOWN..n).collect();
+    let badness = |i: usize| report.swings[i].gap_deg.unwrap_or(f64::INFINITY);
+    rest.sort_by(|&a, &b| badness(b).total_cmp(&badness(a)).then(a.cmp(&b)));
+    rest.truncate(TABLE_SHOWN);
+    rest.sort_unstable();
+    (0..TABLE_SHOWN).chain(rest).collect()
+}
+
+/// Prints the per-swing table (a row per logged swing, numbered as in eval.mcap and `grp
+/// inspect`: test swing i is swing 2i by the target, 2i + 1 by the learned pair; at most
+/// 2 × [`TABLE_ALL`] rows, the rest in `json`) and the summary on stdout. Every line fits 80
+/// columns.
+pub fn print_table(report: &EvalReport, json: &Path) {
     super::outln!(
-        "{:>5} {:>9} {:>9} {:>9} | {:>10} {:>9} | {:>10} {:>9} | {:>7}",
+        "{:>5}  {:<10}  {:>7}  {:>7}  {:>7}  {:<9}  {:>6}  {:>6}",
         "swing",
+        "controller",
         "α_tgt°",
-        "Φ̇h0",
-        "Φ̇k0",
-        "target",
-        "err°",
-        "learned",
+        "hip v0",
+        "knee v0",
+        "outcome",
         "err°",
         "gap°"
     );
-    for (i, s) in report.swings.iter().enumerate() {
+    let rows = table_rows(report);
+    let mut last = None;
+    for &i in &rows {
+        if last.is_some_and(|l| i > l + 1) {
+            super::outln!("{:>5}", "…");
+        }
+        last = Some(i);
+        let s = &report.swings[i];
+        for (k, name, r, gap) in [
+            (2 * i, "target", &s.target, String::new()),
+            (2 * i + 1, "learned", &s.learned, fmt_opt(s.gap_deg)),
+        ] {
+            super::outln!(
+                "{:>5}  {:<10}  {:>7.2}  {:>7.3}  {:>7.3}  {:<9}  {:>6}  {:>6}",
+                k,
+                name,
+                s.alpha_tgt_deg,
+                s.hip_velocity,
+                s.knee_velocity,
+                r.outcome.to_string(),
+                fmt_opt(r.error_deg),
+                gap,
+            );
+        }
+    }
+    let n = report.swings.len();
+    if rows.len() < n {
         super::outln!(
-            "{:>5} {:>9.2} {:>9.3} {:>9.3} | {:>10} {:>9} | {:>10} {:>9} | {:>7}",
-            i,
-            s.alpha_tgt_deg,
-            s.hip_velocity,
-            s.knee_velocity,
-            s.target.outcome.to_string(),
-            fmt_opt(s.target.error_deg),
-            s.learned.outcome.to_string(),
-            fmt_opt(s.learned.error_deg),
-            fmt_opt(s.gap_deg),
+            "… {} more of the {n} test swings in {} (the worst are shown)",
+            n - rows.len(),
+            json.display()
         );
     }
     let line = |name: &str, c: &ControllerSummary| {
@@ -244,7 +303,7 @@ pub fn print_table(report: &EvalReport) {
             fmt_opt(c.mean_deg),
             fmt_opt(c.max_deg),
             c.touchdowns,
-            report.swings.len(),
+            n,
             c.timeouts,
             c.diverged
         );
@@ -253,8 +312,9 @@ pub fn print_table(report: &EvalReport) {
     line("learned", &report.learned);
     let im = &report.imitation;
     super::outln!(
-        "imitation: gap |α_end(learned) − α_end(target)| mean {}°, max {}° over {} swings with both touchdowns; \
-         open-loop torque RMSE along the target's swings: hip {} N·m, knee {} N·m",
+        "imitation: gap |α_end(learned) − α_end(target)| mean {}°, max {}°\n  \
+         over {} swings with both touchdowns; open-loop torque RMSE along\n  \
+         the target's swings: hip {} N·m, knee {} N·m",
         fmt_opt(im.mean_gap_deg),
         fmt_opt(im.max_gap_deg),
         im.swings,
@@ -378,10 +438,15 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         super::outln!("{summary}");
         return Ok(ExitCode::SUCCESS);
     }
-    print_table(&report);
+    print_table(&report, &json);
     match LogMode::from(args.log) {
         LogMode::None => super::outln!("wrote {}", json.display()),
-        _ => super::outln!("wrote {} and {}", json.display(), mcap.display()),
+        _ => super::outln!(
+            "wrote {} and {} ({})",
+            json.display(),
+            mcap.display(),
+            file_size(&mcap)
+        ),
     }
     Ok(ExitCode::SUCCESS)
 }

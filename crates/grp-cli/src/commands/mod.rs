@@ -14,6 +14,7 @@ pub mod shell;
 pub mod simulate;
 pub mod sweep;
 pub mod train;
+mod train_progress;
 
 use std::path::Path;
 use std::process::ExitCode;
@@ -40,7 +41,15 @@ macro_rules! out {
     }};
 }
 
-pub(crate) use {out, outln};
+/// `eprintln!` that never panics (see [`outln!`]).
+macro_rules! eoutln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), $($arg)*);
+    }};
+}
+
+pub(crate) use {eoutln, out, outln};
 
 /// Exit codes (also documented in the README and in `grp --help`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -429,18 +429,20 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     }
     let started = Instant::now();
     let progress = Progress::new(args.quiet);
-    let bar = progress.bar("cells", todo.len() as u64);
+    let bar = progress.slow_bar("cells", todo.len() as u64);
     let (running, failed, finished) = (
         AtomicUsize::new(0),
         AtomicUsize::new(0),
         AtomicUsize::new(0),
     );
     let message = || {
-        format!(
-            "done, {} running, {} failed",
-            running.load(Ordering::SeqCst),
-            failed.load(Ordering::SeqCst)
-        )
+        let failed = failed.load(Ordering::SeqCst);
+        let failed = if failed > 0 {
+            format!(", {failed} failed")
+        } else {
+            String::new()
+        };
+        format!("done, {} running{failed}", running.load(Ordering::SeqCst))
     };
     bar.set_message(message());
     let new_rows: Mutex<Vec<(String, Row)>> = Mutex::new(Vec::new());

@@ -1,15 +1,15 @@
 //! `grp train`: demonstrations → hip and knee learners → model.json (+ evaluation).
 
-use std::ops::ControlFlow;
 use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::Context;
 use grp_jobs::config::RunConfig;
-use grp_jobs::jobs::{Demonstrations, Joint, train_pair};
+use grp_jobs::jobs::{Demonstrations, Joint, train_pair_observed};
 use grp_jobs::{logs, output};
 
 use super::progress::Progress;
+use super::train_progress::{TrainBars, nm};
 use super::{Code, Failure, RunFlags, WithCode, eval, interrupt, out_default, set_threads, usage};
 
 /// Options of `grp train`.
@@ -89,46 +89,19 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     bar.set_position(ics.len() as u64);
     bar.finish();
 
-    let (choosing, episodes) = (run.config.chooses_switches(), run.knee.config().episodes);
-    let hip_bar = progress.bar("hip episodes", run.hip.config().episodes as u64);
-    let knee_bar = progress.bar("knee episodes", run.knee.config().episodes as u64);
-    let observer = |joint: Joint, m: &grp_core::EpisodeMetrics| {
-        let bar = match joint {
-            Joint::Hip => &hip_bar,
-            Joint::Knee => &knee_bar,
-        };
-        bar.set_position(m.episode as u64 + 1);
-        // The RMSE of this episode's online predictions (each made before its update), not
-        // the final models' fit that the summary line gives.
-        // After the last episode the switches are chosen by closed loop, which takes a while.
-        let next = if choosing && m.episode + 1 == episodes {
-            "; choosing the switches by closed loop"
-        } else {
-            ""
-        };
-        bar.set_message(format!(
-            "online RMSE {:.2} N·m, γ {:.3e}{next}",
-            m.rmse, m.gamma
-        ));
-        // Stop at the end of this episode on Ctrl-C (`train_pair` also stops a learner when the
-        // other one has failed).
-        if interrupt::requested() {
-            ControlFlow::Break(())
-        } else {
-            ControlFlow::Continue(())
-        }
-    };
-    let trained = train_pair(&run, &demos, &observer)
+    let bars = TrainBars::new(&progress, &run);
+    let observer = |joint: Joint, m: &grp_core::EpisodeMetrics| bars.episode(joint, m);
+    let stages = |e| bars.stage(e);
+    let trained = train_pair_observed(&run, &demos, &observer, &stages)
         .with_context(|| {
             format!(
                 "training failed; nothing was written to {}",
                 args.run.out.display()
             )
         })
-        .code(Code::Failed)?;
-    // Each bar stays where its learner stopped (all episodes, or where Ctrl-C stopped it).
-    hip_bar.abandon();
-    knee_bar.abandon();
+        .code(Code::Failed);
+    bars.end();
+    let trained = trained?;
     // Ctrl-C after the last episode: keep the finished models, skip the evaluation.
     let interrupted = trained.stopped_early || interrupt::requested();
 
@@ -146,17 +119,16 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     logs::write_demonstrations(&out.path("train.mcap"), &run, models, &demos).code(Code::Output)?;
 
     progress.println(format_args!(
-        "trained hip ({} layer(s)) and knee ({} layer(s)) on {} swings in {:.1} s",
-        models.hip.layers(),
-        models.knee.layers(),
+        "trained hip and knee on {} swings in {:.1} s: {}",
         demos.swings.len(),
-        started.elapsed().as_secs_f64()
+        started.elapsed().as_secs_f64(),
+        live_layers(&models.hip, &models.knee)
     ));
     progress.println(format_args!(
-        "torque fit of the final models over the training swings: hip RMSE {:.2} N·m, knee RMSE \
-         {:.2} N·m (not the online RMSE of the episodes, which the progress bars and train.json \
-         show)",
-        report.hip.fit.rmse, report.knee.fit.rmse
+        "torque fit of the final models over the training swings: RMSE hip {} N·m,\n  \
+         knee {} N·m (the bars showed each episode's)",
+        nm(report.hip.fit.rmse),
+        nm(report.knee.fit.rmse)
     ));
 
     if let Some(c) = &report.switch_choice {
@@ -167,7 +139,8 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             .collect();
         let gap = |g: Option<f64>| g.map_or_else(|| "none".to_string(), |g| format!("{g:.3}°"));
         progress.println(format_args!(
-            "switches chosen by closed loop on the training swings: {}; training gap {} -> {}",
+            "switches chosen by closed loop on the training swings: {};\n  \
+             mean imitation gap on them {} -> {}",
             if moved.is_empty() {
                 "all kept as calibrated".to_string()
             } else {
@@ -206,7 +179,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             None,
             grp_jobs::logs::LogMode::Full,
         )?;
-        eval::print_table(&report);
+        eval::print_table(&report, &args.run.out.join("eval.json"));
     }
     let staging = out.dir().to_path_buf();
     let dir = out.commit().code(Code::Output)?;
@@ -225,4 +198,20 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         return Ok(Code::Interrupted.into());
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The layers of a pair that are live (any responsibility: reached by the latched rule, not
+/// retired) of those configured, e.g. `5 of 6 layers live in each joint`.
+pub fn live_layers(hip: &grp_core::Grp, knee: &grp_core::Grp) -> String {
+    let (lh, mh, lk, mk) = (
+        hip.live_layers(),
+        hip.layers(),
+        knee.live_layers(),
+        knee.layers(),
+    );
+    if (lh, mh) == (lk, mk) {
+        format!("{lh} of {mh} layers live in each joint")
+    } else {
+        format!("{lh} of {mh} hip layers live, {lk} of {mk} knee layers")
+    }
 }

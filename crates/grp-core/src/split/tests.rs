@@ -1,6 +1,7 @@
 use super::*;
 use crate::config::{GrpConfig, InputNormalisation};
 use crate::merge::RETIRED_BIAS;
+use crate::stages::{StageEvent, StageStep, no_stages};
 
 /// Six sequences of two inputs whose target follows `law(x, switched)`, switched from step
 /// `at · len` of each sequence on.
@@ -66,7 +67,12 @@ fn a_segment_over_two_laws_is_split_where_the_law_changes() {
     let (x, t, offsets) = data(0.3, |x, s| if s { -x[0] } else { x[0] });
     let mut model = one_live_layer(0.0);
     let mut labels = vec![0u8; t.len()];
-    let made = split(&mut [(&mut model, (&x, &t, &offsets), &mut labels)], 0.03).unwrap();
+    let made = split(
+        &mut [(&mut model, (&x, &t, &offsets), &mut labels)],
+        0.03,
+        &no_stages,
+    )
+    .unwrap();
     assert_eq!(made, 1);
     assert_eq!(model.live_layers(), 2);
     assert_eq!(model.rp_bias[1], model.rp_bias[0]);
@@ -96,7 +102,12 @@ fn a_segment_one_generator_fits_is_left_alone() {
     let mut model = one_live_layer(0.8);
     let before = model.clone();
     let mut labels = vec![0u8; t.len()];
-    let made = split(&mut [(&mut model, (&x, &t, &offsets), &mut labels)], 0.03).unwrap();
+    let made = split(
+        &mut [(&mut model, (&x, &t, &offsets), &mut labels)],
+        0.03,
+        &no_stages,
+    )
+    .unwrap();
     assert_eq!(made, 0);
     assert!(labels.iter().all(|&l| l == 0));
     assert_eq!(model.content_hash(), before.content_hash());
@@ -109,12 +120,22 @@ fn no_free_layer_or_tolerance_zero_means_no_split() {
     let mut labels = vec![0u8; t.len()];
     let mut model = one_live_layer(0.0);
     assert_eq!(
-        split(&mut [(&mut model, (&x, &t, &offsets), &mut labels)], 0.0).unwrap(),
+        split(
+            &mut [(&mut model, (&x, &t, &offsets), &mut labels)],
+            0.0,
+            &no_stages
+        )
+        .unwrap(),
         0
     );
     let mut full = fresh(1);
     assert_eq!(
-        split(&mut [(&mut full, (&x, &t, &offsets), &mut labels)], 0.03).unwrap(),
+        split(
+            &mut [(&mut full, (&x, &t, &offsets), &mut labels)],
+            0.03,
+            &no_stages
+        )
+        .unwrap(),
         0
     );
     assert!(labels.iter().all(|&l| l == 0));
@@ -132,8 +153,75 @@ fn the_refits_are_split_refit_episodes_long() {
     };
     let mut model = one_live_layer_with(0.0, short);
     let mut labels = vec![0u8; t.len()];
-    let made = split(&mut [(&mut model, (&x, &t, &offsets), &mut labels)], 0.03).unwrap();
+    let made = split(
+        &mut [(&mut model, (&x, &t, &offsets), &mut labels)],
+        0.03,
+        &no_stages,
+    )
+    .unwrap();
     assert_eq!(made, 1);
     let g = |k: usize| model.generator_weights(k)[0];
     assert!(g(0).abs() < 0.5 && g(1).abs() < 0.5, "{} {}", g(0), g(1));
+}
+
+/// The split reports its stage: started with its work (every live segment's refits), advanced
+/// by exactly that much in all (a dropped candidate counts what it skipped), finished with the
+/// splits made; the model is the one split without an observer, bit for bit.
+#[test]
+fn the_split_reports_its_refits_and_what_it_made() {
+    let (x, t, offsets) = data(0.3, |x, s| if s { -x[0] } else { x[0] });
+    let events = std::sync::Mutex::new(Vec::new());
+    let observe = |e: StageEvent| events.lock().unwrap().push(e);
+    let mut model = one_live_layer(0.0);
+    let mut labels = vec![0u8; t.len()];
+    let made = split(
+        &mut [(&mut model, (&x, &t, &offsets), &mut labels)],
+        0.03,
+        &observe,
+    )
+    .unwrap();
+    let mut plain = one_live_layer(0.0);
+    let mut plain_labels = vec![0u8; t.len()];
+    split(
+        &mut [(&mut plain, (&x, &t, &offsets), &mut plain_labels)],
+        0.03,
+        &no_stages,
+    )
+    .unwrap();
+    assert_eq!(model.content_hash(), plain.content_hash());
+    let events = events.into_inner().unwrap();
+    let work = SPLIT_REFITS as u64; // one live segment, one learner
+    assert_eq!(
+        events.first(),
+        Some(&StageEvent {
+            stage: Stage::Split,
+            step: StageStep::Started { work: Some(work) }
+        })
+    );
+    assert_eq!(
+        events.last(),
+        Some(&StageEvent {
+            stage: Stage::Split,
+            step: StageStep::Finished { changed: made }
+        })
+    );
+    let done: u64 = events
+        .iter()
+        .map(|e| match e.step {
+            StageStep::Advanced { by } => by,
+            _ => 0,
+        })
+        .sum();
+    assert_eq!(done, work, "{events:?}");
+    // Nothing to split: no stage at all.
+    let events = std::sync::Mutex::new(Vec::new());
+    let observe = |e: StageEvent| events.lock().unwrap().push(e);
+    let mut full = fresh(1);
+    split(
+        &mut [(&mut full, (&x, &t, &offsets), &mut labels)],
+        0.03,
+        &observe,
+    )
+    .unwrap();
+    assert!(events.into_inner().unwrap().is_empty());
 }

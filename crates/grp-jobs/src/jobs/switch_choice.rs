@@ -133,6 +133,20 @@ pub fn choose_switches(
     demos: &Demonstrations,
     pair: &ModelPair,
 ) -> Result<(ModelPair, SwitchChoiceReport), JobError> {
+    choose_switches_observed(sc, choice, demos, pair, &|_| {})
+}
+
+/// [`choose_switches`] reporting its progress to `step`: started with its candidates
+/// (detectors × angles), advanced by one per candidate judged, finished with the detectors
+/// re-chosen (the same result).
+pub fn choose_switches_observed(
+    sc: &Scenario,
+    choice: &SwitchChoice,
+    demos: &Demonstrations,
+    pair: &ModelPair,
+    step: &(dyn Fn(grp_core::StageStep) + Sync),
+) -> Result<(ModelPair, SwitchChoiceReport), JobError> {
+    use grp_core::StageStep;
     let (hip, knee) = (&pair.hip, &pair.knee);
     let latched = |g: &Grp| g.config().responsibility == grp_core::ResponsibilityRule::Latched;
     if !(latched(hip) && latched(knee)) || hip.layers() != knee.layers() {
@@ -150,6 +164,8 @@ pub fn choose_switches(
         stage: "a candidate switch detector".into(),
         source: Box::new(source),
     };
+    let work = (pair.knee.live_layers().saturating_sub(1) * choice.angles) as u64;
+    step(StageStep::Started { work: Some(work) });
     let fit_before = fit_on(demos, hip, knee)?;
     let before = gap_on(sc, demos, hip, knee, f64::INFINITY)?.unwrap_or(f64::INFINITY);
     let bound = 1.0 + choice.fit_tolerance;
@@ -172,10 +188,13 @@ pub fn choose_switches(
                 let hip = zero_crossing_detector(&chosen.hip, k, phi).map_err(model_err)?;
                 let knee = zero_crossing_detector(&chosen.knee, k, phi).map_err(model_err)?;
                 let fit = fit_on(demos, &hip, &knee)?;
-                if !within(&fit) {
-                    return Ok(None);
-                }
-                Ok(gap_on(sc, demos, &hip, &knee, limit)?.map(|gap| (gap, fit, hip, knee)))
+                let judged = if within(&fit) {
+                    gap_on(sc, demos, &hip, &knee, limit)?.map(|gap| (gap, fit, hip, knee))
+                } else {
+                    None
+                };
+                step(StageStep::Advanced { by: 1 });
+                Ok(judged)
             })
             .collect::<Result<Vec<_>, JobError>>()?;
         candidates += scored.len();
@@ -195,6 +214,9 @@ pub fn choose_switches(
             (chosen.hip, chosen.knee) = (hip, knee);
         }
     }
+    step(StageStep::Finished {
+        changed: detectors.iter().filter(|d| d.angle_deg.is_some()).count(),
+    });
     let finite = |g: f64| g.is_finite().then_some(g);
     Ok((
         chosen,
