@@ -373,9 +373,11 @@ pub fn os_error(py: Python<'_>, source: std::io::Error, path: &std::path::Path) 
             )));
         };
         let strerror = py.import("os")?.call_method1("strerror", (errno,))?;
-        let value = py
-            .get_type::<pyo3::exceptions::PyOSError>()
-            .call1((errno, strerror, path.as_os_str()))?;
+        let value = py.get_type::<pyo3::exceptions::PyOSError>().call1((
+            errno,
+            strerror,
+            path.as_os_str(),
+        ))?;
         Ok(PyErr::from_value(value))
     };
     made().unwrap_or_else(|e| e)

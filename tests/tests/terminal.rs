@@ -237,7 +237,7 @@ fn train_in_a_terminal_keeps_its_summary_lines_and_draws_each_bar_once() {
     let text = screen.join("\n");
     assert_eq!(code, Some(0), "{text}");
     for part in [
-        "trained hip (",
+        "trained hip and knee on",
         "torque fit of the final models",
         "imitation: gap",
         "wrote ",
@@ -262,7 +262,7 @@ fn train_in_a_terminal_keeps_its_summary_lines_and_draws_each_bar_once() {
     }
     // The bars of the training stay above its summary, the evaluation's bar below it.
     let at = |part: &str| screen.iter().position(|l| l.contains(part)).unwrap();
-    assert!(at("knee episodes [") < at("trained hip ("), "{text}");
+    assert!(at("knee episodes [") < at("trained hip and knee"), "{text}");
     assert!(
         at("torque fit of the final models") < at("evaluation ["),
         "{text}"
@@ -270,7 +270,105 @@ fn train_in_a_terminal_keeps_its_summary_lines_and_draws_each_bar_once() {
     assert!(at("evaluation [") < at("imitation: gap"), "{text}");
     assert_eq!(bar_counts(&screen, "hip episodes"), (3, 3));
     assert_eq!(bar_counts(&screen, "knee episodes"), (3, 3));
-    assert!(count(&screen, "online RMSE") >= 2, "{text}");
+    // Three episodes, no segmentation round yet: the segment RMSE of each joint.
+    assert!(count(&screen, "segment RMSE") >= 2, "{text}");
+    assert_fits_80_columns(&screen, tmp.path());
+}
+
+/// Every line of the screen fits 80 columns (issue 32: bar lines of 102–140 columns and table
+/// rows of 88 wrapped in an 80-column terminal), but those that name a file (whose path is as
+/// long as it is).
+fn assert_fits_80_columns(screen: &[String], dir: &Path) {
+    let dir = dir.to_str().expect("a UTF-8 temporary directory");
+    for line in screen.iter().filter(|l| !l.contains(dir)) {
+        assert!(
+            line.chars().count() <= 80,
+            "{} columns:\n{line}\nin\n{}",
+            line.chars().count(),
+            screen.join("\n")
+        );
+    }
+}
+
+/// A training that runs every stage in seconds: 120 episodes segmented every 20, three rounds,
+/// short split refits, so that the merge, the split, the calibration and the switch choice all
+/// run (each retires, splits or changes something at seed 5).
+const STAGED_CONFIG: &str = "\
+seed = 5
+
+[scenario]
+train_swings = 6
+test_swings = 4
+
+[hip]
+layers = 4
+episodes = 120
+segment_every = 20
+segment_rounds = 3
+split_refit_episodes = 50
+
+[knee]
+layers = 4
+episodes = 120
+segment_every = 20
+segment_rounds = 3
+split_refit_episodes = 50
+";
+
+#[test]
+fn every_stage_of_train_has_a_bar_that_ends_and_every_line_fits_80_columns() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("staged.toml");
+    std::fs::write(&cfg, STAGED_CONFIG).unwrap();
+    let out = tmp.path().join("run");
+    let run = spawn_on_pty(
+        tmp.path(),
+        &["train", "--config", s(&cfg), "--out", s(&out)],
+    );
+    let (code, screen) = run.finish();
+    let text = screen.join("\n");
+    assert_eq!(code, Some(0), "{text}");
+    // Each stage's bar (or spinner) once, in the order the stages ran, each at its end.
+    let at = |part: &str| {
+        let found: Vec<usize> = (0..screen.len())
+            .filter(|&i| screen[i].contains(part))
+            .collect();
+        assert_eq!(found.len(), 1, "{part:?} not once on the screen:\n{text}");
+        found[0]
+    };
+    let order = [
+        "demonstrations [",
+        "segmentation [",
+        "hip episodes [",
+        "knee episodes [",
+        "merge ",
+        "split [",
+        "calibration ",
+        "switch choice [",
+        "trained hip and knee",
+        "evaluation [",
+    ];
+    for w in order.windows(2) {
+        assert!(at(w[0]) < at(w[1]), "{:?} before {:?}:\n{text}", w[0], w[1]);
+    }
+    assert_eq!(bar_counts(&screen, "segmentation"), (3, 3), "{text}");
+    assert_eq!(bar_counts(&screen, "hip episodes"), (120, 120), "{text}");
+    let (done, work) = bar_counts(&screen, "split");
+    assert_eq!(done, work, "{text}");
+    let (done, work) = bar_counts(&screen, "switch choice");
+    assert_eq!(done, work, "{text}");
+    for part in [
+        "retired ",
+        "made ",
+        "changed ",
+        "re-chose ",
+        "live in each joint",
+    ] {
+        assert!(count(&screen, part) >= 1, "no {part:?}:\n{text}");
+    }
+    // No estimate of hours or days after the stages that paused the episodes.
+    assert!(!text.contains("eta ") || !text.contains("h)"), "{text}");
+    assert_fits_80_columns(&screen, tmp.path());
 }
 
 #[test]
@@ -328,7 +426,7 @@ fn ctrl_c_in_a_terminal_leaves_the_bars_at_the_counts_kept() {
         "hip episodes [",
         "knee episodes [",
         "interrupt: stopping after the current episode",
-        "trained hip (",
+        "trained hip and knee",
     ] {
         assert_eq!(
             count(&screen, part),

@@ -49,8 +49,8 @@ fn default_train_then_eval_simulate_inspect() {
     let r = grp(&["train", "--out", s(&run), "--episodes", "20", "--quiet"]);
     r.expect_code(0);
     assert!(
-        r.stdout
-            .contains("trained hip (6 layer(s)) and knee (6 layer(s)) on 40 swings"),
+        r.stdout.contains("trained hip and knee on 40 swings")
+            && r.stdout.contains("6 of 6 layers live in each joint"),
         "{}",
         r.stdout
     );
@@ -86,8 +86,7 @@ fn default_train_then_eval_simulate_inspect() {
         Some(64 * (choice["detectors"].as_array().unwrap().len() as u64))
     );
     assert!(
-        r.stdout
-            .contains("switches chosen by closed loop on the training swings: "),
+        r.stdout.contains("switches chosen by closed loop: "),
         "{}",
         r.stdout
     );
@@ -114,6 +113,54 @@ fn default_train_then_eval_simulate_inspect() {
     .expect_code(0);
     assert_eq!(listing(&ev), ["eval.json", "eval.mcap"]);
     assert_summary(&json(&ev.join("eval.json")), 3);
+
+    // Beyond 20 swings the table shows the first 5 and the worst 5, numbered as in eval.mcap
+    // (2i the target, 2i + 1 the learned pair), and says where the rest is; every line but
+    // the one naming the files fits 80 columns.
+    let many = tmp.path().join("eval-many");
+    let r = grp(&[
+        "eval",
+        "--model",
+        s(&model_path),
+        "--swings",
+        "26",
+        "--log",
+        "none",
+        "--out",
+        s(&many),
+        "--quiet",
+    ]);
+    r.expect_code(0);
+    let rows: Vec<&str> = r
+        .stdout
+        .lines()
+        .filter(|l| {
+            l.split_whitespace()
+                .nth(1)
+                .is_some_and(|c| c == "target" || c == "learned")
+        })
+        .collect();
+    assert_eq!(rows.len(), 2 * 10, "{}", r.stdout);
+    assert!(
+        rows[0].trim_start().starts_with("0  target"),
+        "{}",
+        r.stdout
+    );
+    assert!(
+        rows[1].trim_start().starts_with("1  learned"),
+        "{}",
+        r.stdout
+    );
+    assert!(
+        r.stdout.contains("… 16 more of the 26 test swings in "),
+        "{}",
+        r.stdout
+    );
+    for line in r.stdout.lines().filter(|l| !l.starts_with("wrote ")) {
+        assert!(line.chars().count() <= 80, "{line}\n{}", r.stdout);
+    }
+    let all = json(&many.join("eval.json"));
+    assert_eq!(all["swings"].as_array().unwrap().len(), 26);
 
     // --log summary: the same eval.json, a log of one message per swing that inspect reads;
     // --log none: no log at all.

@@ -200,3 +200,60 @@ fn learners_that_differ_are_refused_naming_the_setting() {
     .to_string();
     assert!(err.contains("same demonstrations"), "{err}");
 }
+
+/// `train_shared_observed` trains the same models as `train_shared`, bit for bit, and reports
+/// each stage that runs — the merge and the split after the last segmentation, the calibration
+/// after the last episode — once, in that order, each started before it advances and finished
+/// last; the split's work is what it said it would be.
+#[test]
+fn observing_the_stages_changes_nothing_and_reports_each_once_in_order() {
+    use grp_core::{Stage, StageEvent, StageStep, train_shared, train_shared_observed};
+    let (a, b, _) = two_laws(6, 80);
+    // Four layers for three laws: the merge retires one, which the split may take.
+    let c = GrpConfig {
+        layers: 4,
+        split_tolerance: 0.03,
+        split_refit_episodes: 30,
+        ..cfg()
+    }
+    .validate()
+    .unwrap();
+    let go = &mut |_: &[grp_core::EpisodeMetrics]| ControlFlow::Continue(());
+    let data = [a, b];
+    let plain = train_shared(&[&c, &c], &data, &[1, 2], go).unwrap();
+    let events = std::sync::Mutex::new(Vec::<StageEvent>::new());
+    let observe = |e: StageEvent| events.lock().unwrap().push(e);
+    let seen = train_shared_observed(&[&c, &c], &data, &[1, 2], go, &observe).unwrap();
+    for (p, s) in plain.iter().zip(&seen) {
+        assert_eq!(p.model.content_hash(), s.model.content_hash());
+    }
+    let events = events.into_inner().unwrap();
+    let mut order = Vec::new();
+    for stage in [Stage::Merge, Stage::Split, Stage::Calibration] {
+        let mine: Vec<(usize, &StageEvent)> = (events.iter().enumerate())
+            .filter(|(_, e)| e.stage == stage)
+            .collect();
+        assert!(mine.len() >= 2, "{stage:?}: {events:?}");
+        let StageStep::Started { work } = mine[0].1.step else {
+            panic!("{stage:?} does not start first: {events:?}")
+        };
+        assert!(
+            matches!(mine.last().unwrap().1.step, StageStep::Finished { .. }),
+            "{stage:?} does not finish last: {events:?}"
+        );
+        let done: u64 = (mine.iter())
+            .map(|(_, e)| match e.step {
+                StageStep::Advanced { by } => by,
+                _ => 0,
+            })
+            .sum();
+        if stage == Stage::Split {
+            assert_eq!(work, Some(done), "{events:?}");
+        }
+        order.push((mine[0].0, mine.last().unwrap().0));
+    }
+    assert!(
+        order.windows(2).all(|w| w[0].1 < w[1].0),
+        "stages overlap or run out of order: {events:?}"
+    );
+}

@@ -210,9 +210,13 @@ pub fn evaluate_into(
     Ok(report)
 }
 
-/// A size in MB (10⁶ bytes) with one decimal.
+/// A size in MB (10⁶ bytes) with one decimal, or in kB below 1 MB.
 pub fn megabytes(bytes: u64) -> String {
-    format!("{:.1} MB", bytes as f64 / 1e6)
+    if bytes < 1_000_000 {
+        format!("{:.0} kB", bytes as f64 / 1e3)
+    } else {
+        format!("{:.1} MB", bytes as f64 / 1e6)
+    }
 }
 
 /// The size of the file at `path` on disk, e.g. `287.5 MB` (`size unknown` if it cannot be
@@ -276,7 +280,7 @@ pub fn print_table(report: &EvalReport, json: &Path) {
             (2 * i, "target", &s.target, String::new()),
             (2 * i + 1, "learned", &s.learned, fmt_opt(s.gap_deg)),
         ] {
-            super::outln!(
+            let row = format!(
                 "{:>5}  {:<10}  {:>7.2}  {:>7.3}  {:>7.3}  {:<9}  {:>6}  {:>6}",
                 k,
                 name,
@@ -287,19 +291,21 @@ pub fn print_table(report: &EvalReport, json: &Path) {
                 fmt_opt(r.error_deg),
                 gap,
             );
+            super::outln!("{}", row.trim_end());
         }
     }
     let n = report.swings.len();
     if rows.len() < n {
+        let name = json.file_name().unwrap_or(json.as_os_str());
         super::outln!(
             "… {} more of the {n} test swings in {} (the worst are shown)",
             n - rows.len(),
-            json.display()
+            name.to_string_lossy()
         );
     }
     let line = |name: &str, c: &ControllerSummary| {
         super::outln!(
-            "{name:>8}: mean error {}°, max {}°, touchdowns {}/{} (timeouts {}, diverged {})",
+            "{name:>7}: mean error {}°, max {}°, touchdowns {}/{}, timeouts {}, diverged {}",
             fmt_opt(c.mean_deg),
             fmt_opt(c.max_deg),
             c.touchdowns,

@@ -70,8 +70,7 @@ pub const PREFIX_WIDTH: usize = 14;
 /// The template of a bar of known length: prefix, bar, count, time and estimate, message.
 /// With a message of at most 23 columns it fits 80 columns (counts up to `9999/9999`, times of
 /// up to 3 characters: `tests::the_widest_bar_line_fits_80_columns`).
-const BAR_TEMPLATE: &str =
-    "{prefix:>14.bold} [{bar:14}] {pos}/{len} ({elapsed}, eta {eta}) {msg}";
+const BAR_TEMPLATE: &str = "{prefix:>14.bold} [{bar:14}] {pos}/{len} ({elapsed}, eta {eta}) {msg}";
 
 /// The template of a bar whose steps are too few or too uneven for an estimate (a sweep's
 /// cells), redrawn every 200 ms.
@@ -79,7 +78,6 @@ const SLOW_TEMPLATE: &str = "{prefix:>14.bold} [{bar:14}] {pos}/{len} ({elapsed}
 
 /// The template of a spinner (a stage whose work is not known in advance).
 const SPINNER_TEMPLATE: &str = "{prefix:>14.bold} {spinner} ({elapsed}) {msg}";
-
 
 /// How often a spinner (and a bar that asks for it) is redrawn while nothing else happens.
 const TICK: Duration = Duration::from_millis(200);
@@ -113,26 +111,31 @@ impl Progress {
     /// joins the current block while one of that block's bars runs, else it starts a new block;
     /// without one it prints its first line.
     pub fn bar(&self, prefix: &str, len: u64) -> Bar {
-        self.make(prefix, Some(len), BAR_TEMPLATE)
+        self.make(prefix, Some(len), BAR_TEMPLATE, "")
+    }
+
+    /// [`Progress::bar`] with a first message.
+    pub fn bar_with(&self, prefix: &str, len: u64, msg: &str) -> Bar {
+        self.make(prefix, Some(len), BAR_TEMPLATE, msg)
     }
 
     /// A bar of `len` slow, uneven steps: no time estimate, redrawn every 200 ms (its elapsed
     /// time moves while no step ends).
     pub fn slow_bar(&self, prefix: &str, len: u64) -> Bar {
-        let bar = self.make(prefix, Some(len), SLOW_TEMPLATE);
+        let bar = self.make(prefix, Some(len), SLOW_TEMPLATE, "");
         bar.tick_steadily();
         bar
     }
 
     /// A spinner: a stage whose amount of work is not known, redrawn every 200 ms.
-    pub fn spinner(&self, prefix: &str) -> Bar {
-        self.make(prefix, None, SPINNER_TEMPLATE)
+    pub fn spinner(&self, prefix: &str, msg: &str) -> Bar {
+        self.make(prefix, None, SPINNER_TEMPLATE, msg)
     }
 
-    fn make(&self, prefix: &str, len: Option<u64>, template: &str) -> Bar {
+    fn make(&self, prefix: &str, len: Option<u64>, template: &str, msg: &str) -> Bar {
         debug_assert!(prefix.chars().count() <= PREFIX_WIDTH, "{prefix}");
         let hidden = || {
-            let b = ProgressBar::hidden();
+            let b = ProgressBar::hidden().with_message(msg.to_string());
             if let Some(len) = len {
                 b.set_length(len);
             }
@@ -174,9 +177,12 @@ impl Progress {
                         .with_style(
                             ProgressStyle::with_template(template)
                                 .expect("valid template")
-                                .progress_chars("=> "),
+                                .progress_chars("=> ")
+                                // A spinner that has ended shows `=`, as a full bar.
+                                .tick_chars("⠁⠂⠄⡀⢀⠠⠐⠈="),
                         )
-                        .with_prefix(prefix.to_string()),
+                        .with_prefix(prefix.to_string())
+                        .with_message(msg.to_string()),
                 );
                 if len.is_none() {
                     bar.enable_steady_tick(TICK);

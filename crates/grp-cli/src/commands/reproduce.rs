@@ -10,7 +10,7 @@ use grp_jobs::jobs::{ControllerSummary, JobError};
 use grp_jobs::output;
 use grp_jobs::reproduce::{
     ClosedLoopSet, DEFAULT_EXTRA_TEST_SEED, DEFAULT_EXTRA_TEST_SWINGS, Plan, ReproduceError,
-    Verdict, run_study, write_outputs,
+    Verdict, run_study_observed, write_outputs,
 };
 
 use super::progress::Progress;
@@ -158,20 +158,53 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     let bars: Vec<_> = plan
         .learners()
         .iter()
-        .map(|e| progress.bar(&e.name, e.config.config().episodes as u64))
+        .map(|e| {
+            let bar = progress.bar(&e.name, e.config.config().episodes as u64);
+            // A learner's merge and split pause its episodes: its time still moves.
+            bar.tick_steadily();
+            bar
+        })
+        .collect();
+    let references: Vec<_> = plan
+        .learners()
+        .iter()
+        .map(|e| e.config.config().reference)
         .collect();
     let observer = |i: usize, m: &grp_core::EpisodeMetrics| {
-        bars[i].set_position(m.episode as u64 + 1);
-        // The online RMSE of the episode (each prediction made before its update), not the
-        // final fit that the summary and the report give.
-        bars[i].set_message(format!("online RMSE {:.2} N·m", m.rmse));
+        // The segment RMSE of the episode (`train_progress::episode_message`), not the final
+        // fit that the summary and the report give.
+        bars[i].set(
+            m.episode as u64 + 1,
+            super::train_progress::episode_message(references[i], m),
+        );
         if interrupt::requested() {
             ControlFlow::Break(())
         } else {
             ControlFlow::Continue(())
         }
     };
-    let study = match run_study(&plan, &observer) {
+    // After the training, a spinner per step: the last one ends with the study.
+    let current: std::sync::Mutex<Option<super::progress::Bar>> = std::sync::Mutex::new(None);
+    let step = |name: &str| {
+        let mut cur = current.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(b) = cur.take() {
+            b.finish();
+        }
+        for b in &bars {
+            b.abandon();
+        }
+        // "recipe defaults": the prefix "recipe", the recipe's name as the message.
+        let (prefix, msg) = match name.split_once(' ') {
+            Some(("recipe", r)) => ("recipe", r.to_string()),
+            _ => (name, String::new()),
+        };
+        *cur = Some(progress.spinner(prefix, &msg));
+    };
+    let study = run_study_observed(&plan, &observer, &step);
+    if let Some(b) = current.lock().unwrap_or_else(|e| e.into_inner()).take() {
+        b.finish();
+    }
+    let study = match study {
         // A signal after the last episode: the study is complete; it is written (below) and
         // the exit code says it was interrupted.
         Ok(s) => s,

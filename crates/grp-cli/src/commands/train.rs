@@ -139,8 +139,8 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             .collect();
         let gap = |g: Option<f64>| g.map_or_else(|| "none".to_string(), |g| format!("{g:.3}°"));
         progress.println(format_args!(
-            "switches chosen by closed loop on the training swings: {};\n  \
-             mean imitation gap on them {} -> {}",
+            "switches chosen by closed loop: {};\n  \
+             mean imitation gap on the training swings {} -> {}",
             if moved.is_empty() {
                 "all kept as calibrated".to_string()
             } else {
@@ -188,7 +188,17 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     if !args.no_eval {
         files.extend(["eval.json", "eval.mcap"]);
     }
-    super::outln!("wrote {} into {}", files.join(", "), dir.display());
+    let sizes: Vec<String> = ["train.mcap", "eval.mcap"]
+        .into_iter()
+        .filter(|f| files.contains(f))
+        .map(|f| format!("{f} {}", eval::file_size(&dir.join(f))))
+        .collect();
+    super::outln!(
+        "wrote {} into {} ({} on disk)",
+        files.join(", "),
+        dir.display(),
+        sizes.join(", ")
+    );
     if interrupt::requested() {
         // Ctrl-C during the evaluation, which runs to its end (a few seconds): all is kept.
         eprintln!(

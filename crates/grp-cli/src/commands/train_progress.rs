@@ -56,8 +56,8 @@ impl<'a> TrainBars<'a> {
             0
         };
         let segmentation = (rounds > 0).then(|| {
-            let bar = progress.bar("segmentation", rounds as u64);
-            bar.set_message(format!("every {} episodes", h.segment_every));
+            let every = format!("every {} episodes", h.segment_every);
+            let bar = progress.bar_with("segmentation", rounds as u64, &every);
             (bar, h.segment_every)
         });
         TrainBars {
@@ -80,7 +80,7 @@ impl<'a> TrainBars<'a> {
         if let Some((seg, every)) = &self.segmentation
             && joint == Joint::Hip
         {
-            let round = (m.episode as u64 + 1) / *every as u64;
+            let round = ((m.episode as u64 + 1) / *every as u64).min(seg.length().unwrap_or(0));
             if round > seg.position() {
                 seg.set_position(round);
                 if Some(round) == seg.length() {
@@ -110,11 +110,11 @@ impl<'a> TrainBars<'a> {
                     // The last segmentation came just before the merge.
                     seg.finish();
                 }
+                let msg = format!("{joint}{}", unit(e.stage, 0));
                 let bar = match work {
-                    Some(n) => self.progress.bar(e.stage.name(), n),
-                    None => self.progress.spinner(e.stage.name()),
+                    Some(n) => self.progress.bar_with(e.stage.name(), n, &msg),
+                    None => self.progress.spinner(e.stage.name(), &msg),
                 };
-                bar.set_message(format!("{joint}{}", unit(e.stage, 0)));
                 stages.insert(key, (bar, 0));
             }
             StageStep::Advanced { by } => {
@@ -143,7 +143,12 @@ impl<'a> TrainBars<'a> {
         if let Some((seg, _)) = &self.segmentation {
             seg.abandon();
         }
-        for (bar, _) in self.stages.lock().unwrap_or_else(|p| p.into_inner()).values() {
+        for (bar, _) in self
+            .stages
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .values()
+        {
             bar.abandon();
         }
     }

@@ -165,6 +165,17 @@ pub fn run_study(
     plan: &Plan,
     observer: &(dyn Fn(usize, &EpisodeMetrics) -> ControlFlow<()> + Sync),
 ) -> Result<Study, ReproduceError> {
+    run_study_observed(plan, observer, &|_| {})
+}
+
+/// [`run_study`] telling `step` the name of each step after the training as it starts
+/// (`"test swings"`, `"analysis"`, then `"recipe <name>"` for each recipe's closed-loop
+/// evaluation), for progress displays (the same study).
+pub fn run_study_observed(
+    plan: &Plan,
+    observer: &(dyn Fn(usize, &EpisodeMetrics) -> ControlFlow<()> + Sync),
+    step: &(dyn Fn(&str) + Sync),
+) -> Result<Study, ReproduceError> {
     let sc = &plan.run.scenario;
     let demos = Demonstrations::generate(sc, &sc.training_set())?;
     let (outcomes, train_seconds): (Vec<_>, Vec<_>) =
@@ -181,9 +192,11 @@ pub fn run_study(
         }
         return Err(ReproduceError::Stopped { finished, stopped });
     }
+    step("test swings");
     let test = Demonstrations::generate(sc, &sc.test_set())?;
     let mut outcomes = outcomes;
     let recipe_outcomes = outcomes.split_off(plan.experiments.len());
+    step("analysis");
     let mut study = analyse(plan, &demos, test.swings, outcomes)?;
     study.train_seconds = train_seconds;
     let phases = phase_labels(&study.test_swings)?;
@@ -203,6 +216,7 @@ pub fn run_study(
             None => Err("not trained".to_string()),
         };
         let (hip, knee) = (next(), next());
+        step(&format!("recipe {}", recipe.name));
         let r = crate::recipes::evaluate(recipe, hip, knee, &cx)?;
         study.results.recipes.push(r);
     }
