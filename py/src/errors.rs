@@ -362,22 +362,18 @@ pub fn input_err(py: Python<'_>, class: &str, e: grp_jobs::input::InputError) ->
 }
 
 /// `OSError(errno, strerror, filename)`, which Python turns into the subclass of the errno
-/// (`FileNotFoundError`, `PermissionError`, `IsADirectoryError`, …), as `open` raises it; an
-/// error without an errno keeps its message and gets the file name in it.
+/// (`FileNotFoundError`, `PermissionError`, …), as `open` raises it; an error without an
+/// errno (a directory given for a file) is an `OSError` with its message and the file name.
 pub fn os_error(py: Python<'_>, source: std::io::Error, path: &std::path::Path) -> PyErr {
     let made = || -> PyResult<PyErr> {
-        let Some(errno) = source.raw_os_error() else {
-            return Ok(pyo3::exceptions::PyOSError::new_err(format!(
-                "{}: {source}",
-                path.display()
-            )));
+        let os_error = py.get_type::<pyo3::exceptions::PyOSError>();
+        let value = match source.raw_os_error() {
+            Some(errno) => {
+                let strerror = py.import("os")?.call_method1("strerror", (errno,))?;
+                os_error.call1((errno, strerror, path.as_os_str()))?
+            }
+            None => os_error.call1((py.None(), source.to_string(), path.as_os_str()))?,
         };
-        let strerror = py.import("os")?.call_method1("strerror", (errno,))?;
-        let value = py.get_type::<pyo3::exceptions::PyOSError>().call1((
-            errno,
-            strerror,
-            path.as_os_str(),
-        ))?;
         Ok(PyErr::from_value(value))
     };
     made().unwrap_or_else(|e| e)

@@ -40,7 +40,7 @@ def test_a_missing_file_is_named(tmp_path: Path, name: str) -> None:
 
 
 def test_a_directory_is_not_a_file(tmp_path: Path) -> None:
-    # Another errno, another OSError subclass, the same file name.
-    with pytest.raises(IsADirectoryError) as caught:
+    # No errno: an OSError that says what is wrong, with the file name.
+    with pytest.raises(OSError, match="directory") as caught:
         grp_model.Model.load(str(tmp_path))
     assert os.fspath(caught.value.filename) == str(tmp_path)

@@ -214,10 +214,31 @@ fn default_train_then_eval_simulate_inspect() {
     ]);
     r.expect_code(0);
     assert!(r.stdout.contains("outcome touchdown"), "{}", r.stdout);
+    assert!(
+        r.stdout.contains(&format!("wrote {} (", sim_t.display()))
+            && r.stdout.contains(&format!(") and {}", csv.display())),
+        "{}",
+        r.stdout
+    );
     let csv_text = std::fs::read_to_string(&csv).unwrap();
-    assert!(csv_text.starts_with("t_s,hip_angle_rad,"));
+    // ASCII headers; the target's phase (1–4) on every row.
+    let header: Vec<&str> = csv_text.lines().next().unwrap().split(',').collect();
+    assert!(header.iter().all(|h| h.is_ascii()), "{header:?}");
+    assert_eq!(&header[..2], ["t_s", "hip_angle_rad"]);
+    let phase = header
+        .iter()
+        .position(|h| *h == "phase")
+        .expect("a phase column");
+    assert!(!header.contains(&"hip_layer"));
+    let phases: std::collections::BTreeSet<&str> = csv_text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(phase).unwrap())
+        .collect();
+    assert_eq!(phases.into_iter().collect::<Vec<_>>(), ["1", "2", "3", "4"]);
     assert!(csv_text.lines().count() > 100);
     let sim_l = tmp.path().join("learned.mcap");
+    let csv_l = tmp.path().join("learned.csv");
     grp(&[
         "simulate",
         "--alpha-tgt-deg",
@@ -230,8 +251,31 @@ fn default_train_then_eval_simulate_inspect() {
         s(&model_path),
         "--out",
         s(&sim_l),
+        "--csv",
+        s(&csv_l),
     ])
     .expect_code(0);
+    // A learned pair: no phase, the layer in charge of each joint, which only advances.
+    let csv_text = std::fs::read_to_string(&csv_l).unwrap();
+    let header: Vec<&str> = csv_text.lines().next().unwrap().split(',').collect();
+    assert!(!header.contains(&"phase"), "{header:?}");
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (hl, kl) = (col("hip_layer"), col("knee_layer"));
+    let layers: Vec<(usize, usize)> = csv_text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<&str> = l.split(',').collect();
+            (v[hl].parse().unwrap(), v[kl].parse().unwrap())
+        })
+        .collect();
+    assert_eq!(layers[0], (0, 0));
+    assert!(
+        layers
+            .windows(2)
+            .all(|w| w[1].0 >= w[0].0 && w[1].1 >= w[0].1)
+    );
+    assert!(layers.last().unwrap().1 > 0, "the knee never switched");
 
     // grp inspect on every log: topics, swings, checks.
     let train_mcap = run.join("train.mcap");

@@ -53,8 +53,8 @@ pub struct Args {
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
-    /// How much goes into eval.mcap: `full` (every step of every swing, MCAP_PER_SWING on
-    /// disk per test swing), `summary` (one message per swing) or `none` (no eval.mcap).
+    /// How much goes into eval.mcap: `full` (every step of every swing, about 0.29 MB on disk
+    /// per test swing), `summary` (one message per swing) or `none` (no eval.mcap).
     #[arg(long, value_enum, value_name = "MODE", default_value = "full")]
     pub log: LogArg,
     /// No progress bars.
@@ -89,7 +89,8 @@ pub const SUITE_SWINGS: usize = 200;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum LogArg {
     /// Every step: states, the target controller's terms, each layer's values, the leg's pose
-    /// (about 0.3 MB of message data per swing at the default 1 ms step).
+    /// (about 0.29 MB on disk per test swing, its target and learned swings together, at the
+    /// default 1 ms step: 57.5 MB for 200 test swings of the default model).
     Full,
     /// One `/swingleg/swing` message per swing: initial condition, outcome, landing error.
     Summary,

@@ -7,9 +7,9 @@ use std::process::ExitCode;
 use grp_jobs::logs::{self, SwingLog};
 use grp_jobs::model_file::ModelPair;
 use grp_jobs::output;
-use grp_jobs::policy::LearnedController;
+use grp_jobs::policy::{LearnedController, PolicyStep};
 use swingleg_sim::{
-    FEATURE_NAMES, InitialCondition, InitialField, ScenarioConfig, SimError, Swing,
+    FEATURE_NAMES_ASCII, InitialCondition, InitialField, ScenarioConfig, SimError, Swing,
     TargetController, rollout_disturbed,
 };
 
@@ -79,21 +79,38 @@ pub struct Args {
     pub disturbance: DisturbanceArgs,
 }
 
-/// The per-step record as CSV (header + one row per step; the state at the start of each step).
-pub fn to_csv(swing: &Swing) -> String {
+/// The per-step record as CSV, ASCII throughout: a header, then one row per step (the state at
+/// the start of the step and the torque held over it). The columns (README, "`grp simulate
+/// --csv`"): `t_s`, the four state columns, `hip_torque_nm`, `knee_torque_nm`, then for the
+/// target controller its `phase` (1–4) or for a learned pair (`policy` given) the layer in
+/// charge of each joint, `hip_layer` and `knee_layer` (0-based, as `/grp/hip.layers[k]`), then
+/// the 8 features under their ASCII names ([`FEATURE_NAMES_ASCII`]).
+pub fn to_csv(swing: &Swing, policy: Option<&[PolicyStep]>) -> String {
     let mut s = String::from(
-        "t_s,hip_angle_rad,knee_angle_rad,hip_velocity_rad_s,knee_velocity_rad_s,hip_torque_nm,knee_torque_nm,phase",
+        "t_s,hip_angle_rad,knee_angle_rad,hip_velocity_rad_s,knee_velocity_rad_s,hip_torque_nm,knee_torque_nm",
     );
-    for name in FEATURE_NAMES {
+    s.push_str(if policy.is_some() {
+        ",hip_layer,knee_layer"
+    } else {
+        ",phase"
+    });
+    for name in FEATURE_NAMES_ASCII {
         s.push(',');
         s.push_str(name);
     }
     s.push('\n');
+    // The layer in charge: the one of largest responsibility (the latched rule's one-hot).
+    let in_charge = |v: &grp_core::LayerValues| {
+        (0..v.responsibility.len())
+            .rev()
+            .max_by(|&a, &b| v.responsibility[a].total_cmp(&v.responsibility[b]))
+            .unwrap_or(0)
+    };
     for i in 0..swing.len() {
         let (x, tau) = (&swing.states[i], &swing.torques[i]);
         let _ = write!(
             s,
-            "{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{}",
             swing.t_s[i],
             x.hip_angle_rad,
             x.knee_angle_rad,
@@ -101,8 +118,18 @@ pub fn to_csv(swing: &Swing) -> String {
             x.knee_velocity_rad_s,
             tau.hip_nm,
             tau.knee_nm,
-            swing.phases[i]
         );
+        match policy {
+            Some(p) => match p.get(i) {
+                Some(step) => {
+                    let _ = write!(s, ",{},{}", in_charge(&step.hip), in_charge(&step.knee));
+                }
+                None => s.push_str(",,"),
+            },
+            None => {
+                let _ = write!(s, ",{}", swing.phases[i]);
+            }
+        }
         for f in &swing.features[i] {
             let _ = write!(s, ",{f}");
         }
@@ -238,7 +265,8 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     let metadata = logs::run_metadata(&toml_of(&scenario), models.as_ref());
     logs::write_swings(&args.out, &sc, &[log], &metadata, args.force).code(Code::Output)?;
     if let Some(csv) = &args.csv {
-        output::write_file(csv, to_csv(&swing).as_bytes(), args.force).code(Code::Output)?;
+        let text = to_csv(&swing, policy.as_deref());
+        output::write_file(csv, text.as_bytes(), args.force).code(Code::Output)?;
     }
     let duration_s = swing.len() as f64 * sc.dt_s();
     if args.json {
@@ -271,6 +299,15 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             swing.outcome,
             swing.len() as f64 * sc.dt_s()
         ),
+    }
+    let on_disk = super::eval::file_size(&args.out);
+    match &args.csv {
+        Some(csv) => super::outln!(
+            "wrote {} ({on_disk}) and {}",
+            args.out.display(),
+            csv.display()
+        ),
+        None => super::outln!("wrote {} ({on_disk})", args.out.display()),
     }
     Ok(ExitCode::SUCCESS)
 }
