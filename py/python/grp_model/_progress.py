@@ -37,6 +37,7 @@ class TrainLines:
         self.started = time.monotonic()
         self.last = self.started
         self.rmse: dict[str, float] = {}
+        self.printed = 0
         self.stage_started: dict[tuple[str | None, str], float] = {}
         self.work: dict[tuple[str | None, str], tuple[int | None, int]] = {}
         self.line(f"{episodes} episodes of the hip and the knee")
@@ -53,8 +54,9 @@ class TrainLines:
         self.rmse[joint] = float(metrics[key])
         done = int(metrics["episode"]) + 1
         now = time.monotonic()
-        if len(self.rmse) == 2 and (now - self.last >= EVERY_S or done == self.episodes):
-            self.last = now
+        last = done == self.episodes and self.printed != done
+        if len(self.rmse) == 2 and (now - self.last >= EVERY_S or last):
+            self.last, self.printed = now, done
             what = "segment RMSE" if self.segments else "online RMSE"
             fits = ", ".join(f"{j} {v:.2f}" for j, v in sorted(self.rmse.items()))
             self.line(f"episode {done}/{self.episodes}, {what} {fits} N·m ({self.since(self.started)})")
