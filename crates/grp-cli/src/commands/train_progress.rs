@@ -35,6 +35,9 @@ pub fn episode_message(reference: ReferenceRule, m: &EpisodeMetrics) -> String {
     }
 }
 
+/// A running stage: its joint (`None`: both) and what it is.
+type StageKey = (Option<Joint>, TrainStage);
+
 /// The bars of one training.
 pub struct TrainBars<'a> {
     progress: &'a Progress,
@@ -43,7 +46,7 @@ pub struct TrainBars<'a> {
     references: [ReferenceRule; 2],
     /// Segmentation rounds and the episodes between them (none under `per_step`).
     segmentation: Option<(Bar, usize)>,
-    stages: Mutex<HashMap<(Option<Joint>, TrainStage), (Bar, u64)>>,
+    stages: Mutex<HashMap<StageKey, (Bar, u64)>>,
 }
 
 impl<'a> TrainBars<'a> {
