@@ -435,3 +435,56 @@ fn ctrl_c_in_a_terminal_leaves_the_bars_at_the_counts_kept() {
         );
     }
 }
+
+/// `grp sweep`'s bar says how many cells run while they run (issue 32: "0/6 done, 0 running"
+/// stood for 61 s while two cells ran), shows the elapsed time and no estimate, and ends at
+/// every cell done.
+#[test]
+fn the_sweep_bar_shows_its_running_cells_and_ends_with_all_done() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("small.toml");
+    std::fs::write(&cfg, SMALL_CONFIG).unwrap();
+    let out = tmp.path().join("sweep");
+    let run = spawn_on_pty(
+        tmp.path(),
+        &[
+            "sweep",
+            "--config",
+            s(&cfg),
+            "--set",
+            "seed=1,2,3",
+            "--threads",
+            "2",
+            "--out",
+            s(&out),
+        ],
+    );
+    // While the cells run, the bar says so.
+    let started = Instant::now();
+    let mut saw_running = false;
+    while started.elapsed() < Duration::from_secs(60) {
+        let screen = run.screen();
+        if screen.iter().any(|l| {
+            l.contains("cells [") && (l.contains(" 1 running") || l.contains(" 2 running"))
+        }) {
+            saw_running = true;
+            break;
+        }
+        if screen.iter().any(|l| l.starts_with("swept ")) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let (code, screen) = run.finish();
+    let text = screen.join("\n");
+    assert_eq!(code, Some(0), "{text}");
+    assert!(saw_running, "the bar never showed a running cell:\n{text}");
+    assert_eq!(count(&screen, "cells ["), 1, "{text}");
+    assert_eq!(bar_counts(&screen, "cells"), (3, 3), "{text}");
+    let bar = screen.iter().find(|l| l.contains("cells [")).unwrap();
+    assert!(
+        bar.contains("done, 0 running") && !bar.contains("eta"),
+        "{bar}"
+    );
+    assert_fits_80_columns(&screen, tmp.path());
+}

@@ -107,8 +107,9 @@ impl Progress {
         }
     }
 
-    /// A bar of `len` steps with a prefix (at most [`PREFIX_WIDTH`] columns). In a terminal it
-    /// joins the current block while one of that block's bars runs, else it starts a new block;
+    /// A bar of `len` steps with a prefix (right-aligned in [`PREFIX_WIDTH`] columns; a longer
+    /// one, e.g. `grp reproduce`'s `per_step/knee-3`, widens its line). In a terminal it joins
+    /// the current block while one of that block's bars runs, else it starts a new block;
     /// without one it prints its first line.
     pub fn bar(&self, prefix: &str, len: u64) -> Bar {
         self.make(prefix, Some(len), BAR_TEMPLATE, "")
@@ -133,7 +134,6 @@ impl Progress {
     }
 
     fn make(&self, prefix: &str, len: Option<u64>, template: &str, msg: &str) -> Bar {
-        debug_assert!(prefix.chars().count() <= PREFIX_WIDTH, "{prefix}");
         let hidden = || {
             let b = ProgressBar::hidden().with_message(msg.to_string());
             if let Some(len) = len {
