@@ -253,9 +253,10 @@ fn divergence_stops_training_with_episode_layer_and_hint_and_writes_nothing() {
     std::fs::write(&cfg, "[hip]\nmu = 1e6\n").unwrap();
     let out = tmp.path().join("run");
     let started = std::time::Instant::now();
+    // --quiet: without a terminal the progress would be lines on stderr above the error.
     fails(
         tmp.path(),
-        &["train", "--config", s(&cfg), "--out", s(&out)],
+        &["train", "--config", s(&cfg), "--out", s(&out), "--quiet"],
         FAILED,
         &[
             "hip",

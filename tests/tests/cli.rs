@@ -313,11 +313,21 @@ fn quiet_json_inspect_and_the_closing_line_of_train() {
         "--quiet",
     ]);
     r.expect_code(0);
-    assert!(
-        r.stdout.ends_with(&format!(
-            "wrote model.json, config.toml, train.json, train.mcap into {}\n",
+    // The closing line names the files and the size the log takes on disk.
+    let last = r.stdout.lines().last().unwrap_or_default();
+    let size = std::fs::metadata(run.join("train.mcap")).unwrap().len() as f64;
+    let size = if size < 1e6 {
+        format!("{:.0} kB", size / 1e3)
+    } else {
+        format!("{:.1} MB", size / 1e6)
+    };
+    assert_eq!(
+        last,
+        format!(
+            "wrote model.json, config.toml, train.json, train.mcap into {} (train.mcap {size} on \
+             disk)",
             run.display()
-        )),
+        ),
         "{}",
         r.stdout
     );
