@@ -32,9 +32,18 @@ def assert_same_as_csv(sw: grp_model.Swing, cols: dict[str, np.ndarray]) -> None
         np.testing.assert_array_equal(sw.state[:, j], cols[name])
     np.testing.assert_array_equal(sw.torque[:, 0], cols["hip_torque_nm"])
     np.testing.assert_array_equal(sw.torque[:, 1], cols["knee_torque_nm"])
-    np.testing.assert_array_equal(sw.phase, cols["phase"])
-    for j, label in enumerate(grp_model.FEATURE_LABELS):
-        np.testing.assert_array_equal(sw.features[:, j], cols[label])
+    # The target's phase; a learned pair's layers in charge instead (its phase is 0).
+    if "phase" in cols:
+        np.testing.assert_array_equal(sw.phase, cols["phase"])
+    else:
+        assert np.all(sw.phase == 0)
+        for joint in ("hip_layer", "knee_layer"):
+            layers = cols[joint]
+            assert layers[0] == 0 and np.all(np.diff(layers) >= 0)
+    # ASCII headers: the features under FEATURE_NAMES.
+    assert all(h.isascii() for h in cols)
+    for j, name in enumerate(grp_model.FEATURE_NAMES):
+        np.testing.assert_array_equal(sw.features[:, j], cols[name])
 
 
 @pytest.mark.cli
