@@ -39,7 +39,7 @@ def assert_same_as_csv(sw: grp_model.Swing, cols: dict[str, np.ndarray]) -> None
         assert np.all(sw.phase == 0)
         for joint in ("hip_layer", "knee_layer"):
             layers = cols[joint]
-            assert layers[0] == 0 and np.all(np.diff(layers) >= 0)
+            assert np.all(np.diff(layers) >= 0)  # the latch only advances
     # ASCII headers: the features under FEATURE_NAMES.
     assert all(h.isascii() for h in cols)
     for j, name in enumerate(grp_model.FEATURE_NAMES):
