@@ -96,8 +96,6 @@ pub use shared::{
     LearnerError, SharedTrainer, shared_setting_mismatch, train_shared, train_shared_observed,
 };
 pub use split::{MIN_SPLIT_SHARE, SPLIT_REFITS, SPLIT_ROUNDS};
-pub use stages::{Stage, StageEvent, StageObserver, StageStep, no_stages};
-pub use train::{
-    EpisodeMetrics, Sequence, TrainOutcome, Trainer, UpdateInfo, fit_max_abs, train, train_observed,
-};
+pub use stages::{Stage, StageEvent, StageObserver, StageStep, no_stages, train_observed};
+pub use train::{EpisodeMetrics, Sequence, TrainOutcome, Trainer, UpdateInfo, fit_max_abs, train};
 pub use unit::{MAX_EXPONENT, reference_responsibility};

@@ -11,8 +11,11 @@
 //! from whichever thread did it (so in any order within a stage), and nothing reads anything
 //! back.
 //!
-//! [`train_observed`]: crate::train_observed
 //! [`train_shared_observed`]: crate::train_shared_observed
+
+use std::ops::ControlFlow;
+
+use crate::{EpisodeMetrics, GrpError, Sequence, TrainOutcome, Trainer, ValidConfig};
 
 /// A stage of a training besides its episodes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -78,6 +81,36 @@ pub type StageObserver<'a> = &'a (dyn Fn(StageEvent) + Sync);
 
 /// The observer that ignores every event.
 pub fn no_stages(_: StageEvent) {}
+
+/// [`train`](crate::train) with its merge, split and calibration reported to `stages` (the same model).
+pub fn train_observed(
+    cfg: &ValidConfig,
+    data: &[Sequence],
+    seed: u64,
+    observer: &mut dyn FnMut(&EpisodeMetrics) -> ControlFlow<()>,
+    stages: StageObserver<'_>,
+) -> Result<TrainOutcome, GrpError> {
+    let mut trainer = Trainer::new(cfg, data, seed)?;
+    let mut history = Vec::with_capacity(cfg.episodes);
+    let mut stopped_early = false;
+    for _ in 0..cfg.episodes {
+        let m = trainer.run_episode_observed(stages)?;
+        let flow = observer(&m);
+        history.push(m);
+        if flow.is_break() {
+            stopped_early = history.len() < cfg.episodes;
+            break;
+        }
+    }
+    if cfg.calibrate_switches {
+        trainer.calibrate_switches_with(stages)?;
+    }
+    Ok(TrainOutcome {
+        model: trainer.into_model(),
+        history,
+        stopped_early,
+    })
+}
 
 /// An observer bound to one stage, as the stages' code uses it.
 #[derive(Clone, Copy)]

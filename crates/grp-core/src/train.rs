@@ -335,7 +335,10 @@ impl Trainer {
         self.calibrate_switches_with(&no_stages)
     }
 
-    fn calibrate_switches_with(&mut self, stages: StageObserver<'_>) -> Result<usize, GrpError> {
+    pub(crate) fn calibrate_switches_with(
+        &mut self,
+        stages: StageObserver<'_>,
+    ) -> Result<usize, GrpError> {
         if self.model.config.responsibility != ResponsibilityRule::Latched {
             return Ok(0);
         }
@@ -642,37 +645,7 @@ pub fn train(
     seed: u64,
     observer: &mut dyn FnMut(&EpisodeMetrics) -> ControlFlow<()>,
 ) -> Result<TrainOutcome, GrpError> {
-    train_observed(cfg, data, seed, observer, &no_stages)
-}
-
-/// [`train`] with its merge, split and calibration reported to `stages` (the same model).
-pub fn train_observed(
-    cfg: &ValidConfig,
-    data: &[Sequence],
-    seed: u64,
-    observer: &mut dyn FnMut(&EpisodeMetrics) -> ControlFlow<()>,
-    stages: StageObserver<'_>,
-) -> Result<TrainOutcome, GrpError> {
-    let mut trainer = Trainer::new(cfg, data, seed)?;
-    let mut history = Vec::with_capacity(cfg.episodes);
-    let mut stopped_early = false;
-    for _ in 0..cfg.episodes {
-        let m = trainer.run_episode_observed(stages)?;
-        let flow = observer(&m);
-        history.push(m);
-        if flow.is_break() {
-            stopped_early = history.len() < cfg.episodes;
-            break;
-        }
-    }
-    if cfg.calibrate_switches {
-        trainer.calibrate_switches_with(stages)?;
-    }
-    Ok(TrainOutcome {
-        model: trainer.into_model(),
-        history,
-        stopped_early,
-    })
+    crate::stages::train_observed(cfg, data, seed, observer, &no_stages)
 }
 
 /// `cost[(idx − lo) live + k]`: `model`'s generator k's squared error on sample idx of the
