@@ -49,8 +49,8 @@ fn default_train_then_eval_simulate_inspect() {
     let r = grp(&["train", "--out", s(&run), "--episodes", "20", "--quiet"]);
     r.expect_code(0);
     assert!(
-        r.stdout
-            .contains("trained hip (6 layer(s)) and knee (6 layer(s)) on 40 swings"),
+        r.stdout.contains("trained hip and knee on 40 swings")
+            && r.stdout.contains("6 of 6 layers live in each joint"),
         "{}",
         r.stdout
     );
@@ -86,8 +86,7 @@ fn default_train_then_eval_simulate_inspect() {
         Some(64 * (choice["detectors"].as_array().unwrap().len() as u64))
     );
     assert!(
-        r.stdout
-            .contains("switches chosen by closed loop on the training swings: "),
+        r.stdout.contains("switches chosen by closed loop: "),
         "{}",
         r.stdout
     );
@@ -114,6 +113,54 @@ fn default_train_then_eval_simulate_inspect() {
     .expect_code(0);
     assert_eq!(listing(&ev), ["eval.json", "eval.mcap"]);
     assert_summary(&json(&ev.join("eval.json")), 3);
+
+    // Beyond 20 swings the table shows the first 5 and the worst 5, numbered as in eval.mcap
+    // (2i the target, 2i + 1 the learned pair), and says where the rest is; every line but
+    // the one naming the files fits 80 columns.
+    let many = tmp.path().join("eval-many");
+    let r = grp(&[
+        "eval",
+        "--model",
+        s(&model_path),
+        "--swings",
+        "26",
+        "--log",
+        "none",
+        "--out",
+        s(&many),
+        "--quiet",
+    ]);
+    r.expect_code(0);
+    let rows: Vec<&str> = r
+        .stdout
+        .lines()
+        .filter(|l| {
+            l.split_whitespace()
+                .nth(1)
+                .is_some_and(|c| c == "target" || c == "learned")
+        })
+        .collect();
+    assert_eq!(rows.len(), 2 * 10, "{}", r.stdout);
+    assert!(
+        rows[0].trim_start().starts_with("0  target"),
+        "{}",
+        r.stdout
+    );
+    assert!(
+        rows[1].trim_start().starts_with("1  learned"),
+        "{}",
+        r.stdout
+    );
+    assert!(
+        r.stdout.contains("… 16 more of the 26 test swings in "),
+        "{}",
+        r.stdout
+    );
+    for line in r.stdout.lines().filter(|l| !l.starts_with("wrote ")) {
+        assert!(line.chars().count() <= 80, "{line}\n{}", r.stdout);
+    }
+    let all = json(&many.join("eval.json"));
+    assert_eq!(all["swings"].as_array().unwrap().len(), 26);
 
     // --log summary: the same eval.json, a log of one message per swing that inspect reads;
     // --log none: no log at all.
@@ -167,10 +214,31 @@ fn default_train_then_eval_simulate_inspect() {
     ]);
     r.expect_code(0);
     assert!(r.stdout.contains("outcome touchdown"), "{}", r.stdout);
+    assert!(
+        r.stdout.contains(&format!("wrote {} (", sim_t.display()))
+            && r.stdout.contains(&format!(") and {}", csv.display())),
+        "{}",
+        r.stdout
+    );
     let csv_text = std::fs::read_to_string(&csv).unwrap();
-    assert!(csv_text.starts_with("t_s,hip_angle_rad,"));
+    // ASCII headers; the target's phase (1–4) on every row.
+    let header: Vec<&str> = csv_text.lines().next().unwrap().split(',').collect();
+    assert!(header.iter().all(|h| h.is_ascii()), "{header:?}");
+    assert_eq!(&header[..2], ["t_s", "hip_angle_rad"]);
+    let phase = header
+        .iter()
+        .position(|h| *h == "phase")
+        .expect("a phase column");
+    assert!(!header.contains(&"hip_layer"));
+    let phases: std::collections::BTreeSet<&str> = csv_text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(phase).unwrap())
+        .collect();
+    assert_eq!(phases.into_iter().collect::<Vec<_>>(), ["1", "2", "3", "4"]);
     assert!(csv_text.lines().count() > 100);
     let sim_l = tmp.path().join("learned.mcap");
+    let csv_l = tmp.path().join("learned.csv");
     grp(&[
         "simulate",
         "--alpha-tgt-deg",
@@ -183,8 +251,31 @@ fn default_train_then_eval_simulate_inspect() {
         s(&model_path),
         "--out",
         s(&sim_l),
+        "--csv",
+        s(&csv_l),
     ])
     .expect_code(0);
+    // A learned pair: no phase, the layer in charge of each joint, which only advances.
+    let csv_text = std::fs::read_to_string(&csv_l).unwrap();
+    let header: Vec<&str> = csv_text.lines().next().unwrap().split(',').collect();
+    assert!(!header.contains(&"phase"), "{header:?}");
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (hl, kl) = (col("hip_layer"), col("knee_layer"));
+    let layers: Vec<(usize, usize)> = csv_text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<&str> = l.split(',').collect();
+            (v[hl].parse().unwrap(), v[kl].parse().unwrap())
+        })
+        .collect();
+    assert_eq!(layers[0], (0, 0));
+    assert!(
+        layers
+            .windows(2)
+            .all(|w| w[1].0 >= w[0].0 && w[1].1 >= w[0].1)
+    );
+    assert!(layers.last().unwrap().1 > 0, "the knee never switched");
 
     // grp inspect on every log: topics, swings, checks.
     let train_mcap = run.join("train.mcap");
