@@ -125,9 +125,9 @@ def test_bad_keys_are_refused_before_anything_runs() -> None:
 def test_without_ray_the_ray_backend_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
     # A None entry in sys.modules makes `import ray` fail, as if Ray were not installed.
     monkeypatch.setitem(sys.modules, "ray", None)
-    with pytest.raises(ImportError, match=r"grp-model\[ray\]"):
+    with pytest.raises(ImportError, match=r"pip install '\./py\[ray\]'"):
         grp_model.sweep(GRID, base=BASE, episodes=EPISODES, backend="ray")
-    with pytest.raises(ImportError, match=r"grp-model\[ray\]"):
+    with pytest.raises(ImportError, match=r"pip install '\./py\[ray\]'"):
         grp_tune.trainable({"seed": 1})
 
 

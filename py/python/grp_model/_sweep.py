@@ -17,8 +17,8 @@ __all__ = ["sweep", "RAY_EXTRA_HINT"]
 
 #: What to install for the Ray backend and ``grp_model.tune``.
 RAY_EXTRA_HINT = (
-    'the Ray backend needs Ray Tune, an optional extra of the wheel: pip install "grp-model[ray]" '
-    '(from a checkout: pip install "./py[ray]")'
+    "the Ray backend needs Ray Tune, the wheel's `ray` extra: pip install './py[ray]' from the "
+    "grp checkout (or pip install 'ray[tune]')"
 )
 
 
@@ -122,7 +122,7 @@ def sweep(
     running ones at the end of their current episode and raises ``KeyboardInterrupt`` within
     about a second; its ``rows`` attribute holds the rows of the cells that had finished. ``backend="ray"`` runs each cell as a Ray task (one CPU each) on the
     cluster ``ray.init()`` connected to (a local one is started if none is); it needs the
-    ``ray`` extra (``pip install "grp-model[ray]"``). A cell whose task fails (its worker dies
+    ``ray`` extra (``pip install './py[ray]'`` from the checkout). A cell whose task fails (its worker dies
     more often than Ray retries it) gets a row with ``error`` naming the cell and the failure;
     the other rows are kept. The rows do not depend on the backend or
     the thread count, except ``train_s``.

@@ -1,10 +1,13 @@
-"""Gymnasium environments of the swing leg (``pip install 'grp-model[gym]'``).
+"""Gymnasium environments of the swing leg (the ``gym`` extra: ``pip install './py[gym]'``
+from the checkout).
 
-Importing this module registers ``grp_model/SwingLeg-v0``::
+Importing this module registers ``grp_model/SwingLeg-v0``; without the import, Gymnasium's
+``"module:id"`` form imports it on the way (Gymnasium 1.x loads no plugin entry points)::
 
     import gymnasium as gym
-    import grp_model.envs  # noqa: F401  (registers the environment)
 
+    env = gym.make("grp_model.envs:grp_model/SwingLeg-v0")  # imports grp_model.envs
+    import grp_model.envs  # noqa: F401  (or register it by importing the module)
     env = gym.make("grp_model/SwingLeg-v0")
     obs, info = env.reset(seed=0)
     envs = gym.make_vec("grp_model/SwingLeg-v0", num_envs=64)  # N legs stepped in Rust
@@ -59,7 +62,8 @@ try:
     from gymnasium.vector.utils import batch_space
 except ImportError:  # pragma: no cover - exercised only without gymnasium
     raise ImportError(
-        "grp_model.envs needs gymnasium: pip install 'grp-model[gym]' (or pip install gymnasium)"
+        "grp_model.envs needs gymnasium, the wheel's `gym` extra: pip install './py[gym]' from "
+        "the grp checkout (or pip install gymnasium)"
     ) from None
 
 from . import _grp_model as _native

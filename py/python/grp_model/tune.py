@@ -1,6 +1,6 @@
 """Ray Tune for the GRP learners: :func:`trainable` is a Tune function trainable.
 
-It needs the ``ray`` extra (``pip install "grp-model[ray]"``)::
+It needs the ``ray`` extra (``pip install './py[ray]'`` from the checkout)::
 
     from ray import tune
     from ray.tune.schedulers import ASHAScheduler
