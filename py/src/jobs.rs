@@ -21,16 +21,27 @@ use crate::pair::Model;
 /// Trains a run (its config as JSON) as `grp train` does: demonstrations from the training
 /// set, then the hip and knee learners in parallel. Returns a dict with `model` (a `Model`),
 /// `report` (the content of train.json) and `config` (the resolved run config as JSON).
+///
+/// `hip_layers` / `knee_layers` set the layers as `grp train`'s flags do
+/// (`RunConfig::set_layers`, named `layers_given` in its note, which is a `UserWarning` here).
 #[pyfunction]
-#[pyo3(signature = (run_json, progress=None))]
+#[pyo3(signature = (run_json, progress=None, hip_layers=None, knee_layers=None, layers_given=""))]
 pub fn train_run<'py>(
     py: Python<'py>,
     run_json: &str,
     progress: Option<Py<PyAny>>,
+    hip_layers: Option<usize>,
+    knee_layers: Option<usize>,
+    layers_given: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let v: serde_json::Value = serde_json::from_str(run_json)
         .map_err(|e| raise(py, "ConfigError", format!("RunConfig: not JSON: {e}")))?;
-    let cfg: RunConfig = parse(py, "RunConfig", &v)?;
+    let mut cfg: RunConfig = parse(py, "RunConfig", &v)?;
+    if let Some(note) = cfg.set_layers(hip_layers, knee_layers, layers_given) {
+        let text = std::ffi::CString::new(note).unwrap_or_default();
+        let category = py.get_type::<pyo3::exceptions::PyUserWarning>();
+        PyErr::warn(py, &category, &text, 2)?;
+    }
     let run = cfg
         .validate()
         .map_err(|e| raise(py, "ConfigError", format!("invalid configuration: {e}")))?;

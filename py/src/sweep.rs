@@ -45,7 +45,14 @@ fn make_plan(
     base.validate()
         .map_err(|e| raise(py, "ConfigError", format!("base configuration: {e}")))?;
     let axes = sweep::axes_from_json(&grid).map_err(|e| raise(py, "ConfigError", e.to_string()))?;
-    sweep::plan(&base, axes).map_err(|e| raise(py, "ConfigError", e.to_string()))
+    let plan = sweep::plan(&base, axes).map_err(|e| raise(py, "ConfigError", e.to_string()))?;
+    // What the CLI says on stderr (cells segmented joint by joint) is a UserWarning here.
+    for note in &plan.notes {
+        let text = std::ffi::CString::new(note.as_str()).unwrap_or_default();
+        let category = py.get_type::<pyo3::exceptions::PyUserWarning>();
+        PyErr::warn(py, &category, &text, 2)?;
+    }
+    Ok(plan)
 }
 
 fn rows_to_py<'py>(py: Python<'py>, rows: &[Row]) -> PyResult<Bound<'py, PyAny>> {

@@ -114,6 +114,11 @@ fn bad_train_and_eval_flags_are_usage_errors() {
         (&["--hip-layers", "0"], &["--hip-layers"]),
         (&["--knee-layers", "0"], &["--knee-layers"]),
         (&["--knee-layers", "100000"], &["knee.layers", "1..=64"]),
+        (&["--layers", "0"], &["--layers"]),
+        (
+            &["--layers", "3", "--knee-layers", "3"],
+            &["--layers", "--knee-layers", "cannot be used with"],
+        ),
         (&["--episodes", "-3"], &["-3"]),
         (&["--seed", "x"], &["--seed"]),
         (&["--bogus"], &["--bogus"]),
@@ -206,6 +211,16 @@ fn broken_configs_name_the_key_and_the_valid_ones() {
             &["alpha_tgt_range_deg", "(0, 180)"],
         ),
         ("episodes", "[hip]\nepisodes = 0\n", &["hip.episodes"]),
+        // Issue 32: both keys named, and the fix.
+        (
+            "unequal_layers",
+            "[hip]\nlayers = 3\n",
+            &[
+                "`hip.layers` = 3 and `knee.layers` = 6 differ",
+                "grp train --layers M",
+                "shared_segments = false",
+            ],
+        ),
         // Issue 14: each of these passed validation and aborted on a 32 GB allocation.
         (
             "tiny_dt",

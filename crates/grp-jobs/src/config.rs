@@ -211,6 +211,21 @@ pub enum ConfigError {
         /// What is wrong.
         source: Box<GrpError>,
     },
+    /// A setting that the hip and the knee segmented together must share differs.
+    #[error(
+        "`hip.{field}` = {hip} and `knee.{field}` = {knee} differ, but the hip and the knee are \
+         segmented together (shared_segments = true, both reference = \"segments\"), which \
+         needs them equal: {}",
+        mismatch_fix(field)
+    )]
+    Mismatch {
+        /// The setting's name in `[hip]` and `[knee]`, e.g. `layers`.
+        field: &'static str,
+        /// The hip's value.
+        hip: String,
+        /// The knee's value.
+        knee: String,
+    },
     /// A field is outside what a swing-leg run accepts (the generic checks of the learner and
     /// the scenario passed).
     #[error("`{field}` = {value}: {reason}")]
@@ -297,6 +312,18 @@ pub(crate) fn toml_message(text: &str, e: &toml::de::Error, path: Option<String>
     format!("{}{what}{hint}", locate(text, e.span(), path))
 }
 
+/// How to fix a [`ConfigError::Mismatch`] of `field`.
+fn mismatch_fix(field: &str) -> String {
+    let alike = if field == "layers" {
+        "give both the same number (`grp train --layers M`, `grp sweep --set \
+         hip.layers+knee.layers=...`, or `layers = M` under [hip] and [knee])"
+            .to_string()
+    } else {
+        format!("set `{field}` alike under [hip] and [knee]")
+    };
+    format!("{alike}, or set shared_segments = false to segment each joint on its own")
+}
+
 fn run_err(field: &str, value: impl std::fmt::Display, reason: impl Into<String>) -> ConfigError {
     ConfigError::Run {
         field: field.to_string(),
@@ -351,6 +378,48 @@ impl RunConfig {
             && [&self.hip, &self.knee]
                 .iter()
                 .all(|g| g.responsibility == grp_core::ResponsibilityRule::Latched)
+    }
+
+    /// Sets the learners' layers as `grp train`'s flags do (`--layers M` gives `hip` and `knee`
+    /// both M; `--hip-layers` / `--knee-layers` one joint each) and keeps the result valid: when
+    /// the joints are [segmented together](RunConfig::segmented_together) and now differ in
+    /// layers, which one segmentation cannot give, each joint is segmented on its own instead
+    /// (`shared_segments = false`, and so no switch choice). `given` names what set them (the
+    /// flags, a sweep cell's keys) in the note returned then, to print on stderr; `None` when
+    /// nothing but the layers changed. Without any layers given nothing changes: a file that
+    /// sets unequal layers for joints segmented together is refused by
+    /// [`RunConfig::validate`].
+    pub fn set_layers(
+        &mut self,
+        hip: Option<usize>,
+        knee: Option<usize>,
+        given: &str,
+    ) -> Option<String> {
+        if let Some(m) = hip {
+            self.hip.layers = m;
+        }
+        if let Some(m) = knee {
+            self.knee.layers = m;
+        }
+        let given_any = hip.is_some() || knee.is_some();
+        if !given_any || !self.segmented_together() || self.hip.layers == self.knee.layers {
+            return None;
+        }
+        let choosing = self.chooses_switches();
+        self.shared_segments = false;
+        Some(format!(
+            "{given} gives the hip {} and the knee {} layers, which one segmentation of both \
+             cannot: each joint is segmented on its own (shared_segments = false{}); `--layers M` \
+             (in a sweep `hip.layers+knee.layers`) gives both joints M layers and one \
+             segmentation",
+            self.hip.layers,
+            self.knee.layers,
+            if choosing {
+                ", so the switches are not re-chosen by closed loop"
+            } else {
+                ""
+            }
+        ))
     }
 
     /// Validates every section once: the scenario and the learners on their own, then what a
@@ -459,16 +528,7 @@ impl RunConfig {
             && let Some((field, hip, knee)) =
                 grp_core::shared_setting_mismatch(&self.hip, &self.knee)
         {
-            return Err(run_err(
-                &format!("knee.{field}"),
-                format!("{hip} and {knee}"),
-                format!(
-                    "the hip and the knee are segmented together (shared_segments = true, \
-                         both reference = \"segments\"), so `hip.{field}` and `knee.{field}` must \
-                         be equal: set them alike, or shared_segments = false to segment each \
-                         joint on its own"
-                ),
-            ));
+            return Err(ConfigError::Mismatch { field, hip, knee });
         }
         self.switch_choice.check()?;
         let hip = self.hip.validate().map_err(|source| ConfigError::Learner {
@@ -541,148 +601,4 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn parse_err(text: &str) -> String {
-        RunConfig::from_toml(text).unwrap_err().to_string()
-    }
-
-    #[test]
-    fn every_u64_seed_round_trips_through_config_toml() {
-        for seed in [0, i64::MAX as u64, 1 << 63, u64::MAX] {
-            let mut cfg = RunConfig {
-                seed,
-                ..RunConfig::default()
-            };
-            cfg.scenario.train_seed = seed;
-            cfg.scenario.test_seed = seed.wrapping_add(1);
-            cfg.scenario.validation_seed = seed.wrapping_add(2);
-            let text = cfg.to_toml();
-            assert_eq!(RunConfig::from_toml(&text).unwrap(), cfg, "{text}");
-            if seed > i64::MAX as u64 {
-                assert!(text.contains(&format!("seed = \"{seed}\"")), "{text}");
-            }
-        }
-        // The default file is unchanged: seeds below 2⁶³ stay integers.
-        assert!(RunConfig::default().to_toml().contains("seed = 1\n"));
-        assert_eq!(
-            RunConfig::from_toml("seed = \"18446744073709551615\"\n")
-                .unwrap()
-                .seed,
-            u64::MAX
-        );
-    }
-
-    #[test]
-    fn a_repeated_table_is_named() {
-        let e = parse_err("[hip]\nlayers = 3\n\n[hip]\nmu = 1e-3\n");
-        assert!(e.starts_with("line 4") && e.contains("key `hip`"), "{e}");
-    }
-
-    #[test]
-    fn a_seed_toml_cannot_hold_names_the_key_and_the_string_form() {
-        let e = parse_err("seed = 9223372036854775808\n");
-        assert!(
-            e.contains("key `seed`") && e.contains("\"9223372036854775808\""),
-            "{e}"
-        );
-        for bad in [
-            "seed = -1\n",
-            "seed = \"x\"\n",
-            "[scenario]\ntest_seed = \"1e3\"\n",
-        ] {
-            let e = parse_err(bad);
-            assert!(
-                e.contains("key `") && e.contains("0..=18446744073709551615"),
-                "{bad}: {e}"
-            );
-        }
-    }
-
-    #[test]
-    fn a_wrong_type_deep_in_the_file_names_its_dotted_key_path() {
-        let e = parse_err("seed = 3\n\n[knee]\nlayers = 3\nmu = \"fast\"\n");
-        assert!(e.starts_with("line 5, column 6, key `knee.mu`: "), "{e}");
-        assert!(
-            e.contains("invalid type: string \"fast\", expected f64"),
-            "{e}"
-        );
-        let e = parse_err("[scenario.plant]\nthigh_mass_kg = true\n");
-        assert!(e.contains("key `scenario.plant.thigh_mass_kg`"), "{e}");
-        // Dotted keys and inline tables, which no table header above the line names.
-        let e = parse_err("scenario.gains.kp = \"x\"\n");
-        assert!(
-            e.contains("line 1") && e.contains("key `scenario.gains.kp`"),
-            "{e}"
-        );
-        let e = parse_err("hip = { layers = -2 }\n");
-        assert!(e.contains("key `hip.layers`") && e.contains("-2"), "{e}");
-        let e = parse_err("[scenario]\nalpha_tgt_range_deg = [50, \"x\"]\n");
-        assert!(e.contains("key `scenario.alpha_tgt_range_deg[1]`"), "{e}");
-    }
-
-    #[test]
-    fn an_unknown_key_is_named_with_its_path_and_the_valid_keys() {
-        let e = parse_err("[hip]\nlayerz = 3\n");
-        assert!(e.contains("key `hip.layerz`"), "{e}");
-        assert!(
-            e.contains("unknown field `layerz`") && e.contains("`layers`"),
-            "{e}"
-        );
-        let e = parse_err("seed = 1\nbogus = 3\n");
-        assert!(e.starts_with("line 2, column 1, key `bogus`"), "{e}");
-        // Not TOML: the line and the key written on it.
-        let e = parse_err("seed = \n");
-        assert!(e.starts_with("line 1, column 8, key `seed`: "), "{e}");
-        let e = parse_err("[knee]\nmu = 1e-3\nlayers = \n");
-        assert!(
-            e.starts_with("line 3, column 10, key `knee.layers`: "),
-            "{e}"
-        );
-    }
-
-    #[test]
-    fn the_switch_choice_is_checked_and_applies_to_latched_joints_segmented_together() {
-        let cfg = RunConfig::from_toml("[switch_choice]\nangles = 16\n").unwrap();
-        assert!(cfg.switch_choice.enabled && cfg.switch_choice.angles == 16);
-        assert_eq!(cfg.switch_choice.fit_tolerance, 0.2);
-        cfg.validate().unwrap();
-        assert_eq!(RunConfig::from_toml(&cfg.to_toml()).unwrap(), cfg);
-        let err = |text: &str| {
-            RunConfig::from_toml(text)
-                .unwrap()
-                .validate()
-                .unwrap_err()
-                .to_string()
-        };
-        let e = err("[switch_choice]\nangles = 0\n");
-        assert!(
-            e.contains("`switch_choice.angles` = 0") && e.contains("1..=3600"),
-            "{e}"
-        );
-        let e = err("[switch_choice]\nfit_tolerance = -0.1\n");
-        assert!(
-            e.contains("`switch_choice.fit_tolerance`") && e.contains("at least 0"),
-            "{e}"
-        );
-        let e = err("[switch_choice]\nfit_tolerance = nan\n");
-        assert!(e.contains("finite"), "{e}");
-        // It applies to latched joints segmented together only, as the defaults are.
-        assert!(RunConfig::default().chooses_switches());
-        for text in [
-            "shared_segments = false\n",
-            "[hip]\nresponsibility = \"softmax\"\n[knee]\nresponsibility = \"softmax\"\n",
-            "[switch_choice]\nenabled = false\n",
-        ] {
-            let cfg = RunConfig::from_toml(text).unwrap();
-            cfg.validate().unwrap();
-            assert!(!cfg.chooses_switches(), "{text}");
-        }
-        let e = parse_err("[switch_choice]\nangle = 3\n");
-        assert!(
-            e.contains("key `switch_choice.angle`") && e.contains("`angles`"),
-            "{e}"
-        );
-    }
-}
+mod tests;

@@ -126,6 +126,10 @@ pub struct Plan {
     pub axes: Vec<Axis>,
     /// Every cell, in order.
     pub cells: Vec<Cell>,
+    /// What the plan changed besides the overrides, to say on stderr: cells whose `hip.layers`
+    /// or `knee.layers` override made the joints differ in layers are segmented joint by joint
+    /// ([`RunConfig::set_layers`]).
+    pub notes: Vec<String>,
 }
 
 fn set_path(table: &mut toml::Table, path: &str, value: toml::Value) -> Result<(), String> {
@@ -217,6 +221,7 @@ pub fn plan(base: &RunConfig, axes: Vec<Axis>) -> Result<Plan, SweepError> {
     let width = n.saturating_sub(1).to_string().len().max(3);
     let base_table = toml::Table::try_from(base).expect("a RunConfig serialises to TOML");
     let mut cells = Vec::with_capacity(n);
+    let mut apart = Vec::new();
     for index in 0..n {
         // Odometer order: the last axis changes fastest.
         let mut rest = index;
@@ -243,9 +248,25 @@ pub fn plan(base: &RunConfig, axes: Vec<Axis>) -> Result<Plan, SweepError> {
                     .map_err(|e| cell_err(ConfigError::Parse(format!("`{p}`: {e}"))))?;
             }
         }
-        let config: RunConfig = table
+        let mut config: RunConfig = table
             .try_into()
             .map_err(|e: toml::de::Error| cell_err(ConfigError::Parse(e.message().to_string())))?;
+        // `--set knee.layers=3,5` alone means a knee of 3 and of 5 layers: as `grp train
+        // --knee-layers`, each joint is then segmented on its own (unless the grid says).
+        let paths: Vec<&str> = overrides
+            .iter()
+            .flat_map(|(k, _)| k.split('+').map(str::trim))
+            .collect();
+        if paths
+            .iter()
+            .any(|p| matches!(*p, "hip.layers" | "knee.layers"))
+            && !paths.contains(&"shared_segments")
+            && config
+                .set_layers(Some(config.hip.layers), Some(config.knee.layers), "")
+                .is_some()
+        {
+            apart.push(id.clone());
+        }
         config.validate().map_err(cell_err)?;
         if config.scenario.validation_swings == 0 {
             return Err(cell_err(ConfigError::Run {
@@ -263,10 +284,23 @@ pub fn plan(base: &RunConfig, axes: Vec<Axis>) -> Result<Plan, SweepError> {
             config,
         });
     }
+    let notes = if apart.is_empty() {
+        Vec::new()
+    } else {
+        vec![format!(
+            "{} of the {n} cells ({}) give the hip and the knee different layers, which one \
+             segmentation of both cannot: each joint is segmented on its own there \
+             (shared_segments = false in the cell's config.toml, so no switch choice); sweep \
+             `hip.layers+knee.layers` for both joints' layers with one segmentation",
+            apart.len(),
+            apart.join(", ")
+        )]
+    };
     Ok(Plan {
         base: base.clone(),
         axes,
         cells,
+        notes,
     })
 }
 

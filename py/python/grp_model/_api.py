@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _grp_model as _native
 from ._config import DisturbanceConfig, PlantParams, RunConfig, ScenarioConfig
+from ._errors import ConfigError
 from ._grp_model import Grp, Model
 
 __all__ = [
@@ -227,6 +228,7 @@ def train(
     config: RunConfig | dict[str, Any] | str | os.PathLike[str] | None = None,
     *,
     seed: int | None = None,
+    layers: int | None = None,
     hip_layers: int | None = None,
     knee_layers: int | None = None,
     episodes: int | None = None,
@@ -235,8 +237,11 @@ def train(
     """Trains a hip and a knee model as ``grp train`` does (same code, same results).
 
     ``config``: a :class:`RunConfig`, a dict of its fields, the path of a TOML run config, or
-    None for the defaults; ``seed``, ``hip_layers``, ``knee_layers`` and ``episodes`` override
-    it like the CLI flags. The target controller's swings of the training set are the
+    None for the defaults; ``seed``, ``layers``, ``hip_layers``, ``knee_layers`` and
+    ``episodes`` override it like the CLI flags: ``layers`` gives both joints that many layers,
+    and when ``hip_layers`` / ``knee_layers`` make the joints of a run segmented together differ
+    in layers, each joint is segmented on its own (``shared_segments=False``, with a
+    ``UserWarning`` saying so). The target controller's swings of the training set are the
     demonstrations; both learners run in parallel with the GIL released.
 
     ``progress(joint, metrics)`` is called after every episode of each joint (``joint`` is
@@ -247,17 +252,22 @@ def train(
     cfg = _run_config(config)
     if seed is not None:
         cfg = cfg.replace(seed=seed)
-    # Both learners are replaced at once: a run whose joints are segmented together is only
-    # valid with both changed (e.g. hip_layers and knee_layers).
-    hip, knee = cfg.hip, cfg.knee
-    if hip_layers is not None:
-        hip = hip.replace(layers=hip_layers)
-    if knee_layers is not None:
-        knee = knee.replace(layers=knee_layers)
+    if layers is not None:
+        if hip_layers is not None or knee_layers is not None:
+            raise TypeError("give `layers` (both joints) or `hip_layers` / `knee_layers`, not both")
+        hip_layers = knee_layers = layers
+    for name, value in (("layers", layers), ("hip_layers", hip_layers), ("knee_layers", knee_layers)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+            raise ConfigError(f"`{name}` must be an integer of at least 1, got {value!r}")
     if episodes is not None:
-        hip, knee = hip.replace(episodes=episodes), knee.replace(episodes=episodes)
-    cfg = cfg.replace(hip=hip, knee=knee)
-    out = _native.train_run(cfg.to_json(), progress)
+        hip, knee = cfg.hip.replace(episodes=episodes), cfg.knee.replace(episodes=episodes)
+        cfg = cfg.replace(hip=hip, knee=knee)
+    given = " ".join(
+        f"{name}={value}"
+        for name, value in (("hip_layers", hip_layers), ("knee_layers", knee_layers))
+        if value is not None and layers is None
+    )
+    out = _native.train_run(cfg.to_json(), progress, hip_layers, knee_layers, given)
     return TrainResult(
         model=out["model"], report=out["report"], config=RunConfig.from_json(out["config"])
     )

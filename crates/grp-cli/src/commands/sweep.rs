@@ -114,9 +114,13 @@ fn resolve(args: &Args) -> Result<Plan, Failure> {
             "nothing to sweep: give at least one --set KEY=V1,V2,… or a --grid FILE.toml",
         ));
     }
-    sweep::plan(&base, axes)
+    let plan = sweep::plan(&base, axes)
         .context("invalid sweep (nothing was run)")
-        .code(Code::BadInput)
+        .code(Code::BadInput)?;
+    for note in &plan.notes {
+        eprintln!("note: {note}");
+    }
+    Ok(plan)
 }
 
 /// Hard-links (or copies) the tree `from` into the new directory `to`, all but `skip` (the

@@ -15,16 +15,23 @@ use super::{Code, Failure, RunFlags, WithCode, eval, interrupt, out_default, set
 /// Options of `grp train`.
 #[derive(Debug, clap::Args)]
 #[command(
-    after_help = "Example:\n  grp train --out runs/default --seed 3 --knee-layers 5",
+    after_help = "Examples:\n  grp train --out runs/seed3 --seed 3 --layers 5\n  \
+                  grp train --out runs/knee5 --knee-layers 5   # each joint segmented on its own",
     mut_arg("out", out_default("grp-out"))
 )]
 pub struct Args {
     #[command(flatten)]
     pub run: RunFlags,
-    /// Layers of the hip model (paper: 1 or 3).
+    /// Layers of both models, segmented together as by default [default: the config's; 6
+    /// without --config].
+    #[arg(long, value_name = "M", conflicts_with_all = ["hip_layers", "knee_layers"])]
+    pub layers: Option<usize>,
+    /// Layers of the hip model (paper: 1 or 3). When it differs from the knee's, each joint is
+    /// segmented on its own (shared_segments = false, said on stderr).
     #[arg(long, value_name = "M")]
     pub hip_layers: Option<usize>,
-    /// Layers of the knee model (paper: 1, 3, 5 or 7).
+    /// Layers of the knee model (paper: 1, 3, 5 or 7). When it differs from the hip's, each
+    /// joint is segmented on its own (shared_segments = false, said on stderr).
     #[arg(long, value_name = "M")]
     pub knee_layers: Option<usize>,
     /// No progress bars.
@@ -35,21 +42,29 @@ pub struct Args {
     pub no_eval: bool,
 }
 
-/// Loads the configuration file (or defaults) and applies the flags.
-pub fn resolve_config(args: &Args) -> Result<RunConfig, Failure> {
+/// Loads the configuration file (or defaults) and applies the flags; with the note of
+/// [`RunConfig::set_layers`] when layer flags that differ turned the shared segmentation off.
+pub fn resolve_config(args: &Args) -> Result<(RunConfig, Option<String>), Failure> {
     let mut cfg = args.run.resolve()?;
-    if let Some(m) = args.hip_layers {
-        cfg.hip.layers = m;
-    }
-    if let Some(m) = args.knee_layers {
-        cfg.knee.layers = m;
-    }
-    Ok(cfg)
+    let (hip, knee) = match args.layers {
+        Some(m) => (Some(m), Some(m)),
+        None => (args.hip_layers, args.knee_layers),
+    };
+    let given: Vec<String> = [
+        ("--hip-layers", args.hip_layers),
+        ("--knee-layers", args.knee_layers),
+    ]
+    .iter()
+    .filter_map(|(flag, v)| v.map(|v| format!("{flag} {v}")))
+    .collect();
+    let note = cfg.set_layers(hip, knee, &given.join(" "));
+    Ok((cfg, note))
 }
 
 /// Runs `grp train`.
 pub fn run(args: Args) -> Result<ExitCode, Failure> {
     for (flag, v) in [
+        ("--layers", args.layers),
         ("--hip-layers", args.hip_layers),
         ("--knee-layers", args.knee_layers),
     ] {
@@ -58,7 +73,7 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
         }
     }
     args.run.check()?;
-    let cfg = resolve_config(&args)?;
+    let (cfg, note) = resolve_config(&args)?;
     let run = cfg.validate().map_err(|e| {
         let (code, context) = match &args.run.config {
             Some(path) => (
@@ -75,6 +90,9 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
             error: anyhow::Error::new(e).context(context),
         }
     })?;
+    if let Some(note) = note {
+        eprintln!("note: {note}");
+    }
     set_threads(args.run.threads)?;
     let out = output::StagingDir::new(&args.run.out, args.run.force).code(Code::Output)?;
     interrupt::remove_on_exit(out.dir());

@@ -191,3 +191,33 @@ fn a_grid_file_syntax_error_is_one_line_with_its_place() {
         "{e}"
     );
 }
+
+#[test]
+fn a_lone_knee_layers_axis_segments_those_cells_joint_by_joint_and_says_so() {
+    let p = plan(&small(), vec![parse_set("knee.layers=3,6").unwrap()]).unwrap();
+    // c000 (3 layers) cannot share the hip's 6-layer segmentation; c001 (6) can.
+    assert!(!p.cells[0].config.shared_segments && p.cells[1].config.shared_segments);
+    assert_eq!(p.cells[0].config.knee.layers, 3);
+    assert_eq!(p.cells[0].config.hip.layers, 6);
+    assert_eq!(p.notes.len(), 1);
+    assert!(
+        p.notes[0].starts_with("1 of the 2 cells (c000)")
+            && p.notes[0].contains("shared_segments = false")
+            && p.notes[0].contains("hip.layers+knee.layers"),
+        "{:?}",
+        p.notes
+    );
+    // Both joints' layers together keep one segmentation; a swept shared_segments decides.
+    let both = plan(
+        &small(),
+        vec![parse_set("hip.layers+knee.layers=3,5").unwrap()],
+    )
+    .unwrap();
+    assert!(both.notes.is_empty() && both.cells.iter().all(|c| c.config.shared_segments));
+    let told = vec![
+        parse_set("knee.layers=3").unwrap(),
+        parse_set("shared_segments=true").unwrap(),
+    ];
+    let e = plan(&small(), told).unwrap_err().to_string();
+    assert!(e.contains("`hip.layers` = 6 and `knee.layers` = 3"), "{e}");
+}
