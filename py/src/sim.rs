@@ -190,7 +190,7 @@ fn validated(py: Python<'_>, cfg: &ScenarioConfig) -> PyResult<Scenario> {
 
 /// One swing (see `grp_model.simulate`), as a dict of arrays.
 #[pyfunction]
-#[pyo3(signature = (*, alpha_tgt_deg, hip_velocity, knee_velocity, controller=None, dt_s=None, scenario=None, disturbance=None, guard=None))]
+#[pyo3(signature = (*, alpha_tgt_deg, hip_velocity, knee_velocity, controller=None, dt_s=None, scenario=None, disturbance=None, guard=None, mcap=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
@@ -202,6 +202,7 @@ pub fn simulate<'py>(
     scenario: Option<&Bound<'py, PyAny>>,
     disturbance: Option<&Bound<'py, PyAny>>,
     guard: Option<&Bound<'py, PyAny>>,
+    mcap: Option<std::path::PathBuf>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let alpha = arg_f64(alpha_tgt_deg, "alpha_tgt_deg")?;
     let hv = arg_f64(hip_velocity, "hip_velocity")?;
@@ -250,6 +251,7 @@ pub fn simulate<'py>(
             });
             let sw = r.map_err(|e| sim_err(py, &e))?;
             let name = format!("learned:{}", pair.content_hash());
+            write_log(py, mcap.as_deref(), &sc, &sw, &name, Some((pair, rec.as_slice())))?;
             let pol = Some((rec.as_slice(), pair.hip.layers(), pair.knee.layers()));
             swing_dict(py, &sw, dt, &name, pol)
         } else if let Some(f) = callable {
@@ -259,14 +261,43 @@ pub fn simulate<'py>(
                 return Err(e);
             }
             let sw = r.map_err(|e| sim_err(py, &e))?;
+            write_log(py, mcap.as_deref(), &sc, &sw, "python", None)?;
             swing_dict(py, &sw, dt, "python", None)
         } else {
             let sw = py
                 .detach(|| rollout_disturbed(&sc, &ic, &mut TargetController::new(&sc), &dist))
                 .map_err(|e| sim_err(py, &e))?;
+            write_log(py, mcap.as_deref(), &sc, &sw, "target", None)?;
             swing_dict(py, &sw, dt, "target", None)
         }
     })
+}
+
+/// Writes the swing to `path` as `grp simulate --out` does (the same topics and metadata; a
+/// learned pair's layers along the swing), replacing an existing file. `OSError` if it cannot be
+/// written.
+fn write_log(
+    py: Python<'_>,
+    path: Option<&std::path::Path>,
+    sc: &Scenario,
+    swing: &Swing,
+    controller: &str,
+    learned: Option<(&grp_jobs::model_file::ModelPair, &[PolicyStep])>,
+) -> PyResult<()> {
+    let Some(path) = path else {
+        return Ok(());
+    };
+    let models = learned.map(|(m, _)| m);
+    let log = grp_jobs::logs::SwingLog {
+        swing,
+        controller,
+        policy: learned.map(|(_, rec)| rec),
+        models,
+    };
+    let config = toml::to_string_pretty(sc.config()).unwrap_or_default();
+    let metadata = grp_jobs::logs::run_metadata(&config, models);
+    py.detach(|| grp_jobs::logs::write_swings(path, sc, &[log], &metadata, true))
+        .map_err(|e| pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", path.display())))
 }
 
 fn ics_of(

@@ -185,3 +185,43 @@ def test_reset_options_must_be_a_dict_and_velocities_have_the_clis_bound() -> No
             reset(seed=0, options={**IC, "hip_velocity": 200.0})
     env.reset(seed=0, options={**IC, "hip_velocity": -100.0})
     venv.close()
+
+
+def test_gymnasium_make_needs_no_import_statement_in_a_fresh_interpreter() -> None:
+    """Issue 32: after `pip install`, `gym.make` finds the env with no `import grp_model`.
+    Gymnasium 1.x has no plugin entry points, so the id names its module; the bare id does need
+    the import (the README says so), which this checks too, so that the docs change with it."""
+    import subprocess
+    import sys
+
+    code = """
+import sys
+import gymnasium as gym
+assert "grp_model" not in sys.modules
+try:
+    gym.make("grp_model/SwingLeg-v0")
+except gym.error.NamespaceNotFound:
+    pass
+else:
+    raise AssertionError("the bare id resolved without the import: update the docs")
+env = gym.make("grp_model.envs:grp_model/SwingLeg-v0")
+obs, _ = env.reset(seed=0)
+assert obs.shape == (8,), obs.shape
+venv = gym.make_vec("grp_model.envs:grp_model/SwingLeg-v0", num_envs=3)
+assert venv.reset(seed=0)[0].shape == (3, 8)
+print("ok")
+"""
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert p.returncode == 0 and p.stdout.strip() == "ok", p.stderr
+
+
+def test_without_gymnasium_the_import_names_the_extra_to_install(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import importlib
+    import sys
+
+    monkeypatch.setitem(sys.modules, "gymnasium", None)
+    monkeypatch.delitem(sys.modules, "grp_model.envs")
+    with pytest.raises(ImportError, match=r"pip install '\./py\[gym\]' from the grp checkout"):
+        importlib.import_module("grp_model.envs")

@@ -146,11 +146,28 @@ def test_divergence_is_a_training_error() -> None:
 
 
 def test_joints_segmented_together_need_the_same_layers_unless_told_apart() -> None:
-    with pytest.raises(grp_model.ConfigError, match="shared_segments = false"):
-        grp_model.train(episodes=1, knee_layers=3)
+    # A config that gives unequal layers to joints segmented together names both keys.
+    unequal = {"knee": {"layers": 3, "episodes": 1}, "hip": {"layers": 2, "episodes": 1}}
+    with pytest.raises(grp_model.ConfigError, match=r"`hip.layers` = 2 and `knee.layers` = 3"):
+        grp_model.train(unequal)
     apart = grp_model.train({"shared_segments": False}, episodes=1, hip_layers=1, knee_layers=3)
     assert (apart.model.hip.layers, apart.model.knee.layers) == (1, 3)
     assert not apart.config.shared_segments and grp_model.RunConfig().shared_segments
+
+
+def test_a_lone_knee_layers_segments_each_joint_on_its_own_and_says_so() -> None:
+    small = {"scenario": {"train_swings": 3, "test_swings": 2}}
+    with pytest.warns(UserWarning, match=r"knee_layers=3 gives the hip 6 and the knee 3 layers"):
+        lone = grp_model.train(small, episodes=1, knee_layers=3)
+    assert (lone.model.hip.layers, lone.model.knee.layers) == (6, 3)
+    assert not lone.config.shared_segments
+    both = grp_model.train(small, episodes=1, layers=2)
+    assert (both.model.hip.layers, both.model.knee.layers) == (2, 2)
+    assert both.config.shared_segments
+    with pytest.raises(TypeError, match="not both"):
+        grp_model.train(small, episodes=1, layers=2, knee_layers=3)
+    with pytest.raises(grp_model.ConfigError, match="`layers`"):
+        grp_model.train(small, episodes=1, layers=0)
 
 
 @pytest.mark.parametrize(

@@ -513,11 +513,23 @@ fn existing_outputs_are_refused_without_force_and_replaced_with_it() {
     let model = run.join("model.json");
     fails(
         tmp.path(),
-        &["eval", "--model", s(&model)],
+        &["eval", "--model", s(&model), "--out", s(&run)],
         OUTPUT,
         &["eval.json", "already exists", "--force"],
     );
+    // Issue 32: without --out, the default directory's eval.json (grp train's) is kept and the
+    // evaluation goes to the first free eval-N in it, said on stderr.
+    let before = std::fs::read(run.join("eval.json")).unwrap();
+    for n in [2, 3] {
+        let sub = run.join(format!("eval-{n}"));
+        grp(&["eval", "--model", s(&model), "--quiet", "--log", "none"])
+            .expect_code(0)
+            .stderr_has(&["already holds eval.json", s(&sub), "--force"]);
+        assert!(sub.join("eval.json").is_file() && !sub.join("eval.mcap").exists());
+    }
+    assert_eq!(std::fs::read(run.join("eval.json")).unwrap(), before);
     grp(&["eval", "--model", s(&model), "--force", "--quiet"]).expect_code(0);
+    assert!(!run.join("eval-4").exists(), "--force writes into the model's directory");
     let sim = tmp.path().join("s.mcap");
     std::fs::write(&sim, "old").unwrap();
     let args = simulate_args(&[], s(&sim));

@@ -118,6 +118,7 @@ def simulate(
     scenario: ScenarioConfig | dict[str, Any] | None = None,
     disturbance: DisturbanceConfig | dict[str, Any] | None = None,
     guard: bool | dict[str, float] | None = None,
+    mcap: str | os.PathLike[str] | None = None,
 ) -> Swing:
     """Simulates one swing, as ``grp simulate`` does (same numbers).
 
@@ -138,6 +139,9 @@ def simulate(
     ``grp simulate``. ``guard``: the learned controller's input clamp and torque limits (None or
     True: the defaults; False: the bare models; a dict of ``input_margin``,
     ``hip_torque_limit_nm``, ``knee_torque_limit_nm``).
+    ``mcap``: a path to write the swing's log to, the file ``grp simulate --out`` writes (the
+    same topics and metadata; a learned pair's layers along the swing), for :func:`read_mcap`
+    or Foxglove; an existing file is replaced.
     The GIL is released except while a Python controller runs.
     """
     if isinstance(controller, (str, os.PathLike)):
@@ -151,6 +155,7 @@ def simulate(
         scenario=scenario,
         disturbance=disturbance,
         guard=guard,
+        mcap=None if mcap is None else os.fspath(mcap),
     )
     return Swing(**d)
 

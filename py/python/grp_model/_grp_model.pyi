@@ -234,6 +234,7 @@ def simulate(
     scenario: Any = None,
     disturbance: Any = None,
     guard: Any = None,
+    mcap: str | None = None,
 ) -> dict[str, Any]: ...
 def sample_initial_conditions(
     n: Any, *, seed: Any, scenario: Any = None

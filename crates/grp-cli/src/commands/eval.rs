@@ -43,8 +43,9 @@ pub struct Args {
     pub swings: Option<usize>,
     #[arg(long, help = test_seed_help())]
     pub seed: Option<u64>,
-    /// Output directory for eval.json and eval.mcap (default: the directory of --model;
-    /// required with --hip/--knee).
+    /// Output directory for eval.json and eval.mcap (default: the directory of --model, or
+    /// when that already holds them, its first free eval-2, eval-3, …; required with
+    /// --hip/--knee).
     #[arg(long, value_name = "DIR", required_unless_present = "model")]
     pub out: Option<PathBuf>,
     /// Replace existing eval.json / eval.mcap.
@@ -263,16 +264,36 @@ pub fn print_table(report: &EvalReport) {
     );
 }
 
-/// The output directory: `--out`, else the directory of `--model`.
-fn out_dir(args: &Args) -> Result<PathBuf, Failure> {
-    match (&args.out, &args.model) {
-        (Some(d), _) => Ok(d.clone()),
-        (None, Some(model)) => Ok(model
-            .parent()
-            .map(Path::to_path_buf)
-            .unwrap_or_else(|| PathBuf::from("."))),
-        (None, None) => Err(usage("--out DIR is needed with --hip/--knee")),
-    }
+/// The output directory: `--out`, else the directory of `--model` — unless that already holds
+/// one of `files` (e.g. the eval.json `grp train` wrote there) and `--force` is not given: then
+/// its first free subdirectory `eval-2`, `eval-3`, …, said on stderr. A default never makes a
+/// run fail on what an earlier run left, and never replaces it.
+fn out_dir(args: &Args, files: &[&str]) -> Result<PathBuf, Failure> {
+    let model = match (&args.out, &args.model) {
+        (Some(d), _) => return Ok(d.clone()),
+        (None, Some(model)) => model,
+        (None, None) => return Err(usage("--out DIR is needed with --hip/--knee")),
+    };
+    let dir = model
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."));
+    let taken = |d: &Path| files.iter().find(|f| d.join(f).exists()).copied();
+    let Some(first) = taken(&dir).filter(|_| !args.force) else {
+        return Ok(dir);
+    };
+    let free = (2..)
+        .map(|i| dir.join(format!("eval-{i}")))
+        .find(|d| !d.exists())
+        .expect("some eval-N is free");
+    eprintln!(
+        "note: {} already holds {first}: writing into {} instead (--out DIR chooses the \
+         directory, --force replaces the files in {})",
+        dir.display(),
+        free.display(),
+        dir.display()
+    );
+    Ok(free)
 }
 
 /// Creates the output directory and installs the Ctrl-C handler; a directory this run creates
@@ -324,7 +345,11 @@ pub fn run(args: Args) -> Result<ExitCode, Failure> {
     let n = args.swings.unwrap_or(models.scenario.test_swings);
     let seed = args.seed.unwrap_or(models.scenario.test_seed);
     let ics = sample_initial_conditions(&sc, n, seed);
-    let dir = out_dir(&args)?;
+    let names: &[&str] = match LogMode::from(args.log) {
+        LogMode::None => &["eval.json"],
+        _ => &["eval.json", "eval.mcap"],
+    };
+    let dir = out_dir(&args, names)?;
     let (json, mcap) = (dir.join("eval.json"), dir.join("eval.mcap"));
     let mut files = vec![
         ("--out", json.as_path(), true),
@@ -397,7 +422,13 @@ fn run_suite(args: &Args, sc: &Scenario, models: &ModelPair) -> Result<ExitCode,
     }
     let n = args.swings.unwrap_or(SUITE_SWINGS);
     let seed = args.seed.unwrap_or(models.scenario.test_seed);
-    let dir = out_dir(args)?;
+    let names = [
+        "robustness.json",
+        "robustness.md",
+        "robustness.svg",
+        "robustness.png",
+    ];
+    let dir = out_dir(args, &names)?;
     let (json, md) = (dir.join("robustness.json"), dir.join("robustness.md"));
     let figs = [dir.join("robustness.svg"), dir.join("robustness.png")];
     for p in [&json, &md].into_iter().chain(&figs) {

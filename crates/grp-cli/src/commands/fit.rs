@@ -18,7 +18,7 @@ use super::{Code, Failure, WithCode, interrupt, set_threads, usage};
 /// Options of `grp fit`.
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Examples:\n  \
-    grp fit --demos demos.csv --obs x,v --act u --episode run --out runs/fit\n  \
+    grp fit --demos demos.csv --obs x --act a --episode run --out runs/fit-csv\n  \
     grp fit --demos runs/default/train.mcap --out runs/fit-swings\n\n\
     File conventions (columns, arrays, MCAP fields, episodes): docs/fit-files.md")]
 pub struct Args {

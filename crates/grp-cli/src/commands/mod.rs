@@ -106,12 +106,13 @@ Exit codes:
 
 Examples:
   grp train --out runs/default
-  grp eval --model runs/default/model.json --swings 200 --seed 7 --out runs/eval200
-  grp sweep --set knee.mu=1e-4,3e-4 --set seed=1,2,3 --out runs/sweep
-  grp simulate --alpha-tgt-deg 70 --hip-velocity-rad-s -2 --knee-velocity-rad-s -4 --out swing.mcap
+  grp eval --model runs/default/model.json --json --quiet
+  grp simulate --alpha-tgt-deg 70 --hip-velocity-rad-s -2 --knee-velocity-rad-s -4 --out target.mcap
   grp inspect runs/default/train.mcap
-  grp fit --demos demos.csv --obs x,v --act u --episode run --out runs/fit
-  grp completions bash > ~/.local/share/bash-completion/completions/grp";
+  grp reproduce --out runs/reproduce
+  grp sweep --set knee.mu=3e-3,1e-2 --set seed=1,2,3 --out runs/sweep
+  grp fit --demos demos.csv --obs x --act a --episode run --out runs/fit
+  grp man train | man -l -";
 
 /// Train, evaluate, simulate and inspect GRP swing-leg controllers.
 #[derive(Debug, Parser)]

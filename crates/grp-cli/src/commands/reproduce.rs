@@ -27,7 +27,7 @@ results.json, report.md, models/ and figures (SVG + PNG) into DIR.
 Exit code 0 also when a claim of the paper does not hold (the report says so).
 
 Example:
-  grp reproduce --out runs/reproduce",
+  grp reproduce --out runs/reproduce-seed2 --seed 2",
     mut_arg("out", out_default("grp-reproduce")),
     mut_arg("config", |a| a.help(
         "A TOML run configuration (as written by `grp train`); built-in defaults when absent. \

@@ -11,11 +11,12 @@ use super::{Cli, Code, Failure, WithCode, usage};
 /// Options of `grp completions`.
 #[derive(Debug, clap::Args)]
 #[command(after_help = "\
-Install, e.g.:
-  bash:  grp completions bash > ~/.local/share/bash-completion/completions/grp
-  zsh:   grp completions zsh > ~/.zfunc/_grp   (with fpath+=~/.zfunc before compinit)
-  fish:  grp completions fish > ~/.config/fish/completions/grp.fish
-  powershell:  grp completions powershell | Out-String | Invoke-Expression")]
+Examples (bash, zsh with fpath+=~/.zfunc before compinit, fish):
+  mkdir -p ~/.local/share/bash-completion/completions && grp completions bash > ~/.local/share/bash-completion/completions/grp
+  mkdir -p ~/.zfunc && grp completions zsh > ~/.zfunc/_grp
+  mkdir -p ~/.config/fish/completions && grp completions fish > ~/.config/fish/completions/grp.fish
+
+In PowerShell: grp completions powershell | Out-String | Invoke-Expression")]
 pub struct CompletionsArgs {
     /// The shell.
     #[arg(value_enum)]
@@ -24,7 +25,7 @@ pub struct CompletionsArgs {
 
 /// Options of `grp man`.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Example:\n  grp man > grp.1 && man ./grp.1\n  grp man train | man -l -")]
+#[command(after_help = "Examples:\n  grp man > grp.1 && man ./grp.1\n  grp man train | man -l -")]
 pub struct ManArgs {
     /// A subcommand (e.g. `train`): its page (grp-train(1)) instead of grp(1).
     pub subcommand: Option<String>,

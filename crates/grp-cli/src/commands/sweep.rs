@@ -31,9 +31,10 @@ use super::{Code, Failure, RunFlags, WithCode, interrupt, out_default, usage};
 /// Options of `grp sweep`.
 #[derive(Debug, clap::Args)]
 #[command(
-    after_help = "Examples:\n  grp sweep --set knee.mu=1e-4,3e-4 --set seed=1,2,3 --out runs/sweep\n  \
-     grp sweep --grid grid.toml --config base.toml --episodes 200 --out runs/sweep\n  \
-     grp sweep --set knee.mu=1e-4,3e-4 --set seed=1,2,3 --out runs/sweep --resume",
+    after_help = "Examples:\n  grp sweep --set knee.mu=1e-4,3e-4 --set seed=1,2,3 --out runs/sweep-mu\n  \
+     printf 'seed = [1, 2]\\n[knee]\\nmu = [3e-3, 1e-2]\\n' > grid.toml\n  \
+     grp sweep --grid grid.toml --config runs/default/config.toml --episodes 200 --out runs/sweep-grid\n  \
+     grp sweep --set knee.mu=1e-4,3e-4 --set seed=1,2,3 --out runs/sweep-mu --resume",
     mut_arg("config", |a| a.help(
         "The base run configuration the overrides are laid over (default: the built-in one)"
     )),
