@@ -251,7 +251,14 @@ pub fn simulate<'py>(
             });
             let sw = r.map_err(|e| sim_err(py, &e))?;
             let name = format!("learned:{}", pair.content_hash());
-            write_log(py, mcap.as_deref(), &sc, &sw, &name, Some((pair, rec.as_slice())))?;
+            write_log(
+                py,
+                mcap.as_deref(),
+                &sc,
+                &sw,
+                &name,
+                Some((pair, rec.as_slice())),
+            )?;
             let pol = Some((rec.as_slice(), pair.hip.layers(), pair.knee.layers()));
             swing_dict(py, &sw, dt, &name, pol)
         } else if let Some(f) = callable {

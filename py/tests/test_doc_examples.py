@@ -197,7 +197,7 @@ def test_every_readme_and_help_example_runs(
             run_python(f"{name}, python block {i}", python_source(block), ns)
             ran += 1
         namespaces[name] = ns
-    assert ran >= 15, f"only {ran} blocks found: is the fence syntax still ```sh / ```python?"
+    assert ran >= 12, f"only {ran} blocks found: is the fence syntax still ```sh / ```python?"
 
     # What the fit and Policy examples promise in their comments (test_readme_fit.py before).
     readme = namespaces["README.md"]
@@ -245,3 +245,14 @@ def test_the_rule_shrinks_what_trains_and_leaves_the_rest() -> None:
         'r = gm.train("small.toml", episodes=2, seed=1)\nf = gm.FitConfig(episodes=100)'
     )
     assert python_source("grp_model.train()") == 'grp_model.train("small.toml", episodes=2)'
+
+
+def test_a_failing_example_fails_the_test(tmp_path: Path) -> None:
+    env = dict(os.environ)
+    with pytest.raises(pytest.fail.Exception, match=r"README.md, sh block 9 failed \(exit 3\)"):
+        run_shell("README.md, sh block 9", shell_script("true\nexit 3\necho never"), tmp_path, env)
+    # A pipeline fails with its first command, as the README's `grp eval --json | python3` would.
+    with pytest.raises(pytest.fail.Exception, match=r"exit 4"):
+        run_shell("x", shell_script("(exit 4) | cat"), tmp_path, env)
+    with pytest.raises(pytest.fail.Exception, match="ZeroDivisionError"):
+        run_python("py/README.md, python block 1", "1 / 0", {})

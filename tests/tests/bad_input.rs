@@ -529,7 +529,10 @@ fn existing_outputs_are_refused_without_force_and_replaced_with_it() {
     }
     assert_eq!(std::fs::read(run.join("eval.json")).unwrap(), before);
     grp(&["eval", "--model", s(&model), "--force", "--quiet"]).expect_code(0);
-    assert!(!run.join("eval-4").exists(), "--force writes into the model's directory");
+    assert!(
+        !run.join("eval-4").exists(),
+        "--force writes into the model's directory"
+    );
     let sim = tmp.path().join("s.mcap");
     std::fs::write(&sim, "old").unwrap();
     let args = simulate_args(&[], s(&sim));
