@@ -1,15 +1,14 @@
 //! `grp fit` through the built binary: a CSV of two regimes (a = 2x while x < 0.5, then
 //! a = −x, six episodes of 40 rows, labelled by regime) gives model.json, fit.json and the
 //! layers figure, exit 0; a file that lacks a named column exits 3 naming the column and the
-//! columns there are, and leaves no output directory. The README's `grp fit` example runs as
-//! written.
+//! columns there are, and leaves no output directory. (The README's `grp fit` example runs in
+//! py/tests/test_doc_examples.py, with every other example.)
 
 mod common;
 
 use std::path::Path;
-use std::process::Command;
 
-use common::{grp, grp_bin, listing, root, s};
+use common::{grp, listing, s};
 use serde_json::Value;
 
 /// Six episodes of 40 rows: x rising from 0.2 (each episode a little higher), v its step,
@@ -114,39 +113,6 @@ fn a_missing_column_exits_3_naming_it_and_leaves_no_output() {
     ]);
     assert!(!out.exists());
     assert_eq!(listing(dir.path()), before);
-}
-
-#[test]
-fn the_readme_example_runs() {
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let script: String = readme
-        .lines()
-        .skip_while(|l| !l.starts_with("### From a file: `grp fit`"))
-        .skip_while(|l| *l != "```sh")
-        .skip(1)
-        .take_while(|l| *l != "```")
-        .map(|l| format!("{l}\n"))
-        .collect();
-    assert!(script.contains("grp fit --demos"), "no example found");
-    let dir = tempfile::tempdir().unwrap();
-    let path = std::env::join_paths(
-        std::iter::once(grp_bin().parent().unwrap().to_path_buf()).chain(std::env::split_paths(
-            &std::env::var_os("PATH").unwrap_or_default(),
-        )),
-    )
-    .unwrap();
-    let out = Command::new("bash")
-        .args(["-euo", "pipefail", "-c", &script])
-        .current_dir(dir.path())
-        .env("PATH", path)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{script}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(dir.path().join("runs/fit/model.json").is_file());
 }
 
 #[test]

@@ -49,7 +49,7 @@ fn learners_segmented_together_need_the_same_settings_and_the_error_says_how_to_
         .validate()
         .unwrap_err()
         .to_string();
-    assert!(e.contains("`knee.layers` = 6 and 5"), "{e}");
+    assert!(e.contains("`hip.layers` = 6 and `knee.layers` = 5"), "{e}");
     assert!(e.contains("shared_segments = false"), "{e}");
     let apart = RunConfig::from_toml("shared_segments = false\n[knee]\nlayers = 5\n").unwrap();
     assert!(!apart.segmented_together());

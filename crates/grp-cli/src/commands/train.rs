@@ -22,9 +22,12 @@ use super::{Code, Failure, RunFlags, WithCode, eval, interrupt, out_default, set
 pub struct Args {
     #[command(flatten)]
     pub run: RunFlags,
-    /// Layers of both models, segmented together as by default [default: the config's; 6
-    /// without --config].
-    #[arg(long, value_name = "M", conflicts_with_all = ["hip_layers", "knee_layers"])]
+    #[arg(
+        long,
+        value_name = "M",
+        conflicts_with_all = ["hip_layers", "knee_layers"],
+        help = layers_help()
+    )]
     pub layers: Option<usize>,
     /// Layers of the hip model (paper: 1 or 3). When it differs from the knee's, each joint is
     /// segmented on its own (shared_segments = false, said on stderr).
@@ -40,6 +43,15 @@ pub struct Args {
     /// Skip the closed-loop evaluation on the test swings.
     #[arg(long)]
     pub no_eval: bool,
+}
+
+/// Help of `--layers`, with the built-in default.
+fn layers_help() -> String {
+    format!(
+        "Layers of both models, segmented together as by default [default: the config's; {} \
+         without --config]",
+        grp_jobs::config::DEFAULT_LAYERS
+    )
 }
 
 /// Loads the configuration file (or defaults) and applies the flags; with the note of
