@@ -114,6 +114,11 @@ fn bad_train_and_eval_flags_are_usage_errors() {
         (&["--hip-layers", "0"], &["--hip-layers"]),
         (&["--knee-layers", "0"], &["--knee-layers"]),
         (&["--knee-layers", "100000"], &["knee.layers", "1..=64"]),
+        (&["--layers", "0"], &["--layers"]),
+        (
+            &["--layers", "3", "--knee-layers", "3"],
+            &["--layers", "--knee-layers", "cannot be used with"],
+        ),
         (&["--episodes", "-3"], &["-3"]),
         (&["--seed", "x"], &["--seed"]),
         (&["--bogus"], &["--bogus"]),
@@ -206,6 +211,16 @@ fn broken_configs_name_the_key_and_the_valid_ones() {
             &["alpha_tgt_range_deg", "(0, 180)"],
         ),
         ("episodes", "[hip]\nepisodes = 0\n", &["hip.episodes"]),
+        // Issue 32: both keys named, and the fix.
+        (
+            "unequal_layers",
+            "[hip]\nlayers = 3\n",
+            &[
+                "`hip.layers` = 3 and `knee.layers` = 6 differ",
+                "grp train --layers M",
+                "shared_segments = false",
+            ],
+        ),
         // Issue 14: each of these passed validation and aborted on a 32 GB allocation.
         (
             "tiny_dt",
@@ -499,11 +514,26 @@ fn existing_outputs_are_refused_without_force_and_replaced_with_it() {
     let model = run.join("model.json");
     fails(
         tmp.path(),
-        &["eval", "--model", s(&model)],
+        &["eval", "--model", s(&model), "--out", s(&run)],
         OUTPUT,
         &["eval.json", "already exists", "--force"],
     );
+    // Issue 32: without --out, the default directory's eval.json (grp train's) is kept and the
+    // evaluation goes to the first free eval-N in it, said on stderr.
+    let before = std::fs::read(run.join("eval.json")).unwrap();
+    for n in [2, 3] {
+        let sub = run.join(format!("eval-{n}"));
+        grp(&["eval", "--model", s(&model), "--quiet", "--log", "none"])
+            .expect_code(0)
+            .stderr_has(&["already holds eval.json", s(&sub), "--force"]);
+        assert!(sub.join("eval.json").is_file() && !sub.join("eval.mcap").exists());
+    }
+    assert_eq!(std::fs::read(run.join("eval.json")).unwrap(), before);
     grp(&["eval", "--model", s(&model), "--force", "--quiet"]).expect_code(0);
+    assert!(
+        !run.join("eval-4").exists(),
+        "--force writes into the model's directory"
+    );
     let sim = tmp.path().join("s.mcap");
     std::fs::write(&sim, "old").unwrap();
     let args = simulate_args(&[], s(&sim));

@@ -234,6 +234,7 @@ def simulate(
     scenario: Any = None,
     disturbance: Any = None,
     guard: Any = None,
+    mcap: str | None = None,
 ) -> dict[str, Any]: ...
 def sample_initial_conditions(
     n: Any, *, seed: Any, scenario: Any = None
@@ -243,7 +244,15 @@ def demonstrations(
 ) -> list[dict[str, Any]]: ...
 def mechanical_energy(state: Any, *, plant: Any = None) -> Any: ...
 def kinematics(state: Any, *, plant: Any = None) -> dict[str, Any]: ...
-def train_run(run_json: str, progress: Any = None, stages: Any = None) -> dict[str, Any]: ...
+def train_run(
+    run_json: str,
+    progress: Any = None,
+    stages: Any = None,
+    *,
+    hip_layers: int | None = None,
+    knee_layers: int | None = None,
+    layers_given: str = "",
+) -> dict[str, Any]: ...
 def evaluate(
     model: Model,
     *,

@@ -31,9 +31,10 @@ use super::{Code, Failure, RunFlags, WithCode, interrupt, out_default, usage};
 /// Options of `grp sweep`.
 #[derive(Debug, clap::Args)]
 #[command(
-    after_help = "Examples:\n  grp sweep --set knee.mu=1e-4,3e-4 --set seed=1,2,3 --out runs/sweep\n  \
-     grp sweep --grid grid.toml --config base.toml --episodes 200 --out runs/sweep\n  \
-     grp sweep --set knee.mu=1e-4,3e-4 --set seed=1,2,3 --out runs/sweep --resume",
+    after_help = "Examples:\n  grp sweep --set knee.mu=1e-4,3e-4 --set seed=1,2,3 --out runs/sweep-mu\n  \
+     printf 'seed = [1, 2]\\n[knee]\\nmu = [3e-3, 1e-2]\\n' > grid.toml\n  \
+     grp sweep --grid grid.toml --config runs/default/config.toml --episodes 200 --out runs/sweep-grid\n  \
+     grp sweep --set knee.mu=1e-4,3e-4 --set seed=1,2,3 --out runs/sweep-mu --resume",
     mut_arg("config", |a| a.help(
         "The base run configuration the overrides are laid over (default: the built-in one)"
     )),
@@ -114,9 +115,13 @@ fn resolve(args: &Args) -> Result<Plan, Failure> {
             "nothing to sweep: give at least one --set KEY=V1,V2,… or a --grid FILE.toml",
         ));
     }
-    sweep::plan(&base, axes)
+    let plan = sweep::plan(&base, axes)
         .context("invalid sweep (nothing was run)")
-        .code(Code::BadInput)
+        .code(Code::BadInput)?;
+    for note in &plan.notes {
+        eprintln!("note: {note}");
+    }
+    Ok(plan)
 }
 
 /// Hard-links (or copies) the tree `from` into the new directory `to`, all but `skip` (the
