@@ -279,15 +279,20 @@ def train(
         for name, value in (("hip_layers", hip_layers), ("knee_layers", knee_layers))
         if value is not None and layers is None
     )
-    layer_args = dict(hip_layers=hip_layers, knee_layers=knee_layers, layers_given=given)
     show = default_progress() if progress is None else progress
+    episode: Any = None if show is False else show
+    stage: Any = None
     if show is True:
         lines = TrainLines(episodes=cfg.hip.episodes, segments=cfg.hip.reference == "segments")
-        out = _native.train_run(cfg.to_json(), lines.episode, lines.stage, **layer_args)
-    elif show is False:
-        out = _native.train_run(cfg.to_json(), None, **layer_args)
-    else:
-        out = _native.train_run(cfg.to_json(), show, **layer_args)
+        episode, stage = lines.episode, lines.stage
+    out = _native.train_run(
+        cfg.to_json(),
+        episode,
+        stage,
+        hip_layers=hip_layers,
+        knee_layers=knee_layers,
+        layers_given=given,
+    )
     return TrainResult(
         model=out["model"], report=out["report"], config=RunConfig.from_json(out["config"])
     )
