@@ -223,19 +223,26 @@ fn the_screen_model_follows_cursor_movement_and_erasing() {
     assert_eq!(render(&format!("{full}next")), [full.as_str(), "next"]);
 }
 
-#[test]
-fn train_in_a_terminal_keeps_its_summary_lines_and_draws_each_bar_once() {
+/// `grp train --config` (a file holding `config`) on a pseudo-terminal, in a temp dir: the dir
+/// and the final screen; the run must succeed.
+fn train_on_pty(config: &str) -> (tempfile::TempDir, Vec<String>) {
     let tmp = tempfile::tempdir().unwrap();
-    let cfg = tmp.path().join("small.toml");
-    std::fs::write(&cfg, SMALL_CONFIG).unwrap();
+    let cfg = tmp.path().join("config.toml");
+    std::fs::write(&cfg, config).unwrap();
     let out = tmp.path().join("run");
     let run = spawn_on_pty(
         tmp.path(),
         &["train", "--config", s(&cfg), "--out", s(&out)],
     );
     let (code, screen) = run.finish();
+    assert_eq!(code, Some(0), "{}", screen.join("\n"));
+    (tmp, screen)
+}
+
+#[test]
+fn train_in_a_terminal_keeps_its_summary_lines_and_draws_each_bar_once() {
+    let (tmp, screen) = train_on_pty(SMALL_CONFIG);
     let text = screen.join("\n");
-    assert_eq!(code, Some(0), "{text}");
     for part in [
         "trained hip and knee on",
         "torque fit of the final models",
@@ -317,17 +324,8 @@ split_refit_episodes = 50
 
 #[test]
 fn every_stage_of_train_has_a_bar_that_ends_and_every_line_fits_80_columns() {
-    let tmp = tempfile::tempdir().unwrap();
-    let cfg = tmp.path().join("staged.toml");
-    std::fs::write(&cfg, STAGED_CONFIG).unwrap();
-    let out = tmp.path().join("run");
-    let run = spawn_on_pty(
-        tmp.path(),
-        &["train", "--config", s(&cfg), "--out", s(&out)],
-    );
-    let (code, screen) = run.finish();
+    let (tmp, screen) = train_on_pty(STAGED_CONFIG);
     let text = screen.join("\n");
-    assert_eq!(code, Some(0), "{text}");
     // Each stage's bar (or spinner) once, in the order the stages ran, each at its end.
     let at = |part: &str| {
         let found: Vec<usize> = (0..screen.len())
