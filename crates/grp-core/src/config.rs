@@ -120,14 +120,18 @@ pub struct GrpConfig {
     /// L2 regularisation λ on both generator and RP weights (dimensionless). Default 1e-7.
     pub lambda: f64,
     /// Initial sharpness γ_0 of the reference responsibility `softmax(−γ|e_G|)`, in 1 / (scaled
-    /// target unit), i.e. per `target_scale` N·m. Default 1.
+    /// target unit), i.e. per `target_scale` N·m. Default 1. Used only by the `per_step`
+    /// reference: under `segments` (the default) each sample is credited to its segment's layer
+    /// and γ plays no part (nor do `beta` and `gamma_max`).
     pub gamma0: f64,
     /// Growth factor β: `γ ← β γ` after each episode (dimensionless, ≥ 1). Default 1.01.
     /// β > 1 anneals the reference responsibilities from soft (every layer learns from every
     /// sample, which lets layers that started apart all make progress) to nearly one-hot (each
-    /// sample is credited to the best layer, which makes the layers specialise).
+    /// sample is credited to the best layer, which makes the layers specialise). `per_step`
+    /// reference only, as `gamma0`.
     pub beta: f64,
     /// Optional cap on γ (same unit as `gamma0`); `None` (default) = the paper, uncapped.
+    /// `per_step` reference only, as `gamma0`.
     pub gamma_max: Option<f64>,
     /// Sigmoid slope w in `π = σ(w b)` (dimensionless, > 0). Default 1.
     pub rp_slope: f64,

@@ -635,7 +635,9 @@ class GrpConfig(_GrpConfigMethods):
     @property
     def gamma0(self) -> float:
         """Initial sharpness γ_0 of the reference responsibility ``softmax(−γ|e_G|)``, in 1 /
-        (scaled target unit), i.e. per ``target_scale`` N·m. Default 1.
+        (scaled target unit), i.e. per ``target_scale`` N·m. Default 1. Used only by the
+        ``per_step`` reference: under ``segments`` (the default) each sample is credited to its
+        segment's layer and γ plays no part (nor do ``beta`` and ``gamma_max``).
         """
         return float(self._get("gamma0"))
 
@@ -644,13 +646,15 @@ class GrpConfig(_GrpConfigMethods):
         """Growth factor β: ``γ ← β γ`` after each episode (dimensionless, ≥ 1). Default 1.01. β > 1
         anneals the reference responsibilities from soft (every layer learns from every sample,
         which lets layers that started apart all make progress) to nearly one-hot (each sample is
-        credited to the best layer, which makes the layers specialise).
+        credited to the best layer, which makes the layers specialise). ``per_step`` reference
+        only, as ``gamma0``.
         """
         return float(self._get("beta"))
 
     @property
     def gamma_max(self) -> float | None:
         """Optional cap on γ (same unit as ``gamma0``); ``None`` (default) = the paper, uncapped.
+        ``per_step`` reference only, as ``gamma0``.
         """
         v = self._get("gamma_max")
         return None if v is None else float(v)
