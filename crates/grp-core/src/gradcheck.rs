@@ -70,11 +70,7 @@ impl Eval {
             .collect();
         let t = target / model.target_scale();
         let (g, ..) = Self::forward(model, &xn)?;
-        let ts = model.target_scale();
-        let err: Vec<f64> = g
-            .iter()
-            .map(|g| model.config().residual(t, *g, ts))
-            .collect();
+        let err: Vec<f64> = g.iter().map(|g| model.scaled_residual(t, *g)).collect();
         let mut rref = vec![0.0; model.layers()];
         reference_responsibility(&err, model.gamma(), &mut rref);
         Ok(Eval { xn, t, rref })
@@ -98,7 +94,7 @@ impl Eval {
         let lam = model.config().lambda;
         let (g, _, sig, pi) = Self::forward(model, &self.xn)?;
         let sq = |v: &[f64]| v.iter().map(|w| w * w).sum::<f64>();
-        let e = |k: usize| model.config().residual(self.t, g[k], model.target_scale());
+        let e = |k: usize| model.scaled_residual(self.t, g[k]);
         let jg = (0..m)
             .map(|k| 0.5 * (e(k).powi(2) + lam * sq(model.generator_storage(k))))
             .collect();
@@ -152,7 +148,7 @@ pub fn analytic_gradients(
         unit::factors(simd, rule, diag, &ev.xn, exps, g[k], &mut c, &mut d);
         let dst = &mut out.generator[k * nn..(k + 1) * nn];
         unit::unit_gradient(&ev.xn, &c, &d, dst);
-        let e = cfg.residual(ev.t, g[k], model.target_scale());
+        let e = model.scaled_residual(ev.t, g[k]);
         for (o, wij) in dst.iter_mut().zip(model.generator_weights(k)) {
             *o = -e * *o + cfg.lambda * wij;
         }

@@ -62,7 +62,7 @@ pub(crate) fn table(
         let Some(r) = r else { continue };
         model.forward_scaled(xs, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
         for (e, g) in e[r * m..][..m].iter_mut().zip(&g) {
-            *e += model.config.residual(ti, *g, model.target_scale()).powi(2);
+            *e += model.scaled_residual(ti, *g).powi(2);
         }
     }
     Ok(e)

@@ -249,6 +249,14 @@ impl Grp {
         self.config.target_scale
     }
 
+    /// [`GrpConfig::residual`] of a scaled prediction `g` of the scaled target `t`.
+    ///
+    /// [`GrpConfig::residual`]: crate::GrpConfig::residual
+    #[inline]
+    pub(crate) fn scaled_residual(&self, t: f64, g: f64) -> f64 {
+        self.config.residual(t, g, self.config.target_scale)
+    }
+
     fn nn(&self) -> usize {
         self.inputs() * self.inputs()
     }

@@ -174,7 +174,7 @@ fn calibrate_passes(
             model.forward_scaled(xs, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
             for k in 0..m {
                 trained[k][idx] = slope * b[k];
-                let r = model.config.residual(ti, g[k], model.target_scale());
+                let r = model.scaled_residual(ti, g[k]);
                 e[idx * m + k] += w * (r * r);
             }
         }

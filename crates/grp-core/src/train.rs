@@ -514,9 +514,8 @@ impl Trainer {
 
     fn account(&mut self, t: f64, (y, yr): (f64, f64)) {
         self.sample_in_episode += 1;
-        let (cfg, ts) = (&self.model.config, self.model.target_scale());
-        self.acc_sq += cfg.residual(t, y, ts).powi(2);
-        self.acc_ref_sq += cfg.residual(t, yr, ts).powi(2);
+        self.acc_sq += self.model.scaled_residual(t, y).powi(2);
+        self.acc_ref_sq += self.model.scaled_residual(t, yr).powi(2);
         for (a, p) in self.acc_pi.iter_mut().zip(&self.s.pi) {
             *a += p;
         }
@@ -666,9 +665,12 @@ pub(crate) fn sample_costs(
     for idx in range {
         let xs = &x[idx * n..(idx + 1) * n];
         model.forward_scaled(xs, &mut exps, &mut g, &mut b, &mut sig, &mut pi, &mut 0)?;
-        let (cfg, ti) = (&model.config, t[idx]);
-        let ts = model.target_scale();
-        cost.extend(g[..live].iter().map(|g| cfg.residual(ti, *g, ts).powi(2)));
+        let ti = t[idx];
+        cost.extend(
+            g[..live]
+                .iter()
+                .map(|g| model.scaled_residual(ti, *g).powi(2)),
+        );
     }
     Ok(())
 }
